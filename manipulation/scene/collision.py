@@ -1,0 +1,68 @@
+"""Collision queries on the composite scene, naming the bodies that touch."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.scene.builder import Scene
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Two geometries in collision, with the bodies (robot, object, environment) they belong to."""
+
+    geometry_a: str
+    geometry_b: str
+    owner_a: str
+    owner_b: str
+
+    def __str__(self) -> str:
+        return f"{self.geometry_a} <-> {self.geometry_b}"
+
+
+class CollisionChecker:
+    """Owns its pinocchio/coal data; pairs can be switched off (e.g. a held object and its
+    gripper's fingers) without rebuilding the model."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.model = scene.model
+        self.geom = scene.geom
+        self.data = scene.model.createData()
+        self.gdata = pin.GeometryData(scene.geom)
+        self._active = np.ones(len(scene.geom.collisionPairs), dtype=bool)
+
+    def set_active_pairs(self, active: np.ndarray) -> None:
+        self._active = np.asarray(active, dtype=bool)
+        for k, on in enumerate(self._active):
+            self.gdata.activateCollisionPair(k) if on else self.gdata.deactivateCollisionPair(k)
+
+    def pair_indices_between(self, owner_a: str, owner_b: str) -> list[int]:
+        owners = self.scene.geometry_owner
+        out = []
+        for k, p in enumerate(self.geom.collisionPairs):
+            pair = {owners[p.first], owners[p.second]}
+            if pair == {owner_a, owner_b}:
+                out.append(k)
+        return out
+
+    def is_collision_free(self, q: np.ndarray) -> bool:
+        return not pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, True)
+
+    def contacts(self, q: np.ndarray) -> list[Contact]:
+        """Every colliding pair at ``q``."""
+        # a fresh GJK guess per query: a cached one can miss deep, symmetric overlaps
+        for req in self.gdata.collisionRequests:
+            req.gjk_initial_guess = req.gjk_initial_guess
+        pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, False)
+        out = []
+        owners = self.scene.geometry_owner
+        for k, res in enumerate(self.gdata.collisionResults):
+            if self._active[k] and res.isCollision():
+                p = self.geom.collisionPairs[k]
+                ga, gb = self.geom.geometryObjects[p.first], self.geom.geometryObjects[p.second]
+                out.append(Contact(ga.name, gb.name, owners[p.first], owners[p.second]))
+        return out

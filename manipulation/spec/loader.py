@@ -1,0 +1,275 @@
+"""Reading a problem file: YAML with source positions, validation into :class:`Problem`,
+and error messages that name the file, line, column, key, what was found and what was
+expected."""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from manipulation.errors import ProblemError
+from manipulation.spec.models import Problem
+
+Loc = tuple[str | int, ...]
+
+
+@dataclass(frozen=True)
+class Mark:
+    line: int  # 1-based
+    column: int  # 1-based
+
+
+class _PositionLoader(yaml.SafeLoader):
+    """A SafeLoader that records where each mapping key and value starts, and refuses
+    duplicate keys (PyYAML would silently keep the last one)."""
+
+
+def _construct_mapping(loader: _PositionLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    loader.flatten_mapping(node)
+    mapping: dict = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in mapping:
+            first = mapping_key_marks(mapping).get(key)
+            raise yaml.constructor.ConstructorError(
+                None, None,
+                f"duplicate key '{key}'" + (f" (first at line {first.line})" if first else "")
+                + ": names must be unique; rename one of them",
+                key_node.start_mark,
+            )
+        mapping[key] = loader.construct_object(value_node, deep=deep)
+        _MARKS.setdefault(id(mapping), {})[key] = (
+            Mark(key_node.start_mark.line + 1, key_node.start_mark.column + 1),
+            Mark(value_node.start_mark.line + 1, value_node.start_mark.column + 1),
+        )
+    return mapping
+
+
+def _construct_sequence(loader: _PositionLoader, node: yaml.SequenceNode, deep: bool = False) -> list:
+    seq = [loader.construct_object(child, deep=deep) for child in node.value]
+    _SEQ_MARKS[id(seq)] = [Mark(c.start_mark.line + 1, c.start_mark.column + 1) for c in node.value]
+    return seq
+
+
+_PositionLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_PositionLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
+_MARKS: dict[int, dict[Any, tuple[Mark, Mark]]] = {}
+_SEQ_MARKS: dict[int, list[Mark]] = {}
+
+
+def mapping_key_marks(mapping: dict) -> dict[Any, Mark]:
+    return {k: v[0] for k, v in _MARKS.get(id(mapping), {}).items()}
+
+
+@dataclass(frozen=True)
+class SourceMap:
+    """Where each location of the parsed document came from."""
+
+    root: Any
+    marks: dict[Loc, Mark]
+
+    def mark(self, loc: Loc) -> Mark | None:
+        """The position of ``loc``, or of its nearest enclosing key when ``loc`` is missing."""
+        for n in range(len(loc), -1, -1):
+            m = self.marks.get(tuple(loc[:n]))
+            if m is not None:
+                return m
+        return None
+
+
+def _collect_marks(node: Any, loc: Loc, out: dict[Loc, Mark], key_marks: bool) -> None:
+    if isinstance(node, dict):
+        for k, (kmark, vmark) in _MARKS.get(id(node), {}).items():
+            # an unknown key is best shown at the key; a wrong value at the value
+            out[loc + (k,)] = kmark if key_marks else vmark
+            _collect_marks(node[k], loc + (k,), out, key_marks)
+    elif isinstance(node, list):
+        for i, (child, m) in enumerate(zip(node, _SEQ_MARKS.get(id(node), []))):
+            out[loc + (i,)] = m
+            _collect_marks(child, loc + (i,), out, key_marks)
+
+
+def parse_yaml(text: str, path: Path) -> tuple[Any, SourceMap, SourceMap]:
+    """Parse YAML text; returns the document and its value and key source maps."""
+    try:
+        doc = yaml.load(text, Loader=_PositionLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.MarkedYAMLError as e:
+        m = e.problem_mark or e.context_mark
+        where = f"{path}:{m.line + 1}:{m.column + 1}" if m else str(path)
+        what = " ".join(str(x) for x in (e.context, e.problem) if x)
+        raise ProblemError(f"{where}: YAML syntax error: {what}. Fix the YAML syntax at that position (indentation, a missing ':' or an unclosed bracket are the usual causes).") from None
+    except yaml.YAMLError as e:
+        raise ProblemError(f"{path}: YAML error: {e}") from None
+    values: dict[Loc, Mark] = {(): Mark(1, 1)}
+    keys: dict[Loc, Mark] = {(): Mark(1, 1)}
+    _collect_marks(doc, (), values, key_marks=False)
+    _collect_marks(doc, (), keys, key_marks=True)
+    _MARKS.clear()
+    _SEQ_MARKS.clear()
+    return doc, SourceMap(doc, values), SourceMap(doc, keys)
+
+
+def _allowed_keys(model: type[BaseModel], loc: Loc, doc: Any) -> list[str]:
+    """The keys the model accepts at the mapping that holds ``loc``'s last key."""
+    current: Any = model
+    node = doc
+    for part in loc[:-1]:
+        node = node[part] if isinstance(node, (dict, list)) else None
+        current = _field_type(current, part, node)
+        if current is None:
+            return []
+    if isinstance(current, type) and issubclass(current, BaseModel):
+        return list(current.model_fields)
+    return []
+
+
+def _field_type(current: Any, part: str | int, node: Any) -> Any:
+    import typing
+
+    if isinstance(current, type) and issubclass(current, BaseModel):
+        if isinstance(part, str) and part in current.model_fields:
+            return _unwrap(current.model_fields[part].annotation, node)
+        return None
+    origin = typing.get_origin(current)
+    if origin is dict:
+        return _unwrap(typing.get_args(current)[1], node)
+    if origin is list:
+        return _unwrap(typing.get_args(current)[0], node)
+    return None
+
+
+def _unwrap(annotation: Any, node: Any) -> Any:
+    """Reduce Optional/Union/Annotated to the member that fits ``node`` (a discriminated
+    union is resolved by its ``type`` key)."""
+    import typing
+
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _unwrap(typing.get_args(annotation)[0], node)
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        members = [a for a in typing.get_args(annotation) if a is not type(None)]
+        models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
+        if isinstance(node, dict) and "type" in node:
+            for m in models:
+                lit = m.model_fields.get("type")
+                if lit is not None and node["type"] in typing.get_args(lit.annotation):
+                    return m
+        if isinstance(node, dict) and models:
+            return models[0]
+        for m in members:
+            if typing.get_origin(m) in (dict, list):
+                if isinstance(node, dict if typing.get_origin(m) is dict else list):
+                    return m
+        return members[0] if len(members) == 1 else None
+    return annotation
+
+
+def _format_loc(loc: Loc) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _clean_loc(loc: Loc) -> Loc:
+    """Drop pydantic's union-member tags (``'box'``, ``'list[float]'``...) that are not document keys."""
+    return tuple(p for p in loc if not (isinstance(p, str) and ("[" in p or p in {"function-after", "tagged-union"})))
+
+
+def _message_for(err: dict, doc: Any, values: SourceMap, keys: SourceMap, path: Path) -> tuple[Mark | None, str]:
+    loc = _clean_loc(tuple(err["loc"]))
+    loc = _existing_prefix(doc, loc) if err["type"] != "missing" else loc
+    key = _format_loc(loc)
+    if err["type"] == "extra_forbidden":
+        allowed = _allowed_keys(Problem, loc, doc)
+        close = difflib.get_close_matches(str(loc[-1]), allowed, n=1)
+        hint = f" Did you mean '{close[0]}'?" if close else ""
+        expected = f" Expected one of: {', '.join(allowed)}." if allowed else ""
+        return keys.mark(loc), f"unknown key '{loc[-1]}' in {_format_loc(loc[:-1])}.{hint}{expected}"
+    if err["type"] == "missing":
+        parent = _format_loc(loc[:-1])
+        return keys.mark(loc[:-1]), f"missing required key '{loc[-1]}' in {parent}. Add it."
+    found = _describe(err.get("input"))
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    return values.mark(loc), f"{key}: {msg} (found {found})."
+
+
+def _existing_prefix(doc: Any, loc: Loc) -> Loc:
+    node = doc
+    out: list[str | int] = []
+    for part in loc:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+            node = node[part]
+        else:
+            out.append(part)
+            return tuple(out) if isinstance(node, dict) else tuple(out[:-1])
+        out.append(part)
+    return tuple(out)
+
+
+def validation_message(e: ValidationError, doc: Any, values: SourceMap, keys: SourceMap, path: Path) -> str:
+    lines = []
+    for err in e.errors()[:8]:
+        mark, text = _message_for(err, doc, values, keys, path)
+        where = f"{path}:{mark.line}:{mark.column}" if mark else str(path)
+        lines.append(f"{where}: {text}")
+    more = len(e.errors()) - 8
+    if more > 0:
+        lines.append(f"... and {more} more error(s).")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class LoadedProblem:
+    """A validated problem with where it came from."""
+
+    problem: Problem
+    path: Path
+    text: str
+    source: SourceMap
+
+    @property
+    def directory(self) -> Path:
+        return self.path.parent
+
+    def where(self, *loc: str | int) -> str:
+        """``file:line:column`` of a location in the document (for later-stage errors)."""
+        m = self.source.mark(tuple(loc))
+        return f"{self.path}:{m.line}:{m.column}" if m else str(self.path)
+
+
+def load_problem(path: str | Path) -> LoadedProblem:
+    """Read and validate a problem file. Raises :class:`ProblemError` with a located message."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ProblemError(f"{path}: no such file. Check the path; bundled problems are in problems/.") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as e:
+        raise ProblemError(f"{path}: cannot read the problem file ({e.__class__.__name__}: {e}).") from None
+    return parse_problem(text, path)
+
+
+def parse_problem(text: str, path: Path) -> LoadedProblem:
+    doc, values, keys = parse_yaml(text, path)
+    if not isinstance(doc, dict):
+        raise ProblemError(f"{path}:1:1: a problem file is a YAML mapping with at least 'robots'; found {type(doc).__name__}.")
+    try:
+        problem = Problem.model_validate(doc)
+    except ValidationError as e:
+        raise ProblemError(validation_message(e, doc, values, keys, path)) from None
+    return LoadedProblem(problem, path, text, values)

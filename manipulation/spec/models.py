@@ -1,0 +1,344 @@
+"""The problem language: pydantic models of everything a problem file may say.
+
+A problem file is YAML. Every mapping is closed (unknown keys are errors), names are
+mapping keys (so they are unique by construction; the loader rejects duplicate keys),
+poses are ``{xyz: [x, y, z], rpy: [r, p, y]}`` or ``{xyz: ..., quat: [x, y, z, w]}``,
+units are SI and angles radians.
+
+Names are namespaced the way HPP does: a robot's joints and grippers are
+``<robot>/<name>``, an object's handles and contact surfaces ``<object>/<name>``, an
+environment body's contact surfaces ``<body>/<name>``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_.-]*$"
+Name = Annotated[str, Field(pattern=NAME_PATTERN)]
+Vec3 = tuple[float, float, float]
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegativeFloat = Annotated[float, Field(ge=0)]
+
+
+class Closed(BaseModel):
+    """Base of every model: unknown keys are errors, values are not coerced silently."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Pose(Closed):
+    """A rigid placement: translation ``xyz`` and either ``rpy`` (roll, pitch, yaw about
+    fixed x, y, z; R = Rz(y) Ry(p) Rx(r)) or ``quat`` (x, y, z, w; normalised on load)."""
+
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 | None = None
+    quat: tuple[float, float, float, float] | None = None
+
+    @model_validator(mode="after")
+    def _one_rotation(self) -> "Pose":
+        if self.rpy is not None and self.quat is not None:
+            raise ValueError("give either 'rpy' or 'quat', not both")
+        if self.quat is not None:
+            norm = math.sqrt(sum(c * c for c in self.quat))
+            if norm < 1e-9:
+                raise ValueError(f"quaternion {list(self.quat)} has zero norm; write [0, 0, 0, 1] for no rotation")
+            if any(not math.isfinite(c) for c in self.quat):
+                raise ValueError("quaternion has a non-finite component")
+        if any(not math.isfinite(c) for c in self.xyz):
+            raise ValueError("xyz has a non-finite component")
+        return self
+
+    def quaternion(self) -> tuple[float, float, float, float]:
+        """The rotation as a unit quaternion (x, y, z, w)."""
+        if self.quat is not None:
+            n = math.sqrt(sum(c * c for c in self.quat))
+            return tuple(c / n for c in self.quat)  # type: ignore[return-value]
+        r, p, y = self.rpy or (0.0, 0.0, 0.0)
+        cr, sr = math.cos(r / 2), math.sin(r / 2)
+        cp, sp = math.cos(p / 2), math.sin(p / 2)
+        cy, sy = math.cos(y / 2), math.sin(y / 2)
+        return (
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        )
+
+
+IDENTITY = Pose()
+
+
+# ---------------------------------------------------------------- geometry
+class Box(Closed):
+    """An axis-aligned box centred on its frame."""
+
+    type: Literal["box"]
+    size: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = Field(description="full extents along x, y, z (m)")
+
+
+class Cylinder(Closed):
+    """A cylinder centred on its frame, axis along z."""
+
+    type: Literal["cylinder"]
+    radius: PositiveFloat
+    length: PositiveFloat
+
+
+class Sphere(Closed):
+    type: Literal["sphere"]
+    radius: PositiveFloat
+
+
+class Mesh(Closed):
+    """A triangle mesh (STL, OBJ, DAE): a ``package://`` URI or a path relative to the problem file."""
+
+    type: Literal["mesh"]
+    file: str
+    scale: Vec3 = (1.0, 1.0, 1.0)
+
+
+Shape = Annotated[Union[Box, Cylinder, Sphere, Mesh], Field(discriminator="type")]
+
+
+# ---------------------------------------------------------------- semantics
+class FingerGrip(Closed):
+    """A gripper that holds by closing finger joints (friction in simulation)."""
+
+    joints: list[Name] = Field(min_length=1, description="finger joint names of the robot (without the robot prefix)")
+    open: list[float] = Field(description="finger joint values when open, one per joint")
+    closed: list[float] = Field(description="finger joint values when closed on the object, one per joint")
+
+    @model_validator(mode="after")
+    def _same_length(self) -> "FingerGrip":
+        if not (len(self.joints) == len(self.open) == len(self.closed)):
+            raise ValueError(
+                f"'joints', 'open' and 'closed' must have the same length "
+                f"(got {len(self.joints)}, {len(self.open)}, {len(self.closed)})"
+            )
+        return self
+
+
+class Gripper(Closed):
+    """A frame on a robot link that can hold a handle. Gripper frame = handle frame when grasped."""
+
+    link: Name = Field(description="robot link (URDF name, without the robot prefix) the gripper is fixed to")
+    pose: Pose = Field(default=IDENTITY, description="pose of the gripper frame in the link frame")
+    clearance: NonNegativeFloat = Field(default=0.0, description="added to the handle's clearance for the pregrasp distance")
+    hold: Literal["weld"] | FingerGrip = Field(
+        default="weld", description="'weld' (rigid attachment in simulation) or finger joints with open/closed values"
+    )
+
+
+class Symmetry(Closed):
+    """Which rotation a handle leaves free (e.g. a sphere's, or a cylinder's about its axis)."""
+
+    free_rotation: Literal["x", "y", "z"] = Field(description="axis of the handle frame about which rotation is free")
+
+
+class Handle(Closed):
+    """A frame on an object that a gripper can align with. The approach axis is the handle frame's x axis
+    (HPP's convention): the pregrasp puts the gripper at ``clearance`` along -x of the handle."""
+
+    pose: Pose | None = Field(default=None, description="pose in the object frame; may be omitted when the object's SRDF declares the handle")
+    clearance: NonNegativeFloat | None = Field(default=None, description="pregrasp distance (m); default 0.05 or the SRDF's")
+    symmetry: Symmetry | None = None
+
+
+class ContactSurface(Closed):
+    """A convex planar polygon, vertices counter-clockwise seen from the side its normal points to.
+    Object surfaces point out of the object (a box's bottom points down); environment surfaces up."""
+
+    polygon: list[Vec3] | None = Field(default=None, min_length=3, description="vertices in the body frame (m)")
+
+
+class Marker(Closed):
+    """A fiducial marker printed on an object (or environment body) face."""
+
+    dictionary: Literal[
+        "DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_50", "DICT_5X5_100", "DICT_6X6_50",
+        "DICT_APRILTAG_16h5", "DICT_APRILTAG_25h9", "DICT_APRILTAG_36h11",
+    ] = "DICT_4X4_50"
+    id: Annotated[int, Field(ge=0)]
+    size: PositiveFloat = Field(description="side length of the black square (m)")
+    pose: Pose = Field(description="marker frame in the body frame: z out of the face, x right, y up")
+
+
+class Robot(Closed):
+    """A robot from a URDF (and optional SRDF). URIs: ``package://example-robot-data/...``,
+    ``package://hpp_environments/...`` (resolved offline) or paths relative to the problem file."""
+
+    urdf: str
+    srdf: str | None = None
+    base: Pose = Field(default=IDENTITY, description="pose of the robot's root link in the world")
+    joint_limits: dict[Name, tuple[float, float]] = Field(default_factory=dict, description="joint -> [lower, upper] overrides")
+    locked_joints: dict[Name, float] = Field(default_factory=dict, description="joint -> value held fixed everywhere")
+    velocity_limits: dict[Name, PositiveFloat] = Field(default_factory=dict, description="joint -> max |velocity| overrides (rad/s or m/s)")
+
+    @field_validator("joint_limits")
+    @classmethod
+    def _ordered(cls, v: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+        for j, (lo, hi) in v.items():
+            if not lo < hi:
+                raise ValueError(f"joint limit of '{j}': lower {lo} must be below upper {hi}")
+        return v
+
+
+class Body(Closed):
+    """Geometry shared by objects and environment bodies: a primitive or mesh shape, or a URDF."""
+
+    shape: Shape | None = None
+    urdf: str | None = None
+    srdf: str | None = None
+    contact_surfaces: dict[Name, ContactSurface] = Field(default_factory=dict)
+    markers: dict[Name, Marker] = Field(default_factory=dict)
+    color: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
+
+    @model_validator(mode="after")
+    def _one_geometry(self) -> "Body":
+        if (self.shape is None) == (self.urdf is None):
+            raise ValueError("give exactly one of 'shape' or 'urdf'")
+        if self.srdf is not None and self.urdf is None:
+            raise ValueError("'srdf' needs 'urdf'")
+        return self
+
+
+class Object(Body):
+    """A movable rigid object: a free-flyer in the composite robot."""
+
+    mass: PositiveFloat = 0.1
+    handles: dict[Name, Handle] = Field(default_factory=dict)
+
+
+class EnvironmentBody(Body):
+    """A fixed body of the environment."""
+
+    pose: Pose = IDENTITY
+
+
+class Camera(Closed):
+    """A pinhole camera, looking along +z of its frame (OpenCV convention: x right, y down)."""
+
+    parent: str | None = Field(default=None, description="'<robot>/<link>' for an eye-in-hand camera; omitted: fixed in the world")
+    pose: Pose = Field(description="camera frame in the parent (or world) frame")
+    resolution: tuple[Annotated[int, Field(gt=0)], Annotated[int, Field(gt=0)]] = (640, 480)
+    fovy: Annotated[float, Field(gt=0, lt=math.pi)] = Field(default=0.785398, description="vertical field of view (rad)")
+    rate: PositiveFloat = Field(default=30.0, description="frames per second")
+
+
+class Rule(Closed):
+    """Whether grippers matching ``gripper`` may grasp handles matching ``handle`` (full-match regular
+    expressions). Rules are tried in order; the first that matches decides; no match means allowed."""
+
+    gripper: str = ".*"
+    handle: str = ".*"
+    allow: bool = True
+
+    @field_validator("gripper", "handle")
+    @classmethod
+    def _regex(cls, v: str) -> str:
+        try:
+            re.compile(v)
+        except re.error as e:
+            raise ValueError(f"not a regular expression: {e}") from None
+        return v
+
+
+class Workspace(Closed):
+    """Bounds of the objects' positions (the translation part of their free-flyers)."""
+
+    lower: Vec3 = (-1.0, -1.0, -0.2)
+    upper: Vec3 = (1.0, 1.0, 1.5)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Workspace":
+        if not all(a < b for a, b in zip(self.lower, self.upper)):
+            raise ValueError(f"workspace lower {list(self.lower)} must be below upper {list(self.upper)} on every axis")
+        return self
+
+
+class Init(Closed):
+    """Start: each robot's joint values (a list in URDF order of the actuated joints, a mapping
+    joint -> value, or the name of an SRDF group state) and each object's pose."""
+
+    robots: dict[Name, list[float] | dict[Name, float] | str] = Field(default_factory=dict)
+    objects: dict[Name, Pose] = Field(default_factory=dict)
+
+
+class Goal(Closed):
+    """Goal: object poses (required for every object that must move) and optionally robot joints."""
+
+    objects: dict[Name, Pose] = Field(default_factory=dict)
+    robots: dict[Name, list[float] | dict[Name, float] | str] = Field(default_factory=dict)
+
+
+class PlannerSettings(Closed):
+    planner: Literal["sequence", "rrt"] = Field(default="sequence", description="default planner")
+    timeout: PositiveFloat = Field(default=60.0, description="seconds")
+    seed: int = 0
+    error_threshold: PositiveFloat = Field(default=1e-4, description="constraint residual accepted by the projector")
+    max_projection_iterations: Annotated[int, Field(gt=0)] = 40
+    projection_step: PositiveFloat = Field(default=0.05, description="max distance between two projected samples of a path")
+    collision_step: PositiveFloat = Field(default=0.005, description="max motion of any body point between two collision checks (m)")
+    preplacement_distance: PositiveFloat = Field(default=0.05, description="height of the preplace waypoint above the surface (m)")
+    default_clearance: PositiveFloat = Field(default=0.05, description="pregrasp distance of handles that give none (m)")
+    max_velocity_scale: Annotated[float, Field(gt=0, le=1)] = 1.0
+    max_acceleration: PositiveFloat = Field(default=2.0, description="joint acceleration limit (rad/s^2 or m/s^2)")
+
+
+class ControllerSettings(Closed):
+    rate: Annotated[float, Field(ge=100, le=2000)] = Field(default=500.0, description="control rate (Hz)")
+    solver: Literal["hqp", "pinv"] = "hqp"
+    transition_gain: PositiveFloat = 4.0
+    posture_gain: PositiveFloat = 8.0
+    adaptive_gain: bool = True
+    tolerance_position: PositiveFloat = 0.003
+    tolerance_orientation: PositiveFloat = 0.03
+
+
+class ExecutionSettings(Closed):
+    timestep: PositiveFloat = 0.002
+    vision: bool = True
+    marker_lost: Literal["hold", "model", "stop"] = Field(default="hold", description="what to do when a marker is not seen")
+    hold_time: NonNegativeFloat = Field(default=0.5, description="how long the last estimate is kept when lost (s)")
+    settle_time: NonNegativeFloat = 0.3
+
+
+class Problem(Closed):
+    """A manipulation problem: robots, objects, environment, cameras, rules, init and goal."""
+
+    name: Name | None = None
+    robots: dict[Name, Robot] = Field(min_length=1)
+    grippers: dict[Name, Gripper] = Field(default_factory=dict, description="'<robot>/<name>' -> gripper; SRDF <gripper> tags are read too")
+    objects: dict[Name, Object] = Field(default_factory=dict)
+    environment: dict[Name, EnvironmentBody] = Field(default_factory=dict)
+    cameras: dict[Name, Camera] = Field(default_factory=dict)
+    rules: list[Rule] = Field(default_factory=list)
+    workspace: Workspace = Workspace()
+    init: Init = Init()
+    goal: Goal = Goal()
+    planner: PlannerSettings = PlannerSettings()
+    controller: ControllerSettings = ControllerSettings()
+    execution: ExecutionSettings = ExecutionSettings()
+
+    @field_validator("grippers")
+    @classmethod
+    def _gripper_names(cls, v: dict[str, Gripper]) -> dict[str, Gripper]:
+        for name in v:
+            if name.count("/") != 1:
+                raise ValueError(f"gripper name '{name}' must be '<robot>/<gripper>', e.g. 'panda/hand'")
+        return v
+
+    @model_validator(mode="after")
+    def _unique_body_names(self) -> "Problem":
+        seen: dict[str, str] = {}
+        for kind, names in (("robot", self.robots), ("object", self.objects), ("environment body", self.environment)):
+            for n in names:
+                if n in seen:
+                    raise ValueError(f"name '{n}' is used by a {seen[n]} and by an {kind}: names of robots, objects and environment bodies must be distinct")
+                seen[n] = kind
+        return self

@@ -1,0 +1,32 @@
+# UR3 with its gripper moves a 4 cm cube on a table (same geometry as HPP's ur3-box-table).
+name: ur3_box_table
+robots:
+  ur3:
+    urdf: package://example-robot-data/robots/ur_description/urdf/ur3_gripper.urdf
+    srdf: package://example-robot-data/robots/ur_description/srdf/ur3_gripper.srdf  # gripper 'ur3/gripper'
+    joint_limits:
+      shoulder_pan_joint: [-3.141592653589793, 4.0]
+      shoulder_lift_joint: [-3.141592653589793, 0.0]
+      elbow_joint: [-2.6, 2.6]
+objects:
+  box:
+    shape: {type: box, size: [0.04, 0.04, 0.04]}
+    mass: 0.1
+    handles:
+      handle:  # x axis points down: approach from above
+        pose: {quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}
+        clearance: 0.025
+    contact_surfaces:
+      bottom: {polygon: [[-0.02, -0.02, -0.02], [-0.02, 0.02, -0.02], [0.02, 0.02, -0.02], [0.02, -0.02, -0.02]]}
+environment:
+  table:
+    shape: {type: box, size: [0.6, 0.8, 0.02]}
+    pose: {xyz: [0.2, 0.0, -0.011]}
+    contact_surfaces:
+      top: {polygon: [[-0.1, -0.3, 0.011], [0.25, -0.3, 0.011], [0.25, 0.3, 0.011], [-0.1, 0.3, 0.011]]}
+workspace: {lower: [-1, -1, -0.1], upper: [1, 1, 1]}
+init:
+  robots: {ur3: [0.5235987755982988, -1.5707963267948966, 1.5707963267948966, 0, 0, 0]}
+  objects: {box: {xyz: [0.2, 0.0, 0.02]}}
+goal:
+  objects: {box: {xyz: [0.3, 0.1, 0.02]}}
