@@ -1,0 +1,3 @@
+from manipulation.cli import main
+
+raise SystemExit(main())
