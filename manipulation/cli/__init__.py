@@ -45,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``manip`` console script; returns the exit code."""
     _register()
     try:
-        app(args=argv, standalone_mode=False)
+        # in non-standalone mode click returns the code of typer.Exit instead of raising it
+        code = app(args=argv, standalone_mode=False)
     except ManipError as e:
         if _debug:
             traceback.print_exc()
@@ -59,17 +60,14 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Abort:
         typer.echo("aborted.", err=True)
         return 130
-    except Exception as e:  # click usage errors
-        import click
-
-        if isinstance(e, click.ClickException):
-            e.show()
-            return e.exit_code
-        if isinstance(e, click.exceptions.Exit):
+    except Exception as e:
+        usage_error = getattr(e, "show", None)
+        if usage_error is not None and hasattr(e, "exit_code"):  # a usage error of the command line
+            usage_error()
             return e.exit_code
         typer.echo(f"internal error: {e.__class__.__name__}: {e}. This is a bug of manip; rerun with --debug and report it.", err=True)
         if _debug:
             traceback.print_exc()
         return 70
-    return 0
+    return code if isinstance(code, int) else 0
 

@@ -394,7 +394,7 @@ def _add_surfaces(b: _Builder) -> dict[str, ContactSurface]:
             polygons = {k: v for k, v in polygons.items() if k in body.contact_surfaces}
         for sname, (link, poly) in polygons.items():
             where = b.loaded.where("objects" if on_object else "environment", bname, "contact_surfaces", sname)
-            vertices, normal = checked_polygon(poly, where)
+            vertices, normal = checked_polygon(poly, f"{where}: contact surface '{bname}/{sname}'")
             frame_name = f"{bname}/{link}" if link and b.model.existFrame(f"{bname}/{link}") else base_link
             fid = b.model.getFrameId(frame_name)
             out[f"{bname}/{sname}"] = ContactSurface(f"{bname}/{sname}", bname, on_object, fid, b.model.frames[fid].parentJoint, vertices, normal)

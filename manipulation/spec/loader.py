@@ -26,7 +26,13 @@ class Mark:
 
 class _PositionLoader(yaml.SafeLoader):
     """A SafeLoader that records where each mapping key and value starts, and refuses
-    duplicate keys (PyYAML would silently keep the last one)."""
+    duplicate keys (PyYAML would silently keep the last one). Marks are keyed by the id
+    of the constructed container, which lives as long as the document."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self.key_value_marks: dict[int, dict[Any, tuple[Mark, Mark]]] = {}
+        self.item_marks: dict[int, list[Mark]] = {}
 
 
 def _construct_mapping(loader: _PositionLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -34,8 +40,9 @@ def _construct_mapping(loader: _PositionLoader, node: yaml.MappingNode, deep: bo
     mapping: dict = {}
     for key_node, value_node in node.value:
         key = loader.construct_object(key_node, deep=True)
+        marks = loader.key_value_marks.setdefault(id(mapping), {})
         if key in mapping:
-            first = mapping_key_marks(mapping).get(key)
+            first = marks[key][0]
             raise yaml.constructor.ConstructorError(
                 None, None,
                 f"duplicate key '{key}'" + (f" (first at line {first.line})" if first else "")
@@ -43,7 +50,7 @@ def _construct_mapping(loader: _PositionLoader, node: yaml.MappingNode, deep: bo
                 key_node.start_mark,
             )
         mapping[key] = loader.construct_object(value_node, deep=deep)
-        _MARKS.setdefault(id(mapping), {})[key] = (
+        marks[key] = (
             Mark(key_node.start_mark.line + 1, key_node.start_mark.column + 1),
             Mark(value_node.start_mark.line + 1, value_node.start_mark.column + 1),
         )
@@ -52,18 +59,12 @@ def _construct_mapping(loader: _PositionLoader, node: yaml.MappingNode, deep: bo
 
 def _construct_sequence(loader: _PositionLoader, node: yaml.SequenceNode, deep: bool = False) -> list:
     seq = [loader.construct_object(child, deep=deep) for child in node.value]
-    _SEQ_MARKS[id(seq)] = [Mark(c.start_mark.line + 1, c.start_mark.column + 1) for c in node.value]
+    loader.item_marks[id(seq)] = [Mark(c.start_mark.line + 1, c.start_mark.column + 1) for c in node.value]
     return seq
 
 
 _PositionLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 _PositionLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
-_MARKS: dict[int, dict[Any, tuple[Mark, Mark]]] = {}
-_SEQ_MARKS: dict[int, list[Mark]] = {}
-
-
-def mapping_key_marks(mapping: dict) -> dict[Any, Mark]:
-    return {k: v[0] for k, v in _MARKS.get(id(mapping), {}).items()}
 
 
 @dataclass(frozen=True)
@@ -82,22 +83,23 @@ class SourceMap:
         return None
 
 
-def _collect_marks(node: Any, loc: Loc, out: dict[Loc, Mark], key_marks: bool) -> None:
+def _collect_marks(loader: _PositionLoader, node: Any, loc: Loc, out: dict[Loc, Mark], key_marks: bool) -> None:
     if isinstance(node, dict):
-        for k, (kmark, vmark) in _MARKS.get(id(node), {}).items():
+        for k, (kmark, vmark) in loader.key_value_marks.get(id(node), {}).items():
             # an unknown key is best shown at the key; a wrong value at the value
             out[loc + (k,)] = kmark if key_marks else vmark
-            _collect_marks(node[k], loc + (k,), out, key_marks)
+            _collect_marks(loader, node[k], loc + (k,), out, key_marks)
     elif isinstance(node, list):
-        for i, (child, m) in enumerate(zip(node, _SEQ_MARKS.get(id(node), []))):
+        for i, (child, m) in enumerate(zip(node, loader.item_marks.get(id(node), []))):
             out[loc + (i,)] = m
-            _collect_marks(child, loc + (i,), out, key_marks)
+            _collect_marks(loader, child, loc + (i,), out, key_marks)
 
 
 def parse_yaml(text: str, path: Path) -> tuple[Any, SourceMap, SourceMap]:
     """Parse YAML text; returns the document and its value and key source maps."""
+    loader = _PositionLoader(text)
     try:
-        doc = yaml.load(text, Loader=_PositionLoader)  # noqa: S506 - a SafeLoader subclass
+        doc = loader.get_single_data()
     except yaml.MarkedYAMLError as e:
         m = e.problem_mark or e.context_mark
         where = f"{path}:{m.line + 1}:{m.column + 1}" if m else str(path)
@@ -105,12 +107,12 @@ def parse_yaml(text: str, path: Path) -> tuple[Any, SourceMap, SourceMap]:
         raise ProblemError(f"{where}: YAML syntax error: {what}. Fix the YAML syntax at that position (indentation, a missing ':' or an unclosed bracket are the usual causes).") from None
     except yaml.YAMLError as e:
         raise ProblemError(f"{path}: YAML error: {e}") from None
+    finally:
+        loader.dispose()
     values: dict[Loc, Mark] = {(): Mark(1, 1)}
     keys: dict[Loc, Mark] = {(): Mark(1, 1)}
-    _collect_marks(doc, (), values, key_marks=False)
-    _collect_marks(doc, (), keys, key_marks=True)
-    _MARKS.clear()
-    _SEQ_MARKS.clear()
+    _collect_marks(loader, doc, (), values, key_marks=False)
+    _collect_marks(loader, doc, (), keys, key_marks=True)
     return doc, SourceMap(doc, values), SourceMap(doc, keys)
 
 

@@ -313,7 +313,7 @@ class Problem(Closed):
 
     name: Name | None = None
     robots: dict[Name, Robot] = Field(min_length=1)
-    grippers: dict[Name, Gripper] = Field(default_factory=dict, description="'<robot>/<name>' -> gripper; SRDF <gripper> tags are read too")
+    grippers: dict[str, Gripper] = Field(default_factory=dict, description="'<robot>/<name>' -> gripper; SRDF <gripper> tags are read too")
     objects: dict[Name, Object] = Field(default_factory=dict)
     environment: dict[Name, EnvironmentBody] = Field(default_factory=dict)
     cameras: dict[Name, Camera] = Field(default_factory=dict)
@@ -329,7 +329,7 @@ class Problem(Closed):
     @classmethod
     def _gripper_names(cls, v: dict[str, Gripper]) -> dict[str, Gripper]:
         for name in v:
-            if name.count("/") != 1:
+            if name.count("/") != 1 or not all(re.match(NAME_PATTERN, part) for part in name.split("/")):
                 raise ValueError(f"gripper name '{name}' must be '<robot>/<gripper>', e.g. 'panda/hand'")
         return v
 
@@ -339,6 +339,6 @@ class Problem(Closed):
         for kind, names in (("robot", self.robots), ("object", self.objects), ("environment body", self.environment)):
             for n in names:
                 if n in seen:
-                    raise ValueError(f"name '{n}' is used by a {seen[n]} and by an {kind}: names of robots, objects and environment bodies must be distinct")
+                    raise ValueError(f"name '{n}' is given to a {seen[n]} and to an {kind}: names of robots, objects and environment bodies must be distinct; rename one")
                 seen[n] = kind
         return self
