@@ -1,0 +1,369 @@
+"""A set of explicit and implicit constraints with their right-hand sides: the state or
+leaf a configuration is projected on."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .explicit import Explicit
+from .implicit import Implicit
+from .kinematics import Kinematics
+from .solver import SolverResult, SolverSettings, solve
+
+
+def _clampable_slots(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    """(configuration slots with finite bounds that are plain coordinates, and for those
+    that are also tangent columns, the pairs (q slot, v column))."""
+    slots, pairs = [], []
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    for j in model.joints[1:]:
+        kind = j.shortname()
+        if kind == "JointModelFreeFlyer":
+            cand, vector = range(j.idx_q, j.idx_q + 3), False
+        elif kind == "JointModelPlanar":
+            cand, vector = range(j.idx_q, j.idx_q + 2), False
+        elif "Spherical" in kind or "UB" in kind or "Composite" in kind:
+            cand, vector = (), False
+        else:
+            cand, vector = range(j.idx_q, j.idx_q + j.nq), j.nq == j.nv
+        for k, i in enumerate(cand):
+            if np.isfinite(lo[i]) and np.isfinite(hi[i]) and hi[i] - lo[i] < 1e300:
+                slots.append(i)
+                if vector:
+                    pairs.append((i, j.idx_v + k))
+    return np.array(slots, dtype=int), np.array(pairs, dtype=int).reshape(-1, 2)
+
+
+def _topological_order(explicit: Sequence[Explicit]) -> list[int] | None:
+    """Indices of ``explicit`` so that each comes after those whose output it reads;
+    ``None`` on a cycle."""
+    out = {e.output_joint: i for i, e in enumerate(explicit)}
+    deps = [{out[j] for j in e.input_joints if j in out} for e in explicit]
+    order, done, visiting = [], set(), set()
+
+    def visit(i: int) -> bool:
+        if i in done:
+            return True
+        if i in visiting:
+            return False
+        visiting.add(i)
+        if not all(visit(d) for d in deps[i]):
+            return False
+        visiting.discard(i)
+        done.add(i)
+        order.append(i)
+        return True
+
+    return order if all(visit(i) for i in range(len(explicit))) else None
+
+
+@dataclass(frozen=True)
+class _Structure:
+    """What copies of a set share: the constraints, their solving order, the free columns."""
+
+    model: pin.Model
+    explicit: tuple[Explicit, ...]  # solved by substitution, in dependency order
+    implicit: tuple[Implicit, ...]  # including the implicit forms of rejected explicits
+    converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
+    levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
+    free: np.ndarray  # tangent columns solved by Newton
+    settings: SolverSettings
+    rhs_from_input: frozenset[str]
+    clamp_slots: np.ndarray
+    clamp_lo: np.ndarray
+    clamp_hi: np.ndarray
+    vector_pairs: np.ndarray  # (q slot, free column index) of bounded vector coordinates
+
+
+class ConstraintSet:
+    r"""Explicit and implicit constraints with right-hand sides, and the projector on them.
+
+    Explicit constraints are accepted in the given order as long as their output joint is
+    not already an output and they close no dependency cycle; the others are replaced by
+    their implicit forms (as HPP's solver by substitution does). Newton iterations run on
+    the free columns only, the implicit Jacobians composed with the explicit ones
+    (:math:`J = J_h T`, :math:`T = \partial q / \partial q_{free}` by the chain rule).
+
+    The right-hand sides (one vector per constraint name) make a leaf: ``set_rhs_from(q)``
+    takes every parameterizable one from ``q`` ("the leaf through q"); ``copy`` and
+    ``with_rhs_from`` share everything but the rhs, so a leaf per tree node is cheap.
+    The names in ``rhs_from_input`` are re-taken from the configuration being projected at
+    the start of each ``project``: a state (union of leaves) rather than a leaf.
+    Not thread-safe (one pinocchio ``Data`` per set and its copies).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        implicit: Iterable[Implicit] = (),
+        explicit: Iterable[Explicit] = (),
+        settings: SolverSettings = SolverSettings(),
+        rhs_from_input: Iterable[str] = (),
+        name: str = "",
+    ) -> None:
+        implicit, explicit = list(implicit), list(explicit)
+        names = [c.name for c in implicit] + [e.name for e in explicit]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"constraint names must be unique in a set: {sorted(dup)}")
+        accepted: list[Explicit] = []
+        converted: list[tuple[Explicit, tuple[Implicit, ...]]] = []
+        for e in explicit:
+            trial = accepted + [e]
+            if any(a.output_joint == e.output_joint for a in accepted) or (
+                _topological_order(trial) is None
+            ):
+                converted.append((e, e.as_implicit()))
+            else:
+                accepted = trial
+        order = _topological_order(accepted)
+        accepted = [accepted[i] for i in order]
+        all_implicit = tuple(implicit) + tuple(c for _, cs in converted for c in cs)
+        priorities = sorted({c.priority for c in all_implicit})
+        levels = tuple(
+            tuple(i for i, c in enumerate(all_implicit) if c.priority == p) for p in priorities
+        )
+        out_cols = np.concatenate([e.out_v for e in accepted]) if accepted else np.array([], int)
+        free = np.setdiff1d(np.arange(model.nv), out_cols)
+        slots, pairs = _clampable_slots(model)
+        col_index = {c: k for k, c in enumerate(free)}
+        vector_pairs = np.array(
+            [(qi, col_index[vi]) for qi, vi in pairs if vi in col_index], dtype=int
+        ).reshape(-1, 2)
+        unknown = set(rhs_from_input) - {e.name for e in explicit} - {c.name for c in implicit}
+        if unknown:
+            raise ValueError(f"rhs_from_input names no constraint of the set: {sorted(unknown)}")
+        self._s = _Structure(
+            model=model,
+            explicit=tuple(accepted),
+            implicit=all_implicit,
+            converted=tuple(converted),
+            levels=levels,
+            free=free,
+            settings=settings,
+            rhs_from_input=frozenset(rhs_from_input),
+            clamp_slots=slots,
+            clamp_lo=model.lowerPositionLimit[slots].copy(),
+            clamp_hi=model.upperPositionLimit[slots].copy(),
+            vector_pairs=vector_pairs,
+        )
+        self.name = name
+        self._kin = Kinematics(model)
+        self._rhs: dict[str, np.ndarray] = {c.name: c.default_rhs() for c in implicit}
+        self._rhs.update({e.name: e.default_rhs() for e in explicit})
+        self._implicit_rhs: list[np.ndarray] = []
+        self._refresh_implicit_rhs()
+
+    # -- description --------------------------------------------------------------------
+    @property
+    def model(self) -> pin.Model:
+        return self._s.model
+
+    @property
+    def settings(self) -> SolverSettings:
+        return self._s.settings
+
+    @property
+    def explicit(self) -> tuple[Explicit, ...]:
+        """The explicit constraints solved by substitution, in solving order."""
+        return self._s.explicit
+
+    @property
+    def implicit(self) -> tuple[Implicit, ...]:
+        """The implicit constraints, including the implicit forms of rejected explicits."""
+        return self._s.implicit
+
+    @property
+    def converted(self) -> tuple[Explicit, ...]:
+        """Explicit constraints that are solved through their implicit forms."""
+        return tuple(e for e, _ in self._s.converted)
+
+    @property
+    def free_columns(self) -> np.ndarray:
+        return self._s.free
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self._rhs)
+
+    # -- right-hand sides ---------------------------------------------------------------
+    def copy(self) -> ConstraintSet:
+        other = object.__new__(ConstraintSet)
+        other._s = self._s
+        other.name = self.name
+        other._kin = self._kin
+        other._rhs = {k: v.copy() for k, v in self._rhs.items()}
+        other._implicit_rhs = [r.copy() for r in self._implicit_rhs]
+        return other
+
+    def rhs(self, name: str) -> np.ndarray:
+        return self._rhs[name].copy()
+
+    def rhs_vector(self) -> np.ndarray:
+        """All rhs concatenated in ``names`` order (to compare or hash leaves)."""
+        return np.concatenate([self._rhs[n] for n in self._rhs]) if self._rhs else np.zeros(0)
+
+    def set_rhs(self, name: str, rhs: np.ndarray) -> None:
+        c = self._constraint(name)
+        self._rhs[name] = c.checked_rhs(rhs)
+        self._refresh_implicit_rhs()
+
+    def set_rhs_from(self, q: np.ndarray, names: Iterable[str] | None = None) -> None:
+        """Take the rhs of every parameterizable constraint (or of ``names``) from ``q``."""
+        kin = self._kin
+        kin.update(np.asarray(q, dtype=float), jacobians=False)
+        self._take_rhs(kin, names)
+        self._refresh_implicit_rhs()
+
+    def with_rhs_from(self, q: np.ndarray, names: Iterable[str] | None = None) -> ConstraintSet:
+        """A copy on the leaf through ``q``."""
+        other = self.copy()
+        other.set_rhs_from(q, names)
+        return other
+
+    def _constraint(self, name: str) -> Implicit | Explicit:
+        for c in self._s.implicit[: self._n_own_implicit()]:
+            if c.name == name:
+                return c
+        for e in self._s.explicit + self.converted:
+            if e.name == name:
+                return e
+        raise KeyError(f"no constraint named {name!r} in the set")
+
+    def _take_rhs(self, kin: Kinematics, names: Iterable[str] | None) -> None:
+        wanted = None if names is None else set(names)
+        for c in self._s.implicit[: self._n_own_implicit()]:
+            if (wanted is None and c.parameterizable) or (wanted is not None and c.name in wanted):
+                value = c.function.evaluate(kin, jacobian=False)[0]
+                self._rhs[c.name] = c.rhs_from_value(value, self._rhs[c.name])
+        for e in self._s.explicit + self.converted:
+            if (wanted is None and e.parameterizable) or (wanted is not None and e.name in wanted):
+                self._rhs[e.name] = e.rhs_from(kin)
+
+    def _n_own_implicit(self) -> int:
+        return len(self._s.implicit) - sum(len(cs) for _, cs in self._s.converted)
+
+    def _refresh_implicit_rhs(self) -> None:
+        own = self._n_own_implicit()
+        rhs = [self._rhs[c.name] for c in self._s.implicit[:own]]
+        for e, _ in self._s.converted:
+            rhs.extend(e.implicit_rhs(self._rhs[e.name]))
+        self._implicit_rhs = rhs
+
+    # -- evaluation ---------------------------------------------------------------------
+    def apply_explicit(self, q: np.ndarray) -> np.ndarray:
+        """``q`` with every explicit output substituted (a copy)."""
+        q = np.array(q, dtype=float)
+        self._substitute(q)
+        return q
+
+    def _substitute(self, q: np.ndarray) -> None:
+        kin, stale = self._kin, True
+        written: set[int] = set()
+        for e in self._s.explicit:
+            if stale or not written.isdisjoint(e.input_joints):
+                kin.update(q, jacobians=False)
+                stale, written = False, set()
+            q[e.out_q] = e.output_configuration(kin, self._rhs[e.name])
+            written.add(e.output_joint)
+
+    def levels(self, q: np.ndarray, jacobian: bool) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """Per priority level, the error and its Jacobian on the free columns at ``q``
+        (explicit constraints assumed applied)."""
+        s, kin = self._s, self._kin
+        kin.update(q, jacobians=jacobian)
+        T = self._explicit_chain(kin) if jacobian and s.explicit else None
+        out = []
+        for level in s.levels:
+            es, Js = [], []
+            for i in level:
+                c = s.implicit[i]
+                value, J = c.function.evaluate(kin, jacobian)
+                e = c.error(value, self._implicit_rhs[i])
+                es.append(e)
+                if jacobian:
+                    if c._has_inequality:
+                        J = np.where((e == 0.0)[:, None], 0.0, J)
+                    Js.append(J)
+            e = np.concatenate(es) if len(es) > 1 else es[0]
+            if not jacobian:
+                out.append((e, None))
+                continue
+            J = np.vstack(Js) if len(Js) > 1 else Js[0]
+            out.append((e, J @ T if T is not None else J[:, s.free]))
+        return out
+
+    def _explicit_chain(self, kin: Kinematics) -> np.ndarray:
+        r""":math:`T = \partial q / \partial q_{free}` (nv x n_free): identity on the free
+        columns, :math:`\partial g_k/\partial q\; T` on the outputs, in solving order."""
+        s = self._s
+        T = np.zeros((s.model.nv, len(s.free)))
+        T[s.free, np.arange(len(s.free))] = 1.0
+        for e in s.explicit:
+            T[e.out_v] = e.output_jacobian(kin, self._rhs[e.name]) @ T
+        return T
+
+    def residual(self, q: np.ndarray) -> float:
+        """Norm of the stacked error at ``q`` as it is: the implicit errors and, for the
+        explicit constraints, ``q`` minus its substituted version."""
+        q = np.asarray(q, dtype=float)
+        d = pin.difference(self._s.model, q, self.apply_explicit(q))
+        total = float(d @ d)
+        total += sum(float(e @ e) for e, _ in self.levels(q, jacobian=False))
+        return float(np.sqrt(total))
+
+    def is_satisfied(self, q: np.ndarray, threshold: float | None = None) -> bool:
+        t = self._s.settings.error_threshold if threshold is None else threshold
+        return self.residual(q) <= t
+
+    def errors(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Error of each implicit constraint at ``q`` (for diagnostics)."""
+        kin = self._kin
+        kin.update(np.asarray(q, dtype=float), jacobians=False)
+        return {
+            c.name: c.error(c.function.evaluate(kin, False)[0], self._implicit_rhs[i])
+            for i, c in enumerate(self._s.implicit)
+        }
+
+    # -- projection ---------------------------------------------------------------------
+    def project(self, q: np.ndarray, settings: SolverSettings | None = None) -> SolverResult:
+        """Newton projection of ``q`` on the set (see :mod:`.solver`)."""
+        if self._s.rhs_from_input:
+            self.set_rhs_from(q, self._s.rhs_from_input)
+        return solve(self, q, len(self._s.free), settings or self._s.settings)
+
+    # NewtonProblem protocol
+    def start(self, q: np.ndarray) -> np.ndarray:
+        q = np.array(q, dtype=float)
+        s = self._s
+        q[s.clamp_slots] = np.clip(q[s.clamp_slots], s.clamp_lo, s.clamp_hi)
+        self._substitute(q)
+        return q
+
+    def step(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        s = self._s
+        v = np.zeros(s.model.nv)
+        v[s.free] = delta
+        q = pin.integrate(s.model, q, v)
+        q[s.clamp_slots] = np.clip(q[s.clamp_slots], s.clamp_lo, s.clamp_hi)
+        self._substitute(q)
+        return q
+
+    def saturated(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray | None:
+        s = self._s
+        if not len(s.vector_pairs):
+            return None
+        qi, ci = s.vector_pairs[:, 0], s.vector_pairs[:, 1]
+        lo, hi = s.model.lowerPositionLimit[qi], s.model.upperPositionLimit[qi]
+        out = ((q[qi] <= lo) & (delta[ci] < 0.0)) | ((q[qi] >= hi) & (delta[ci] > 0.0))
+        return ci[out] if out.any() else None
+
+    def __repr__(self) -> str:
+        return (
+            f"ConstraintSet({self.name!r}, explicit={[e.name for e in self.explicit]}, "
+            f"implicit={[c.name for c in self.implicit]})"
+        )

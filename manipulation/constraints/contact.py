@@ -1,0 +1,188 @@
+"""Placement of an object's contact polygon on environment polygons (HPP's
+ConvexShapeContact), its preplacement, and the placement complement."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .function import DifferentiableFunction
+from .kinematics import Kinematics
+from .polygon import ConvexPolygon, outside_offset
+from .transformation import RelativeTransformation
+
+DEFAULT_MARGIN = 1e-4
+"""Gap HPP keeps between a placed object and its support (``createPlacementConstraint``)."""
+
+_Z_CROSS = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])  # -skew(e_z)
+
+
+def tilt(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(e, de/du)``: the rotation vector taking :math:`e_z` to :math:`u = R e_z`, in
+    the xy plane, :math:`e = \frac{\theta}{\sin\theta}(e_z \times u)_{xy}`,
+    :math:`\theta = \angle(e_z, u)`. Zero iff z axes coincide, independent of the yaw
+    (unlike :math:`\log_3`), smooth except at :math:`u = -e_z`."""
+    u = R[:, 2]
+    ux, uy, uz = u
+    s = np.hypot(ux, uy)
+    perp = np.array([-uy, ux])
+    dperp = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+    if s < 1e-9:
+        k = 1.0 / uz if uz > 0.0 else np.pi / max(s, 1e-12)
+        dk = np.array([0.0, 0.0, -k * k])
+    else:
+        theta = np.arctan2(s, uz)
+        k = theta / s
+        r2 = s * s + uz * uz
+        ds = np.array([ux / s, uy / s, 0.0])
+        dtheta = (uz / r2) * ds - (s / r2) * np.array([0.0, 0.0, 1.0])
+        dk = (dtheta * s - theta * ds) / (s * s)
+    return k * perp, np.outer(perp, dk) + k * dperp
+
+
+@dataclass(frozen=True)
+class _ContactState:
+    pair: int
+    M: pin.SE3
+    outside: np.ndarray
+    doutside: np.ndarray
+
+
+class _PolygonPairs:
+    """All (object polygon, environment polygon) pairs, each as a relative transformation
+    from the environment contact frame (lifted by ``margin``) to the object one (z axis
+    into the object), and the selection of the nearest pair."""
+
+    def __init__(
+        self,
+        model: pin.Model,
+        object_polygons: Sequence[ConvexPolygon],
+        env_polygons: Sequence[ConvexPolygon],
+        margin: float,
+    ) -> None:
+        if not object_polygons or not env_polygons:
+            raise ValueError("a placement needs at least one object and one environment polygon")
+        flip = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.zeros(3))  # z into the object
+        lift = pin.SE3(np.eye(3), np.array([0.0, 0.0, float(margin)]))
+        self.pairs: list[tuple[RelativeTransformation, ConvexPolygon, ConvexPolygon]] = []
+        for o in object_polygons:
+            for e in env_polygons:
+                rt = RelativeTransformation(
+                    model, e.frame, o.frame, e.contact_frame * lift, o.contact_frame * flip
+                )
+                self.pairs.append((rt, o, e))
+        self.joints = frozenset().union(*(rt.depends_on_joints() for rt, _, _ in self.pairs))
+
+    def state(self, kin: Kinematics, pair: int | None = None) -> _ContactState:
+        """The nearest pair (HPP's criterion: in-plane offset^2 + normal distance^2), or the
+        given one."""
+        best = None
+        candidates = range(len(self.pairs)) if pair is None else (pair,)
+        for k in candidates:
+            rt, _, env = self.pairs[k]
+            M = rt.relative_pose(kin)
+            p = M.translation
+            out, dout = outside_offset(env.vertices_2d, p[:2])
+            dist = out @ out + p[2] * p[2]
+            if best is None or dist < best[0]:
+                best = (dist, _ContactState(k, M, out, dout))
+        return best[1]
+
+    def body_velocity_jacobian(self, kin: Kinematics, st: _ContactState) -> np.ndarray:
+        return self.pairs[st.pair][0].body_velocity_jacobian(kin, st.M)
+
+
+class Placement(DifferentiableFunction):
+    r"""Object contact polygon on the nearest environment polygon, 5 rows:
+
+    .. math:: f = \begin{bmatrix} t_z - \text{margin} \\ t_{xy} - \Pi_P(t_{xy}) \\
+              \mathrm{tilt}(R) \end{bmatrix}
+
+    with :math:`(R, t)` the pose of the object contact frame (centre of its polygon, z
+    into the object) in the environment contact frame (centre of the target polygon P,
+    z along its normal), :math:`\Pi_P` the closest point of P (so rows 1-2 vanish when the
+    centre is over P) and tilt the angle between the normals (:func:`tilt`). ``f = 0``:
+    the surfaces are parallel, opposed, ``margin`` apart, the centre over P. With several
+    polygons the pair is the nearest one, as in HPP's ``ConvexShapeContact``; a
+    preplacement is the same with ``margin + distance`` (:func:`preplacement`).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        object_polygons: Sequence[ConvexPolygon],
+        env_polygons: Sequence[ConvexPolygon],
+        margin: float = DEFAULT_MARGIN,
+        name: str = "placement",
+    ) -> None:
+        super().__init__(model, name, 5)
+        self.margin = float(margin)
+        self.object_polygons = tuple(object_polygons)
+        self.env_polygons = tuple(env_polygons)
+        self.pairs = _PolygonPairs(model, self.object_polygons, self.env_polygons, margin)
+
+    def depends_on_joints(self) -> frozenset[int]:
+        return self.pairs.joints
+
+    def evaluate(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        st = self.pairs.state(kin)
+        R, t = st.M.rotation, st.M.translation
+        e_tilt, de_du = tilt(R)
+        value = np.empty(5)
+        value[0] = t[2]
+        value[1:3] = st.outside
+        value[3:5] = e_tilt
+        if not jacobian:
+            return value, None
+        xi = self.pairs.body_velocity_jacobian(kin, st)
+        dt = R @ xi[:3]
+        J = np.empty((5, self.model.nv))
+        J[0] = dt[2]
+        J[1:3] = st.doutside @ dt[:2]
+        # d(R e_z) = R (w x e_z) = -R [e_z]x w
+        J[3:5] = de_du @ (R @ _Z_CROSS) @ xi[3:]
+        return value, J
+
+
+class PlacementComplement(DifferentiableFunction):
+    r"""What a placement leaves free, 3 rows: :math:`[\Pi_P(t_{xy}), (\log_3 R)_z]`, the
+    position of the object's centre on the target polygon and its yaw, for the pair the
+    ``placement`` selects. Compared with Equality, it holds the object in a transit leaf."""
+
+    def __init__(self, placement: Placement, name: str | None = None) -> None:
+        super().__init__(placement.model, name or f"{placement.name}/complement", 3)
+        self.placement = placement
+
+    def depends_on_joints(self) -> frozenset[int]:
+        return self.placement.depends_on_joints()
+
+    def evaluate(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        pairs = self.placement.pairs
+        st = pairs.state(kin)
+        R, t = st.M.rotation, st.M.translation
+        value = np.empty(3)
+        value[:2] = t[:2] - st.outside
+        value[2] = pin.log3(R)[2]
+        if not jacobian:
+            return value, None
+        xi = pairs.body_velocity_jacobian(kin, st)
+        J = np.empty((3, self.model.nv))
+        J[:2] = (np.eye(2) - st.doutside) @ (R[:2] @ xi[:3])
+        J[2] = pin.Jlog3(R)[2] @ xi[3:]
+        return value, J
+
+
+def preplacement(
+    model: pin.Model,
+    object_polygons: Sequence[ConvexPolygon],
+    env_polygons: Sequence[ConvexPolygon],
+    distance: float,
+    margin: float = DEFAULT_MARGIN,
+    name: str = "preplacement",
+) -> Placement:
+    """The placement lifted by ``distance`` along the target normal."""
+    return Placement(model, object_polygons, env_polygons, margin + distance, name)
+

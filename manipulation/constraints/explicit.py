@@ -1,0 +1,349 @@
+r"""Explicit constraints: the configuration of one joint as a function of the others,
+
+.. math:: q_{out} = g(q_{in}, \text{rhs}),
+
+solved by substitution (no Newton iteration). Each one also gives an implicit form
+defining the same set, used when it cannot be solved explicitly in a set (its output is
+already the output of another explicit constraint, or it would close a cycle).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .contact import DEFAULT_MARGIN, Placement, PlacementComplement, _PolygonPairs
+from .implicit import Comparison, Implicit
+from .kinematics import (
+    FrameRef,
+    Kinematics,
+    frame_id,
+    frame_supporting_joints,
+    joint_configuration_slots,
+    joint_id,
+    joint_tangent_columns,
+)
+from .locked_joint import LockedJoint
+from .polygon import ConvexPolygon
+from .transformation import FULL_MASK, RelativeTransformation, pose_error, pose_from_error
+
+
+class Explicit(ABC):
+    """:math:`q_{out} = g(q_{in}, \\text{rhs})` with ``out`` the slots of ``output_joint``.
+
+    ``output_jacobian`` is :math:`\\partial g/\\partial q` in the output joint's tangent
+    space, ``nv_out x nv``; its columns on the output joint are zero (``output_joint`` is
+    not among ``input_joints``).
+    """
+
+    def __init__(
+        self, model: pin.Model, name: str, output_joint: int, input_joints: frozenset[int]
+    ) -> None:
+        self.model = model
+        self.name = name
+        self.output_joint = output_joint
+        self.out_q = joint_configuration_slots(model, output_joint)
+        self.out_v = joint_tangent_columns(model, output_joint)
+        if output_joint in input_joints:
+            raise ValueError(f"{name}: the output joint moves its own input frame")
+        self.input_joints = input_joints
+
+    @property
+    @abstractmethod
+    def parameterizable(self) -> bool:
+        """Whether ``rhs_from`` takes the rhs from a configuration (a foliation)."""
+
+    @abstractmethod
+    def default_rhs(self) -> np.ndarray: ...
+
+    @abstractmethod
+    def output_configuration(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def output_jacobian(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def rhs_from(self, kin: Kinematics) -> np.ndarray:
+        """The rhs of the leaf through the configuration ``kin`` was updated with (frame
+        placements only are needed)."""
+
+    @abstractmethod
+    def as_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
+        """Implicit constraints defining the same set."""
+
+    @abstractmethod
+    def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The rhs of each of ``as_implicit()`` matching the explicit ``rhs``."""
+
+    def checked_rhs(self, rhs: np.ndarray) -> np.ndarray:
+        out = np.array(rhs, dtype=float).reshape(-1)
+        if out.shape != self.default_rhs().shape:
+            raise ValueError(
+                f"{self.name}: rhs of size {out.size}, expected {self.default_rhs().size}"
+            )
+        return out
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r}, output={self.model.names[self.output_joint]!r})"
+
+
+def _check_root_free_flyer(model: pin.Model, joint: int, name: str) -> None:
+    if model.joints[joint].shortname() != "JointModelFreeFlyer" or model.parents[joint] != 0:
+        raise ValueError(
+            f"{name}: output joint {model.names[joint]!r} must be a free-flyer attached to "
+            "the world (one per object)"
+        )
+
+
+class _FreeFlyerPose(Explicit):
+    r"""The pose of a root free-flyer joint given in a parent frame:
+    :math:`{}^oM_j = {}^oM_p(q)\, C(\text{rhs})`, so
+    :math:`q_{out} = \mathrm{XYZQUAT}(P_j^{-1}\,{}^oM_j)` (:math:`P_j` the joint placement)
+    and, the free-flyer velocity being the body velocity of its frame,
+    :math:`\partial g/\partial q = \mathrm{Ad}_{C^{-1}} J_p` (:math:`J_p` LOCAL)."""
+
+    def __init__(self, model, name, output_joint, input_joints):
+        _check_root_free_flyer(model, output_joint, name)
+        super().__init__(model, name, output_joint, input_joints)
+        self._joint_placement_inv = model.jointPlacements[output_joint].inverse()
+
+    @abstractmethod
+    def parent_frame(self, rhs: np.ndarray) -> int | None: ...
+
+    @abstractmethod
+    def relative(self, rhs: np.ndarray) -> pin.SE3:
+        """:math:`C(\\text{rhs})`: the output joint frame in the parent frame."""
+
+    def output_configuration(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
+        oMj = kin.placement(self.parent_frame(rhs)) * self.relative(rhs)
+        return pin.SE3ToXYZQUAT(self._joint_placement_inv * oMj)
+
+    def output_jacobian(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
+        C = self.relative(rhs)
+        return C.inverse().action @ kin.local_jacobian(self.parent_frame(rhs))
+
+
+class ExplicitRelativePose(_FreeFlyerPose):
+    r"""Frame b (on a root free-flyer) held in frame a:
+    :math:`({}^oM_a M_a)^{-1}\,{}^oM_b M_b = E(\text{rhs})`, :math:`E` the inverse of
+    ``[t, log3 R]``. The object follows the gripper (grasp: a = gripper, b = handle,
+    rhs = 0), or stays where it is relative to a frame (rows compared with EQUALITY take
+    the rhs from a configuration). Implicit form: :class:`RelativeTransformation`."""
+
+    def __init__(
+        self,
+        model: pin.Model,
+        frame_a: FrameRef,
+        frame_b: FrameRef,
+        M_a: pin.SE3 | None = None,
+        M_b: pin.SE3 | None = None,
+        comparison: Sequence[Comparison] = (Comparison.EQUAL_TO_ZERO,) * 6,
+        name: str | None = None,
+    ) -> None:
+        self.function = RelativeTransformation(model, frame_a, frame_b, M_a, M_b, FULL_MASK)
+        self.comparison = tuple(comparison)
+        if len(self.comparison) != 6 or not set(self.comparison) <= {
+            Comparison.EQUAL_TO_ZERO,
+            Comparison.EQUALITY,
+        }:
+            raise ValueError("explicit relative pose: 6 comparisons, EQUAL_TO_ZERO or EQUALITY")
+        self._param_rows = np.array([c is Comparison.EQUALITY for c in self.comparison])
+        fb = self.function.frame_b
+        if fb is None:
+            raise ValueError("explicit relative pose: frame b must be on an object")
+        out = int(model.frames[fb].parentJoint)
+        super().__init__(
+            model,
+            name or f"{self.function.name} (explicit)",
+            out,
+            frame_supporting_joints(model, self.function.frame_a),
+        )
+        # C(rhs) = M_a E(rhs) (F_b M_b)^-1, F_b the placement of frame b in its joint
+        self._Mb_in_joint_inv = (model.frames[fb].placement * self.function.M_b).inverse()
+        self._fixed_C = None if self.parameterizable else self._C(np.zeros(6))
+
+    @property
+    def parameterizable(self) -> bool:
+        return bool(self._param_rows.any())
+
+    def default_rhs(self) -> np.ndarray:
+        return np.zeros(6)
+
+    def parent_frame(self, rhs: np.ndarray) -> int | None:
+        return self.function.frame_a
+
+    def _C(self, rhs: np.ndarray) -> pin.SE3:
+        return self.function.M_a * pose_from_error(rhs) * self._Mb_in_joint_inv
+
+    def relative(self, rhs: np.ndarray) -> pin.SE3:
+        return self._fixed_C if self._fixed_C is not None else self._C(rhs)
+
+    def rhs_from(self, kin: Kinematics) -> np.ndarray:
+        value = pose_error(self.function.relative_pose(kin))
+        return np.where(self._param_rows, value, 0.0)
+
+    def checked_rhs(self, rhs: np.ndarray) -> np.ndarray:
+        return np.where(self._param_rows, super().checked_rhs(rhs), 0.0)
+
+    def as_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
+        return (Implicit(self.function, self.comparison, priority, self.name),)
+
+    def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
+        return (np.array(rhs, dtype=float),)
+
+
+def explicit_grasp(
+    model: pin.Model,
+    gripper: FrameRef,
+    handle: FrameRef,
+    M_gripper: pin.SE3 | None = None,
+    M_handle: pin.SE3 | None = None,
+    name: str | None = None,
+) -> ExplicitRelativePose:
+    """A full 6-D grasp of a handle on a free-flying object: the object follows the
+    gripper, :math:`{}^oM_{obj} = {}^oM_g M_g (F_h M_h)^{-1}` (gripper frame = handle frame)."""
+    return ExplicitRelativePose(model, gripper, handle, M_gripper, M_handle, name=name)
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class ExplicitPlacement(_FreeFlyerPose):
+    r"""An object lying on a target polygon at a given planar pose, its root free-flyer
+    given by the environment:
+
+    .. math:: {}^oM_j = {}^oM_{env}\, F_{env}\, \mathrm{SE3}(R_z(\psi), [x, y, \text{margin}])\,
+              (F_{joint} F_{obj})^{-1}, \qquad \text{rhs} = [k, x, y, \psi]
+
+    with :math:`k` the (object, environment) polygon pair, :math:`(x, y)` the object
+    centre in the target contact frame and :math:`\psi` its yaw. ``rhs_from`` picks the
+    nearest pair, clamps the centre into the target polygon and takes the yaw of the
+    swing-twist decomposition, so it also projects any object pose onto the placement
+    (this is how a set projects on a *state*, see ``ConstraintSet(rhs_from_input=...)``).
+    Implicit form: :class:`Placement` = 0 and :class:`PlacementComplement` = (x, y, psi).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        object_polygons: Sequence[ConvexPolygon],
+        env_polygons: Sequence[ConvexPolygon],
+        margin: float = DEFAULT_MARGIN,
+        name: str = "placement (explicit)",
+    ) -> None:
+        self.pairs = _PolygonPairs(model, object_polygons, env_polygons, margin)
+        self.margin = float(margin)
+        self.object_polygons = tuple(object_polygons)
+        self.env_polygons = tuple(env_polygons)
+        joints = {
+            int(model.frames[frame_id(model, o.frame)].parentJoint) if o.frame is not None else 0
+            for o in object_polygons
+        }
+        if len(joints) != 1 or 0 in joints:
+            raise ValueError(f"{name}: the object polygons must all be on one object joint")
+        out = joints.pop()
+        inputs = frozenset().union(
+            *(frame_supporting_joints(model, frame_id(model, e.frame)) for e in env_polygons)
+        )
+        super().__init__(model, name, out, inputs)
+        # per pair: parent frame, F_env (lifted), (F_joint F_obj)^-1
+        self._pair_data = []
+        for rt, _, _ in self.pairs.pairs:
+            in_joint = model.frames[rt.frame_b].placement * rt.M_b
+            self._pair_data.append((rt.frame_a, rt.M_a, in_joint.inverse()))
+
+    @property
+    def parameterizable(self) -> bool:
+        return True
+
+    def default_rhs(self) -> np.ndarray:
+        return np.zeros(4)
+
+    def parent_frame(self, rhs: np.ndarray) -> int | None:
+        return self._pair_data[int(rhs[0])][0]
+
+    def relative(self, rhs: np.ndarray) -> pin.SE3:
+        _, F_env, obj_inv = self._pair_data[int(rhs[0])]
+        planar = pin.SE3(_rot_z(rhs[3]), np.array([rhs[1], rhs[2], 0.0]))
+        return F_env * planar * obj_inv
+
+    def rhs_from(self, kin: Kinematics) -> np.ndarray:
+        st = self.pairs.state(kin)
+        R = st.M.rotation
+        xy = st.M.translation[:2] - st.outside
+        yaw = np.arctan2(R[1, 0] - R[0, 1], R[0, 0] + R[1, 1])
+        return np.array([float(st.pair), xy[0], xy[1], yaw])
+
+    def checked_rhs(self, rhs: np.ndarray) -> np.ndarray:
+        out = super().checked_rhs(rhs)
+        if not 0 <= int(out[0]) < len(self.pairs.pairs) or out[0] != int(out[0]):
+            raise ValueError(f"{self.name}: rhs[0] = {out[0]} is not a polygon pair index")
+        return out
+
+    def as_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
+        placement = Placement(
+            self.model, self.object_polygons, self.env_polygons, self.margin, self.name
+        )
+        return (
+            Implicit.equal_to_zero(placement, priority),
+            Implicit.equality(PlacementComplement(placement), priority),
+        )
+
+    def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
+        return (np.zeros(5), np.array(rhs[1:4], dtype=float))
+
+
+class ExplicitLockedJoint(Explicit):
+    """A joint set to a value: ``q_j = rhs``, with no input. ``parameterizable``: the rhs
+    is taken from a configuration (the joint stays where it is along a leaf); otherwise
+    it stays ``value``. Implicit form: :class:`LockedJoint`."""
+
+    def __init__(
+        self,
+        model: pin.Model,
+        joint: int | str,
+        value: np.ndarray,
+        parameterizable: bool = False,
+        name: str | None = None,
+    ) -> None:
+        self.function = LockedJoint(model, joint, value)
+        super().__init__(
+            model, name or f"{self.function.name} (explicit)", self.function.joint, frozenset()
+        )
+        self._parameterizable = bool(parameterizable)
+        self._zero_jacobian = np.zeros((len(self.out_v), model.nv))
+        self._difference_ws = pin.neutral(model), pin.neutral(model)
+
+    @property
+    def parameterizable(self) -> bool:
+        return self._parameterizable
+
+    def default_rhs(self) -> np.ndarray:
+        return self.function.locked_value.copy()
+
+    def output_configuration(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
+        return rhs
+
+    def output_jacobian(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
+        return self._zero_jacobian
+
+    def rhs_from(self, kin: Kinematics) -> np.ndarray:
+        if not self._parameterizable:
+            return self.default_rhs()
+        return np.array(kin.q[self.out_q], dtype=float)
+
+    def as_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
+        comp = Comparison.EQUALITY if self._parameterizable else Comparison.EQUAL_TO_ZERO
+        return (Implicit(self.function, (comp,) * self.function.output_size, priority, self.name),)
+
+    def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
+        # rhs (-) value: exact since q (-) value = rhs (-) value  <=>  q = rhs
+        a, b = self._difference_ws
+        a[self.out_q] = self.function.locked_value
+        b[self.out_q] = rhs
+        return (pin.difference(self.model, a, b)[self.out_v],)

@@ -1,0 +1,96 @@
+"""One pinocchio ``Data`` per model, updated once per solver iteration.
+
+Every function of this package reads frame placements and LOCAL frame Jacobians from a
+:class:`Kinematics` that was updated for the configuration under evaluation, so the
+forward kinematics of a whole constraint set costs one pinocchio call, not one per
+constraint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+FrameRef = int | str | None
+"""A frame of the model by id or name; ``None`` is the world (universe) frame."""
+
+
+def frame_id(model: pin.Model, frame: FrameRef) -> int | None:
+    """Id of ``frame`` in ``model``; ``None`` stays ``None`` (world)."""
+    if frame is None:
+        return None
+    if isinstance(frame, str):
+        if not model.existFrame(frame):
+            raise KeyError(f"no frame named {frame!r} in the model")
+        return int(model.getFrameId(frame))
+    if not 0 <= int(frame) < model.nframes:
+        raise KeyError(f"frame id {frame} out of range (nframes = {model.nframes})")
+    return int(frame)
+
+
+def joint_id(model: pin.Model, joint: int | str) -> int:
+    """Id of ``joint`` (name or id) in ``model``."""
+    if isinstance(joint, str):
+        if not model.existJointName(joint):
+            raise KeyError(f"no joint named {joint!r} in the model")
+        return int(model.getJointId(joint))
+    if not 0 < int(joint) < model.njoints:
+        raise KeyError(f"joint id {joint} out of range (njoints = {model.njoints})")
+    return int(joint)
+
+
+def frame_supporting_joints(model: pin.Model, frame: int | None) -> frozenset[int]:
+    """Joints whose motion moves ``frame`` (its parent joint and all joints above it)."""
+    if frame is None:
+        return frozenset()
+    parent = model.frames[frame].parentJoint
+    return frozenset(int(j) for j in model.supports[parent] if j != 0)
+
+
+def joint_tangent_columns(model: pin.Model, joint: int) -> np.ndarray:
+    """Tangent-space (velocity) indices of ``joint``."""
+    j = model.joints[joint]
+    return np.arange(j.idx_v, j.idx_v + j.nv)
+
+
+def joint_configuration_slots(model: pin.Model, joint: int) -> np.ndarray:
+    """Configuration-vector indices of ``joint``."""
+    j = model.joints[joint]
+    return np.arange(j.idx_q, j.idx_q + j.nq)
+
+
+class Kinematics:
+    """A model, its ``Data``, and the configuration they were last updated for.
+
+    ``update(q, jacobians=True)`` runs ``computeJointJacobians`` (which includes the
+    forward kinematics) and ``updateFramePlacements``; with ``jacobians=False`` only
+    ``framesForwardKinematics``. Not thread-safe: one ``Kinematics`` per thread.
+    """
+
+    __slots__ = ("model", "data", "q", "_zero6")
+
+    def __init__(self, model: pin.Model, data: pin.Data | None = None) -> None:
+        self.model = model
+        self.data = model.createData() if data is None else data
+        self._zero6 = np.zeros((6, model.nv))
+        self.q = pin.neutral(model)
+
+    def update(self, q: np.ndarray, jacobians: bool = True) -> None:
+        self.q = q
+        if jacobians:
+            pin.computeJointJacobians(self.model, self.data, q)
+            pin.updateFramePlacements(self.model, self.data)
+        else:
+            pin.framesForwardKinematics(self.model, self.data, q)
+
+    def placement(self, frame: int | None) -> pin.SE3:
+        """World placement oMf of ``frame`` (identity for the world). A live reference."""
+        if frame is None:
+            return pin.SE3.Identity()
+        return self.data.oMf[frame]
+
+    def local_jacobian(self, frame: int | None) -> np.ndarray:
+        """6 x nv Jacobian of ``frame`` in its own (LOCAL) frame, rows [v; w]."""
+        if frame is None:
+            return self._zero6
+        return pin.getFrameJacobian(self.model, self.data, frame, pin.LOCAL)

@@ -1,0 +1,144 @@
+r"""Hierarchical Newton-Raphson on the configuration Lie group.
+
+At each iteration the step :math:`\delta` (on the free tangent columns) solves the levels
+in priority order, each in the null space of those above, with Levenberg-Marquardt
+damping :math:`\lambda = \mu \lVert e \rVert^2` (Yamashita-Fukushima: quadratic
+convergence near a regular solution, bounded steps near singularities):
+
+.. math:: \delta \mathrel{+}= A^T (A A^T + \lambda I)^{-1} (-e_k - J_k \delta), \quad
+          A = J_k N, \quad N \leftarrow N - A^+ A,
+
+then :math:`q \leftarrow \mathrm{clamp}(q \oplus \alpha\delta)` with a backtracking line
+search on :math:`\lVert e \rVert^2`, and the explicit constraints are re-applied by
+substitution. A coordinate at a joint bound that the step pushes outward is frozen for
+that step (its column dropped and the step recomputed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    error_threshold: float = 1e-4
+    """Success when the Euclidean norm of the stacked error is below it (HPP: 1e-4)."""
+    max_iterations: int = 40
+    damping: float = 1e-3
+    """:math:`\\mu` in :math:`\\lambda = \\mu \\lVert e \\rVert^2`; multiplied by 10 after a
+    failed line search, reset after a successful one."""
+    min_step: float = 1.0 / 64
+    """Smallest line-search step before the damping is raised."""
+    max_damping: float = 1e6
+    armijo: float = 1e-4
+
+
+@dataclass(frozen=True)
+class SolverResult:
+    """Outcome of one projection. ``q`` is the last iterate (bounds respected, explicit
+    constraints applied) also when ``success`` is false."""
+
+    success: bool
+    q: np.ndarray
+    residual: float
+    iterations: int
+    status: str
+    """``"converged"``, ``"max_iterations"`` or ``"stalled"`` (no descent at any damping)."""
+
+
+class NewtonProblem(Protocol):
+    """What :func:`solve` needs (implemented by ``ConstraintSet``)."""
+
+    def start(self, q: np.ndarray) -> np.ndarray:
+        """A copy of ``q`` clamped to the bounds, explicit constraints applied."""
+
+    def levels(self, q: np.ndarray, jacobian: bool) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """Per priority level, (error, Jacobian on the free columns)."""
+
+    def step(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """``q (+) delta`` on the free columns, clamped, explicit constraints applied."""
+
+    def saturated(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray | None:
+        """Free columns at a bound that ``delta`` pushes outward (``None`` if none)."""
+
+
+def _squared_norm(levels) -> float:
+    return float(sum(e @ e for e, _ in levels))
+
+
+def hierarchical_step(
+    levels: list[tuple[np.ndarray, np.ndarray]], damping: float, n: int
+) -> np.ndarray:
+    """The damped prioritized Gauss-Newton step of size ``n`` (see module docstring)."""
+    delta = np.zeros(n)
+    N = None
+    last = len(levels) - 1
+    for k, (e, J) in enumerate(levels):
+        if e.size == 0:
+            continue
+        r = -e if N is None else -e - J @ delta
+        A = J if N is None else J @ N
+        if N is None and k == last:
+            # one level: a Cholesky-free normal-equation solve is the cheapest
+            m = A.shape[0]
+            if m <= n:
+                delta = A.T @ np.linalg.solve(A @ A.T + damping * np.eye(m), r)
+            else:
+                delta = np.linalg.solve(A.T @ A + damping * np.eye(n), A.T @ r)
+            return delta
+        U, s, Vt = np.linalg.svd(A, full_matrices=False)
+        delta = delta + Vt.T @ ((s / (s * s + damping)) * (U.T @ r))
+        if k < last:
+            rank = int(np.sum(s > 1e-10 * max(1.0, s[0] if s.size else 0.0)))
+            V = Vt[:rank].T
+            N = (np.eye(n) if N is None else N) - V @ V.T
+    return delta
+
+
+def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverSettings) -> SolverResult:
+    """Project ``q0`` with ``problem``'s constraints. Never raises on an infeasible problem:
+    the result reports the residual."""
+    threshold2 = settings.error_threshold**2
+    q = problem.start(q0)
+    levels = problem.levels(q, jacobian=True)
+    norm2 = _squared_norm(levels)
+    mu = settings.damping
+    for it in range(settings.max_iterations):
+        if norm2 <= threshold2:
+            return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged")
+        if n_free == 0:
+            return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
+        lam = mu * norm2 + 1e-12
+        delta = hierarchical_step(levels, lam, n_free)
+        frozen = problem.saturated(q, delta)
+        if frozen is not None:
+            masked = []
+            for e, J in levels:
+                J = J.copy()
+                J[:, frozen] = 0.0
+                masked.append((e, J))
+            delta = hierarchical_step(masked, lam, n_free)
+            delta[frozen] = 0.0
+        alpha = 1.0
+        accepted = False
+        while alpha >= settings.min_step:
+            q_try = problem.step(q, alpha * delta)
+            levels_try = problem.levels(q_try, jacobian=True)
+            norm2_try = _squared_norm(levels_try)
+            if norm2_try <= (1.0 - settings.armijo * alpha) * norm2:
+                accepted = True
+                break
+            alpha *= 0.5
+        if accepted:
+            q, levels, norm2 = q_try, levels_try, norm2_try
+            mu = settings.damping
+        else:
+            mu *= 10.0
+            if mu > settings.max_damping:
+                return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
+    success = norm2 <= threshold2
+    status = "converged" if success else "max_iterations"
+    return SolverResult(success, q, float(np.sqrt(norm2)), settings.max_iterations, status)

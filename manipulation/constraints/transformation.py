@@ -1,0 +1,187 @@
+"""Relative and absolute poses of frames: grasp, pregrasp, dual grasp, frame targets."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .function import DifferentiableFunction
+from .kinematics import FrameRef, Kinematics, frame_id, frame_supporting_joints
+
+Mask6 = Sequence[bool]
+FULL_MASK: tuple[bool, ...] = (True,) * 6
+
+
+def _mask_rows(mask: Mask6) -> np.ndarray:
+    mask = tuple(bool(m) for m in mask)
+    if len(mask) != 6:
+        raise ValueError(f"a mask has 6 booleans (tx ty tz rx ry rz), got {len(mask)}")
+    return np.flatnonzero(mask)
+
+
+def complement_mask(mask: Mask6) -> tuple[bool, ...]:
+    """The rows a partial ``mask`` leaves free."""
+    return tuple(not bool(m) for m in mask)
+
+
+def pose_error(M: pin.SE3) -> np.ndarray:
+    """``[t, log3(R)]`` of ``M``: the 6-vector every transformation constraint compares."""
+    return np.concatenate((M.translation, pin.log3(M.rotation)))
+
+
+def pose_from_error(e: np.ndarray) -> pin.SE3:
+    """Inverse of :func:`pose_error`: ``SE3(exp3(e[3:]), e[:3])``."""
+    return pin.SE3(pin.exp3(np.asarray(e[3:6], dtype=float)), np.asarray(e[:3], dtype=float))
+
+
+class RelativeTransformation(DifferentiableFunction):
+    r"""Pose of frame b (with offset) in frame a (with offset), masked.
+
+    .. math::
+        M(q) = \left({}^oM_a(q)\, M_a\right)^{-1}\, {}^oM_b(q)\, M_b, \qquad
+        f(q) = S \begin{bmatrix} t(M) \\ \log_3 R(M) \end{bmatrix}
+
+    where :math:`S` keeps the rows of ``mask`` (tx ty tz rx ry rz, in frame a').
+    A grasp is ``frame_a`` = gripper, ``frame_b`` = handle, both with their offsets:
+    :math:`f = 0` puts the gripper frame on the handle frame. ``frame_a=None`` is the
+    world, then ``M_a`` is a fixed reference pose (see :class:`Transformation`).
+
+    Jacobian: with :math:`J_a, J_b` the LOCAL frame Jacobians, the body velocity of
+    :math:`M` is :math:`\xi = \mathrm{Ad}_{M_b^{-1}} J_b - \mathrm{Ad}_{(M_a M)^{-1}} J_a`
+    and :math:`\dot t = R\,\xi_v`, :math:`\dot{\log_3 R} = J_{\log_3}(R)\,\xi_\omega`.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        frame_a: FrameRef,
+        frame_b: FrameRef,
+        M_a: pin.SE3 | None = None,
+        M_b: pin.SE3 | None = None,
+        mask: Mask6 = FULL_MASK,
+        name: str | None = None,
+    ) -> None:
+        self.frame_a = frame_id(model, frame_a)
+        self.frame_b = frame_id(model, frame_b)
+        self.M_a = pin.SE3.Identity() if M_a is None else pin.SE3(M_a)
+        self.M_b = pin.SE3.Identity() if M_b is None else pin.SE3(M_b)
+        self.mask = tuple(bool(m) for m in mask)
+        self.rows = _mask_rows(self.mask)
+        if name is None:
+            na = "world" if self.frame_a is None else model.frames[self.frame_a].name
+            nb = "world" if self.frame_b is None else model.frames[self.frame_b].name
+            name = f"pose of {nb} in {na}"
+        super().__init__(model, name, len(self.rows))
+        self._Ad_Mb_inv = self.M_b.inverse().action
+        self._Ma_inv = self.M_a.inverse()
+
+    def depends_on_joints(self) -> frozenset[int]:
+        return frame_supporting_joints(self.model, self.frame_a) | frame_supporting_joints(
+            self.model, self.frame_b
+        )
+
+    def relative_pose(self, kin: Kinematics) -> pin.SE3:
+        """The unmasked :math:`M(q)`."""
+        oMa = kin.placement(self.frame_a) * self.M_a
+        oMb = kin.placement(self.frame_b) * self.M_b
+        return oMa.actInv(oMb)
+
+    def body_velocity_jacobian(self, kin: Kinematics, M: pin.SE3) -> np.ndarray:
+        """6 x nv map from the tangent space to the body velocity ``M^-1 dM`` of ``M``."""
+        xi = self._Ad_Mb_inv @ kin.local_jacobian(self.frame_b)
+        if self.frame_a is not None:
+            # (M_a M)^-1 = M^-1 M_a^-1: maps frame-a velocities into the body frame of M
+            xi = xi - (M.inverse() * self._Ma_inv).action @ kin.local_jacobian(self.frame_a)
+        return xi
+
+    def full_error(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """``([t, log3 R], 6 x nv Jacobian)`` before the mask."""
+        M = self.relative_pose(kin)
+        value = pose_error(M)
+        if not jacobian:
+            return value, None
+        xi = self.body_velocity_jacobian(kin, M)
+        J = np.empty_like(xi)
+        J[:3] = M.rotation @ xi[:3]
+        J[3:] = pin.Jlog3(M.rotation) @ xi[3:]
+        return value, J
+
+    def evaluate(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        value, J = self.full_error(kin, jacobian)
+        return value[self.rows], (None if J is None else J[self.rows])
+
+
+class Transformation(RelativeTransformation):
+    r"""Absolute pose of a frame (with offset) with respect to a fixed ``reference``:
+    :math:`f(q) = S\,[t, \log_3 R](\mathrm{ref}^{-1}\, {}^oM_f(q)\, M_f)`."""
+
+    def __init__(
+        self,
+        model: pin.Model,
+        frame: FrameRef,
+        M_offset: pin.SE3 | None = None,
+        reference: pin.SE3 | None = None,
+        mask: Mask6 = FULL_MASK,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(model, None, frame, reference, M_offset, mask, name)
+
+
+def pregrasp_offset(M_gripper: pin.SE3, clearance: float) -> pin.SE3:
+    r"""Gripper offset that makes a grasp constraint a pregrasp one.
+
+    HPP's ``Handle::createPreGrasp``: :math:`M_g' = M_g\,\mathrm{SE3}(I, [c, 0, 0])`, so that
+    :math:`{}^oM_g M_g' = {}^oM_h M_h` puts the gripper frame at :math:`-c` along the x
+    (approach) axis of the handle, with ``c`` = handle clearance + gripper clearance.
+    """
+    return pin.SE3(M_gripper) * pin.SE3(np.eye(3), np.array([float(clearance), 0.0, 0.0]))
+
+
+def grasp(
+    model: pin.Model,
+    gripper: FrameRef,
+    handle: FrameRef,
+    M_gripper: pin.SE3 | None = None,
+    M_handle: pin.SE3 | None = None,
+    mask: Mask6 = FULL_MASK,
+    name: str | None = None,
+) -> RelativeTransformation:
+    """Grasp: gripper frame = handle frame on the rows of ``mask`` (handle axes)."""
+    return RelativeTransformation(model, gripper, handle, M_gripper, M_handle, mask, name)
+
+
+def grasp_complement(
+    model: pin.Model,
+    gripper: FrameRef,
+    handle: FrameRef,
+    M_gripper: pin.SE3 | None = None,
+    M_handle: pin.SE3 | None = None,
+    mask: Mask6 = FULL_MASK,
+    name: str | None = None,
+) -> RelativeTransformation | None:
+    """The rows a partial grasp leaves free (``None`` for a full 6-D grasp); compared with
+    Equality, it fixes the relative pose in a transfer leaf."""
+    cmask = complement_mask(mask)
+    if not any(cmask):
+        return None
+    return RelativeTransformation(model, gripper, handle, M_gripper, M_handle, cmask, name)
+
+
+def pregrasp(
+    model: pin.Model,
+    gripper: FrameRef,
+    handle: FrameRef,
+    clearance: float,
+    M_gripper: pin.SE3 | None = None,
+    M_handle: pin.SE3 | None = None,
+    mask: Mask6 = FULL_MASK,
+    name: str | None = None,
+) -> RelativeTransformation:
+    """Pregrasp: the grasp with the gripper backed off by ``clearance`` (see
+    :func:`pregrasp_offset`)."""
+    Mg = pin.SE3.Identity() if M_gripper is None else M_gripper
+    return RelativeTransformation(
+        model, gripper, handle, pregrasp_offset(Mg, clearance), M_handle, mask, name
+    )
