@@ -54,9 +54,10 @@ class CollisionChecker:
 
     def contacts(self, q: np.ndarray) -> list[Contact]:
         """Every colliding pair at ``q``."""
-        # a fresh GJK guess per query: a cached one can miss deep, symmetric overlaps
+        # a fresh GJK guess per query: a guess cached by an earlier query can miss deep,
+        # symmetric overlaps (coal 3 warm start)
         for req in self.gdata.collisionRequests:
-            req.gjk_initial_guess = req.gjk_initial_guess
+            req.cached_gjk_guess = np.array([1.0, 0.0, 0.0])
         pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, False)
         out = []
         owners = self.scene.geometry_owner
