@@ -176,9 +176,11 @@ class _Builder:
     def problem(self) -> m.Problem:
         return self.loaded.problem
 
-    def append(self, model: pin.Model, geom: pin.GeometryModel, owner: str, placement: pin.SE3, frame: int = 0) -> None:
+    def append(self, model: pin.Model, geom: pin.GeometryModel, placement: pin.SE3, frame: int = 0) -> None:
         self.model, self.geom = pin.appendModel(self.model, model, self.geom, geom, frame, placement)
-        self.owners.extend([owner] * (len(self.geom.geometryObjects) - len(self.owners)))
+        # appendModel regroups the geometries by joint, so an index says nothing of the
+        # owner; every geometry name starts with '<owner>/'
+        self.owners = [g.name.split("/", 1)[0] for g in self.geom.geometryObjects]
 
     def add_robot(self, name: str, robot: m.Robot) -> None:
         _, model, geom_c = _load_urdf(self.loaded, robot.urdf, ("robots", name, "urdf"))
@@ -197,7 +199,7 @@ class _Builder:
             model, geom_c = self._reduce(model, geom_c, name, to_lock)
         _prefix_names(model, geom_c, f"{name}/")
         self.self_pairs |= {(f"{name}/{a}", f"{name}/{b}") for a, b in pairs}
-        self.append(model, geom_c, name, se3(robot.base))
+        self.append(model, geom_c, se3(robot.base))
 
     def _apply_limits(self, model: pin.Model, name: str, robot: m.Robot) -> None:
         for j, (lo, hi) in robot.joint_limits.items():
@@ -233,7 +235,7 @@ class _Builder:
             geom = pin.GeometryModel()
             geom.addGeometryObject(pin.GeometryObject(f"{name}/shape", j, f, pin.SE3.Identity(), _coal_shape(obj.shape, self.loaded, ("objects", name, "shape"))))
         self._set_free_flyer_bounds(model)
-        self.append(model, geom, name, pin.SE3.Identity())
+        self.append(model, geom, pin.SE3.Identity())
 
     def _set_free_flyer_bounds(self, model: pin.Model) -> None:
         ws = self.problem.workspace
@@ -247,13 +249,13 @@ class _Builder:
         if body.urdf is not None:
             _, model, geom = _load_urdf(self.loaded, body.urdf, ("environment", name, "urdf"))
             _prefix_names(model, geom, f"{name}/")
-            self.append(model, geom, name, pose)
+            self.append(model, geom, pose)
         else:
             model = pin.Model()
             f = model.addFrame(pin.Frame(f"{name}/base_link", 0, 0, pin.SE3.Identity(), pin.FrameType.BODY))
             geom = pin.GeometryModel()
             geom.addGeometryObject(pin.GeometryObject(f"{name}/shape", 0, f, pin.SE3.Identity(), _coal_shape(body.shape, self.loaded, ("environment", name, "shape"))))
-            self.append(model, geom, name, pose)
+            self.append(model, geom, pose)
 
 
 def _coal_shape(shape: m.Shape, loaded: LoadedProblem, where: tuple) -> coal.CollisionGeometry:
