@@ -1,0 +1,405 @@
+"""The MuJoCo model of a scene, generated through MjSpec from the same problem file.
+
+What the model holds, and why:
+
+* every robot from its URDF (``urdf.py``), at its base pose, with the joint limits of the
+  scene (the problem's overrides included), gravity compensation on every link, and per
+  joint a position servo and a velocity servo (``force = kp (q* - q) + kv (v* - v)``),
+  so a kinematic controller can send a joint reference and its feed-forward velocity;
+  joints the scene locks are held by joint equalities at their value;
+* the finger joints of ``fingers`` grippers with their own position servos, driven past
+  the ``closed`` values so that closing squeezes with ``GRIP_FORCE``;
+* each object as a free body with the scene's geometry and mass; its geoms carry the
+  contact parameters of grasping (elliptic cones, torsional friction, stiff contacts)
+  with priority over the parts they touch;
+* environment bodies static; cameras as declared; markers as thin visual plates;
+* one inactive weld per ``weld`` gripper and handle, activated at grasp (``simulator.py``
+  sets its relative pose first, so activation does not pull the object).
+
+Contact filtering: robots do not collide with themselves or each other (the planner
+checks that), everything else does: robot (type 1, affinity 2), object (2, 3),
+environment (2, 1).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+
+from manipulation.errors import ProblemError  # noqa: E402
+from manipulation.scene import Scene  # noqa: E402
+from manipulation.scene.builder import se3  # noqa: E402
+from manipulation.scene.frames import FingerHold  # noqa: E402
+from manipulation.spec import models as m  # noqa: E402
+from manipulation.spec.resources import resolve_uri  # noqa: E402
+from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name  # noqa: E402
+from manipulation.simulation.urdf import urdf_spec  # noqa: E402
+from manipulation.vision.markers import marker_image, plate_side  # noqa: E402
+
+ROBOT_CONTACT = (1, 2)  # contype, conaffinity
+OBJECT_CONTACT = (2, 3)
+ENVIRONMENT_CONTACT = (2, 1)
+OBJECT_FRICTION = (1.0, 0.005, 0.0001)  # sliding, torsional, rolling
+OBJECT_SOLREF = (0.01, 1.0)  # time constant (s), damping ratio
+OBJECT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+WELD_SOLREF = (0.01, 1.0)
+ARMATURE = 0.1  # kg m^2 (or kg) of every arm joint: geared motors' reflected inertia, which also steadies light wrists
+FINGER_ARMATURE = 0.01
+SERVO_BANDWIDTH = 60.0  # rad/s of the joint servos, critically damped
+GRIP_FORCE = 20.0  # N (or N m) per finger when closed on an object
+GRIP_SQUEEZE = 0.01  # how far past 'closed' the finger servo aims (m or rad)
+PLATE_THICKNESS = 0.0004  # marker plates stand 0.2 mm out of their face, centred on the marker frame
+DEFAULT_OFFSCREEN = (640, 480)
+
+
+@dataclass(frozen=True)
+class JointServo:
+    """The two actuators of a configuration joint: position and velocity servo."""
+
+    joint: str
+    position: int
+    velocity: int
+
+
+@dataclass(frozen=True)
+class FingerServo:
+    """The finger actuators of a ``fingers`` gripper and their targets when open and closed."""
+
+    gripper: str
+    actuators: tuple[int, ...]
+    open: tuple[float, ...]
+    closed: tuple[float, ...]  # the squeezing targets, past the problem's 'closed' values
+
+
+@dataclass(frozen=True)
+class MujocoScene:
+    """The compiled MuJoCo model of a scene, and the ids of everything named in it."""
+
+    model: mujoco.MjModel
+    layout: ConfigurationMap
+    qpos_init: np.ndarray  # the scene's init, fingers open, locked joints at their value
+    servos: tuple[JointServo, ...]  # in the order of the robot joints of our layout
+    fingers: dict[str, FingerServo]
+    gripper_sites: dict[str, int]
+    gripper_bodies: dict[str, int]  # the link body each gripper is fixed to
+    handle_sites: dict[str, int]
+    object_bodies: dict[str, int]
+    camera_ids: dict[str, int]
+    marker_geoms: dict[str, int]
+    welds: dict[tuple[str, str], int]  # (gripper, handle) -> equality id
+
+
+# ------------------------------------------------------------------ helpers
+def _pos_quat(M: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+    """Translation and MuJoCo quaternion (w x y z) of a placement."""
+    x, y, z, w = pin.Quaternion(M.rotation).coeffs()
+    return M.translation.copy(), np.array([w, x, y, z])
+
+
+def _place(element, M: pin.SE3) -> None:
+    element.pos, element.quat = _pos_quat(M)
+
+
+def _set_contact(geom, contact: tuple[int, int]) -> None:
+    geom.contype, geom.conaffinity = contact
+
+
+def _link_to_frame(scene: Scene, link_frame: int, frame: int) -> pin.SE3:
+    """Placement of ``frame`` in the frame of the link ``link_frame`` (same parent joint)."""
+    return scene.model.frames[link_frame].placement.inverse() * scene.model.frames[frame].placement
+
+
+OPENCV_TO_MUJOCO_CAMERA = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.zeros(3))  # MuJoCo looks along -z, y up
+
+
+def _add_shape(body, shape: m.Shape, loaded, where: tuple, spec: mujoco.MjSpec, name: str):
+    g = body.add_geom(name=name)
+    if isinstance(shape, m.Box):
+        g.type, g.size = mujoco.mjtGeom.mjGEOM_BOX, np.asarray(shape.size) / 2
+    elif isinstance(shape, m.Cylinder):
+        g.type, g.size = mujoco.mjtGeom.mjGEOM_CYLINDER, [shape.radius, shape.length / 2, 0]
+    elif isinstance(shape, m.Sphere):
+        g.type, g.size = mujoco.mjtGeom.mjGEOM_SPHERE, [shape.radius, 0, 0]
+    else:
+        path = resolve_uri(shape.file, loaded.directory, loaded.where(*where))
+        if path.suffix.lower() not in (".stl", ".obj", ".msh"):
+            raise ProblemError(f"{loaded.where(*where)}: MuJoCo cannot read the mesh '{shape.file}' (it reads STL, OBJ, MSH). Convert it to STL.")
+        mesh = spec.add_mesh(name=f"{name}_mesh", file=str(path))
+        mesh.scale = shape.scale
+        g.type, g.meshname = mujoco.mjtGeom.mjGEOM_MESH, mesh.name
+    return g
+
+
+# ------------------------------------------------------------------ builder
+def _new_spec(scene: Scene, offscreen: tuple[int, int]) -> mujoco.MjSpec:
+    spec = mujoco.MjSpec()
+    spec.modelname = scene.problem.name or "manip"
+    spec.compiler.degree = False
+    spec.compiler.fusestatic = False
+    spec.option.timestep = scene.problem.execution.timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0
+    widths = [offscreen[0]] + [c.resolution[0] for c in scene.cameras.values()]
+    heights = [offscreen[1]] + [c.resolution[1] for c in scene.cameras.values()]
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = max(widths), max(heights)
+    spec.visual.quality.offsamples = 0  # halves llvmpipe render time; marker accuracy is unchanged
+    light = spec.worldbody.add_light(name="sun", pos=[0.5, -0.5, 2.0], dir=[-0.2, 0.2, -1.0])
+    light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    light.castshadow = False  # shadows cost 4-5x render time on software GL
+    return spec
+
+
+def _urdf_body(loaded, uri: str, where: tuple, name: str, frame, prefix: str):
+    child = urdf_spec(resolve_uri(uri, loaded.directory, loaded.where(*where)), loaded.where(*where))
+    root = child.worldbody.first_body()
+    if root is None:
+        raise ProblemError(f"{loaded.where(*where)}: the URDF '{uri}' of '{name}' has no link.")
+    return frame.attach_body(root, prefix, "")
+
+
+def _add_robot(spec: mujoco.MjSpec, scene: Scene, name: str, robot: m.Robot) -> None:
+    frame = spec.worldbody.add_frame()
+    _place(frame, se3(robot.base))
+    root = _urdf_body(scene.loaded, robot.urdf, ("robots", name, "urdf"), name, frame, f"{name}/")
+    for body in [root, *root.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
+        body.gravcomp = 1.0
+    for geom in root.find_all(mujoco.mjtObj.mjOBJ_GEOM):
+        _set_contact(geom, ROBOT_CONTACT)
+    model = scene.model
+    for joint in root.find_all(mujoco.mjtObj.mjOBJ_JOINT):
+        joint.armature = ARMATURE
+        if model.existJointName(joint.name):
+            jid = model.getJointId(joint.name)
+            j = model.joints[jid]
+            if j.nq == 1:
+                joint.range = [model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]]
+                joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            effort = model.effortLimit[j.idx_v]
+            if np.isfinite(effort) and effort > 0:
+                joint.actfrcrange = [-effort, effort]
+                joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+
+
+def _add_servos(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
+    names = []
+    model = scene.model
+    for e in scene.layout:
+        if e.kind != "joint":
+            continue
+        jid = model.getJointId(e.name)
+        vmax = model.velocityLimit[model.joints[jid].idx_v]
+        pos = spec.add_actuator(name=f"{e.name}/position", target=e.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        pos.set_to_position(kp=1.0, kv=0.0)  # gains are set from the mass matrix once compiled
+        vel = spec.add_actuator(name=f"{e.name}/velocity", target=e.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        vel.set_to_velocity(kv=1.0)
+        if np.isfinite(vmax) and vmax > 0:
+            vel.ctrlrange, vel.ctrllimited = [-vmax, vmax], mujoco.mjtLimited.mjLIMITED_TRUE
+        names.append((e.name, pos.name, vel.name))
+    return names
+
+
+def _add_fingers(spec: mujoco.MjSpec, scene: Scene) -> dict[str, tuple[tuple[str, ...], tuple[float, ...], tuple[float, ...]]]:
+    out = {}
+    for gname, g in scene.grippers.items():
+        if not isinstance(g.hold, FingerHold):
+            continue
+        actuators, closed = [], []
+        for joint, lo, hi in zip(g.hold.joints, g.hold.open, g.hold.closed):
+            j = spec.joint(joint)
+            if j is None:
+                raise ProblemError(f"gripper '{gname}': the MuJoCo model has no finger joint '{joint}'.")
+            j.armature = FINGER_ARMATURE
+            direction = np.sign(hi - lo) or 1.0
+            a = spec.add_actuator(name=f"{gname}/{joint.split('/', 1)[1]}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            a.set_to_position(kp=GRIP_FORCE / GRIP_SQUEEZE, dampratio=1.0)
+            a.forcerange, a.forcelimited = [-2 * GRIP_FORCE, 2 * GRIP_FORCE], mujoco.mjtLimited.mjLIMITED_TRUE
+            actuators.append(a.name)
+            closed.append(hi + direction * GRIP_SQUEEZE)
+        out[gname] = (tuple(actuators), tuple(g.hold.open), tuple(closed))
+    return out
+
+
+def _add_locks(spec: mujoco.MjSpec, scene: Scene) -> None:
+    fingers = {j for g in scene.grippers.values() if isinstance(g.hold, FingerHold) for j in g.hold.joints}
+    for joint, value in scene.locked.items():
+        if joint in fingers:
+            continue
+        eq = spec.add_equality(name=f"{joint}/lock", type=mujoco.mjtEq.mjEQ_JOINT, name1=joint)
+        eq.data[:5] = [value, 0, 0, 0, 0]
+
+
+def _add_object(spec: mujoco.MjSpec, scene: Scene, name: str, obj: m.Object) -> None:
+    if obj.urdf is not None:
+        body = _urdf_body(scene.loaded, obj.urdf, ("objects", name, "urdf"), name, spec.worldbody.add_frame(), f"{name}/")
+        geoms = body.find_all(mujoco.mjtObj.mjOBJ_GEOM)
+    else:
+        body = spec.worldbody.add_body(name=f"{name}/base_link")
+        g = _add_shape(body, obj.shape, scene.loaded, ("objects", name, "shape"), spec, f"{name}/shape")
+        g.mass = obj.mass
+        geoms = [g]
+    body.add_freejoint(name=free_joint_name(name))
+    for g in geoms:
+        _set_contact(g, OBJECT_CONTACT)
+        g.condim, g.friction, g.priority = 4, OBJECT_FRICTION, 1
+        g.solref, g.solimp = OBJECT_SOLREF, OBJECT_SOLIMP
+        g.rgba = obj.color
+
+
+def _add_environment(spec: mujoco.MjSpec, scene: Scene, name: str, env: m.EnvironmentBody) -> None:
+    frame = spec.worldbody.add_frame()
+    _place(frame, se3(env.pose))
+    if env.urdf is not None:
+        body = _urdf_body(scene.loaded, env.urdf, ("environment", name, "urdf"), name, frame, f"{name}/")
+        geoms = body.find_all(mujoco.mjtObj.mjOBJ_GEOM)
+    else:
+        body = frame.add_body(name=f"{name}/base_link")
+        geoms = [_add_shape(body, env.shape, scene.loaded, ("environment", name, "shape"), spec, f"{name}/shape")]
+    for g in geoms:
+        _set_contact(g, ENVIRONMENT_CONTACT)
+        g.rgba = env.color
+
+
+def _body_of(spec: mujoco.MjSpec, owner: str):
+    """The body of an object or environment body (its root link)."""
+    for name in (f"{owner}/base_link", f"{owner}/root_joint"):
+        b = spec.body(name)
+        if b is not None:
+            return b
+    return next(b for b in spec.bodies if b.name.startswith(f"{owner}/"))
+
+
+def _add_markers(spec: mujoco.MjSpec, scene: Scene) -> None:
+    bodies = list(scene.problem.objects.items()) + list(scene.problem.environment.items())
+    for owner, b in bodies:
+        for mname, mk in b.markers.items():
+            name = f"{owner}/{mname}"
+            image = marker_image(mk.dictionary, mk.id)
+            rgb = np.repeat(image[:, :, None], 3, axis=2)
+            tex = spec.add_texture(name=f"{name}/texture", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                                   width=rgb.shape[1], height=rgb.shape[0], nchannel=3)
+            tex.data = rgb.tobytes()
+            mat = spec.add_material(name=f"{name}/material")
+            mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
+            half = plate_side(mk.size) / 2
+            plate = _body_of(spec, owner).add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[half, half, PLATE_THICKNESS / 2])
+            _place(plate, se3(mk.pose))
+            plate.material, plate.contype, plate.conaffinity, plate.density = mat.name, 0, 0, 0.0
+            plate.group = 1
+
+
+def _add_sites(spec: mujoco.MjSpec, scene: Scene) -> None:
+    model = scene.model
+    for gname, g in scene.grippers.items():
+        site = spec.body(g.link).add_site(name=gname)
+        _place(site, _link_to_frame(scene, model.getFrameId(g.link), g.frame_id))
+    for hname, h in scene.handles.items():
+        site = _body_of(spec, h.object).add_site(name=hname)
+        _place(site, h.placement)
+
+
+def _add_cameras(spec: mujoco.MjSpec, scene: Scene) -> None:
+    model = scene.model
+    for cname, c in scene.cameras.items():
+        if c.parent is None:
+            parent, placement = spec.worldbody, model.frames[c.frame_id].placement
+        else:
+            parent, placement = spec.body(c.parent), _link_to_frame(scene, model.getFrameId(c.parent), c.frame_id)
+        cam = parent.add_camera(name=cname)
+        _place(cam, placement * OPENCV_TO_MUJOCO_CAMERA)
+        cam.fovy = float(np.rad2deg(c.fovy))  # MuJoCo's fovy is in degrees whatever the compiler says
+        cam.resolution = list(c.resolution)
+
+
+def _add_welds(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
+    out = []
+    for gname, g in scene.grippers.items():
+        if g.hold != "weld":
+            continue
+        for hname, h in scene.handles.items():
+            name = f"{gname}>{hname}"
+            eq = spec.add_equality(name=name, type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
+                                   name1=g.link, name2=_body_of(spec, h.object).name)
+            eq.active, eq.solref = False, WELD_SOLREF
+            eq.data[10] = 1.0  # torque scale
+            out.append((gname, hname, name))
+    return out
+
+
+def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...]) -> None:
+    """Gains of a critically damped servo of bandwidth ``SERVO_BANDWIDTH`` on each joint's
+    inertia at the initial configuration: kp = I w^2, kv = 2 I w."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    for s in servos:
+        dof = model.jnt_dofadr[model.actuator_trnid[s.position, 0]]
+        inertia = M[dof, dof]
+        kp, kv = inertia * SERVO_BANDWIDTH ** 2, 2.0 * inertia * SERVO_BANDWIDTH
+        model.actuator_gainprm[s.position, 0], model.actuator_biasprm[s.position, 1:3] = kp, (-kp, 0.0)
+        model.actuator_gainprm[s.velocity, 0], model.actuator_biasprm[s.velocity, 1:3] = kv, (0.0, -kv)
+
+
+def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: dict[str, str]) -> dict[str, int]:
+    return {key: mujoco.mj_name2id(model, kind, name) for key, name in names.items()}
+
+
+def _initial_qpos(model: mujoco.MjModel, layout: ConfigurationMap, scene: Scene, fingers: dict[str, FingerServo]) -> np.ndarray:
+    qpos = layout.qpos(scene.q_init, model.qpos0)
+    for joint, value in scene.locked.items():
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        qpos[model.jnt_qposadr[jid]] = value
+    return qpos
+
+
+def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN) -> MujocoScene:
+    """The MuJoCo model of ``scene`` (``offscreen``: the largest image, besides the cameras', that will be rendered)."""
+    spec = _new_spec(scene, offscreen)
+    for name, robot in scene.problem.robots.items():
+        _add_robot(spec, scene, name, robot)
+    for name, obj in scene.problem.objects.items():
+        _add_object(spec, scene, name, obj)
+    for name, env in scene.problem.environment.items():
+        _add_environment(spec, scene, name, env)
+    _add_locks(spec, scene)
+    servo_names = _add_servos(spec, scene)
+    finger_names = _add_fingers(spec, scene)
+    _add_markers(spec, scene)
+    _add_sites(spec, scene)
+    _add_cameras(spec, scene)
+    weld_names = _add_welds(spec, scene)
+    try:
+        model = spec.compile()
+    except ValueError as e:
+        raise ProblemError(f"problem '{scene.problem.name}': MuJoCo cannot compile the simulation model ({str(e).splitlines()[0]}).") from None
+
+    def actuator(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+
+    servos = tuple(JointServo(j, actuator(p), actuator(v)) for j, p, v in servo_names)
+    fingers = {g: FingerServo(g, tuple(actuator(a) for a in acts), lo, hi) for g, (acts, lo, hi) in finger_names.items()}
+    layout = configuration_map(scene.layout, model, scene.nq, scene.nv)
+    qpos = _initial_qpos(model, layout, scene, fingers)
+    _tune_servos(model, qpos, servos)
+    return MujocoScene(
+        model=model,
+        layout=layout,
+        qpos_init=qpos,
+        servos=servos,
+        fingers=fingers,
+        gripper_sites=_ids(model, mujoco.mjtObj.mjOBJ_SITE, {g: g for g in scene.grippers}),
+        gripper_bodies=_ids(model, mujoco.mjtObj.mjOBJ_BODY, {g: f.link for g, f in scene.grippers.items()}),
+        handle_sites=_ids(model, mujoco.mjtObj.mjOBJ_SITE, {h: h for h in scene.handles}),
+        object_bodies={o: int(model.jnt_bodyid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, free_joint_name(o))]) for o in scene.objects},
+        camera_ids=_ids(model, mujoco.mjtObj.mjOBJ_CAMERA, {c: c for c in scene.cameras}),
+        marker_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, {k: k for k in scene.markers}),
+        welds={(g, h): mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, n) for g, h, n in weld_names},
+    )

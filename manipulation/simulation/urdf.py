@@ -1,0 +1,59 @@
+"""A URDF as a MuJoCo spec: mesh URIs resolved offline, visuals dropped, fixed links kept.
+
+MuJoCo reads URDF natively but does not resolve ``package://`` URIs and, by default,
+fuses links attached by fixed joints into their parents, which deletes the tool frames
+(``tool0``, ``panda_hand``) that grippers and cameras are attached to. Here the URDF is
+rewritten before MuJoCo parses it: every mesh filename becomes an absolute path, the
+``<visual>`` elements go (collision meshes are what the simulation needs; visual DAE
+files have no MuJoCo decoder), and a ``<mujoco><compiler fusestatic="false"/>`` element
+keeps one MuJoCo body per link, so body frames equal pinocchio's link frames.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import mujoco
+
+from manipulation.errors import ProblemError
+from manipulation.spec.resources import resolve_uri
+
+MESH_FORMATS = (".stl", ".obj", ".msh")  # what MuJoCo decodes without plugins
+
+
+def _resolved_mesh(uri: str, urdf: Path, where: str) -> str:
+    path = resolve_uri(uri, urdf.parent, where)
+    if path.suffix.lower() not in MESH_FORMATS:
+        raise ProblemError(
+            f"{where}: the URDF '{urdf.name}' uses the collision mesh '{uri}', whose format MuJoCo cannot read "
+            f"(it reads {', '.join(MESH_FORMATS)}). Convert it (e.g. `assimp export mesh.dae mesh.stl`) and point the URDF's <collision> at the result."
+        )
+    return str(path)
+
+
+def prepared_urdf(urdf: Path, where: str) -> str:
+    """The URDF text MuJoCo should parse: absolute mesh paths, no visuals, fixed links kept."""
+    try:
+        root = ET.fromstring(urdf.read_text())
+    except (ET.ParseError, UnicodeDecodeError) as e:
+        raise ProblemError(f"{where}: cannot parse URDF '{urdf}' ({e}).") from None
+    for link in root.iter("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
+    for mesh in root.iter("mesh"):
+        if "filename" in mesh.attrib:
+            mesh.set("filename", _resolved_mesh(mesh.get("filename", ""), urdf, where))
+    for old in root.findall("mujoco"):
+        root.remove(old)
+    extension = ET.SubElement(root, "mujoco")
+    ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", strippath="false", angle="radian")
+    return ET.tostring(root, encoding="unicode")
+
+
+def urdf_spec(urdf: Path, where: str) -> mujoco.MjSpec:
+    """A MuJoCo spec of a URDF, one body per link (the root link is the first body)."""
+    try:
+        return mujoco.MjSpec.from_string(prepared_urdf(urdf, where))
+    except ValueError as e:
+        raise ProblemError(f"{where}: MuJoCo cannot read the URDF '{urdf}' ({str(e).splitlines()[0]}).") from None
