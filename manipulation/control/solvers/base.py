@@ -1,0 +1,41 @@
+"""What a hierarchical solver is given and what it returns.
+
+Level k asks for :math:`J_k \\dot q = v_k` (tasks of one level stacked, each row block
+scaled by the square root of its weight); every level is subject to the hard bounds
+:math:`l \\le \\dot q \\le u`. Level 1 has the highest priority.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LevelEquation:
+    name: str
+    J: np.ndarray  # (m, n)
+    v: np.ndarray  # (m,)
+
+
+@dataclass(frozen=True)
+class SolverResult:
+    qdot: np.ndarray
+    residuals: tuple[float, ...]  # ||J_k qdot - v_k|| per level
+    iterations: tuple[int, ...]  # per level (0 for a closed-form solver)
+    solved: bool  # every level reached its tolerance within its iteration cap
+
+
+class HierarchicalSolver(Protocol):
+    name: str
+
+    def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray) -> SolverResult: ...
+
+    def reset(self) -> None:
+        """Forget warm-start data (a new stack)."""
+
+
+def residuals(levels: list[LevelEquation], qdot: np.ndarray) -> tuple[float, ...]:
+    return tuple(float(np.linalg.norm(lv.J @ qdot - lv.v)) for lv in levels)

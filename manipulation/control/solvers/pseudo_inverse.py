@@ -1,0 +1,54 @@
+"""The method's formula: damped pseudo-inverses with null-space projection."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from manipulation.control.solvers.base import LevelEquation, SolverResult, residuals
+
+
+def damped_pinv(A: np.ndarray, damping: float, rank_tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    r"""Damped pseudo-inverse :math:`A^{+}_\mu = V\,\mathrm{diag}(\sigma_i / (\sigma_i^2 + \mu^2))\,U^T`
+    and the orthogonal projector on the null space of A, from the undamped rank (so that
+    the projector stays exact while the inverse is damped)."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=True)
+    inv = s / (s**2 + damping**2)
+    pinv = (Vt[: len(s)].T * inv) @ U[:, : len(s)].T
+    rank = int(np.sum(s > rank_tol * max(1.0, s[0] if len(s) else 0.0)))
+    N = Vt[rank:].T @ Vt[rank:]
+    return pinv, N
+
+
+@dataclass
+class PseudoInverseSolver:
+    r"""Strict priorities in closed form, each level in the null space of those above:
+
+    .. math::
+        \dot q_1 = J_1^{+} v_1, \quad
+        \dot q_k = \dot q_{k-1} + (J_k N_{k-1})^{+}\,(v_k - J_k\,\dot q_{k-1}), \quad
+        N_k = N_{k-1} - (J_k N_{k-1})^{+}(J_k N_{k-1})
+
+    with damped inverses (damping :math:`\mu`), then clipped to the bounds
+    :math:`[l, u]` (the clipping may break the hierarchy; the QP cascade does not).
+    """
+
+    damping: float = 1e-3
+    name: str = "pseudo_inverse"
+
+    def reset(self) -> None:
+        pass
+
+    def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray) -> SolverResult:
+        n = len(lower)
+        qdot = np.zeros(n)
+        N = np.eye(n)
+        for lv in levels:
+            JN = lv.J @ N
+            pinv, null_JN = damped_pinv(JN, self.damping)
+            qdot = qdot + pinv @ (lv.v - lv.J @ qdot)
+            # the null space of [J_1; ...; J_k] within that of the levels above
+            N = N @ null_JN
+        qdot = np.clip(qdot, lower, upper)
+        return SolverResult(qdot, residuals(levels, qdot), (0,) * len(levels), True)

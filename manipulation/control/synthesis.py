@@ -1,0 +1,115 @@
+"""One task stack per segment of the plan: hard limits > system tasks > transition task >
+posture, as the method prescribes."""
+
+from __future__ import annotations
+
+import difflib
+from typing import Literal
+
+from manipulation.control.gains import AdaptiveGain, ConstantGain, Gain
+from manipulation.control.stack import Level, TaskStack
+from manipulation.control.tasks import JointLimits, PostureTask, RelativePoseTask, TaskFrame, system_tasks
+from manipulation.control.trajectory import JointTrajectory, PlannedRelativePose
+from manipulation.errors import ProblemError
+from manipulation.spec.models import ControllerSettings
+
+TransitionKind = Literal["transit", "grasp", "transfer", "release", "put", "lift", "handover"]
+KINDS: tuple[str, ...] = ("transit", "grasp", "transfer", "release", "put", "lift", "handover")
+ALIASES = {"approach": "grasp"}
+
+# an adaptive gain is this many times its configured value at zero error, the configured
+# value for large errors, and halves its excess over an error of about 0.14 (m or rad)
+ADAPTIVE_RATIO = 3.0
+ADAPTIVE_SLOPE = 10.0
+
+
+def gain_from_settings(value: float, adaptive: bool) -> Gain:
+    if not adaptive:
+        return ConstantGain(value)
+    return AdaptiveGain(ADAPTIVE_RATIO * value, value, ADAPTIVE_SLOPE * value)
+
+
+def robot_velocity_count(scene) -> int:
+    return min((o.idx_v for o in scene.objects.values()), default=scene.nv)
+
+
+def trajectory_of(scene, trajectory) -> JointTrajectory:
+    """A :class:`JointTrajectory` from one, or from ``(times (K,), configs (K, nq))``."""
+    if isinstance(trajectory, JointTrajectory):
+        return trajectory
+    times, configs = trajectory
+    return JointTrajectory.from_waypoints(scene.model, times, configs)
+
+
+def _named(table: dict, name: str | None, what: str, kind: str):
+    if name is None:
+        raise ProblemError(f"a '{kind}' segment needs a {what}; the plan gives none. Re-run 'manip plan' on this problem.")
+    if name not in table:
+        close = difflib.get_close_matches(name, list(table), n=1)
+        hint = f" Did you mean '{close[0]}'?" if close else ""
+        raise ProblemError(f"the plan names {what} '{name}', which the problem does not declare ({', '.join(table) or 'none'}).{hint} "
+                           "The plan was made for another problem: re-run 'manip plan' on this one.")
+    return table[name]
+
+
+def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, settings: ControllerSettings, *,
+                    gripper: str | None = None, handle: str | None = None, surface: str | None = None,
+                    support: str | None = None, other_gripper: str | None = None) -> RelativePoseTask | None:
+    """The transition task of a segment, or ``None`` for transit and transfer. Its
+    reference is the relative pose along the planned trajectory, so it agrees with the
+    posture task wherever the world is as planned, and wins where it is not."""
+    if kind in ("transit", "transfer"):
+        return None
+    g = _named(scene.grippers, gripper, "gripper", kind)
+    frame_g = TaskFrame(g.name, g.frame_id)
+    mask: tuple[bool, ...] = (True,) * 6
+    if kind in ("grasp", "release"):
+        h = _named(scene.handles, handle, "handle", kind)
+        frame_a, frame_b, mask = frame_g, TaskFrame(h.name, h.frame_id), h.mask
+    elif kind in ("put", "lift"):
+        obj = _named(scene.surfaces, surface, "object contact surface", kind)
+        env = _named(scene.surfaces, support, "environment contact surface", kind)
+        frame_a, frame_b = TaskFrame(env.name, env.frame_id), TaskFrame(obj.name, obj.frame_id, g.frame_id, g.name)
+    else:  # handover
+        other = _named(scene.grippers, other_gripper, "second gripper", kind)
+        frame_a, frame_b = frame_g, TaskFrame(other.name, other.frame_id)
+    reference = PlannedRelativePose.along(trajectory, frame_a.frame_id, frame_b.frame_id)
+    return RelativePoseTask(f"{kind}:{frame_a.name}->{frame_b.name}", frame_a, frame_b, reference, gain, mask=mask,
+                            position_tolerance=settings.tolerance_position, orientation_tolerance=settings.tolerance_orientation)
+
+
+def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = None, handle: str | None = None,
+                      surface: str | None = None, support: str | None = None, other_gripper: str | None = None,
+                      settings: ControllerSettings | None = None, name: str | None = None) -> TaskStack:
+    """The task stack of one segment of the plan.
+
+    ``kind``: transit, grasp (or approach), transfer, release, put, lift, handover.
+    ``trajectory``: the planned segment, a :class:`JointTrajectory` or
+    ``(times (K,), configs (K, nq))`` of the composite configuration. Frames by name:
+    ``gripper`` and ``handle`` (grasp, release); ``gripper`` holding the object,
+    ``surface`` (object) and ``support`` (environment) (put, lift); ``gripper`` and
+    ``other_gripper`` (handover). Gains, tolerances and the control rate come from
+    ``settings`` (default: the problem's ``controller`` section).
+    """
+    kind = ALIASES.get(kind, kind)
+    if kind not in KINDS:
+        raise ValueError(f"unknown segment kind '{kind}' (known: {', '.join(KINDS)})")
+    settings = settings if settings is not None else scene.problem.controller
+    traj = trajectory_of(scene, trajectory)
+    nv = robot_velocity_count(scene)
+    limits = JointLimits.from_model(scene.model, nv, 1.0 / settings.rate)
+    levels = []
+    system = system_tasks(scene.model, nv)
+    if system:
+        levels.append(Level("system", system))
+    task = transition_task(scene, kind, traj, gain_from_settings(settings.transition_gain, settings.adaptive_gain), settings,
+                           gripper=gripper, handle=handle, surface=surface, support=support, other_gripper=other_gripper)
+    if task is not None:
+        levels.append(Level("transition", (task,)))
+    # with a transition task the posture gives way wherever the world differs from the
+    # plan, so only the transition task decides completion
+    posture = PostureTask("posture", traj, gain_from_settings(settings.posture_gain, False),
+                          tolerance=None if task is not None else 10 * settings.tolerance_orientation)
+    levels.append(Level("posture", (posture,)))
+    return TaskStack(name or kind, kind, limits, tuple(levels), traj.start, traj.end, traj)
+

@@ -1,0 +1,175 @@
+"""Symbolic constraints: what a state or a transition of the graph requires, by name and
+by the parameters the graph compiler chose, independently of how it is solved.
+
+Names are HPP's, so that our graphs and HPP's dumps compare line by line:
+
+===============================  =====================================  ======  ==========
+descriptor                       name                                   rows    compared
+===============================  =====================================  ======  ==========
+:class:`Grasp`                   ``g grasps h``                         mask    f = 0
+:class:`PreGrasp`                ``g pregrasps h``                      mask    f = 0
+:class:`GraspComplement`         ``g grasps h/complement``              6-mask  f = f0
+:class:`Placement`               ``place_o``                            5       f = 0
+:class:`PrePlacement`            ``preplace_o``                         5       f = 0
+:class:`PlacementComplement`     ``place_o/complement``                 3       f = f0
+===============================  =====================================  ======  ==========
+
+A complement is *parameterizable*: its right-hand side f0 is read from the configuration
+a path starts at, so it defines the leaf the path stays in (the object stays where it
+lies; the object stays where it is in the gripper). ``graph/binding.py`` turns each
+descriptor into a numerical constraint of ``manipulation.constraints``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Union
+
+Mask = tuple[bool, bool, bool, bool, bool, bool]  # rows tx ty tz rx ry rz of a relative pose
+AXES = ("tx", "ty", "tz", "rx", "ry", "rz")
+
+
+def mask_axes(mask: Mask) -> str:
+    """``'tx ty tz rx ry rz'`` restricted to the rows ``mask`` keeps."""
+    return " ".join(a for a, keep in zip(AXES, mask) if keep)
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """The gripper frame on the handle frame, on the rows of the handle's ``mask``."""
+
+    gripper: str
+    handle: str
+    mask: Mask
+    parameterizable: ClassVar[bool] = False
+
+    @property
+    def name(self) -> str:
+        return f"{self.gripper} grasps {self.handle}"
+
+    @property
+    def dim(self) -> int:
+        return sum(self.mask)
+
+    def describe(self) -> str:
+        return f"{self.name} ({mask_axes(self.mask)})"
+
+
+@dataclass(frozen=True)
+class PreGrasp:
+    """The grasp with the gripper backed off by ``clearance`` along the handle's approach
+    axis (x): ``clearance`` = handle clearance + gripper clearance, as HPP."""
+
+    gripper: str
+    handle: str
+    mask: Mask
+    clearance: float
+    parameterizable: ClassVar[bool] = False
+
+    @property
+    def name(self) -> str:
+        return f"{self.gripper} pregrasps {self.handle}"
+
+    @property
+    def dim(self) -> int:
+        return sum(self.mask)
+
+    def describe(self) -> str:
+        return f"{self.name} ({mask_axes(self.mask)}, {self.clearance:g} m back)"
+
+
+@dataclass(frozen=True)
+class GraspComplement:
+    """The rows a symmetric handle leaves free (``mask``: the free rows), held constant
+    along a transfer path: the object does not turn in the gripper."""
+
+    gripper: str
+    handle: str
+    mask: Mask
+    parameterizable: ClassVar[bool] = True
+
+    @property
+    def name(self) -> str:
+        return f"{self.gripper} grasps {self.handle}/complement"
+
+    @property
+    def dim(self) -> int:
+        return sum(self.mask)
+
+    def describe(self) -> str:
+        return f"{self.name} ({mask_axes(self.mask)}, parameterizable)"
+
+
+@dataclass(frozen=True)
+class Placement:
+    """One of the object's contact surfaces on one of the ``supports`` (environment
+    surfaces): the two polygons parallel, opposed, in contact, the object's centre over
+    the support. 5 rows: height, 2 for the centre outside the polygon, 2 of tilt."""
+
+    object: str
+    surfaces: tuple[str, ...]  # the object's contact surfaces
+    supports: tuple[str, ...]  # the surfaces it may lie on
+    parameterizable: ClassVar[bool] = False
+    dim: ClassVar[int] = 5
+
+    @property
+    def name(self) -> str:
+        return f"place_{self.object}"
+
+    def describe(self) -> str:
+        return f"{self.name} ({' | '.join(self.surfaces)} on {' | '.join(self.supports)})"
+
+
+@dataclass(frozen=True)
+class PrePlacement:
+    """The placement lifted by ``distance`` along the support's normal."""
+
+    object: str
+    surfaces: tuple[str, ...]
+    supports: tuple[str, ...]
+    distance: float
+    parameterizable: ClassVar[bool] = False
+    dim: ClassVar[int] = 5
+
+    @property
+    def name(self) -> str:
+        return f"preplace_{self.object}"
+
+    def describe(self) -> str:
+        return f"{self.name} ({self.distance:g} m above {' | '.join(self.supports)})"
+
+
+@dataclass(frozen=True)
+class PlacementComplement:
+    """What a placement leaves free, held constant along a transit path: the object's
+    position on its support (2) and its yaw about the support's normal (1)."""
+
+    object: str
+    surfaces: tuple[str, ...]
+    supports: tuple[str, ...]
+    parameterizable: ClassVar[bool] = True
+    dim: ClassVar[int] = 3
+
+    @property
+    def name(self) -> str:
+        return f"place_{self.object}/complement"
+
+    def describe(self) -> str:
+        return f"{self.name} (x, y, yaw on the support, parameterizable)"
+
+
+Constraint = Union[Grasp, PreGrasp, GraspComplement, Placement, PrePlacement, PlacementComplement]
+
+# the order constraints are listed in: what holds the object first, then where it lies
+KIND_ORDER: dict[type, int] = {
+    Grasp: 0, PreGrasp: 1, GraspComplement: 2, Placement: 3, PrePlacement: 4, PlacementComplement: 5,
+}
+
+
+def constraint_record(c: Constraint) -> dict:
+    """A JSON-ready description: ``name``, ``kind``, ``dim``, ``parameterizable`` and the
+    descriptor's own fields."""
+    out: dict = {"name": c.name, "kind": type(c).__name__, "dim": c.dim, "parameterizable": c.parameterizable}
+    for key, value in vars(c).items():
+        out[key] = list(value) if isinstance(value, tuple) else value
+    return out
