@@ -35,80 +35,77 @@ def mask_axes(mask: Mask) -> str:
 
 
 @dataclass(frozen=True)
-class Grasp:
-    """The gripper frame on the handle frame, on the rows of the handle's ``mask``."""
+class _GripperOnHandle:
+    """A relative pose of a gripper and a handle, on the rows of ``mask``."""
 
     gripper: str
     handle: str
     mask: Mask
+
+    @property
+    def dim(self) -> int:
+        return sum(self.mask)
+
+
+@dataclass(frozen=True)
+class Grasp(_GripperOnHandle):
+    """The gripper frame on the handle frame, on the rows of the handle's ``mask``."""
+
     parameterizable: ClassVar[bool] = False
 
     @property
     def name(self) -> str:
         return f"{self.gripper} grasps {self.handle}"
 
-    @property
-    def dim(self) -> int:
-        return sum(self.mask)
-
     def describe(self) -> str:
         return f"{self.name} ({mask_axes(self.mask)})"
 
 
 @dataclass(frozen=True)
-class PreGrasp:
+class PreGrasp(_GripperOnHandle):
     """The grasp with the gripper backed off by ``clearance`` along the handle's approach
     axis (x): ``clearance`` = handle clearance + gripper clearance, as HPP."""
 
-    gripper: str
-    handle: str
-    mask: Mask
-    clearance: float
+    clearance: float = 0.0
     parameterizable: ClassVar[bool] = False
 
     @property
     def name(self) -> str:
         return f"{self.gripper} pregrasps {self.handle}"
 
-    @property
-    def dim(self) -> int:
-        return sum(self.mask)
-
     def describe(self) -> str:
         return f"{self.name} ({mask_axes(self.mask)}, {self.clearance:g} m back)"
 
 
 @dataclass(frozen=True)
-class GraspComplement:
+class GraspComplement(_GripperOnHandle):
     """The rows a symmetric handle leaves free (``mask``: the free rows), held constant
     along a transfer path: the object does not turn in the gripper."""
 
-    gripper: str
-    handle: str
-    mask: Mask
     parameterizable: ClassVar[bool] = True
 
     @property
     def name(self) -> str:
         return f"{self.gripper} grasps {self.handle}/complement"
 
-    @property
-    def dim(self) -> int:
-        return sum(self.mask)
-
     def describe(self) -> str:
         return f"{self.name} ({mask_axes(self.mask)}, parameterizable)"
 
 
 @dataclass(frozen=True)
-class Placement:
-    """One of the object's contact surfaces on one of the ``supports`` (environment
-    surfaces): the two polygons parallel, opposed, in contact, the object's centre over
-    the support. 5 rows: height, 2 for the centre outside the polygon, 2 of tilt."""
+class _ObjectOnSupports:
+    """A contact of one of the object's ``surfaces`` with one of the ``supports``."""
 
     object: str
     surfaces: tuple[str, ...]  # the object's contact surfaces
-    supports: tuple[str, ...]  # the surfaces it may lie on
+    supports: tuple[str, ...]  # the environment surfaces it may lie on
+
+
+@dataclass(frozen=True)
+class Placement(_ObjectOnSupports):
+    """The two polygons parallel, opposed, in contact, the object's centre over the
+    support. 5 rows: height, 2 for the centre outside the polygon, 2 of tilt."""
+
     parameterizable: ClassVar[bool] = False
     dim: ClassVar[int] = 5
 
@@ -121,13 +118,10 @@ class Placement:
 
 
 @dataclass(frozen=True)
-class PrePlacement:
+class PrePlacement(_ObjectOnSupports):
     """The placement lifted by ``distance`` along the support's normal."""
 
-    object: str
-    surfaces: tuple[str, ...]
-    supports: tuple[str, ...]
-    distance: float
+    distance: float = 0.0
     parameterizable: ClassVar[bool] = False
     dim: ClassVar[int] = 5
 
@@ -140,13 +134,10 @@ class PrePlacement:
 
 
 @dataclass(frozen=True)
-class PlacementComplement:
+class PlacementComplement(_ObjectOnSupports):
     """What a placement leaves free, held constant along a transit path: the object's
     position on its support (2) and its yaw about the support's normal (1)."""
 
-    object: str
-    surfaces: tuple[str, ...]
-    supports: tuple[str, ...]
     parameterizable: ClassVar[bool] = True
     dim: ClassVar[int] = 3
 
