@@ -418,7 +418,9 @@ def _add_markers(b: _Builder) -> dict[str, MarkerFrame]:
     bodies = list(b.problem.objects.items()) + list(b.problem.environment.items())
     for bname, body in bodies:
         for mname, mk in body.markers.items():
-            fid = _add_frame(b.model, f"{bname}/{mname}", b.model.getFrameId(_body_frame_name(b.model, bname)), se3(mk.pose))
+            # a frame name of its own: pinocchio's addFrame returns the existing frame when a
+            # handle of the same name ('box/top') was added first
+            fid = _add_frame(b.model, f"marker/{bname}/{mname}", b.model.getFrameId(_body_frame_name(b.model, bname)), se3(mk.pose))
             out[f"{bname}/{mname}"] = MarkerFrame(f"{bname}/{mname}", bname, fid, mk.dictionary, mk.id, mk.size)
     return out
 
