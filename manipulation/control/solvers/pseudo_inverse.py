@@ -12,11 +12,14 @@ from manipulation.control.solvers.base import LevelEquation, SolverResult, resid
 def damped_pinv(A: np.ndarray, damping: float, rank_tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     r"""Damped pseudo-inverse :math:`A^{+}_\mu = V\,\mathrm{diag}(\sigma_i / (\sigma_i^2 + \mu^2))\,U^T`
     and the orthogonal projector on the null space of A, from the undamped rank (so that
-    the projector stays exact while the inverse is damped)."""
+    the projector stays exact while the inverse is damped); singular values under
+    ``rank_tol`` (relative) count as zero."""
     U, s, Vt = np.linalg.svd(A, full_matrices=True)
-    inv = s / (s**2 + damping**2)
-    pinv = (Vt[: len(s)].T * inv) @ U[:, : len(s)].T
     rank = int(np.sum(s > rank_tol * max(1.0, s[0] if len(s) else 0.0)))
+    # directions below the rank threshold are numerical noise of the projection, not
+    # small singular values: inverting them, even damped, would amplify the noise
+    inv = np.where(np.arange(len(s)) < rank, s / (s**2 + damping**2), 0.0)
+    pinv = (Vt[: len(s)].T * inv) @ U[:, : len(s)].T
     N = Vt[rank:].T @ Vt[rank:]
     return pinv, N
 

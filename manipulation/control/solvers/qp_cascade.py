@@ -10,70 +10,88 @@ from proxsuite import proxqp
 
 from manipulation.control.solvers.base import LevelEquation, SolverResult, residuals
 
+FEASIBILITY_TOL = 1e-7
+
+
+def null_space_basis(A: np.ndarray, rank_tol: float = 1e-9) -> np.ndarray:
+    """Orthonormal basis (n, n - rank) of the null space of ``A`` (m, n)."""
+    _, s, Vt = np.linalg.svd(A, full_matrices=True)
+    rank = int(np.sum(s > rank_tol * max(1.0, s[0] if len(s) else 0.0)))
+    return Vt[rank:].T
+
 
 @dataclass
 class QPCascade:
     r"""One QP per level, each keeping the optima of the levels above:
 
     .. math::
-        \dot q_k = \arg\min_{\dot q}\ \tfrac12\|J_k\dot q - v_k\|^2 + \tfrac{\epsilon}{2}\|\dot q\|^2
+        \dot q_k = \arg\min_{\dot q}\ \tfrac12\|J_k\dot q - v_k\|^2 + \tfrac{\epsilon}{2}\|\dot q - \dot q_{k-1}\|^2
         \quad\text{s.t.}\quad J_i\,\dot q = J_i\,\dot q_{k-1}\ (i < k), \qquad l \le \dot q \le u
 
     This is the slack formulation: level k minimises its slack
     :math:`w_k = J_k\dot q - v_k`, and the slacks of the levels above are frozen at their
-    optima :math:`w_i^* = J_i\dot q_{k-1} - v_i`. A lower level that cannot be met only
-    keeps a large slack, it cannot move an upper one. Every QP is feasible by
-    construction (:math:`\dot q_{k-1}` satisfies its constraints), and the iteration caps
-    bound the time even so: proxsuite does not detect infeasibility, it runs to
-    ``max_iter``. The QP of each level is kept between calls and warm-started with its
-    previous solution; a change of dimensions rebuilds it.
+    optima :math:`w_i^* = J_i\dot q_{k-1} - v_i`, so a lower level that cannot be met keeps
+    a large slack and cannot move an upper one.
+
+    The equalities are eliminated rather than handed to the solver: with
+    :math:`Z_{k-1}` an orthonormal basis of the null space of :math:`[J_1; \dots; J_{k-1}]`,
+    :math:`\dot q = \dot q_{k-1} + Z_{k-1} z` and level k is a QP in z with the bounds as
+    general inequalities :math:`l - \dot q_{k-1} \le Z_{k-1} z \le u - \dot q_{k-1}`. Each QP
+    is feasible at z = 0 and smaller than the one with equalities, and the upper optima
+    hold to machine precision. (Given the equalities directly, ProxQP reports feasible
+    problems as primal infeasible once active bounds leave a segment or a point.) A level
+    whose null space is empty is skipped. Iterations are capped, since ProxQP runs to
+    ``max_iter`` without flagging infeasibility; a level whose capped iterate leaves the
+    bounds is dropped (its upper levels' solution is kept). Each level's QP is kept
+    between calls and warm-started with its previous solution.
     """
 
     regularization: float = 1e-6
     max_iter: int = 100
     max_iter_in: int = 30
-    eps_abs: float = 1e-8
+    eps_abs: float = 1e-9
     name: str = "qp_cascade"
-    _qps: dict[int, tuple[tuple[int, int], proxqp.dense.QP]] = field(default_factory=dict, repr=False)
+    _qps: dict[int, tuple[int, proxqp.dense.QP]] = field(default_factory=dict, repr=False)
 
     def reset(self) -> None:
         self._qps.clear()
 
-    def _qp(self, level: int, n: int, n_eq: int) -> tuple[proxqp.dense.QP, bool]:
-        """The level's QP and whether it is new (needs ``init`` rather than ``update``)."""
+    def _qp(self, level: int, d: int, n: int) -> tuple[proxqp.dense.QP, bool]:
+        """The level's QP over d variables with n inequalities, and whether it is new."""
         kept = self._qps.get(level)
-        if kept is not None and kept[0] == (n, n_eq):
+        if kept is not None and kept[0] == d:
             return kept[1], False
-        qp = proxqp.dense.QP(n, n_eq, 0, True)
+        qp = proxqp.dense.QP(d, 0, n)
         s = qp.settings
         s.eps_abs, s.eps_rel = self.eps_abs, 0.0
         s.max_iter, s.max_iter_in = self.max_iter, self.max_iter_in
         s.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         s.verbose = False
-        self._qps[level] = ((n, n_eq), qp)
+        self._qps[level] = (d, qp)
         return qp, True
 
     def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray) -> SolverResult:
         n = len(lower)
         qdot = np.clip(np.zeros(n), lower, upper)
-        above: list[np.ndarray] = []
+        Z = np.eye(n)
         iterations, solved = [], True
         for k, lv in enumerate(levels):
-            H = lv.J.T @ lv.J + self.regularization * np.eye(n)
-            g = -lv.J.T @ lv.v
-            A = np.vstack(above) if above else None
-            b = A @ qdot if A is not None else None
-            qp, new = self._qp(k, n, 0 if A is None else A.shape[0])
-            if new:
-                qp.init(H, g, A, b, None, None, None, lower, upper)
-            else:
-                qp.update(H, g, A, b, None, None, None, lower, upper)
+            d = Z.shape[1]
+            if d == 0:
+                iterations.append(0)
+                continue
+            JZ = lv.J @ Z
+            H = JZ.T @ JZ + self.regularization * np.eye(d)
+            g = -JZ.T @ (lv.v - lv.J @ qdot)
+            qp, new = self._qp(k, d, n)
+            (qp.init if new else qp.update)(H, g, None, None, Z, lower - qdot, upper - qdot)
             qp.solve()
             info = qp.results.info
             iterations.append(int(info.iter))
-            solved &= info.status == proxqp.PROXQP_SOLVED
-            # an unsolved level (iteration cap) still returns its best iterate; the bounds
-            # are hard, so it is projected back onto them
-            qdot = np.clip(qp.results.x, lower, upper)
-            above.append(lv.J)
+            candidate = qdot + Z @ qp.results.x
+            within = np.all(candidate >= lower - FEASIBILITY_TOL) and np.all(candidate <= upper + FEASIBILITY_TOL)
+            solved &= bool(info.status == proxqp.PROXQP_SOLVED and within)
+            if within:
+                qdot = np.clip(candidate, lower, upper)
+            Z = Z @ null_space_basis(JZ)
         return SolverResult(qdot, residuals(levels, qdot), tuple(iterations), solved)
