@@ -10,6 +10,7 @@ URDF order, locked joints and finger joints removed), then one free-flyer per ob
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import dataclass, field
 
 import coal
@@ -209,7 +210,11 @@ class _Builder:
             model.upperPositionLimit[iq] = hi
         for j, vmax in robot.velocity_limits.items():
             jid = _joint_id(model, j, name, self.loaded.where("robots", name, "velocity_limits", j))
-            model.velocityLimit[model.joints[jid].idx_v] = vmax
+            iv = model.joints[jid].idx_v
+            model.velocityLimit[iv] = vmax
+            # pinocchio 4 also keeps a lower bound and rejects a model whose lower bound exceeds
+            # its upper one; its URDF parser stores the magnitude there, so keep that sign
+            model.lowerVelocityLimit[iv] = math.copysign(vmax, model.lowerVelocityLimit[iv])
 
     def _reduce(self, model: pin.Model, geom: pin.GeometryModel, name: str, values: dict[str, float]):
         q_ref = pin.neutral(model)
