@@ -1,0 +1,220 @@
+"""A running simulation of a scene: the joint state a controller reads, the joint
+references it sends, grasps and releases, cameras, and the ground truth of objects.
+
+Joint servos: each robot joint follows ``force = kp (q* - q) + kv (v* - v)`` with
+gravity compensated, so a kinematic controller that integrates its velocity command
+``q* <- q* + v* dt`` and sends both gets tracking errors of a few tenths of a
+milliradian. Vectors are in our layout (``scene.layout``, size ``nq``/``nv``);
+object entries are read, never commanded.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+
+from manipulation.errors import ProblemError  # noqa: E402
+from manipulation.simulation.mjcf import OPENCV_TO_MUJOCO_CAMERA, MujocoScene  # noqa: E402
+
+
+def _pose(pos: np.ndarray, mat: np.ndarray) -> pin.SE3:
+    return pin.SE3(np.asarray(mat, dtype=float).reshape(3, 3).copy(), np.asarray(pos, dtype=float).copy())
+
+
+def _wxyz(R: np.ndarray) -> np.ndarray:
+    x, y, z, w = pin.Quaternion(R).coeffs()
+    return np.array([w, x, y, z])
+
+
+class Simulator:
+    """MuJoCo data of a :class:`MujocoScene`, stepped at the model's timestep.
+
+    ``data`` and ``model`` stay public for what this class does not wrap."""
+
+    def __init__(self, mj: MujocoScene, q: np.ndarray | None = None) -> None:
+        self.mj = mj
+        self.model = mj.model
+        self.data = mujoco.MjData(mj.model)
+        self._renderers: dict[tuple[int, int, bool], mujoco.Renderer] = {}
+        servos = mj.servos
+        self._servo_dof = np.array([self.model.jnt_dofadr[self.model.actuator_trnid[s.position, 0]] for s in servos], dtype=int)
+        self._servo_qadr = np.array([self.model.jnt_qposadr[self.model.actuator_trnid[s.position, 0]] for s in servos], dtype=int)
+        self._pos_act = np.array([s.position for s in servos], dtype=int)
+        self._vel_act = np.array([s.velocity for s in servos], dtype=int)
+        self.reset(q)
+
+    # -------------------------------------------------------------- state
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self, q: np.ndarray | None = None) -> None:
+        """Back to time 0 at ``q`` (default: the scene's init), at rest, fingers open, welds off,
+        servos holding the posture."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = self.mj.qpos_init if q is None else self.mj.layout.qpos(q, self.mj.qpos_init)
+        self.data.eq_active[:] = self.model.eq_active0
+        for (_, _), eq in self.mj.welds.items():
+            self.data.eq_active[eq] = 0
+        mujoco.mj_forward(self.model, self.data)
+        self.data.ctrl[self._pos_act] = self.data.qpos[self._servo_qadr]
+        self.data.ctrl[self._vel_act] = 0.0
+        for f in self.mj.fingers.values():
+            self.data.ctrl[list(f.actuators)] = f.open
+
+    def configuration(self) -> np.ndarray:
+        """The simulated configuration in our layout (robots and objects)."""
+        return self.mj.layout.configuration(self.data.qpos)
+
+    def velocity(self) -> np.ndarray:
+        """The simulated velocity in our layout (object velocities in the object frame)."""
+        return self.mj.layout.velocity(self.data.qvel, self.data.qpos)
+
+    # -------------------------------------------------------------- commands
+    def command(self, q_ref: np.ndarray, v_ref: np.ndarray | None = None) -> None:
+        """Joint references for every robot joint: positions ``q_ref`` (size nq) and
+        feed-forward velocities ``v_ref`` (size nv, default zero), in our layout. A
+        continuous joint is driven the short way round to its reference angle."""
+        target = self.mj.layout.qpos(q_ref, self.data.qpos)[self._servo_qadr]
+        current = self.data.qpos[self._servo_qadr]
+        self.data.ctrl[self._pos_act] = current + _wrap(target - current, self._continuous())
+        velocity = np.zeros(self.model.nv) if v_ref is None else self.mj.layout.qvel(v_ref, self.data.qpos, self.data.qvel)
+        self.data.ctrl[self._vel_act] = velocity[self._servo_dof]
+
+    def _continuous(self) -> np.ndarray:
+        return ~self.model.jnt_limited[self.model.actuator_trnid[self._pos_act, 0]].astype(bool)
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` timesteps with the current commands."""
+        mujoco.mj_step(self.model, self.data, nstep=n)
+
+    # -------------------------------------------------------------- grasping
+    def grasp(self, gripper: str, handle: str) -> None:
+        """Hold what ``handle`` belongs to: a ``weld`` gripper welds it where it is now
+        (no pull), a ``fingers`` gripper closes its fingers."""
+        if gripper in self.mj.fingers:
+            self.close_fingers(gripper)
+        else:
+            self.activate_weld(gripper, handle)
+
+    def release(self, gripper: str) -> None:
+        """Let go: welds of ``gripper`` off, or its fingers open."""
+        if gripper in self.mj.fingers:
+            self.open_fingers(gripper)
+        else:
+            for (g, _), eq in self.mj.welds.items():
+                if g == gripper:
+                    self.data.eq_active[eq] = 0
+
+    def activate_weld(self, gripper: str, handle: str) -> None:
+        """Turn on the weld of ``gripper`` with the object of ``handle``, at their current
+        relative pose (MuJoCo's relpose is body2 in body1: link^-1 * object)."""
+        eq = self._weld(gripper, handle)
+        b1, b2 = self.model.eq_obj1id[eq], self.model.eq_obj2id[eq]
+        rel = self._body_pose(b1).inverse() * self._body_pose(b2)
+        self.model.eq_data[eq, 0:3] = 0.0
+        self.model.eq_data[eq, 3:6] = rel.translation
+        self.model.eq_data[eq, 6:10] = _wxyz(rel.rotation)
+        self.data.eq_active[eq] = 1
+
+    def weld_active(self, gripper: str, handle: str) -> bool:
+        return bool(self.data.eq_active[self._weld(gripper, handle)])
+
+    def _weld(self, gripper: str, handle: str) -> int:
+        try:
+            return self.mj.welds[(gripper, handle)]
+        except KeyError:
+            raise ProblemError(f"no weld between gripper '{gripper}' and handle '{handle}': welds exist for 'weld' grippers ({', '.join(sorted({g for g, _ in self.mj.welds})) or 'none'}).") from None
+
+    def close_fingers(self, gripper: str) -> None:
+        f = self._fingers(gripper)
+        self.data.ctrl[list(f.actuators)] = f.closed
+
+    def open_fingers(self, gripper: str) -> None:
+        f = self._fingers(gripper)
+        self.data.ctrl[list(f.actuators)] = f.open
+
+    def _fingers(self, gripper: str):
+        try:
+            return self.mj.fingers[gripper]
+        except KeyError:
+            raise ProblemError(f"gripper '{gripper}' has no fingers (grippers with fingers: {', '.join(self.mj.fingers) or 'none'}).") from None
+
+    # -------------------------------------------------------------- ground truth
+    def _body_pose(self, body: int) -> pin.SE3:
+        return _pose(self.data.xpos[body], self.data.xmat[body])
+
+    def object_pose(self, obj: str) -> pin.SE3:
+        """The true pose of an object (its root frame) in the world."""
+        return self._body_pose(self.mj.object_bodies[obj])
+
+    def gripper_pose(self, gripper: str) -> pin.SE3:
+        s = self.mj.gripper_sites[gripper]
+        return _pose(self.data.site_xpos[s], self.data.site_xmat[s])
+
+    def handle_pose(self, handle: str) -> pin.SE3:
+        s = self.mj.handle_sites[handle]
+        return _pose(self.data.site_xpos[s], self.data.site_xmat[s])
+
+    def set_object_pose(self, obj: str, pose: pin.SE3) -> None:
+        """Move an object (a perturbation, a model error): at ``pose``, at rest."""
+        body = self.mj.object_bodies[obj]
+        jnt = self.model.body_jntadr[body]
+        adr_q, adr_v = self.model.jnt_qposadr[jnt], self.model.jnt_dofadr[jnt]
+        self.data.qpos[adr_q:adr_q + 3] = pose.translation
+        self.data.qpos[adr_q + 3:adr_q + 7] = _wxyz(pose.rotation)
+        self.data.qvel[adr_v:adr_v + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    # -------------------------------------------------------------- cameras
+    def camera_pose(self, camera: str) -> pin.SE3:
+        """The camera's optical frame in the world, OpenCV convention (z forward, x right, y down)."""
+        c = self.mj.camera_ids[camera]
+        return _pose(self.data.cam_xpos[c], self.data.cam_xmat[c]) * OPENCV_TO_MUJOCO_CAMERA
+
+    def render(self, camera: str, depth: bool = False, size: tuple[int, int] | None = None) -> np.ndarray:
+        """An image from ``camera`` at its declared resolution (or ``size`` = (width, height)):
+        RGB (H, W, 3) uint8, rows top to bottom; or with ``depth`` metres along the optical
+        axis (H, W) float32."""
+        c = self.mj.camera_ids[camera]
+        width, height = size or tuple(int(x) for x in self.model.cam_resolution[c])
+        r = self._renderer(width, height, depth)
+        r.update_scene(self.data, camera=c)
+        return r.render()
+
+    def _renderer(self, width: int, height: int, depth: bool) -> mujoco.Renderer:
+        key = (width, height, depth)
+        if key not in self._renderers:
+            r = mujoco.Renderer(self.model, height=height, width=width)
+            if depth:
+                r.enable_depth_rendering()
+            self._renderers[key] = r
+        return self._renderers[key]
+
+    def close(self) -> None:
+        """Free the offscreen renderers (GL contexts)."""
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def __enter__(self) -> "Simulator":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _wrap(delta: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """Angle differences of continuous joints brought into [-pi, pi)."""
+    out = delta.copy()
+    out[continuous] = (delta[continuous] + np.pi) % (2 * np.pi) - np.pi
+    return out

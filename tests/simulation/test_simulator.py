@@ -1,0 +1,164 @@
+"""The running simulation: servos hold and track, welds and fingers hold objects, the
+ground truth reads and perturbs objects, cameras render."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from manipulation.errors import ManipError
+from manipulation.simulation import Simulator
+from tests.simulation.conftest import compiled
+
+
+def _grasp_configuration(scene, gripper: str, handle: str, q0: np.ndarray, offset: float = 0.0) -> np.ndarray:
+    """Robot joints putting ``gripper`` on ``handle`` (backed off ``offset`` along the
+    approach axis x), by damped Gauss-Newton on the SE(3) error."""
+    model, data = scene.model, scene.model.createData()
+    g, h = scene.grippers[gripper].frame_id, scene.handles[handle].frame_id
+    robot = np.arange(scene.robot_slice().stop)
+    q = q0.copy()
+    for _ in range(200):
+        pin.framesForwardKinematics(model, data, q)
+        target = data.oMf[h] * pin.SE3(np.eye(3), np.array([-offset, 0.0, 0.0]))
+        err = pin.log6(data.oMf[g].inverse() * target).vector
+        if np.linalg.norm(err) < 1e-10:
+            break
+        J = pin.computeFrameJacobian(model, data, q, g, pin.LOCAL)[:, robot]
+        dq = np.zeros(model.nv)
+        step = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(6), err)
+        dq[robot] = step * min(1.0, 0.2 / np.linalg.norm(step))
+        q = np.clip(pin.integrate(model, q, dq), model.lowerPositionLimit, model.upperPositionLimit)
+    assert np.linalg.norm(err) < 1e-8
+    return q
+
+
+def _hold(sim: Simulator, seconds: float) -> None:
+    sim.step(round(seconds / sim.timestep))
+
+
+def _move(sim: Simulator, q0: np.ndarray, q1: np.ndarray, duration: float) -> np.ndarray:
+    """Servo along the straight joint path q0 -> q1 at constant speed; returns the last reference."""
+    model = sim.mj.layout
+    v = np.zeros(model.nv)
+    robot = slice(0, len(sim.mj.servos))
+    v[robot] = (q1[robot] - q0[robot]) / duration
+    steps = round(duration / sim.timestep)
+    for k in range(1, steps + 1):
+        q_ref = q0.copy()
+        q_ref[robot] = q0[robot] + v[robot] * k * sim.timestep
+        sim.command(q_ref, v)
+        sim.step()
+    return q_ref
+
+
+@pytest.mark.parametrize("name", ["ur3_box_table", "panda_box"])
+def test_servos_hold_the_posture_under_gravity(name):
+    scene, mj = compiled(name)
+    sim = Simulator(mj)
+    gripper = next(iter(scene.grippers))
+    start = sim.gripper_pose(gripper).translation
+    # a posture away from the init, where gravity torques are large
+    q = scene.q_init.copy()
+    q[1] += 0.4
+    sim.reset(q)
+    start = sim.gripper_pose(gripper).translation
+    sim.command(q)
+    _hold(sim, 1.0)
+    assert np.linalg.norm(sim.gripper_pose(gripper).translation - start) < 1e-3
+
+
+def test_servos_track_a_moving_reference():
+    scene, mj = compiled("ur3_box_table")
+    sim = Simulator(mj)
+    q_ref = sim.configuration()
+    v_ref = np.zeros(scene.nv)
+    v_ref[:6] = [0.3, -0.2, 0.25, 0.3, -0.3, 0.4]
+    worst = 0.0
+    for _ in range(500):
+        q_ref = pin.integrate(scene.model, q_ref, v_ref * sim.timestep)
+        sim.command(q_ref, v_ref)
+        sim.step()
+        worst = max(worst, np.abs(sim.configuration()[:6] - q_ref[:6]).max())
+    assert worst < 5e-3  # rad, at 0.2-0.4 rad/s
+    assert np.allclose(sim.velocity()[:6], v_ref[:6], atol=0.02)
+
+
+def test_weld_keeps_the_object_with_the_gripper():
+    scene, mj = compiled("ur3_box_table")
+    q = _grasp_configuration(scene, "ur3/gripper", "box/handle", scene.q_init)
+    sim = Simulator(mj, q)
+    before = sim.gripper_pose("ur3/gripper").inverse() * sim.handle_pose("box/handle")
+    assert np.linalg.norm(pin.log6(before).vector) < 1e-6
+    sim.grasp("ur3/gripper", "box/handle")
+    assert sim.weld_active("ur3/gripper", "box/handle")
+    q_ref = _move(sim, q, _grasp_configuration(scene, "ur3/gripper", "box/handle", q, offset=0.1), 1.0)
+    box = sim.object_pose("box")
+    assert box.translation[2] > 0.1  # lifted off the table
+    rel = sim.gripper_pose("ur3/gripper").inverse() * sim.handle_pose("box/handle")
+    assert np.linalg.norm(rel.translation) < 2e-3
+    sim.release("ur3/gripper")
+    assert not sim.weld_active("ur3/gripper", "box/handle")
+    sim.command(q_ref)
+    _hold(sim, 0.3)
+    assert sim.object_pose("box").translation[2] < box.translation[2] - 0.05  # it falls
+
+
+def test_weld_activation_does_not_pull_the_object():
+    scene, mj = compiled("ur3_box_table")
+    q = _grasp_configuration(scene, "ur3/gripper", "box/handle", scene.q_init, offset=0.01)  # 1 cm short
+    sim = Simulator(mj, q)
+    box = sim.object_pose("box")
+    sim.activate_weld("ur3/gripper", "box/handle")
+    sim.command(q)
+    _hold(sim, 0.2)
+    assert np.linalg.norm(sim.object_pose("box").translation - box.translation) < 1e-3
+
+
+def test_fingers_hold_the_box_by_friction():
+    scene, mj = compiled("panda_box")
+    q = _grasp_configuration(scene, "panda/hand", "box/top", scene.q_init)
+    sim = Simulator(mj, q)
+    sim.command(q)
+    sim.grasp("panda/hand", "box/top")
+    _hold(sim, 0.3)
+    _move(sim, q, _grasp_configuration(scene, "panda/hand", "box/top", q, offset=0.1), 1.0)
+    assert sim.object_pose("box").translation[2] > 0.1
+    rel = sim.gripper_pose("panda/hand").inverse() * sim.handle_pose("box/top")
+    assert np.linalg.norm(rel.translation) < 5e-3
+    sim.release("panda/hand")
+    _hold(sim, 0.5)
+    assert sim.object_pose("box").translation[2] < 0.03  # back on the table
+
+
+def test_set_object_pose_perturbs_the_object():
+    scene, mj = compiled("ur3_box_table")
+    sim = Simulator(mj)
+    pose = sim.object_pose("box") * pin.SE3(pin.utils.rotate("z", 0.3), np.array([0.02, -0.01, 0.0]))
+    sim.set_object_pose("box", pose)
+    assert np.allclose(sim.object_pose("box").homogeneous, pose.homogeneous)
+    q = sim.configuration()
+    assert np.allclose(scene.object_pose(q, "box").homogeneous, pose.homogeneous)
+    _hold(sim, 0.2)
+    assert np.linalg.norm(sim.object_pose("box").translation - pose.translation) < 2e-3  # it rests there
+
+
+def test_unknown_weld_is_a_clear_error():
+    _, mj = compiled("panda_box")
+    sim = Simulator(mj)
+    with pytest.raises(ManipError, match="no weld"):
+        sim.activate_weld("panda/hand", "box/top")
+    with pytest.raises(ManipError, match="no fingers"):
+        compiled_ur3 = Simulator(compiled("ur3_box_table")[1])
+        compiled_ur3.close_fingers("ur3/gripper")
+
+
+def test_cameras_render_at_their_resolution():
+    scene, mj = compiled("panda_box")
+    with Simulator(mj) as sim:
+        rgb = sim.render("scene")
+        depth = sim.render("scene", depth=True)
+    assert rgb.shape == (480, 640, 3) and rgb.dtype == np.uint8
+    assert depth.shape == (480, 640) and 0.3 < float(np.median(depth)) < 3.0
+    assert rgb.std() > 10  # not a blank image
