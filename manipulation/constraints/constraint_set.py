@@ -71,12 +71,15 @@ class _Structure:
     converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
     free: np.ndarray  # tangent columns solved by Newton
+    all_free: bool
     settings: SolverSettings
     rhs_from_input: frozenset[str]
     clamp_slots: np.ndarray
     clamp_lo: np.ndarray
     clamp_hi: np.ndarray
     vector_pairs: np.ndarray  # (q slot, free column index) of bounded vector coordinates
+    vector_lo: np.ndarray
+    vector_hi: np.ndarray
 
 
 class ConstraintSet:
@@ -144,12 +147,15 @@ class ConstraintSet:
             converted=tuple(converted),
             levels=levels,
             free=free,
+            all_free=len(free) == model.nv,
             settings=settings,
             rhs_from_input=frozenset(rhs_from_input),
             clamp_slots=slots,
             clamp_lo=model.lowerPositionLimit[slots].copy(),
             clamp_hi=model.upperPositionLimit[slots].copy(),
             vector_pairs=vector_pairs,
+            vector_lo=model.lowerPositionLimit[vector_pairs[:, 0]].copy(),
+            vector_hi=model.upperPositionLimit[vector_pairs[:, 0]].copy(),
         )
         self.name = name
         self._kin = Kinematics(model)
@@ -279,6 +285,18 @@ class ConstraintSet:
         T = self._explicit_chain(kin) if jacobian and s.explicit else None
         out = []
         for level in s.levels:
+            if len(level) == 1:
+                i = level[0]
+                c = s.implicit[i]
+                value, J = c.function.evaluate(kin, jacobian)
+                e = c.error(value, self._implicit_rhs[i])
+                if not jacobian:
+                    out.append((e, None))
+                    continue
+                if c._has_inequality:
+                    J = np.where((e == 0.0)[:, None], 0.0, J)
+                out.append((e, J @ T if T is not None else (J if s.all_free else J[:, s.free])))
+                continue
             es, Js = [], []
             for i in level:
                 c = s.implicit[i]
@@ -294,7 +312,7 @@ class ConstraintSet:
                 out.append((e, None))
                 continue
             J = np.vstack(Js) if len(Js) > 1 else Js[0]
-            out.append((e, J @ T if T is not None else J[:, s.free]))
+            out.append((e, J @ T if T is not None else (J if s.all_free else J[:, s.free])))
         return out
 
     def _explicit_chain(self, kin: Kinematics) -> np.ndarray:
@@ -337,10 +355,16 @@ class ConstraintSet:
         return solve(self, q, len(self._s.free), settings or self._s.settings)
 
     # NewtonProblem protocol
+    def _clamp(self, q: np.ndarray) -> None:
+        s = self._s
+        x = q[s.clamp_slots]
+        # np.clip costs ~7 us on these sizes; most steps stay inside the bounds
+        if (x < s.clamp_lo).any() or (x > s.clamp_hi).any():
+            q[s.clamp_slots] = np.minimum(np.maximum(x, s.clamp_lo), s.clamp_hi)
+
     def start(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
-        s = self._s
-        q[s.clamp_slots] = np.clip(q[s.clamp_slots], s.clamp_lo, s.clamp_hi)
+        self._clamp(q)
         self._substitute(q)
         return q
 
@@ -349,7 +373,7 @@ class ConstraintSet:
         v = np.zeros(s.model.nv)
         v[s.free] = delta
         q = pin.integrate(s.model, q, v)
-        q[s.clamp_slots] = np.clip(q[s.clamp_slots], s.clamp_lo, s.clamp_hi)
+        self._clamp(q)
         self._substitute(q)
         return q
 
@@ -358,8 +382,8 @@ class ConstraintSet:
         if not len(s.vector_pairs):
             return None
         qi, ci = s.vector_pairs[:, 0], s.vector_pairs[:, 1]
-        lo, hi = s.model.lowerPositionLimit[qi], s.model.upperPositionLimit[qi]
-        out = ((q[qi] <= lo) & (delta[ci] < 0.0)) | ((q[qi] >= hi) & (delta[ci] > 0.0))
+        x, d = q[qi], delta[ci]
+        out = ((x <= s.vector_lo) & (d < 0.0)) | ((x >= s.vector_hi) & (d > 0.0))
         return ci[out] if out.any() else None
 
     def __repr__(self) -> str:

@@ -3,6 +3,7 @@ ConvexShapeContact), its preplacement, and the placement complement."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -11,7 +12,7 @@ import pinocchio as pin
 
 from .function import DifferentiableFunction
 from .kinematics import Kinematics
-from .polygon import ConvexPolygon, outside_offset
+from .polygon import ConvexPolygon
 from .transformation import RelativeTransformation
 
 DEFAULT_MARGIN = 1e-4
@@ -25,22 +26,28 @@ def tilt(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     the xy plane, :math:`e = \frac{\theta}{\sin\theta}(e_z \times u)_{xy}`,
     :math:`\theta = \angle(e_z, u)`. Zero iff z axes coincide, independent of the yaw
     (unlike :math:`\log_3`), smooth except at :math:`u = -e_z`."""
-    u = R[:, 2]
-    ux, uy, uz = u
-    s = np.hypot(ux, uy)
-    perp = np.array([-uy, ux])
-    dperp = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+    ux, uy, uz = float(R[0, 2]), float(R[1, 2]), float(R[2, 2])
+    s = math.hypot(ux, uy)
     if s < 1e-9:
-        k = 1.0 / uz if uz > 0.0 else np.pi / max(s, 1e-12)
-        dk = np.array([0.0, 0.0, -k * k])
+        k = 1.0 / uz if uz > 0.0 else math.pi / max(s, 1e-12)
+        dkx = dky = 0.0
+        dkz = -k * k
     else:
-        theta = np.arctan2(s, uz)
+        theta = math.atan2(s, uz)
         k = theta / s
         r2 = s * s + uz * uz
-        ds = np.array([ux / s, uy / s, 0.0])
-        dtheta = (uz / r2) * ds - (s / r2) * np.array([0.0, 0.0, 1.0])
-        dk = (dtheta * s - theta * ds) / (s * s)
-    return k * perp, np.outer(perp, dk) + k * dperp
+        # k = theta(s, uz) / s, s = |u_xy|: chain rule through s and uz
+        dk_ds = (uz / r2 - k) / s
+        dkx, dky = dk_ds * ux / s, dk_ds * uy / s
+        dkz = -1.0 / r2
+    e = np.array([-k * uy, k * ux])
+    de = np.array(
+        [
+            [-uy * dkx, -uy * dky - k, -uy * dkz],
+            [ux * dkx + k, ux * dky, ux * dkz],
+        ]
+    )
+    return e, de
 
 
 @dataclass(frozen=True)
@@ -85,7 +92,7 @@ class _PolygonPairs:
             rt, _, env = self.pairs[k]
             M = rt.relative_pose(kin)
             p = M.translation
-            out, dout = outside_offset(env.vertices_2d, p[:2])
+            out, dout = env.polygon_2d.outside_offset(p[:2])
             dist = out @ out + p[2] * p[2]
             if best is None or dist < best[0]:
                 best = (dist, _ContactState(k, M, out, dout))

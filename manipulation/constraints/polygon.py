@@ -25,6 +25,7 @@ class ConvexPolygon:
     name: str = ""
     contact_frame: pin.SE3 = field(init=False, repr=False, compare=False)
     vertices_2d: np.ndarray = field(init=False, repr=False, compare=False)
+    polygon_2d: Polygon2D = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         pts = np.array(self.points, dtype=float).reshape(-1, 3)
@@ -48,6 +49,7 @@ class ConvexPolygon:
         object.__setattr__(self, "normal", n)
         object.__setattr__(self, "contact_frame", pin.SE3(R, centre))
         object.__setattr__(self, "vertices_2d", xy)
+        object.__setattr__(self, "polygon_2d", Polygon2D(xy))
 
     @property
     def centre(self) -> np.ndarray:
@@ -70,23 +72,51 @@ def _is_convex_ccw(xy: np.ndarray) -> bool:
     return bool(np.all(cross > -1e-12))
 
 
+@dataclass(frozen=True)
+class Polygon2D:
+    """A convex polygon of the plane (counter-clockwise vertices) with its edges
+    precomputed, for :meth:`outside_offset`."""
+
+    vertices: np.ndarray
+    edges: np.ndarray = field(init=False, repr=False)
+    normals: np.ndarray = field(init=False, repr=False)  # outward, unit
+    offsets: np.ndarray = field(init=False, repr=False)  # normals . vertices
+    inv_len2: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.vertices, dtype=float)
+        d = np.roll(a, -1, axis=0) - a
+        n = np.column_stack((d[:, 1], -d[:, 0])) / np.linalg.norm(d, axis=1)[:, None]
+        object.__setattr__(self, "vertices", a)
+        object.__setattr__(self, "edges", d)
+        object.__setattr__(self, "normals", n)
+        object.__setattr__(self, "offsets", (n * a).sum(axis=1))
+        object.__setattr__(self, "inv_len2", 1.0 / (d * d).sum(axis=1))
+
+    def outside_offset(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r"""``(e, de/dp)`` where :math:`e = p - \Pi(p)`, :math:`\Pi` the closest point of
+        the polygon: zero inside, the outward offset outside. Continuous; :math:`de/dp` is
+        :math:`n n^T` off an edge of outward normal :math:`n`, :math:`I_2` off a vertex,
+        0 inside."""
+        if (self.normals @ p - self.offsets).max() <= 0.0:
+            return _ZERO2, _ZERO22
+        w = p - self.vertices
+        d = self.edges
+        t = np.minimum(np.maximum((w * d).sum(axis=1) * self.inv_len2, 0.0), 1.0)
+        offsets = w - t[:, None] * d
+        k = int(np.argmin((offsets * offsets).sum(axis=1)))
+        if 0.0 < t[k] < 1.0:
+            n = self.normals[k]
+            return offsets[k], np.outer(n, n)
+        return offsets[k], _EYE2
+
+
+_ZERO2 = np.zeros(2)
+_ZERO22 = np.zeros((2, 2))
+_EYE2 = np.eye(2)
+_ZERO2.flags.writeable = _ZERO22.flags.writeable = _EYE2.flags.writeable = False
+
+
 def outside_offset(vertices: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    r"""``(e, de/dp)`` where :math:`e = p - \Pi(p)` and :math:`\Pi` is the closest point of
-    the convex polygon ``vertices`` (2-D, counter-clockwise): zero inside, the outward
-    offset outside. Continuous; :math:`de/dp` is :math:`n n^T` off an edge of outward
-    normal :math:`n`, :math:`I_2` off a vertex, 0 inside."""
-    a = vertices
-    d = np.roll(a, -1, axis=0) - a
-    w = p - a
-    # outward edge normals of a counter-clockwise polygon: (dy, -dx)
-    side = d[:, 1] * w[:, 0] - d[:, 0] * w[:, 1]
-    if np.all(side <= 0.0):
-        return np.zeros(2), np.zeros((2, 2))
-    t = np.clip((w * d).sum(axis=1) / (d * d).sum(axis=1), 0.0, 1.0)
-    offsets = w - t[:, None] * d
-    k = int(np.argmin((offsets * offsets).sum(axis=1)))
-    e = offsets[k]
-    if 0.0 < t[k] < 1.0:
-        n = np.array([d[k, 1], -d[k, 0]]) / np.linalg.norm(d[k])
-        return e, np.outer(n, n)
-    return e, np.eye(2)
+    """:meth:`Polygon2D.outside_offset` for a polygon given by its vertices."""
+    return Polygon2D(vertices).outside_offset(p)

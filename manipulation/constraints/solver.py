@@ -34,6 +34,11 @@ class SolverSettings:
     """Smallest line-search step before the damping is raised."""
     max_damping: float = 1e6
     armijo: float = 1e-4
+    stall_iterations: int = 4
+    """Give up ("stalled") after this many accepted steps in a row each reducing the
+    error norm by less than ``stall_decrease`` (a local minimum: usually a singular
+    configuration or a bound); 0 disables."""
+    stall_decrease: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -65,8 +70,21 @@ class NewtonProblem(Protocol):
         """Free columns at a bound that ``delta`` pushes outward (``None`` if none)."""
 
 
-def _squared_norm(levels) -> float:
-    return float(sum(e @ e for e, _ in levels))
+try:  # the gufunc behind np.linalg.solve, without its ~7 us of Python checks
+    from numpy.linalg import _umath_linalg
+
+    def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _umath_linalg.solve1(A, b)
+
+    _solve(np.eye(2), np.ones(2))
+except Exception:  # pragma: no cover - another numpy layout
+    _solve = np.linalg.solve
+
+_EYE = [np.eye(n) for n in range(64)]
+
+
+def _eye(n: int) -> np.ndarray:
+    return _EYE[n] if n < len(_EYE) else np.eye(n)
 
 
 def hierarchical_step(
@@ -83,30 +101,65 @@ def hierarchical_step(
         A = J if N is None else J @ N
         if N is None and k == last:
             # one level: a Cholesky-free normal-equation solve is the cheapest
+            # (the damping keeps the matrix positive definite: no singular case)
             m = A.shape[0]
             if m <= n:
-                delta = A.T @ np.linalg.solve(A @ A.T + damping * np.eye(m), r)
-            else:
-                delta = np.linalg.solve(A.T @ A + damping * np.eye(n), A.T @ r)
-            return delta
+                return A.T @ _solve(A @ A.T + damping * _eye(m), r)
+            return _solve(A.T @ A + damping * _eye(n), A.T @ r)
         U, s, Vt = np.linalg.svd(A, full_matrices=False)
         delta = delta + Vt.T @ ((s / (s * s + damping)) * (U.T @ r))
         if k < last:
             rank = int(np.sum(s > 1e-10 * max(1.0, s[0] if s.size else 0.0)))
             V = Vt[:rank].T
-            N = (np.eye(n) if N is None else N) - V @ V.T
+            N = (_eye(n) if N is None else N) - V @ V.T
     return delta
+
+
+def _level_norms2(levels) -> list[float]:
+    return [float(e @ e) for e, _ in levels]
+
+
+def _first_unsatisfied(norms2: list[float], threshold2: float) -> int | None:
+    """The highest-priority level whose share of the error is above the threshold."""
+    share = threshold2 / max(1, len(norms2))
+    for k, n in enumerate(norms2):
+        if n > share:
+            return k
+    return None
+
+
+def _lexicographically_better(
+    old: list[float], new: list[float], slopes: list[float], alpha: float, c: float, share: float
+) -> bool:
+    """Armijo at the first level that is not satisfied before and after the step; the
+    levels above it must stay satisfied."""
+    for k, (o, n) in enumerate(zip(old, new)):
+        if o <= share and n <= share:
+            continue
+        if o <= share < n:
+            return False
+        return n < o and n <= o + c * alpha * min(slopes[k], 0.0)
+    return True
 
 
 def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverSettings) -> SolverResult:
     """Project ``q0`` with ``problem``'s constraints. Never raises on an infeasible problem:
-    the result reports the residual."""
+    the result reports the residual.
+
+    Success: the Euclidean norm of all levels' errors together is below the threshold.
+    The line search and the stall test are lexicographic: a step must decrease the first
+    level that is not yet satisfied (by Armijo's rule along its slope) and keep the levels
+    above it satisfied.
+    """
     threshold2 = settings.error_threshold**2
     q = problem.start(q0)
     levels = problem.levels(q, jacobian=True)
-    norm2 = _squared_norm(levels)
+    norms = _level_norms2(levels)
+    share = threshold2 / max(1, len(norms))
     mu = settings.damping
+    slow = 0
     for it in range(settings.max_iterations):
+        norm2 = sum(norms)
         if norm2 <= threshold2:
             return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged")
         if n_free == 0:
@@ -122,23 +175,35 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
                 masked.append((e, J))
             delta = hierarchical_step(masked, lam, n_free)
             delta[frozen] = 0.0
+        # slope of ||e_k||^2 along delta: 2 e_k . J_k delta
+        slopes = [2.0 * float(e @ (J @ delta)) for e, J in levels]
         alpha = 1.0
         accepted = False
         while alpha >= settings.min_step:
             q_try = problem.step(q, alpha * delta)
             levels_try = problem.levels(q_try, jacobian=True)
-            norm2_try = _squared_norm(levels_try)
-            if norm2_try <= (1.0 - settings.armijo * alpha) * norm2:
+            norms_try = _level_norms2(levels_try)
+            if _lexicographically_better(norms, norms_try, slopes, alpha, settings.armijo, share):
                 accepted = True
                 break
             alpha *= 0.5
         if accepted:
-            q, levels, norm2 = q_try, levels_try, norm2_try
+            k = _first_unsatisfied(norms, threshold2)
+            if k is not None and norms_try[k] > norms[k] * (1.0 - settings.stall_decrease) ** 2:
+                slow += 1
+            else:
+                slow = 0
+            q, levels, norms = q_try, levels_try, norms_try
             mu = settings.damping
+            if settings.stall_iterations and slow >= settings.stall_iterations:
+                norm2 = sum(norms)
+                if norm2 > threshold2:
+                    return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
         else:
             mu *= 10.0
             if mu > settings.max_damping:
-                return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
+                return SolverResult(False, q, float(np.sqrt(sum(norms))), it + 1, "stalled")
+    norm2 = sum(norms)
     success = norm2 <= threshold2
     status = "converged" if success else "max_iterations"
     return SolverResult(success, q, float(np.sqrt(norm2)), settings.max_iterations, status)

@@ -76,6 +76,10 @@ class RelativeTransformation(DifferentiableFunction):
         super().__init__(model, name, len(self.rows))
         self._Ad_Mb_inv = self.M_b.inverse().action
         self._Ma_inv = self.M_a.inverse()
+        # identity offsets are the common case (the scene names the frames): skip them
+        self._a_identity = self.M_a.isIdentity(1e-15)
+        self._b_identity = self.M_b.isIdentity(1e-15)
+        self._full = len(self.rows) == 6
 
     def depends_on_joints(self) -> frozenset[int]:
         return frame_supporting_joints(self.model, self.frame_a) | frame_supporting_joints(
@@ -84,32 +88,45 @@ class RelativeTransformation(DifferentiableFunction):
 
     def relative_pose(self, kin: Kinematics) -> pin.SE3:
         """The unmasked :math:`M(q)`."""
-        oMa = kin.placement(self.frame_a) * self.M_a
-        oMb = kin.placement(self.frame_b) * self.M_b
+        oMa = kin.placement(self.frame_a)
+        if not self._a_identity:
+            oMa = oMa * self.M_a
+        oMb = kin.placement(self.frame_b)
+        if not self._b_identity:
+            oMb = oMb * self.M_b
         return oMa.actInv(oMb)
 
     def body_velocity_jacobian(self, kin: Kinematics, M: pin.SE3) -> np.ndarray:
         """6 x nv map from the tangent space to the body velocity ``M^-1 dM`` of ``M``."""
-        xi = self._Ad_Mb_inv @ kin.local_jacobian(self.frame_b)
+        xi = kin.local_jacobian(self.frame_b)
+        if not self._b_identity:
+            xi = self._Ad_Mb_inv @ xi
         if self.frame_a is not None:
             # (M_a M)^-1 = M^-1 M_a^-1: maps frame-a velocities into the body frame of M
-            xi = xi - (M.inverse() * self._Ma_inv).action @ kin.local_jacobian(self.frame_a)
+            Minv = M.inverse()
+            Ad = (Minv if self._a_identity else Minv * self._Ma_inv).action
+            xi = xi - Ad @ kin.local_jacobian(self.frame_a)
         return xi
 
     def full_error(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """``([t, log3 R], 6 x nv Jacobian)`` before the mask."""
         M = self.relative_pose(kin)
-        value = pose_error(M)
+        R = M.rotation
+        value = np.empty(6)
+        value[:3] = M.translation
+        value[3:] = pin.log3(R)
         if not jacobian:
             return value, None
         xi = self.body_velocity_jacobian(kin, M)
         J = np.empty_like(xi)
-        J[:3] = M.rotation @ xi[:3]
-        J[3:] = pin.Jlog3(M.rotation) @ xi[3:]
+        np.matmul(R, xi[:3], out=J[:3])
+        np.matmul(pin.Jlog3(R), xi[3:], out=J[3:])
         return value, J
 
     def evaluate(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
         value, J = self.full_error(kin, jacobian)
+        if self._full:
+            return value, J
         return value[self.rows], (None if J is None else J[self.rows])
 
 

@@ -51,7 +51,9 @@ def build_box_scene() -> BoxScene:
             "ur3/gripper",
             f.parentJoint,
             tool0,
-            f.placement * _xyzquat(0, 0, 0.055, 0.5, -0.5, -0.5, -0.5),
+            # HPP's SRDF <position> text is x y z qw qx qy qz (hpp-manipulation-urdf
+            # PositionFactory): the gripper x (approach) axis is tool0's z, out of the flange
+            f.placement * _xyzquat(0, 0, 0.055, -0.5, -0.5, -0.5, 0.5),
             pin.FrameType.OP_FRAME,
         )
     )

@@ -1,0 +1,327 @@
+"""Projection on states and leaves: satisfaction, right-hand sides, explicit vs implicit,
+bounds, priorities, infeasible cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from manipulation.constraints import (
+    Comparison,
+    ConstraintSet,
+    ExplicitLockedJoint,
+    ExplicitPlacement,
+    ExplicitRelativePose,
+    Implicit,
+    LockedJoint,
+    Placement,
+    PlacementComplement,
+    SolverSettings,
+    Transformation,
+    explicit_grasp,
+    grasp,
+    pregrasp,
+    preplacement,
+)
+
+from .conftest import finite_difference_jacobian
+
+
+def placement(scene):
+    return Placement(scene.model, [scene.box_bottom], [scene.table, scene.shelf])
+
+
+def grasp_fn(scene, mask=(True,) * 6):
+    return grasp(scene.model, scene.gripper, scene.handle, mask=mask)
+
+
+def frame_pose(scene, q, frame):
+    data = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, data, q)
+    return data.oMf[frame].copy()
+
+
+def test_projection_satisfies_constraints_to_threshold(scene, rng):
+    sets = [
+        ConstraintSet(scene.model, [Implicit.equal_to_zero(grasp_fn(scene))]),
+        ConstraintSet(scene.model, [Implicit.equal_to_zero(placement(scene))]),
+        ConstraintSet(scene.model, [], [explicit_grasp(scene.model, scene.gripper, scene.handle)]),
+        ConstraintSet(
+            scene.model,
+            [Implicit.equal_to_zero(placement(scene))],
+            [explicit_grasp(scene.model, scene.gripper, scene.handle)],
+        ),
+    ]
+    for cs in sets:
+        successes = 0
+        for _ in range(15):
+            res = cs.project(scene.random_q(rng))
+            if res.success:
+                successes += 1
+                assert res.residual <= cs.settings.error_threshold
+                assert cs.residual(res.q) <= cs.settings.error_threshold
+                assert cs.is_satisfied(res.q)
+                np.testing.assert_allclose(np.linalg.norm(res.q[9:13]), 1.0, atol=1e-12)
+        assert successes >= 6, cs
+
+
+def test_placement_projection_rests_box_on_a_polygon(scene, rng):
+    cs = ConstraintSet(scene.model, [Implicit.equal_to_zero(placement(scene))])
+    for _ in range(10):
+        res = cs.project(scene.random_q(rng))
+        assert res.success
+        M = frame_pose(scene, res.q, scene.model.getFrameId("box/base_link"))
+        bottom = M.act(np.array([0.0, 0.0, -0.02]))
+        up = M.rotation[:, 2]
+        tol = 1e-4  # the centre may end on an edge, within the error threshold
+        on_table = (abs(bottom[2] - 1e-4) < tol and 0.1 - tol <= bottom[0] <= 0.45 + tol
+                    and abs(bottom[1]) <= 0.3 + tol)
+        on_shelf = (abs(bottom[2] - 0.2 - 1e-4) < tol and -0.4 - tol <= bottom[0] <= -0.2 + tol
+                    and abs(bottom[1]) <= 0.1 + tol)
+        assert on_table or on_shelf, bottom
+        assert up[2] > 1 - 1e-6
+
+
+def test_pregrasp_projection_puts_gripper_above_handle(scene, rng):
+    cs = ConstraintSet(
+        scene.model,
+        [Implicit.equal_to_zero(pregrasp(scene.model, scene.gripper, scene.handle, scene.clearance))],
+    )
+    done = 0
+    for _ in range(10):
+        res = cs.project(scene.random_q(rng))
+        if not res.success:
+            continue
+        done += 1
+        g, h = frame_pose(scene, res.q, scene.gripper), frame_pose(scene, res.q, scene.handle)
+        # handle x points down (box -z): the gripper is clearance above along -x_handle
+        np.testing.assert_allclose(g.translation, h.act(np.array([-scene.clearance, 0, 0])), atol=1e-4)
+    assert done >= 5
+
+
+def test_leaf_rhs_is_the_one_of_its_configuration(scene, rng):
+    pl = placement(scene)
+    comp = PlacementComplement(pl)
+    base = ConstraintSet(
+        scene.model, [Implicit.equal_to_zero(pl), Implicit.equality(comp)], name="transit"
+    )
+    state = ConstraintSet(scene.model, [Implicit.equal_to_zero(pl)])
+    q0 = state.project(scene.random_q(rng)).q
+    leaf = base.with_rhs_from(q0)
+    np.testing.assert_allclose(leaf.rhs(comp.name), comp.value(q0), atol=1e-12)
+    np.testing.assert_allclose(base.rhs(comp.name), 0.0)  # the copy left the original alone
+    assert leaf.is_satisfied(q0)
+    # a random configuration projected on that leaf puts the box back where q0 has it
+    res = leaf.project(scene.random_q(rng))
+    assert res.success
+    np.testing.assert_allclose(res.q[6:9], q0[6:9], atol=1e-4)
+    assert abs(abs(res.q[9:13] @ q0[9:13]) - 1) < 1e-8
+    # another leaf through another placement differs
+    q1 = state.project(scene.random_q(rng)).q
+    assert not leaf.is_satisfied(q1)
+    assert leaf.with_rhs_from(q1).is_satisfied(q1)
+
+
+def test_explicit_leaf_rhs_and_rhs_from_input(scene, rng):
+    ep = ExplicitPlacement(scene.model, [scene.box_bottom], [scene.table, scene.shelf])
+    leaf_set = ConstraintSet(scene.model, [], [ep])
+    state_set = ConstraintSet(scene.model, [], [ep], rhs_from_input=[ep.name])
+    implicit_state = ConstraintSet(scene.model, [Implicit.equal_to_zero(placement(scene))])
+    q = scene.random_q(rng)
+    res = state_set.project(q)
+    assert res.success and res.iterations == 0  # substitution only
+    assert implicit_state.is_satisfied(res.q)
+    np.testing.assert_allclose(res.q[:6], np.clip(q[:6], -np.pi, np.pi))  # arm untouched
+    leaf = leaf_set.with_rhs_from(res.q)
+    # the leaf through the projected configuration is the one the state projection chose
+    np.testing.assert_allclose(leaf.rhs(ep.name), state_set.rhs(ep.name), atol=1e-12)
+    pair, x, y, _ = leaf.rhs(ep.name)
+    env = ep.pairs.pairs[int(pair)][2]
+    assert (env.polygon_2d.normals @ [x, y] - env.polygon_2d.offsets).max() <= 1e-12
+    r2 = leaf.project(scene.random_q(rng))
+    np.testing.assert_allclose(r2.q[6:13], res.q[6:13], atol=1e-12)
+
+
+def test_explicit_grasp_equals_implicit_grasp(scene, rng):
+    """Same manifold: the explicit result satisfies the implicit grasp, and with the arm
+    locked, the implicit solver finds the object pose substitution gives."""
+    model = scene.model
+    eg = explicit_grasp(model, scene.gripper, scene.handle)
+    ig = Implicit.equal_to_zero(grasp_fn(scene))
+    explicit_set = ConstraintSet(model, [], [eg])
+    implicit_set = ConstraintSet(model, [ig])
+    for _ in range(5):
+        q = scene.random_q(rng)
+        qe = explicit_set.project(q).q
+        assert implicit_set.is_satisfied(qe)
+        assert np.linalg.norm(grasp_fn(scene).value(qe)) < 1e-10
+        arm_locked = [ExplicitLockedJoint(model, j, q[k : k + 1], name=f"lock{k}")
+                      for k, j in enumerate(["shoulder_pan_joint", "shoulder_lift_joint",
+                                             "elbow_joint", "wrist_1_joint", "wrist_2_joint",
+                                             "wrist_3_joint"])]
+        res = ConstraintSet(model, [ig], arm_locked).project(q)
+        assert res.success
+        np.testing.assert_allclose(res.q[:6], q[:6])
+        np.testing.assert_allclose(res.q[6:9], qe[6:9], atol=1e-4)
+        assert abs(abs(res.q[9:13] @ qe[9:13]) - 1) < 1e-8
+
+
+def test_conflicting_explicit_becomes_implicit(scene, rng):
+    """Grasp and placement both give the box pose: the second one is solved implicitly."""
+    model = scene.model
+    eg = explicit_grasp(model, scene.gripper, scene.handle)
+    ep = ExplicitPlacement(model, [scene.box_bottom], [scene.table])
+    cs = ConstraintSet(model, [], [eg, ep])
+    assert cs.explicit == (eg,) and cs.converted == (ep,)
+    q0 = ConstraintSet(model, [], [ep], rhs_from_input=[ep.name]).project(scene.random_q(rng)).q
+    cs.set_rhs_from(q0)
+    done = 0
+    for _ in range(10):
+        res = cs.project(scene.random_q(rng))
+        if res.success:
+            done += 1
+            assert np.linalg.norm(grasp_fn(scene).value(res.q)) < 1e-10
+            assert ConstraintSet(model, [], [ep]).with_rhs_from(q0).is_satisfied(res.q)
+    assert done >= 3
+
+
+def test_explicit_chain_jacobian_matches_finite_differences(scene, rng):
+    """d(error)/d(free) through the substituted object pose."""
+    model = scene.model
+    cs = ConstraintSet(
+        model,
+        [Implicit.equal_to_zero(placement(scene))],
+        [explicit_grasp(model, scene.gripper, scene.handle)],
+    )
+    free = cs.free_columns
+    assert list(free) == list(range(6))
+    for _ in range(3):
+        q = cs.apply_explicit(scene.random_q(rng))
+        (e, J), = cs.levels(q, jacobian=True)
+
+        def error(qq):
+            return cs.levels(cs.apply_explicit(qq), jacobian=False)[0][0]
+
+        Jfd = finite_difference_jacobian(model, error, q)[:, free]
+        np.testing.assert_allclose(J, Jfd, atol=1e-5)
+
+
+def test_bounds_are_respected(scene, rng):
+    model = scene.model.copy()
+    model.lowerPositionLimit[:6] = -1.0
+    model.upperPositionLimit[:6] = 1.0
+    target = pin.SE3(pin.utils.rotate("y", np.pi / 2), np.array([0.3, 0.2, 0.2]))
+    f = Transformation(model, model.getFrameId("ur3/gripper"), None, target)
+    cs = ConstraintSet(model, [Implicit.equal_to_zero(f)])
+    for _ in range(10):
+        res = cs.project(scene.random_q(rng) * np.r_[np.full(6, 1 / np.pi), np.ones(7)])
+        assert np.all(res.q[:6] >= -1.0) and np.all(res.q[:6] <= 1.0)
+        assert np.all(np.abs(res.q[6:9]) <= 1.0)
+
+
+def test_infeasible_fails_cleanly(scene, rng):
+    far = pin.SE3(np.eye(3), np.array([3.0, 0.0, 0.0]))  # beyond the UR3's 0.5 m reach
+    cs = ConstraintSet(
+        scene.model,
+        [Implicit.equal_to_zero(Transformation(scene.model, scene.gripper, None, far))],
+        settings=SolverSettings(max_iterations=30),
+    )
+    q = scene.random_q(rng)
+    res = cs.project(q)
+    assert not res.success
+    assert res.status in ("stalled", "max_iterations")
+    assert res.residual > 2.0
+    assert res.residual == pytest.approx(cs.residual(res.q), rel=1e-9)
+    assert not cs.is_satisfied(res.q)
+
+
+def test_lower_priority_in_null_space_of_higher(scene, rng):
+    """Level 0: gripper position; level 1: an unreachable gripper orientation + position.
+    Level 0 is met exactly, level 1 only as well as it can be."""
+    model = scene.model
+    p = np.array([0.25, 0.1, 0.2])
+    pos = Transformation(model, scene.gripper, None, pin.SE3(np.eye(3), p), (True,) * 3 + (False,) * 3, "position")
+    wrong = Transformation(model, scene.gripper, None, pin.SE3(np.eye(3), p + [0.1, 0, 0]), name="pose")
+    cs = ConstraintSet(
+        model,
+        [Implicit.equal_to_zero(pos), Implicit(wrong, (Comparison.EQUAL_TO_ZERO,) * 6, priority=1)],
+    )
+    res = cs.project(scene.random_q(rng))
+    assert not res.success  # level 1 cannot vanish
+    assert np.linalg.norm(pos.value(res.q)) < 1e-6
+    assert np.linalg.norm(wrong.value(res.q)[:3]) == pytest.approx(0.1, abs=1e-3)
+
+
+def test_inequality_rows(scene, rng):
+    """Box centre z >= 0.3 and <= 0.35 (Superior / Inferior), x = 0.1."""
+    model = scene.model
+    f = Transformation(model, "box/base_link", None, None, (True, False, True, False, False, False))
+    lo = ConstraintSet(model, [Implicit(f, (Comparison.EQUAL_TO_ZERO, Comparison.SUPERIOR))])
+    lo.set_rhs(f.name, [0.0, 0.3])
+    hi = lo.copy()
+    for _ in range(5):
+        q = scene.random_q(rng)
+        res = lo.project(q)
+        assert res.success and res.q[6] == pytest.approx(0.0, abs=1e-4)
+        assert res.q[8] >= 0.3 - 1e-4
+        if q[8] >= 0.3:
+            assert res.q[8] == pytest.approx(q[8], abs=1e-9)  # inactive row: untouched
+    both = ConstraintSet(model, [Implicit(f, (Comparison.INFERIOR, Comparison.INFERIOR))])
+    both.set_rhs(f.name, [0.1, 0.05])
+    res = both.project(scene.random_q(rng))
+    assert res.success and res.q[6] <= 0.1 + 1e-4 and res.q[8] <= 0.05 + 1e-4
+    assert hi.rhs(f.name)[1] == 0.3
+
+
+def test_locked_joint_free_flyer_value(scene, rng):
+    q_ref = scene.random_q(rng)
+    model = scene.model
+    implicit_lock = ConstraintSet(model, [Implicit.equal_to_zero(LockedJoint(model, "box/root_joint", q_ref[6:13]))])
+    res = implicit_lock.project(scene.random_q(rng))
+    assert res.success
+    np.testing.assert_allclose(res.q[6:9], q_ref[6:9], atol=1e-5)
+    assert abs(abs(res.q[9:13] @ q_ref[9:13]) - 1) < 1e-8
+    param = ExplicitLockedJoint(model, "elbow_joint", [0.0], parameterizable=True)
+    cs = ConstraintSet(model, [], [param]).with_rhs_from(q_ref)
+    np.testing.assert_allclose(cs.project(scene.random_q(rng)).q[2], q_ref[2])
+
+
+def test_relative_pose_explicit_with_parameter_rows(scene, rng):
+    """A partial grasp's complement made a leaf: the relative pose is the one of q0."""
+    model = scene.model
+    comp = (Comparison.EQUAL_TO_ZERO,) * 3 + (Comparison.EQUALITY,) + (Comparison.EQUAL_TO_ZERO,) * 2
+    e = ExplicitRelativePose(model, scene.gripper, scene.handle, comparison=comp, name="holds")
+    q0 = scene.random_q(rng)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q0)
+    # q0 with the box rotated about the handle x axis by 0.4 rad from the full grasp
+    oMh = data.oMf[scene.gripper] * pin.SE3(pin.utils.rotate("x", 0.4), np.zeros(3))
+    q0[6:13] = pin.SE3ToXYZQUAT(oMh * model.frames[scene.handle].placement.inverse())
+    cs = ConstraintSet(model, [], [e]).with_rhs_from(q0)
+    np.testing.assert_allclose(cs.rhs("holds"), [0, 0, 0, 0.4, 0, 0], atol=1e-12)
+    q = cs.project(scene.random_q(rng)).q
+    masked = grasp_fn(scene, (True, True, True, False, True, True)).value(q)
+    assert np.linalg.norm(masked) < 1e-10
+    assert grasp_fn(scene).value(q)[3] == pytest.approx(0.4, abs=1e-10)
+
+
+def test_preplacement_lifts_by_distance(scene, rng):
+    model = scene.model
+    pre = preplacement(model, [scene.box_bottom], [scene.table], 0.05)
+    res = ConstraintSet(model, [Implicit.equal_to_zero(pre)]).project(scene.random_q(rng))
+    assert res.success
+    assert res.q[8] == pytest.approx(0.02 + 1e-4 + 0.05, abs=1e-4)
+
+
+def test_rejects_bad_inputs(scene):
+    model = scene.model
+    f = grasp_fn(scene)
+    with pytest.raises(ValueError):
+        Implicit(f, (Comparison.EQUAL_TO_ZERO,) * 5)
+    with pytest.raises(ValueError):
+        ConstraintSet(model, [Implicit.equal_to_zero(f), Implicit.equal_to_zero(f)])
+    with pytest.raises(KeyError):
+        grasp(model, "no such frame", scene.handle)
+    with pytest.raises(ValueError):
+        ExplicitRelativePose(model, scene.handle, scene.gripper)  # gripper is not on a free-flyer
