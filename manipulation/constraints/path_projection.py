@@ -22,7 +22,7 @@ from .constraint_set import ConstraintSet
 class ProjectedPath:
     """The valid prefix of a projected straight path.
 
-    ``waypoints`` (k x nq) start at the projected start; consecutive ones are within the
+    ``waypoints`` (k x nq) start at ``q0``; consecutive ones are within the
     jump bound, so their geodesic interpolation stays close to the leaf. ``fraction`` is
     the parameter t of the straight path reached (1.0 when the whole path projected).
     """
@@ -48,17 +48,17 @@ class ProgressiveProjector:
     def project(self, q0: np.ndarray, q1: np.ndarray) -> ProjectedPath:
         model = self.constraints.model
         cs = self.constraints
-        start = cs.project(q0)
-        if not start.success or pin.distance(model, start.q, np.asarray(q0)) > self.step:
-            return ProjectedPath(np.array([np.asarray(q0, float)]), 0.0, False,
-                                 "start not on the leaf")
+        q0 = np.asarray(q0, dtype=float)
+        q1 = np.asarray(q1, dtype=float)
+        if not cs.is_satisfied(q0):
+            return ProjectedPath(np.array([q0]), 0.0, False, "start not on the leaf")
         length = float(pin.distance(model, q0, q1))
         n = max(1, int(np.ceil(length / self.step)))
-        samples = [start.q]
-        previous_target = np.asarray(q0, dtype=float)
+        samples = [q0]
+        previous_target = q0
         end = cs.project(q1)
-        goal = end.q if end.success else np.asarray(q1, dtype=float)
-        previous_to_goal = float(pin.distance(model, start.q, goal))
+        goal = end.q if end.success else q1
+        previous_to_goal = float(pin.distance(model, q0, goal))
         for k in range(1, n + 1):
             t = k / n
             target = pin.interpolate(model, q0, q1, t)

@@ -1,0 +1,126 @@
+"""Progressive projection of straight paths on leaves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.constraints import (
+    ConstraintSet,
+    ExplicitPlacement,
+    Implicit,
+    Placement,
+    PlacementComplement,
+    ProgressiveProjector,
+    Transformation,
+    explicit_grasp,
+    grasp,
+)
+
+
+def assert_valid_prefix(cs, projector, path):
+    model = cs.model
+    for q in path.waypoints:
+        assert cs.is_satisfied(q)
+    for a, b in zip(path.waypoints[:-1], path.waypoints[1:]):
+        assert pin.distance(model, a, b) <= projector.jump_factor * projector.step + 1e-9
+
+
+def transit_leaf(scene, rng):
+    model = scene.model
+    pl = Placement(model, [scene.box_bottom], [scene.table])
+    state = ConstraintSet(model, [Implicit.equal_to_zero(pl)])
+    leaf = ConstraintSet(
+        model, [Implicit.equal_to_zero(pl), Implicit.equality(PlacementComplement(pl))]
+    )
+    q0 = state.project(scene.random_q(rng)).q
+    return leaf.with_rhs_from(q0), q0
+
+
+def test_transit_path_keeps_the_box_and_never_jumps(scene, rng):
+    leaf, q0 = transit_leaf(scene, rng)
+    q1 = q0.copy()
+    q1[:6] = rng.uniform(-2.0, 2.0, 6)  # the arm moves, the box does not
+    projector = ProgressiveProjector(leaf, step=0.1)
+    path = projector.project(q0, q1)
+    assert path.success and path.fraction == 1.0 and path.reason == "complete"
+    assert_valid_prefix(leaf, projector, path)
+    assert len(path.waypoints) >= pin.distance(scene.model, q0, q1) / 0.1
+    np.testing.assert_allclose(path.end, q1, atol=1e-6)
+    for q in path.waypoints:
+        np.testing.assert_allclose(q[6:13], q0[6:13], atol=1e-6)
+
+
+def test_transfer_path_object_follows_gripper(scene, rng):
+    model = scene.model
+    leaf = ConstraintSet(model, [], [explicit_grasp(model, scene.gripper, scene.handle)])
+    q0 = leaf.project(scene.random_q(rng)).q
+    q1 = leaf.project(scene.random_q(rng)).q
+    projector = ProgressiveProjector(leaf, step=0.05)
+    path = projector.project(q0, q1)
+    assert path.success
+    assert_valid_prefix(leaf, projector, path)
+    np.testing.assert_allclose(path.end, q1, atol=1e-9)
+    g = grasp(model, scene.gripper, scene.handle)
+    assert max(np.abs(g.value(q)).max() for q in path.waypoints) < 1e-9
+
+
+def test_implicit_grasp_path_is_projected_sample_by_sample(scene, rng):
+    model = scene.model
+    cs = ConstraintSet(model, [Implicit.equal_to_zero(grasp(model, scene.gripper, scene.handle))])
+    done = 0
+    for _ in range(5):
+        r0, r1 = cs.project(scene.random_q(rng)), cs.project(scene.random_q(rng))
+        if not (r0.success and r1.success):
+            continue
+        projector = ProgressiveProjector(cs, step=0.05)
+        path = projector.project(r0.q, r1.q)
+        assert_valid_prefix(cs, projector, path)
+        # the interpolated straight path itself leaves the manifold between the ends
+        mid = pin.interpolate(model, r0.q, r1.q, 0.5)
+        assert not cs.is_satisfied(mid)
+        done += path.success
+    assert done >= 2
+
+
+def test_path_to_an_unreachable_end_returns_the_valid_prefix(scene, rng):
+    """Gripper held at a point 0.3 m from the base: a straight path towards arm
+    configurations that stretch the arm elsewhere ends early, cleanly."""
+    model = scene.model
+    target = pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.15]))
+    f = Transformation(model, scene.gripper, None, target, (True, True, True, False, False, False))
+    cs = ConstraintSet(model, [Implicit.equal_to_zero(f)])
+    projector = ProgressiveProjector(cs, step=0.05)
+    reasons = set()
+    for _ in range(10):
+        r0 = cs.project(scene.random_q(rng))
+        if not r0.success:
+            continue
+        q1 = scene.random_q(rng)
+        path = projector.project(r0.q, q1)
+        assert_valid_prefix(cs, projector, path)
+        assert 0.0 <= path.fraction <= 1.0
+        assert path.success == (path.fraction == 1.0)
+        reasons.add(path.reason)
+    assert reasons - {"complete"}, reasons
+
+
+def test_start_off_the_leaf_is_reported(scene, rng):
+    leaf, q0 = transit_leaf(scene, rng)
+    q_off = q0.copy()
+    q_off[8] += 0.2  # box lifted
+    path = ProgressiveProjector(leaf).project(q_off, q0)
+    assert not path.success and path.fraction == 0.0 and path.reason == "start not on the leaf"
+
+
+def test_explicit_transit_leaf(scene, rng):
+    model = scene.model
+    ep = ExplicitPlacement(model, [scene.box_bottom], [scene.table])
+    state = ConstraintSet(model, [], [ep], rhs_from_input=[ep.name])
+    q0 = state.project(scene.random_q(rng)).q
+    leaf = ConstraintSet(model, [], [ep]).with_rhs_from(q0)
+    q1 = leaf.project(scene.random_q(rng)).q
+    projector = ProgressiveProjector(leaf, step=0.1)
+    path = projector.project(q0, q1)
+    assert path.success
+    assert_valid_prefix(leaf, projector, path)
