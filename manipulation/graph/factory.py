@@ -65,7 +65,7 @@ from manipulation.graph.symbols import (
 from manipulation.scene.builder import Scene
 from manipulation.spec.models import Rule
 
-DEFAULT_MAX_STATES = 20000
+DEFAULT_MAX_STATES = 2000
 WEIGHT_LOOP = 0
 WEIGHT_WAYPOINT = 1
 WEIGHT_LEVEL_SET = 10
@@ -159,7 +159,9 @@ class _Compiler:
 
     def __post_init__(self) -> None:
         inv = self.inv
-        self.object_of = tuple(inv.objects.index(h.object) for h in inv.handles)
+        self.gripper_index = {g: i for i, g in enumerate(inv.grippers)}
+        self.object_index = {o: i for i, o in enumerate(inv.objects)}
+        self.object_of = tuple(self.object_index[h.object] for h in inv.handles)
         self.pair_allowed = tuple(
             tuple(grasp_allowed(inv.rules, g, h.name) for h in inv.handles) for g in inv.grippers
         )
@@ -185,10 +187,10 @@ class _Compiler:
         o, s, sup = self.inv.objects[io], self.inv.object_surfaces[io], self.inv.supports
         return (Placement(o, s, sup),), (PlacementComplement(o, s, sup),), (PrePlacement(o, s, sup, self.inv.preplacement_distance),)
 
-    def order(self, c: Constraint) -> tuple[int, int, int]:
+    def order(self, c: Constraint) -> tuple[int, int]:
         if isinstance(c, (Grasp, PreGrasp, GraspComplement)):
-            return KIND_ORDER[type(c)], self.inv.grippers.index(c.gripper), 0
-        return KIND_ORDER[type(c)], self.inv.objects.index(c.object), 0
+            return KIND_ORDER[type(c)], self.gripper_index[c.gripper]
+        return KIND_ORDER[type(c)], self.object_index[c.object]
 
     def union(self, *parts: Sequence[Constraint]) -> tuple[Constraint, ...]:
         return tuple(sorted({c for p in parts for c in p}, key=self.order))

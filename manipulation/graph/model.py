@@ -163,7 +163,8 @@ class ConstraintGraph:
     def constraints(self) -> Iterator[Constraint]:
         """Every distinct constraint of the graph, in order of first use."""
         seen: set[Constraint] = set()
-        for items in [s.constraints for s in self.states] + [t.path for t in self.transitions]:
+        level_sets = [t.level_set.condition + t.level_set.parameters for t in self.transitions if t.level_set]
+        for items in [s.constraints for s in self.states] + [t.path for t in self.transitions] + level_sets:
             for c in items:
                 if c not in seen:
                     seen.add(c)
