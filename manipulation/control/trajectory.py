@@ -59,11 +59,11 @@ class JointTrajectory:
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """:math:`(q^*(t), \\dot q^*(t))`, composite (nq,) and (nv,)."""
-        if t <= self.times[0]:
+        if t < self.times[0] or len(self.times) == 1:
             return self.configs[0], np.zeros(self.model.nv)
-        if t >= self.times[-1]:
+        if t > self.times[-1]:
             return self.configs[-1], np.zeros(self.model.nv)
-        i = int(np.searchsorted(self.times, t, side="right")) - 1
+        i = min(int(np.searchsorted(self.times, t, side="right")) - 1, len(self.times) - 2)
         s = (t - self.times[i]) / (self.times[i + 1] - self.times[i])
         q = pin.interpolate(self.model, self.configs[i], self.configs[i + 1], s)
         v = (1.0 - s) * self.velocities[i] + s * self.velocities[i + 1]

@@ -47,13 +47,16 @@ def robot_step(scene, q: np.ndarray, dq_robot: np.ndarray) -> np.ndarray:
     return pin.integrate(scene.model, q, dv)
 
 
-def grasp_trajectory(scene, gripper: str, handle: str, duration: float = 1.0, lift: float = 0.0) -> JointTrajectory:
-    """A planned segment from ``q_init`` to a configuration near the handle, solved with a
-    few Gauss-Newton steps: enough for the controller, not a plan."""
+def grasp_trajectory(scene, gripper: str, handle: str, duration: float = 3.0, lift: float = 0.0,
+                     start: np.ndarray | None = None, t0: float = 0.0) -> JointTrajectory:
+    """A planned segment from ``start`` (default ``q_init``) at ``t0`` to a configuration
+    ``lift`` + 5 cm before the handle, solved with a few damped Gauss-Newton steps: enough
+    for the controller, not a plan."""
     model, data = scene.model, scene.model.createData()
     g, h = scene.grippers[gripper].frame_id, scene.handles[handle].frame_id
     nv = robot_velocity_count(scene)
-    q = scene.q_init.copy()
+    q0 = scene.q_init if start is None else start
+    q = q0.copy()
     offset = pin.SE3(np.eye(3), np.array([-0.05 - lift, 0.0, 0.0]))  # pregrasp-like, along -x of the handle
     for _ in range(60):
         pin.computeJointJacobians(model, data, q)
@@ -63,10 +66,11 @@ def grasp_trajectory(scene, gripper: str, handle: str, duration: float = 1.0, li
         if np.linalg.norm(e) < 1e-6:
             break
         J = (pin.Jlog6(E) @ pin.getFrameJacobian(model, data, g, pin.LOCAL))[:, :nv]
-        dq = -np.linalg.lstsq(J, e, rcond=1e-6)[0]
+        dq = -J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), e)
         q = robot_step(scene, q, 0.5 * dq)
-    times = np.linspace(0.0, duration, 11)
-    configs = np.array([pin.interpolate(model, scene.q_init, q, s) for s in np.linspace(0.0, 1.0, 11)])
+        q[:nv] = np.clip(q[:nv], model.lowerPositionLimit[:nv] + 0.05, model.upperPositionLimit[:nv] - 0.05)
+    times = t0 + np.linspace(0.0, duration, 11)
+    configs = np.array([pin.interpolate(model, q0, q, s) for s in np.linspace(0.0, 1.0, 11)])
     return JointTrajectory.from_waypoints(model, times, configs)
 
 

@@ -1,0 +1,117 @@
+"""Stacks per segment kind, their order, their JSON, and errors a plan can cause."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from manipulation.control import CenterOfMassTask, JointTrajectory, PostureTask, RelativePoseTask, stack_for_segment, stacks_to_json
+from manipulation.control.tasks import system_tasks
+from manipulation.errors import ProblemError
+
+from .conftest import grasp_trajectory
+
+
+def segment(scene):
+    return grasp_trajectory(scene, "panda/hand", "box/top") if "panda/hand" in scene.grippers else \
+        JointTrajectory.constant(scene.model, scene.q_init, 0.0, 1.0)
+
+
+@pytest.mark.parametrize("kind", ["transit", "transfer"])
+def test_transit_and_transfer_are_limits_then_posture(panda, kind):
+    stack = stack_for_segment(panda, kind, segment(panda))
+    assert [lv.name for lv in stack.levels] == ["posture"]
+    assert isinstance(stack.levels[0].tasks[0], PostureTask)
+    assert stack.levels[0].tasks[0].tolerance is not None  # posture decides completion here
+
+
+@pytest.mark.parametrize("kind,frames", [
+    ("grasp", {"gripper": "panda/hand", "handle": "box/top"}),
+    ("approach", {"gripper": "panda/hand", "handle": "box/top"}),
+    ("release", {"gripper": "panda/hand", "handle": "box/top"}),
+    ("put", {"gripper": "panda/hand", "surface": "box/bottom", "support": "table/top"}),
+    ("lift", {"gripper": "panda/hand", "surface": "box/bottom", "support": "table/top"}),
+])
+def test_transition_stacks_put_the_transition_task_above_the_posture(panda, kind, frames):
+    stack = stack_for_segment(panda, kind, segment(panda), **frames)
+    assert [lv.name for lv in stack.levels] == ["transition", "posture"]
+    task = stack.levels[0].tasks[0]
+    assert isinstance(task, RelativePoseTask)
+    if kind in ("put", "lift"):
+        assert task.frame_a.name == "table/top" and task.frame_b.carrier_name == "panda/hand"
+    else:
+        assert (task.frame_a.name, task.frame_b.name) == ("panda/hand", "box/top")
+    assert stack.levels[1].tasks[0].tolerance is None
+
+
+def test_handover_relates_the_two_grippers(dual):
+    traj = JointTrajectory.constant(dual.model, dual.q_init, 0.0, 1.0)
+    stack = stack_for_segment(dual, "handover", traj, gripper="left/gripper", other_gripper="right/gripper")
+    task = stack.levels[0].tasks[0]
+    assert (task.frame_a.name, task.frame_b.name) == ("left/gripper", "right/gripper")
+    assert len(stack.limits.velocity) == 12  # both arms
+
+
+def test_symmetric_handle_masks_its_free_rotation():
+    from .conftest import scene_of
+    spheres = scene_of("ur3_spheres")
+    handle = next(iter(spheres.handles.values()))
+    stack = stack_for_segment(spheres, "grasp", JointTrajectory.constant(spheres.model, spheres.q_init, 0, 1),
+                              gripper="ur3/gripper", handle=handle.name)
+    assert stack.levels[0].tasks[0].mask == handle.mask and not all(handle.mask)
+
+
+def test_planned_reference_agrees_with_the_plan(panda):
+    """Along the plan, the transition task has no error: it only acts where the world
+    (a measured pose) differs from the plan."""
+    from .conftest import state_at
+    traj = segment(panda)
+    task = stack_for_segment(panda, "grasp", traj, gripper="panda/hand", handle="box/top").levels[0].tasks[0]
+    for t in (0.0, 0.7, 1.9, traj.end):
+        np.testing.assert_allclose(task.compute_error(state_at(panda, traj.sample(t)[0], t)), 0.0, atol=1e-9)
+
+
+def test_stacks_serialise_to_json(panda):
+    stacks = [stack_for_segment(panda, "transit", segment(panda), name="0:transit"),
+              stack_for_segment(panda, "grasp", segment(panda), gripper="panda/hand", handle="box/top", name="1:grasp")]
+    doc = json.loads(stacks_to_json(stacks, problem_sha256="abc"))
+    assert doc["format"] == "manip.stacks/1" and doc["problem_sha256"] == "abc"
+    grasp = doc["stacks"][1]
+    assert [lv["name"] for lv in grasp["levels"]] == ["hard_limits", "transition", "posture"]
+    task = grasp["levels"][1]["tasks"][0]
+    assert task["type"] == "relative_pose" and task["frame_a"] == {"name": "panda/hand"}
+    assert task["gain"]["type"] == "adaptive"  # the problem's default
+    assert task["tolerance"] == {"position": 0.003, "orientation": 0.03}
+    assert grasp["levels"][2]["tasks"][0]["reference"]["waypoints"] == 11
+    assert grasp["levels"][0]["tasks"][0]["period"] == pytest.approx(1 / 500)
+
+
+def test_unknown_frames_are_named(panda):
+    with pytest.raises(ProblemError, match="gripper 'panda/claw'.*Did you mean 'panda/hand'"):
+        stack_for_segment(panda, "grasp", segment(panda), gripper="panda/claw", handle="box/top")
+    with pytest.raises(ProblemError, match="needs a handle"):
+        stack_for_segment(panda, "grasp", segment(panda), gripper="panda/hand")
+    with pytest.raises(ValueError, match="unknown segment kind 'jump'"):
+        stack_for_segment(panda, "jump", segment(panda))
+
+
+def test_trajectory_arrays_are_accepted(panda):
+    traj = segment(panda)
+    stack = stack_for_segment(panda, "transit", (traj.times, traj.configs))
+    assert stack.start == 0.0 and stack.end == traj.end
+
+
+def test_fixed_base_robots_need_no_system_task(panda, dual):
+    assert system_tasks(panda.model, 7) == ()
+    assert system_tasks(dual.model, 12) == ()
+
+
+def test_a_floating_base_gets_a_balance_task():
+    import pinocchio as pin
+    model = pin.Model()
+    j = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
+    model.appendBodyToJoint(j, pin.Inertia.FromBox(1.0, 0.1, 0.1, 0.1), pin.SE3.Identity())
+    tasks = system_tasks(model, model.nv)
+    assert len(tasks) == 1 and isinstance(tasks[0], CenterOfMassTask)
