@@ -158,6 +158,7 @@ class ConstraintSet:
             vector_hi=model.upperPositionLimit[vector_pairs[:, 0]].copy(),
         )
         self.name = name
+        self._clamped = False
         self._kin = Kinematics(model)
         self._rhs: dict[str, np.ndarray] = {c.name: c.default_rhs() for c in implicit}
         self._rhs.update({e.name: e.default_rhs() for e in explicit})
@@ -202,6 +203,7 @@ class ConstraintSet:
         other._s = self._s
         other.name = self.name
         other._kin = self._kin
+        other._clamped = False
         other._rhs = {k: v.copy() for k, v in self._rhs.items()}
         other._implicit_rhs = [r.copy() for r in self._implicit_rhs]
         return other
@@ -281,6 +283,8 @@ class ConstraintSet:
         """Per priority level, the error and its Jacobian on the free columns at ``q``
         (explicit constraints assumed applied)."""
         s, kin = self._s, self._kin
+        if not s.levels:
+            return []
         kin.update(q, jacobians=jacobian)
         T = self._explicit_chain(kin) if jacobian and s.explicit else None
         out = []
@@ -361,6 +365,9 @@ class ConstraintSet:
         # np.clip costs ~7 us on these sizes; most steps stay inside the bounds
         if (x < s.clamp_lo).any() or (x > s.clamp_hi).any():
             q[s.clamp_slots] = np.minimum(np.maximum(x, s.clamp_lo), s.clamp_hi)
+            self._clamped = True
+        else:
+            self._clamped = False
 
     def start(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
@@ -379,8 +386,8 @@ class ConstraintSet:
 
     def saturated(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray | None:
         s = self._s
-        if not len(s.vector_pairs):
-            return None
+        if not len(s.vector_pairs) or not self._clamped:
+            return None  # only a clamped coordinate can sit on its bound
         qi, ci = s.vector_pairs[:, 0], s.vector_pairs[:, 1]
         x, d = q[qi], delta[ci]
         out = ((x <= s.vector_lo) & (d < 0.0)) | ((x >= s.vector_hi) & (d > 0.0))

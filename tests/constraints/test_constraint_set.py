@@ -249,7 +249,7 @@ def test_lower_priority_in_null_space_of_higher(scene, rng):
     )
     res = cs.project(scene.random_q(rng))
     assert not res.success  # level 1 cannot vanish
-    assert np.linalg.norm(pos.value(res.q)) < 1e-6
+    assert np.linalg.norm(pos.value(res.q)) < cs.settings.error_threshold
     assert np.linalg.norm(wrong.value(res.q)[:3]) == pytest.approx(0.1, abs=1e-3)
 
 
