@@ -39,8 +39,8 @@ environment:
     contact_surfaces:  # 2 cm in from the edges
       top: {polygon: [[-0.28, -0.48, 0.021], [0.28, -0.48, 0.021], [0.28, 0.48, 0.021], [-0.28, 0.48, 0.021]]}
 cameras:
-  scene:  # 0.75 m from the table centre, 37 deg below the horizontal, looking towards -x
-    pose: {xyz: [1.1, 0, 0.45], rpy: [-2.214297435588181, 0, 1.5707963267948966]}
+  scene:  # looks at the table centre (0.5, 0, 0) from 0.67 m, 42 deg below the horizontal
+    pose: {xyz: [1.0, 0, 0.45], rpy: [-2.3036114285814033, 0, 1.5707963267948966]}
     resolution: [640, 480]
     fovy: 0.8
   wrist:  # beside the hand, tilted 0.5 rad towards the fingers to see the box when near

@@ -13,8 +13,8 @@ robots:
 # free). Here a placement is an object polygon lying on an environment polygon, which fixes
 # the same three coordinates: the sphere's polygon sits 0.02 below its centre and faces
 # down, the ground's lies at z = 0 and faces up, so "polygon on polygon" means z = 0.02 and
-# the sphere frame upright. The sphere's square is small so that its centre stays inside
-# the ground's polygon wherever the sphere can go.
+# the sphere frame upright. HPP does not bound x and y, so the ground's polygon covers the
+# whole workspace (wider than the 2 m x 1 m slab).
 objects:
   sphere0: &sphere
     urdf: package://hpp_environments/urdf/construction_set/sphere.urdf
@@ -28,10 +28,10 @@ objects:
       bottom: {polygon: [[-0.005, -0.005, -0.02], [-0.005, 0.005, -0.02], [0.005, 0.005, -0.02], [0.005, -0.005, -0.02]]}
   sphere1: *sphere
 environment:
-  ground:  # 2 m x 1 m slab; its collision box lies 1 cm below z = 0
+  ground:  # a 2 m x 1 m slab; the top of its collision box is 1 cm below z = 0
     urdf: package://hpp_environments/urdf/construction_set/ground.urdf
     contact_surfaces:
-      top: {polygon: [[-1, -0.5, 0], [1, -0.5, 0], [1, 0.5, 0], [-1, 0.5, 0]]}
+      top: {polygon: [[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]}
 workspace: {lower: [-1, -1, -0.1], upper: [1, 1, 1]}  # HPP's bounds of the spheres' root joints
 init:
   robots: {ur3: [0.5235987755982988, -1.5707963267948966, 1.5707963267948966, 0, 0, 0]}
