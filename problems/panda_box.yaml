@@ -50,7 +50,7 @@ cameras:
     fovy: 1.0
 workspace: {lower: [0, -0.6, -0.1], upper: [1, 0.6, 0.8]}
 init:
-  robots: {panda: default}  # the SRDF's group state: hand 0.59 m above the base, pointing down
+  robots: {panda: default}  # the SRDF's group state: fingertips 0.31 m ahead, 0.49 m up, pointing down
   objects: {box: {xyz: [0.5, -0.2, 0.025]}}
 goal:
   robots: {panda: default}

@@ -277,3 +277,30 @@ def test_cameras_fixed_and_on_the_hand(panda: Scene) -> None:
     assert panda.model.frames[scene_cam.frame_id].parentJoint == 0
     assert panda.model.frames[wrist.frame_id].parentJoint == panda.model.getJointId("panda/panda_joint7")
     assert wrist.parent == "panda/panda_hand" and wrist.resolution == (640, 480)
+
+
+def test_hpp_object_brings_its_srdf_handles_and_contacts(tmp_path) -> None:
+    path = tmp_path / "hpp_box.yaml"
+    path.write_text("""
+robots:
+  ur3:
+    urdf: package://example-robot-data/robots/ur_description/urdf/ur3_gripper.urdf
+    srdf: package://example-robot-data/robots/ur_description/srdf/ur3_gripper.srdf
+objects:
+  box:
+    urdf: package://hpp_environments/urdf/ur_benchmark/box.urdf
+    srdf: package://hpp_environments/srdf/ur_benchmark/box.srdf
+init:
+  robots: {ur3: [0, -1.57, 1.57, 0, 0, 0]}
+  objects: {box: {xyz: [0.3, 0, 0.3]}}
+""")
+    scene = build_scene(parse_problem(path.read_text(), path))
+    assert set(scene.handles) == {"box/handle", "box/handle2"}
+    handle2 = scene.handles["box/handle2"]  # "0 0 0  0 0 H H": a half turn about (y + z)
+    np.testing.assert_allclose(handle2.placement.rotation, [[-1, 0, 0], [0, 0, 1], [0, 1, 0]], atol=1e-12)
+    # one <contact> with two quadrilaterals: the box's faces x = -0.015 and x = +0.015, pointing out
+    surfaces = {n: s for n, s in scene.surfaces.items() if s.owner == "box"}
+    assert set(surfaces) == {"box/box_surface", "box/box_surface.1"}
+    np.testing.assert_allclose(surfaces["box/box_surface"].normal, [-1, 0, 0])
+    np.testing.assert_allclose(surfaces["box/box_surface.1"].normal, [1, 0, 0])
+    assert all(s.joint_id == scene.objects["box"].joint_id for s in surfaces.values())

@@ -185,3 +185,23 @@ def test_handover_tables_are_out_of_the_other_arms_reach() -> None:
         assert not inside_2d(base[other], corners)
         assert distance_to_polygon(base[other], corners) - offset > 0.65  # the other arm reaches ~0.58 m from above
         assert max(np.linalg.norm(c - base[own]) for c in corners) + offset < 0.55  # the farthest point is a corner
+
+
+def test_panda_box_wrist_camera_sees_the_whole_marker_at_the_pregrasp() -> None:
+    scene = scene_of("panda_box")
+    cam, gripper, handle = scene.cameras["wrist"], scene.grippers["panda/hand"], scene.handles["box/top"]
+    marker = scene.markers["box/top"]
+    frames = scene.model.frames
+    assert frames[cam.frame_id].parentJoint == frames[gripper.frame_id].parentJoint
+    gripper_to_camera = frames[gripper.frame_id].placement.actInv(frames[cam.frame_id].placement)
+    data = placements(scene, scene.q_init)
+    # at the pregrasp the gripper frame is the handle frame moved back along its x axis
+    pregrasp = data.oMf[handle.frame_id] * pin.SE3(np.eye(3), np.array([-(handle.clearance + gripper.clearance), 0, 0]))
+    camera = pregrasp * gripper_to_camera
+    width, height = cam.resolution
+    f = height / 2 / np.tan(cam.fovy / 2)
+    half = marker.size / 2
+    for corner in ([-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]):
+        p = camera.actInv(data.oMf[marker.frame_id].act(np.array(corner)))
+        u, v = f * p[0] / p[2] + width / 2, f * p[1] / p[2] + height / 2
+        assert p[2] > 0.05 and 0 < u < width and 0 < v < height, (corner, u, v)
