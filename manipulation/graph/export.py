@@ -61,7 +61,7 @@ def _state_tooltip(s: State) -> str:
 def _transition_tooltip(t: Transition, graph: ConstraintGraph) -> str:
     parts = [t.name, f"in '{t.containing}', weight {t.weight}" + (", short" if t.short else "")]
     if t.is_waypoint_transition:
-        parts.append("through: " + " > ".join(graph.waypoint_states_of(t.name)))
+        parts.append(NEWLINE.join(["through:"] + [f"- {w}" for w in graph.waypoint_states_of(t.name)]))
     else:
         parts.append(_listing("leaf (parameterizable):", t.leaf))
         parts.append(_listing("path constraints:", t.path))
