@@ -25,6 +25,7 @@ app = typer.Typer(
 # modules that add commands to ``app``
 COMMAND_MODULES = [
     "manipulation.cli.problem",
+    "manipulation.cli.plan",
     "manipulation.cli.graph",
 ]
 

@@ -1,0 +1,151 @@
+"""Re-validation of a plan against its problem, independent of the planners: every
+segment sampled densely (no body point moves more than ``collision_step`` between two
+samples, ``validation.py``'s bound), and at every sample
+
+- no collision;
+- the segment's path constraints hold on the leaf through its first waypoint (residual
+  at most ``tolerance``);
+- every object that no gripper holds in the segment's state stays where it was at the
+  segment's start, and a held object keeps its pose in its gripper;
+
+and across segments: transitions chain in the graph (each starts in the state the
+previous one ended in, where the previous one ended), the first configuration is the
+init, the last one reaches the goal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.graph import ConstraintGraph, compile_graph
+from manipulation.planning.numerical import GraphConstraints
+from manipulation.planning.plan_file import Plan
+from manipulation.planning.validation import SegmentValidator
+from manipulation.scene import Scene
+
+POSE_TOLERANCE = 1e-3  # m / rad: how still a still object is, how rigid a grasp is
+START_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Failure:
+    segment: int  # index in the plan (-1: the plan as a whole)
+    transition: str
+    where: float  # waypoint index + fraction to the next
+    what: str
+
+    def __str__(self) -> str:
+        at = f"segment {self.segment} ('{self.transition}') at waypoint {self.where:.3f}: " if self.segment >= 0 else ""
+        return at + self.what
+
+
+class PlanChecker:
+    def __init__(self, scene: Scene, graph: ConstraintGraph | None = None, tolerance: float | None = None) -> None:
+        self.scene = scene
+        self.graph = graph or compile_graph(scene)
+        self.constraints = GraphConstraints.of(scene, self.graph)
+        self.validator = SegmentValidator(scene, scene.problem.planner.collision_step)
+        self.tolerance = 2 * scene.problem.planner.error_threshold if tolerance is None else tolerance
+        self.data = scene.model.createData()
+
+    def failures(self, plan: Plan, first_only: bool = True) -> list[Failure]:
+        """Everything wrong with ``plan`` (the first failure per segment)."""
+        out = self._plan_level(plan)
+        for k, seg in enumerate(plan.segments):
+            f = self._segment(k, seg)
+            if f is not None:
+                out.append(f)
+                if first_only:
+                    break
+        return out
+
+    def _plan_level(self, plan: Plan) -> list[Failure]:
+        scene, out = self.scene, []
+        if list(plan.layout) != scene.variable_names():
+            return [Failure(-1, "", 0, f"the plan's layout ({len(plan.layout)} variables) is not the problem's "
+                                       f"({len(scene.variable_names())}): it was planned for another problem")]
+        if not plan.segments:
+            return [Failure(-1, "", 0, "the plan has no segment")]
+        q0 = plan.segments[0].waypoints[0]
+        if pin.distance(scene.model, q0, scene.q_init) > START_TOLERANCE:
+            out.append(Failure(-1, "", 0, f"the first configuration is {pin.distance(scene.model, q0, scene.q_init):.3g} away from the init"))
+        for k, seg in enumerate(plan.segments):
+            if not self.graph.has_state(seg.from_state) or not self.graph.has_state(seg.to_state):
+                out.append(Failure(k, seg.transition, 0, "names a state the graph does not have"))
+                continue
+            t = self.graph.transition(seg.transition) if seg.transition in {x.name for x in self.graph.transitions} else None
+            if t is None or (t.source, t.target) != (seg.from_state, seg.to_state):
+                out.append(Failure(k, seg.transition, 0, "is not a transition of the graph from its from_state to its to_state"))
+            if k > 0:
+                prev = plan.segments[k - 1]
+                if prev.to_state != seg.from_state:
+                    out.append(Failure(k, seg.transition, 0, f"starts in '{seg.from_state}', the previous segment ended in '{prev.to_state}'"))
+                gap = pin.distance(scene.model, prev.waypoints[-1], seg.waypoints[0])
+                if gap > 1e-9:
+                    out.append(Failure(k, seg.transition, 0, f"starts {gap:.3g} away from where the previous segment ended (a jump)"))
+        last = plan.segments[-1].waypoints[-1]
+        miss = _goal_miss(scene, last)
+        if miss > START_TOLERANCE:
+            out.append(Failure(-1, "", 0, f"the last configuration misses the goal by {miss:.3g}"))
+        return out
+
+    def _segment(self, k: int, seg) -> Failure | None:
+        scene, gc = self.scene, self.constraints
+        w = seg.waypoints
+        try:
+            cs = gc.path(seg.transition, w[0])
+        except Exception:
+            return Failure(k, seg.transition, 0, "is not a transition of the graph")
+        state = self.graph.state(self.graph.transition(seg.transition).containing)
+        held = {scene.handles[h].object: scene.grippers[g].frame_id for g, h in state.grasps}
+        reference = self._object_reference(w[0], held)
+        end_state = gc.state(seg.to_state)
+        end_state.set_rhs_from(w[-1])
+        if end_state.residual(w[-1]) > self.tolerance:
+            return Failure(k, seg.transition, len(w) - 1, f"ends outside its state '{seg.to_state}' (residual {end_state.residual(w[-1]):.3g})")
+        for i in range(len(w)):
+            pieces = [(i, 0.0, w[i])] if i == len(w) - 1 else [
+                (i, s, pin.interpolate(scene.model, w[i], w[i + 1], s))
+                for s in np.arange(self.validator.intervals(w[i], w[i + 1])) / self.validator.intervals(w[i], w[i + 1])]
+            for idx, s, q in pieces:
+                f = self._sample(k, seg.transition, idx + s, q, cs, held, reference)
+                if f is not None:
+                    return f
+        return None
+
+    def _sample(self, k, transition, where, q, cs, held, reference) -> Failure | None:
+        if not self.validator.is_free(q):
+            pairs = "; ".join(str(c) for c in self.validator.checker.contacts(q))
+            return Failure(k, transition, where, f"collision: {pairs}")
+        r = cs.residual(q)
+        if r > self.tolerance:
+            return Failure(k, transition, where, f"leaves its leaf: residual {r:.3g} above {self.tolerance:.3g}")
+        for obj, pose in self._object_reference(q, held).items():
+            moved = np.max(np.abs(pin.log6(reference[obj].inverse() * pose).vector))
+            if moved > POSE_TOLERANCE:
+                what = "moves in its gripper" if obj in held else "moves although no gripper holds it"
+                return Failure(k, transition, where, f"object '{obj}' {what} ({moved:.3g})")
+        return None
+
+    def _object_reference(self, q: np.ndarray, held: dict[str, int]) -> dict[str, pin.SE3]:
+        """Each object's pose: in the world when free, in its gripper's frame when held."""
+        pin.framesForwardKinematics(self.scene.model, self.data, q)
+        out = {}
+        for name in self.scene.objects:
+            pose = self.scene.object_pose(q, name)
+            out[name] = self.data.oMf[held[name]].inverse() * pose if name in held else pose
+        return out
+
+
+def _goal_miss(scene: Scene, q: np.ndarray) -> float:
+    miss = 0.0
+    for o in scene.goal_objects:
+        d = pin.log6(scene.object_pose(scene.q_goal, o).inverse() * scene.object_pose(q, o)).vector
+        miss = max(miss, float(np.max(np.abs(d))))
+    r = scene.robot_slice()
+    if scene.goal_robots:
+        miss = max(miss, float(np.max(np.abs(q[r] - scene.q_goal[r]))))
+    return miss

@@ -1,0 +1,44 @@
+"""What a planner tried, for the report when it fails (and the progress bar while it runs)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Diagnostics:
+    """Counts per transition: attempts, projection failures, collision failures (a
+    waypoint or a path in collision), and the deepest state a planner reached (the state
+    with the most transitions behind it on the way to the goal)."""
+
+    tried: Counter = field(default_factory=Counter)
+    projection_failures: Counter = field(default_factory=Counter)
+    collision_failures: Counter = field(default_factory=Counter)
+    deepest_state: str = ""
+    deepest_depth: int = -1
+    iterations: int = 0
+    nodes: int = 0
+
+    def reached(self, state: str, depth: int) -> None:
+        if depth > self.deepest_depth:
+            self.deepest_depth, self.deepest_state = depth, state
+
+    def report(self, limit: int = 12) -> str:
+        """One paragraph: what was tried, where it failed, what to try."""
+        rows = sorted(self.tried, key=lambda t: -self.tried[t])[:limit]
+        lines = [f"  {t}: {self.tried[t]} tried, {self.projection_failures[t]} projection failures, "
+                 f"{self.collision_failures[t]} collision failures" for t in rows]
+        worst_collision = max(self.collision_failures.values(), default=0)
+        worst_projection = max(self.projection_failures.values(), default=0)
+        hints = []
+        if worst_projection >= worst_collision:
+            hints.append("projections fail most: check that the handles can be reached by the grippers (joint limits, "
+                         "robot base pose) and that goal placements lie on contact surfaces")
+        else:
+            hints.append("collisions reject most attempts: give the robot room (move obstacles or objects apart, "
+                         "lower handle clearances or the preplacement distance)")
+        hints.append("a longer --timeout or another --seed may also find a plan")
+        deepest = f"deepest state reached: '{self.deepest_state}' after {self.deepest_depth} transitions. " if self.deepest_state else ""
+        body = "\n".join(lines) if lines else "  (no transition was tried)"
+        return f"{deepest}Transitions tried:\n{body}\nWhat to try: " + "; ".join(hints) + "."

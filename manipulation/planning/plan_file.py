@@ -1,0 +1,182 @@
+"""The plan file: versioned JSON that later stages (and other tools) read back.
+
+A plan is a sequence of segments, one per transition of the constraint graph taken. A
+segment's path is piecewise geodesic: between two consecutive waypoints it is
+``pinocchio.interpolate(model, q_k, q_{k+1}, s)``, s in [0, 1] (straight on the Lie
+group), so any tool holding the composite model rebuilds it exactly; ``times`` says when
+each waypoint is reached (each segment starts and ends at rest, at time 0 of its own).
+
+The text is deterministic: the same plan gives the same bytes (floats are written with
+``repr``, which round-trips), so a seeded planner writes the same file twice, timings aside.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from manipulation.errors import ManipError
+from manipulation.io import write_atomic
+
+FORMAT = "manip-plan/1"
+
+
+class PlanFileError(ManipError):
+    """A plan file cannot be read back (not JSON, another format, inconsistent sizes)."""
+
+    exit_code = 2
+
+
+class SegmentModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    transition: str
+    from_state: str
+    to_state: str
+    waypoints: list[list[float]] = Field(min_length=1, description="full composite configurations (layout order)")
+    times: list[float] = Field(description="seconds from the segment's start, one per waypoint, increasing")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "SegmentModel":
+        if len(self.times) != len(self.waypoints):
+            raise ValueError(f"segment '{self.transition}': {len(self.times)} times for {len(self.waypoints)} waypoints")
+        if any(b < a for a, b in zip(self.times, self.times[1:])):
+            raise ValueError(f"segment '{self.transition}': times decrease")
+        return self
+
+
+class PlanModel(BaseModel):
+    """What a plan file holds (see the module docstring)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    format: Literal["manip-plan/1"]
+    problem: str = Field(description="path of the problem file, as given to 'manip plan'")
+    problem_sha256: str
+    seed: int
+    planner: str
+    solve_s: float = Field(description="planning time (s), shortcuts included")
+    total_s: float = Field(description="wall time of the whole command (s)")
+    layout: list[str] = Field(description="configuration variable names in order")
+    segments: list[SegmentModel]
+
+    @model_validator(mode="after")
+    def _sizes(self) -> "PlanModel":
+        n = len(self.layout)
+        for s in self.segments:
+            for k, q in enumerate(s.waypoints):
+                if len(q) != n:
+                    raise ValueError(f"segment '{s.transition}', waypoint {k}: {len(q)} values, the layout has {n}")
+        return self
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One transition taken: waypoints (k x nq) and their times (k,), seconds."""
+
+    transition: str
+    from_state: str
+    to_state: str
+    waypoints: np.ndarray
+    times: np.ndarray
+
+    def with_path(self, waypoints: np.ndarray, times: np.ndarray | None = None) -> "Segment":
+        w = np.asarray(waypoints, dtype=float)
+        t = np.zeros(len(w)) if times is None else np.asarray(times, dtype=float)
+        return Segment(self.transition, self.from_state, self.to_state, w, t)
+
+
+@dataclass(frozen=True)
+class Plan:
+    problem: str
+    problem_sha256: str
+    seed: int
+    planner: str
+    solve_s: float
+    total_s: float
+    layout: tuple[str, ...]
+    segments: tuple[Segment, ...]
+
+    @property
+    def configurations(self) -> np.ndarray:
+        """Every waypoint of every segment, in order (n x nq)."""
+        return np.vstack([s.waypoints for s in self.segments])
+
+
+def file_sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def plan_to_dict(plan: Plan) -> dict:
+    return {
+        "format": FORMAT,
+        "problem": plan.problem,
+        "problem_sha256": plan.problem_sha256,
+        "seed": plan.seed,
+        "planner": plan.planner,
+        "solve_s": round(plan.solve_s, 6),
+        "total_s": round(plan.total_s, 6),
+        "layout": list(plan.layout),
+        "segments": [
+            {
+                "transition": s.transition,
+                "from_state": s.from_state,
+                "to_state": s.to_state,
+                "waypoints": [[float(x) for x in q] for q in s.waypoints],
+                "times": [float(t) for t in s.times],
+            }
+            for s in plan.segments
+        ],
+    }
+
+
+def plan_to_text(plan: Plan) -> str:
+    """Deterministic JSON: one waypoint per line, so that diffs stay readable."""
+    d = plan_to_dict(plan)
+    segments = d.pop("segments")
+    head = json.dumps(d, indent=1)[:-2]
+    parts = []
+    for s in segments:
+        waypoints = ",\n    ".join(json.dumps(q) for q in s["waypoints"])
+        parts.append(
+            "  {\"transition\": " + json.dumps(s["transition"])
+            + ", \"from_state\": " + json.dumps(s["from_state"])
+            + ", \"to_state\": " + json.dumps(s["to_state"])
+            + ",\n   \"times\": " + json.dumps(s["times"])
+            + ",\n   \"waypoints\": [\n    " + waypoints + "]}"
+        )
+    return head + ",\n \"segments\": [\n" + ",\n".join(parts) + "]\n}\n"
+
+
+def write_plan(path: str | Path, plan: Plan) -> None:
+    """Write atomically: a reader never sees a partial plan."""
+    write_atomic(path, plan_to_text(plan))
+
+
+def read_plan(path: str | Path) -> Plan:
+    """Read a plan file back; :class:`PlanFileError` naming what is wrong otherwise."""
+    path = Path(path)
+    try:
+        raw = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise PlanFileError(f"{path}: no such plan file. Write one with 'manip plan PROBLEM -o {path.name}'.") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise PlanFileError(f"{path}: not a JSON plan file ({e}). Plan files are written by 'manip plan'.") from None
+    if isinstance(raw, dict) and raw.get("format") not in (None, FORMAT):
+        raise PlanFileError(f"{path}: plan format '{raw.get('format')}' is not supported (this version reads '{FORMAT}'). Re-plan with this version of manip.")
+    try:
+        m = PlanModel.model_validate(raw)
+    except ValidationError as e:
+        first = e.errors()[0]
+        loc = ".".join(str(x) for x in first["loc"])
+        raise PlanFileError(f"{path}: invalid plan file at '{loc}': {first['msg']}. Plan files are written by 'manip plan'; re-plan rather than edit one.") from None
+    return Plan(
+        m.problem, m.problem_sha256, m.seed, m.planner, m.solve_s, m.total_s, tuple(m.layout),
+        tuple(Segment(s.transition, s.from_state, s.to_state, np.array(s.waypoints, dtype=float), np.array(s.times, dtype=float)) for s in m.segments),
+    )

@@ -1,0 +1,203 @@
+"""What both planners share: the graph and its constraint sets, the validator, the start
+and goal (checked and named when wrong), the deadline, and motions inside one leaf
+(straight first, then OMPL, then shortcuts)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.errors import ManipError, PlanningFailed
+from manipulation.graph import ConstraintGraph, compile_graph
+from manipulation.planning.diagnostics import Diagnostics
+from manipulation.planning.leaf import LeafMotion
+from manipulation.planning.numerical import GraphConstraints
+from manipulation.planning.ompl_leaf import plan_in_reduced_leaf
+from manipulation.planning.shortcut import shortcut
+from manipulation.planning.validation import SegmentValidator
+from manipulation.scene import Scene
+
+STATE_TOLERANCE = 1e-3
+"""How far (configuration distance) the init or goal may be from its state: an object
+resting exactly on a surface is 0.1 mm (the placement margin) off the placement."""
+
+
+class BadStartOrGoal(ManipError):
+    """The init or goal configuration is in collision or in no state of the graph."""
+
+    exit_code = 2
+
+
+class Timeout(Exception):
+    """The deadline passed (turned into :class:`PlanningFailed` with the diagnostic)."""
+
+
+@dataclass
+class PlanningProblem:
+    scene: Scene
+    graph: ConstraintGraph
+    constraints: GraphConstraints
+    validator: SegmentValidator
+    rng: np.random.Generator
+    deadline: float
+    q_start: np.ndarray
+    start_state: str
+    goal_state: str
+    q_goal: np.ndarray
+    diagnostics: Diagnostics = field(default_factory=Diagnostics)
+
+    @classmethod
+    def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
+        graph = graph or compile_graph(scene)
+        gc = GraphConstraints.of(scene, graph)
+        validator = SegmentValidator(scene, scene.problem.planner.collision_step)
+        _refuse_collisions(scene, validator)
+        start_state, q_start = _state_of(scene, graph, gc, scene.q_init, "init", compare=None)
+        compare = _goal_slots(scene)
+        goal_state, q_goal = _state_of(scene, graph, gc, scene.q_goal, "goal", compare=compare)
+        if not validator.is_free(q_start):
+            raise BadStartOrGoal(_collision_message(validator, q_start, "init"))
+        return cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
+                   q_start, start_state, goal_state, q_goal)
+
+    @property
+    def model(self) -> pin.Model:
+        return self.scene.model
+
+    @property
+    def settings(self):
+        return self.scene.problem.planner
+
+    def time_left(self) -> float:
+        return self.deadline - time.monotonic()
+
+    def check_time(self) -> None:
+        if time.monotonic() > self.deadline:
+            raise Timeout()
+
+    def failed(self, what: str) -> PlanningFailed:
+        return PlanningFailed(f"{what}. {self.diagnostics.report()}")
+
+    def random_robot(self, q: np.ndarray) -> np.ndarray:
+        """``q`` with the robot joints drawn uniformly in their bounds (objects kept)."""
+        out = q.copy()
+        r = self.scene.robot_slice()
+        lo, hi = self.model.lowerPositionLimit[r], self.model.upperPositionLimit[r]
+        out[r] = lo + self.rng.random(len(lo)) * (hi - lo)
+        return out
+
+    def goal_reached(self, q: np.ndarray) -> bool:
+        slots = _goal_slots(self.scene)
+        return bool(np.max(np.abs(q[slots] - self.q_goal[slots]), initial=0.0) <= STATE_TOLERANCE)
+
+    # -- motions inside one leaf ---------------------------------------------------------
+    def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0) -> np.ndarray | None:
+        """Waypoints of a valid path along ``transition`` from ``qa`` to ``qb`` (``qb`` on
+        the leaf through ``qa``): the straight move if valid, else (``plan_budget`` > 0)
+        RRTConnect in the leaf for at most that many seconds, shortened by shortcuts."""
+        self.check_time()
+        cs = self.constraints.path(transition, qa)
+        if not cs.is_satisfied(qb, 10 * cs.settings.error_threshold):
+            self.diagnostics.projection_failures[transition] += 1
+            return None
+        motion = LeafMotion.of(cs, qa, self.settings.projection_step)
+        straight = motion.straight(qa, qb)
+        if straight is not None and all(self.validator.is_valid_segment(a, b) for a, b in zip(straight[:-1], straight[1:])):
+            return straight
+        if plan_budget <= 0 or motion.reduced is None:
+            self.diagnostics.collision_failures[transition] += 1
+            return None
+        path = plan_in_reduced_leaf(motion.reduced, qa, qb, self.validator, min(plan_budget, max(0.0, self.time_left())))
+        if path is None:
+            self.diagnostics.collision_failures[transition] += 1
+            self.check_time()
+            return None
+        return shortcut(path, motion, self.validator, self.rng)
+
+    def project(self, cs, guess: np.ndarray, transition: str) -> np.ndarray | None:
+        """A collision-free projection of ``guess`` on ``cs`` (counted in the diagnostics)."""
+        r = cs.project(guess)
+        if not r.success:
+            self.diagnostics.projection_failures[transition] += 1
+            return None
+        if not self.validator.is_free(r.q):
+            self.diagnostics.collision_failures[transition] += 1
+            return None
+        return r.q
+
+
+def _goal_slots(scene: Scene) -> np.ndarray:
+    """Configuration slots the goal fixes: the objects given a goal pose, the robots given
+    goal joints."""
+    slots = []
+    for o in scene.goal_objects:
+        i = scene.objects[o].idx_q
+        slots.extend(range(i, i + 7))
+    for r in scene.goal_robots:
+        for j in scene.robots[r]:
+            slots.append(scene.model.joints[scene.model.getJointId(j)].idx_q)
+    return np.array(sorted(slots), dtype=int)
+
+
+def _state_of(scene: Scene, graph: ConstraintGraph, gc: GraphConstraints, q: np.ndarray, which: str,
+              compare: np.ndarray | None) -> tuple[str, np.ndarray]:
+    """The main state ``q`` lies in (most grasps first) and ``q`` projected on it; the
+    projection may move ``q`` by :data:`STATE_TOLERANCE` on the slots compared."""
+    best: tuple[float, str, dict] | None = None
+    for state in sorted(graph.main_states, key=lambda s: -s.priority):
+        cs = gc.state(state.name)
+        r = cs.project(q)
+        moved = _moved(scene, q, r.q, compare)
+        if r.success and moved <= STATE_TOLERANCE:
+            return state.name, r.q
+        errors = {n: float(np.linalg.norm(e)) for n, e in cs.errors(q).items()}
+        errors.update(_explicit_errors(scene, cs, q, r.q))
+        if best is None or moved < best[0]:
+            best = (moved, state.name, errors)
+    _, name, errors = best
+    worst = max(errors, key=errors.get) if errors else "?"
+    raise BadStartOrGoal(
+        f"the {which} configuration is in no state of the constraint graph: the closest is '{name}', whose constraint "
+        f"'{worst}' it violates by {errors.get(worst, float('nan')):.3g}. Put every object on a contact surface "
+        f"(inside its polygon, flat) or in a gripper in '{which}', or add the contact surface it lies on.")
+
+
+def _moved(scene: Scene, q: np.ndarray, p: np.ndarray, compare: np.ndarray | None) -> float:
+    if compare is None:
+        return float(pin.distance(scene.model, q, p))
+    return float(np.max(np.abs(q[compare] - p[compare]), initial=0.0))
+
+
+def _explicit_errors(scene: Scene, cs, q: np.ndarray, projected: np.ndarray) -> dict[str, float]:
+    """How far the projection moved the output of each explicit constraint (its error)."""
+    d = pin.difference(scene.model, q, projected)
+    return {e.name: float(np.linalg.norm(d[e.out_v])) for e in cs.explicit}
+
+
+def _refuse_collisions(scene: Scene, validator: SegmentValidator) -> None:
+    if validator.static_contacts:
+        raise BadStartOrGoal(f"fixed bodies collide with each other: {'; '.join(validator.static_contacts)}. "
+                             "Move the robot base or the environment bodies apart.")
+    for which, q in (("init", scene.q_init), ("goal", scene.q_goal)):
+        contacts = [c for c in validator.checker.contacts(q)
+                    if which == "init" or _goal_contact(scene, c)]
+        if contacts:
+            raise BadStartOrGoal(_collision_message(validator, q, which, contacts))
+
+
+def _goal_contact(scene: Scene, c) -> bool:
+    """A contact that the goal itself causes: a goal object in it, and a robot only when
+    the goal gives its joints (otherwise the robot is wherever the plan leaves it)."""
+    owners = {c.owner_a, c.owner_b}
+    robots = {o for o in owners if scene.owner_kind.get(o) == "robot"}
+    return bool(owners & set(scene.goal_objects)) and robots <= set(scene.goal_robots)
+
+
+def _collision_message(validator: SegmentValidator, q: np.ndarray, which: str, contacts=None) -> str:
+    contacts = contacts if contacts is not None else validator.checker.contacts(q)
+    pairs = "; ".join(str(c) for c in contacts) or "after projection on its state"
+    return (f"the {which} configuration is in collision: {pairs}. Move the bodies apart in '{which}' "
+            "(an object resting on a surface must not penetrate it).")

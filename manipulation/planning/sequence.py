@@ -1,0 +1,303 @@
+r"""The ``sequence`` planner, in the spirit of HPP's StatesPathFinder.
+
+1. **State sequences.** Paths from the start state to the goal state in the graph of
+   main states (edges: the grasp and release waypoint transitions), shortest first,
+   keeping those that move every object whose goal pose differs from its start.
+2. **Waypoints.** For one sequence, the waypoint configurations of every transition
+   are solved in order, consecutive ones sharing their leaf: each is projected on its
+   waypoint state intersected with the leaf of the sub-transition that reaches it,
+   through the previous one. A release is solved from its ``intersec`` waypoint (the
+   object on the support, in the gripper) with the object's placement fixed: the goal
+   pose for the object's last release, a sampled placement near it otherwise; its other
+   waypoints follow from that one (preplace on the same grasp leaf, pregrasp on the same
+   placement leaf). The grasp of a symmetric handle keeps its free rotation from the
+   pick to the release (the same transfer leaf).
+3. **Motions.** Between consecutive waypoints the path lies in one leaf: the straight
+   move when it is valid, else RRTConnect in the leaf (``ompl_leaf.py``), shortened.
+4. **Backtracking.** A failed waypoint or motion re-draws the transition (a new guess,
+   a new placement) a few times, then backs up to the previous transition, then the
+   next sequence.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.graph import Grasp, Placement, Transition
+from manipulation.planning.plan_file import Segment
+from manipulation.planning.problem import PlanningProblem
+
+PICK_ATTEMPTS = 12
+RELEASE_ATTEMPTS = 12
+TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
+SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
+
+
+@dataclass(frozen=True)
+class Step:
+    """One waypoint transition of a sequence, with what its release places where."""
+
+    transition: Transition
+    obj: str
+    final_release: bool
+
+
+def state_sequences(pp: PlanningProblem, max_length: int) -> Iterator[list[Step]]:
+    """Sequences of waypoint transitions from the start state to the goal state, shortest
+    first, that grasp every object to be moved and move none twice in a row."""
+    graph = pp.graph
+    edges = {s.name: [t for t in graph.out_transitions(s.name) if t.is_waypoint_transition and t.level_set is None
+                      and t.weight > 0 and not t.name.endswith("_ls")]
+             for s in graph.main_states}
+    must_move = _objects_to_move(pp)
+    queue: deque[tuple[str, tuple[Transition, ...]]] = deque([(pp.start_state, ())])
+    while queue:
+        state, seq = queue.popleft()
+        if state == pp.goal_state and _moves_all(pp, seq, must_move):
+            yield _steps(pp, seq)
+        if len(seq) >= max_length:
+            continue
+        for t in edges.get(state, ()):
+            if seq and _same_object_again(pp, seq, t):
+                continue
+            queue.append((t.target, seq + (t,)))
+
+
+def _object_of(pp: PlanningProblem, t: Transition) -> str:
+    return pp.scene.handles[t.grasp[1]].object
+
+
+def _objects_to_move(pp: PlanningProblem) -> set[str]:
+    out = set()
+    for o in pp.scene.goal_objects:
+        i = pp.scene.objects[o].idx_q
+        if pin.distance(pp.model, pp.q_start, _with_object(pp.q_start, pp.q_goal, i)) > 1e-3:
+            out.add(o)
+    return out
+
+
+def _with_object(q: np.ndarray, source: np.ndarray, i: int) -> np.ndarray:
+    out = q.copy()
+    out[i:i + 7] = source[i:i + 7]
+    return out
+
+
+def _moves_all(pp: PlanningProblem, seq: tuple[Transition, ...], must_move: set[str]) -> bool:
+    released = {_object_of(pp, t) for t in seq if t.direction == "release"}
+    return must_move <= released
+
+
+def _same_object_again(pp: PlanningProblem, seq: tuple[Transition, ...], t: Transition) -> bool:
+    """A grasp of the object just released by the same gripper undoes nothing useful."""
+    last = seq[-1]
+    return last.direction == "release" and t.direction == "grasp" and last.grasp == t.grasp
+
+
+def _steps(pp: PlanningProblem, seq: tuple[Transition, ...]) -> list[Step]:
+    out = []
+    for k, t in enumerate(seq):
+        o = _object_of(pp, t)
+        later = any(_object_of(pp, u) == o and u.direction == "release" for u in seq[k + 1:])
+        out.append(Step(t, o, t.direction == "release" and not later))
+    return out
+
+
+# ---------------------------------------------------------------------------- solving
+class SequenceSolver:
+    """Depth-first solution of one sequence, with backtracking (module docstring)."""
+
+    def __init__(self, pp: PlanningProblem) -> None:
+        self.pp = pp
+        self.graph = pp.graph
+        self.gc = pp.constraints
+
+    def solve(self, steps: list[Step]) -> list[Segment] | None:
+        return self._solve_from(steps, 0, self.pp.q_start, [])
+
+    def _solve_from(self, steps: list[Step], k: int, q: np.ndarray, done: list[Segment]) -> list[Segment] | None:
+        pp = self.pp
+        if k == len(steps):
+            final = self._to_goal(q)
+            return None if final is None else done + final
+        step = steps[k]
+        attempts = PICK_ATTEMPTS if step.transition.direction == "grasp" else RELEASE_ATTEMPTS
+        for attempt in range(attempts):
+            pp.check_time()
+            pp.diagnostics.iterations += 1
+            pp.diagnostics.tried[step.transition.name] += 1
+            segments = self._cross(step, q, attempt)
+            if segments is None:
+                continue
+            pp.diagnostics.reached(step.transition.target, k + 1)
+            pp.diagnostics.nodes += len(segments)
+            result = self._solve_from(steps, k + 1, segments[-1].waypoints[-1], done + segments)
+            if result is not None:
+                return result
+        return None
+
+    # -- one waypoint transition ----------------------------------------------------------
+    def _cross(self, step: Step, q: np.ndarray, attempt: int) -> list[Segment] | None:
+        t = step.transition
+        subs = [self.graph.transition(n) for n in t.chain]
+        waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
+            else self._forward_waypoints(subs, q, attempt)
+        if waypoints is None:
+            return None
+        return self._motions(subs, [q] + waypoints)
+
+    def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int) -> list[np.ndarray] | None:
+        """Waypoints of the chain's targets, each on the leaf through the previous one."""
+        pp = self.pp
+        out, previous = [], q
+        for i, e in enumerate(subs):
+            cs = self.gc.target(e.name, previous)
+            if cs.is_satisfied(previous):
+                out.append(previous.copy())
+                continue
+            guess = previous if i > 0 or attempt == 0 else pp.random_robot(previous)
+            qi = pp.project(cs, guess, e.name)
+            if qi is None:
+                return None
+            out.append(qi)
+            previous = qi
+        return out
+
+    def _release_waypoints(self, step: Step, subs: list[Transition], q: np.ndarray, attempt: int) -> list[np.ndarray] | None:
+        """Waypoints of a release, solved from the one where the object lies on its
+        support in the gripper (placement fixed), then backwards and forwards."""
+        pp = self.pp
+        anchor = self._anchor(step, subs)
+        if anchor is None:
+            return self._forward_waypoints(subs, q, attempt)
+        placed = self._placement_source(step, q, attempt)
+        if placed is None:
+            return None
+        e = subs[anchor]
+        state = e.target
+        grasp_name = next(c.name for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
+        cs = self.gc.waypoint(state, fixed={f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
+        guess = q if attempt == 0 else pp.random_robot(q)
+        guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
+        q_anchor = pp.project(cs, guess, e.name)
+        if q_anchor is None:
+            return None
+        out: list[np.ndarray | None] = [None] * len(subs)
+        out[anchor] = q_anchor
+        for i in range(anchor - 1, -1, -1):  # backwards: on the leaf of the sub-transition that leaves it
+            cs = self.gc.waypoint(subs[i].target, subs[i + 1].name, out[i + 1])
+            qi = out[i + 1] if cs.is_satisfied(out[i + 1]) else pp.project(cs, out[i + 1], subs[i].name)
+            if qi is None:
+                return None
+            out[i] = qi
+        previous = q_anchor
+        for i in range(anchor + 1, len(subs)):
+            cs = self.gc.target(subs[i].name, previous)
+            qi = previous.copy() if cs.is_satisfied(previous) else pp.project(cs, previous, subs[i].name)
+            if qi is None:
+                return None
+            out[i] = qi
+            previous = qi
+        # the transfer reaches the first waypoint on the grasp leaf of the current configuration
+        if not self.gc.path(subs[0].name, q).is_satisfied(out[0], 10 * pp.settings.error_threshold):
+            pp.diagnostics.projection_failures[subs[0].name] += 1
+            return None
+        return out  # type: ignore[return-value]
+
+    def _anchor(self, step: Step, subs: list[Transition]) -> int | None:
+        """Index of the sub-transition reaching the state where the released object is
+        both placed and grasped (HPP's ``intersec``)."""
+        for i, e in enumerate(subs[:-1]):
+            cons = self.graph.state(e.target).constraints
+            if any(isinstance(c, Placement) and c.object == step.obj for c in cons) and \
+                    any(isinstance(c, Grasp) and c.handle == step.transition.grasp[1] for c in cons):
+                return i
+        return None
+
+    def _placement_source(self, step: Step, q: np.ndarray, attempt: int) -> np.ndarray | None:
+        """A configuration with the released object where it is to be placed: its goal pose
+        on its last release, otherwise a placement drawn near where it is."""
+        pp = self.pp
+        i = pp.scene.objects[step.obj].idx_q
+        if step.final_release and step.obj in pp.scene.goal_objects:
+            return _with_object(q, pp.q_goal, i)
+        guess = q.copy()
+        radius = 0.25
+        guess[i:i + 2] += pp.rng.uniform(-radius, radius, 2)
+        yaw = pp.rng.uniform(-np.pi, np.pi)
+        guess[i + 3:i + 7] = [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]
+        target_state = self.graph.state(step.transition.target).name
+        r = self.gc.state(target_state).project(guess)
+        if not r.success or self._blocks_a_goal(step.obj, r.q):
+            return None
+        return r.q
+
+    def _blocks_a_goal(self, obj: str, q: np.ndarray) -> bool:
+        """Whether ``obj`` placed in ``q`` sits where another object must go."""
+        pp = self.pp
+        p = q[pp.scene.objects[obj].idx_q:][:3]
+        for o in pp.scene.goal_objects:
+            if o == obj:
+                continue
+            g = pp.q_goal[pp.scene.objects[o].idx_q:][:3]
+            if np.linalg.norm(p[:2] - g[:2]) < 2.5 * _object_radius(pp, o) + 0.02:
+                return True
+        return False
+
+    # -- motions ---------------------------------------------------------------------------
+    def _motions(self, subs: list[Transition], qs: list[np.ndarray]) -> list[Segment] | None:
+        """One segment per sub-transition: the first (transit or transfer) may need a
+        planner, the approach and lift moves are short."""
+        pp = self.pp
+        segments = []
+        for i, e in enumerate(subs):
+            qa, qb = qs[i], qs[i + 1]
+            if pin.distance(pp.model, qa, qb) < 1e-9:
+                path = qa[None, :].copy()
+            else:
+                path = pp.connect(e.name, qa, qb, TRANSIT_BUDGET if i == 0 else SHORT_BUDGET)
+                if path is None:
+                    return None
+            segments.append(Segment(e.name, e.source, e.target, path, np.zeros(len(path))))
+        return segments
+
+    def _to_goal(self, q: np.ndarray) -> list[Segment] | None:
+        """The last transit to the robots' goal joints when the goal gives them."""
+        pp = self.pp
+        if not pp.scene.goal_robots:
+            return [] if pp.goal_reached(q) else None
+        loop = next((t for t in self.graph.out_transitions(pp.goal_state) if t.is_loop), None)
+        target = q.copy()
+        r = pp.scene.robot_slice()
+        target[r] = pp.q_goal[r]
+        if loop is None or not pp.validator.is_free(target):
+            return None
+        path = pp.connect(loop.name, q, target, TRANSIT_BUDGET)
+        if path is None or not pp.goal_reached(path[-1]):
+            return None
+        return [Segment(loop.name, loop.source, loop.target, path, np.zeros(len(path)))]
+
+
+def _object_radius(pp: PlanningProblem, obj: str) -> float:
+    j = pp.scene.objects[obj].joint_id
+    radii = [go.geometry.aabb_radius for go in pp.scene.geom.geometryObjects if go.parentJoint == j]
+    return float(max(radii, default=0.05))
+
+
+def plan_sequence(pp: PlanningProblem, progress=None) -> list[Segment]:
+    """Segments from the start to the goal; raises ``Timeout`` (the caller reports it)."""
+    solver = SequenceSolver(pp)
+    max_length = 4 * max(1, len(pp.scene.objects)) + 2
+    tried = 0
+    for steps in state_sequences(pp, max_length):
+        tried += 1
+        if progress is not None:
+            progress(pp.diagnostics)
+        segments = solver.solve(steps)
+        if segments is not None:
+            return segments
+    raise pp.failed(f"no sequence of at most {max_length} grasps and releases led to the goal ({tried} tried)")
