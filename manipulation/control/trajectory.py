@@ -27,6 +27,7 @@ class JointTrajectory:
     times: np.ndarray
     configs: np.ndarray
     velocities: np.ndarray
+    _last: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def from_waypoints(cls, model: pin.Model, times, configs, velocities=None) -> JointTrajectory:
@@ -58,11 +59,22 @@ class JointTrajectory:
         return float(self.times[-1])
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """:math:`(q^*(t), \\dot q^*(t))`, composite (nq,) and (nv,)."""
+        """:math:`(q^*(t), \\dot q^*(t))`, composite (nq,) and (nv,), read-only: every
+        task of a control step samples the same time, so the last sample is kept."""
+        last = self._last.get("sample")
+        if last is not None and last[0] == t:
+            return last[1]
+        q, v = self._sample(t)
+        q.flags.writeable = False
+        v.flags.writeable = False
+        self._last["sample"] = (t, (q, v))
+        return q, v
+
+    def _sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         if t < self.times[0] or len(self.times) == 1:
-            return self.configs[0], np.zeros(self.model.nv)
+            return self.configs[0].copy(), np.zeros(self.model.nv)
         if t > self.times[-1]:
-            return self.configs[-1], np.zeros(self.model.nv)
+            return self.configs[-1].copy(), np.zeros(self.model.nv)
         i = min(int(np.searchsorted(self.times, t, side="right")) - 1, len(self.times) - 2)
         s = (t - self.times[i]) / (self.times[i + 1] - self.times[i])
         q = pin.interpolate(self.model, self.configs[i], self.configs[i + 1], s)

@@ -20,6 +20,19 @@ def null_space_basis(A: np.ndarray, rank_tol: float = 1e-9) -> np.ndarray:
     return Vt[rank:].T
 
 
+def aligned_basis(Z: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    r"""``Z R`` with the rotation R that brings it closest to ``previous`` (orthogonal
+    Procrustes, :math:`R = U V^T` from :math:`Z^T Z_{prev} = U \Sigma V^T`). An SVD
+    basis may flip or spin from one step to the next; aligned, the reduced variable z
+    keeps its meaning and the previous solution stays a good warm start."""
+    if previous is None or previous.shape != Z.shape or Z.shape[1] == 0:
+        return Z
+    if Z.shape[1] == 1:  # the rotation is a sign
+        return Z if float(Z[:, 0] @ previous[:, 0]) >= 0.0 else -Z
+    U, _, Vt = np.linalg.svd(Z.T @ previous)
+    return Z @ (U @ Vt)
+
+
 @dataclass
 class QPCascade:
     r"""One QP per level, each keeping the optima of the levels above:
@@ -52,9 +65,11 @@ class QPCascade:
     eps_abs: float = 1e-9
     name: str = "qp_cascade"
     _qps: dict[int, tuple[int, proxqp.dense.QP]] = field(default_factory=dict, repr=False)
+    _bases: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
 
     def reset(self) -> None:
         self._qps.clear()
+        self._bases.clear()
 
     def _qp(self, level: int, d: int, n: int) -> tuple[proxqp.dense.QP, bool]:
         """The level's QP over d variables with n inequalities, and whether it is new."""
@@ -76,6 +91,9 @@ class QPCascade:
         Z = np.eye(n)
         iterations, solved = [], True
         for k, lv in enumerate(levels):
+            if k > 0:
+                Z = aligned_basis(Z, self._bases.get(k))
+                self._bases[k] = Z
             d = Z.shape[1]
             if d == 0:
                 iterations.append(0)
@@ -84,7 +102,12 @@ class QPCascade:
             H = JZ.T @ JZ + self.regularization * np.eye(d)
             g = -JZ.T @ (lv.v - lv.J @ qdot)
             qp, new = self._qp(k, d, n)
-            (qp.init if new else qp.update)(H, g, None, None, Z, lower - qdot, upper - qdot)
+            # no equilibration: Z is orthonormal and H of order J^T J, and a preconditioner
+            # computed once goes stale as Z turns (then ProxQP needs hundreds of iterations)
+            if new:
+                qp.init(H, g, None, None, Z, lower - qdot, upper - qdot, compute_preconditioner=False)
+            else:
+                qp.update(H, g, None, None, Z, lower - qdot, upper - qdot, update_preconditioner=False)
             qp.solve()
             info = qp.results.info
             iterations.append(int(info.iter))
@@ -93,5 +116,6 @@ class QPCascade:
             solved &= bool(info.status == proxqp.PROXQP_SOLVED and within)
             if within:
                 qdot = np.clip(candidate, lower, upper)
-            Z = Z @ null_space_basis(JZ)
+            if k + 1 < len(levels):
+                Z = Z @ null_space_basis(JZ)
         return SolverResult(qdot, residuals(levels, qdot), tuple(iterations), solved)

@@ -58,11 +58,11 @@ class JointLimits:
     def bounds(self, state: ControlState) -> tuple[np.ndarray, np.ndarray]:
         """``(l, u)`` with ``l <= u`` even when ``q`` is already past a limit (then the
         command may only move back)."""
-        q = np.where(self.idx_q >= 0, state.q[np.maximum(self.idx_q, 0)], 0.0)
+        q = state.q[np.maximum(self.idx_q, 0)]
         scale = self.gain / self.period
-        with np.errstate(invalid="ignore"):
-            lo = np.maximum(-self.velocity, np.where(np.isfinite(self.lower), scale * (self.lower - q), -np.inf))
-            hi = np.minimum(self.velocity, np.where(np.isfinite(self.upper), scale * (self.upper - q), np.inf))
+        # an infinite limit stays infinite after the shift and scale (q is finite)
+        lo = np.maximum(-self.velocity, scale * (self.lower - q))
+        hi = np.minimum(self.velocity, scale * (self.upper - q))
         lo = np.minimum(lo, self.velocity)
         hi = np.maximum(hi, -self.velocity)
         return np.minimum(lo, hi), np.maximum(lo, hi)

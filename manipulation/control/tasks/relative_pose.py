@@ -4,6 +4,7 @@ surface/environment surface (put, lift), gripper/gripper (handover)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -71,7 +72,7 @@ class RelativePoseTask(Task):
     position_tolerance: float = 0.003
     orientation_tolerance: float = 0.03
 
-    @property
+    @cached_property
     def rows(self) -> np.ndarray:
         return np.flatnonzero(self.mask)
 
