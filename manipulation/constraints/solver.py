@@ -2,7 +2,7 @@ r"""Hierarchical Newton-Raphson on the configuration Lie group.
 
 At each iteration the step :math:`\delta` (on the free tangent columns) solves the levels
 in priority order, each in the null space of those above, with Levenberg-Marquardt
-damping :math:`\lambda = \mu \lVert e \rVert^2` (Yamashita-Fukushima: quadratic
+damping :math:`\lambda_k = \mu \lVert e_k \rVert^2` (Yamashita-Fukushima: quadratic
 convergence near a regular solution, bounded steps near singularities):
 
 .. math:: \delta \mathrel{+}= A^T (A A^T + \lambda I)^{-1} (-e_k - J_k \delta), \quad
@@ -28,10 +28,12 @@ class SolverSettings:
     """Success when the Euclidean norm of the stacked error is below it (HPP: 1e-4)."""
     max_iterations: int = 40
     damping: float = 1e-3
-    """:math:`\\mu` in :math:`\\lambda = \\mu \\lVert e \\rVert^2`; multiplied by 10 after a
-    failed line search, reset after a successful one."""
-    min_step: float = 1.0 / 64
-    """Smallest line-search step before the damping is raised."""
+    """Smallest :math:`\\mu` in :math:`\\lambda = \\mu \\lVert e \\rVert^2`. Levenberg-Marquardt
+    adaptation: :math:`\\mu` is multiplied by 10 after a failed line search and divided by
+    ``damping_decrease`` (down to this value) after a full step."""
+    damping_decrease: float = 3.0
+    min_step: float = 0.25
+    """Smallest line-search step before the damping is raised instead."""
     max_damping: float = 1e6
     armijo: float = 1e-4
     stall_iterations: int = 4
@@ -88,15 +90,17 @@ def _eye(n: int) -> np.ndarray:
 
 
 def hierarchical_step(
-    levels: list[tuple[np.ndarray, np.ndarray]], damping: float, n: int
+    levels: list[tuple[np.ndarray, np.ndarray]], damping: float | list[float], n: int
 ) -> np.ndarray:
-    """The damped prioritized Gauss-Newton step of size ``n`` (see module docstring)."""
+    """The damped prioritized Gauss-Newton step of size ``n`` (see module docstring);
+    ``damping``: one damping for all levels or one per level."""
     delta = np.zeros(n)
     N = None
     last = len(levels) - 1
     for k, (e, J) in enumerate(levels):
         if e.size == 0:
             continue
+        lam = damping if isinstance(damping, float) else damping[k]
         r = -e if N is None else -e - J @ delta
         A = J if N is None else J @ N
         if N is None and k == last:
@@ -104,10 +108,10 @@ def hierarchical_step(
             # (the damping keeps the matrix positive definite: no singular case)
             m = A.shape[0]
             if m <= n:
-                return A.T @ _solve(A @ A.T + damping * _eye(m), r)
-            return _solve(A.T @ A + damping * _eye(n), A.T @ r)
+                return A.T @ _solve(A @ A.T + lam * _eye(m), r)
+            return _solve(A.T @ A + lam * _eye(n), A.T @ r)
         U, s, Vt = np.linalg.svd(A, full_matrices=False)
-        delta = delta + Vt.T @ ((s / (s * s + damping)) * (U.T @ r))
+        delta = delta + Vt.T @ ((s / (s * s + lam)) * (U.T @ r))
         if k < last:
             rank = int(np.sum(s > 1e-10 * max(1.0, s[0] if s.size else 0.0)))
             V = Vt[:rank].T
@@ -164,7 +168,9 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
             return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged")
         if n_free == 0:
             return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
-        lam = mu * norm2 + 1e-12
+        # each level damped by its own error: a level converges quadratically whatever
+        # the (possibly infeasible) levels below it
+        lam = [mu * n + 1e-12 for n in norms]
         delta = hierarchical_step(levels, lam, n_free)
         frozen = problem.saturated(q, delta)
         if frozen is not None:
@@ -194,7 +200,8 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
             else:
                 slow = 0
             q, levels, norms = q_try, levels_try, norms_try
-            mu = settings.damping
+            if alpha == 1.0:
+                mu = max(settings.damping, mu / settings.damping_decrease)
             if settings.stall_iterations and slow >= settings.stall_iterations:
                 norm2 = sum(norms)
                 if norm2 > threshold2:
