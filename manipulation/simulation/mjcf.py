@@ -40,7 +40,7 @@ from manipulation.spec import models as m  # noqa: E402
 from manipulation.spec.resources import resolve_uri  # noqa: E402
 from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name  # noqa: E402
 from manipulation.simulation.urdf import urdf_spec  # noqa: E402
-from manipulation.vision.markers import marker_image, plate_side  # noqa: E402
+from manipulation.vision.markers import marker_plate  # noqa: E402
 
 ROBOT_CONTACT = (1, 2)  # contype, conaffinity
 OBJECT_CONTACT = (2, 3)
@@ -280,14 +280,14 @@ def _add_markers(spec: mujoco.MjSpec, scene: Scene) -> None:
     for owner, b in bodies:
         for mname, mk in b.markers.items():
             name = f"{owner}/{mname}"
-            image = marker_image(mk.dictionary, mk.id)
-            rgb = np.repeat(image[:, :, None], 3, axis=2)
+            plate_image = marker_plate(mk.dictionary, mk.id)
+            rgb = np.repeat(plate_image.image[:, :, None], 3, axis=2)
             tex = spec.add_texture(name=f"{name}/texture", type=mujoco.mjtTexture.mjTEXTURE_2D,
                                    width=rgb.shape[1], height=rgb.shape[0], nchannel=3)
             tex.data = rgb.tobytes()
             mat = spec.add_material(name=f"{name}/material")
             mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
-            half = plate_side(mk.size) / 2
+            half = plate_image.side(mk.size) / 2
             plate = _body_of(spec, owner).add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[half, half, PLATE_THICKNESS / 2])
             _place(plate, se3(mk.pose))
             plate.material, plate.contype, plate.conaffinity, plate.density = mat.name, 0, 0, 0.0

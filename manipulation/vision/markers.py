@@ -1,14 +1,17 @@
-"""Fiducial markers: the OpenCV dictionaries a problem may name, and the printed image of
+"""Fiducial markers: the OpenCV dictionaries a problem may name, and the printed plate of
 a marker (its black square plus a white quiet zone), as the simulation textures it.
 
 A marker of side ``size`` is the black square of ``modules`` x ``modules`` cells (the
-code and its one-cell black border). The printed plate adds a white quiet zone of
-``QUIET_ZONE * size`` on each side, so its side is ``(1 + 2 QUIET_ZONE) size``.
+code and its one-cell black border). The plate adds a white quiet zone of about
+``QUIET_ZONE * size`` on each side. Its image is ``TEXTURE_PIXELS`` wide, a power of
+two: GL's mipmaps of other sizes round odd levels down, which shrinks the marker by up
+to a pixel of the level and biases the estimated distance by a few millimetres.
 """
 
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -25,6 +28,7 @@ DICTIONARIES = {
 }
 QUIET_ZONE = 0.125  # white margin on each side, as a fraction of the marker side
 BORDER_BITS = 1
+TEXTURE_PIXELS = 512
 
 
 @functools.cache
@@ -38,21 +42,30 @@ def modules(name: str) -> int:
     return dictionary(name).markerSize + 2 * BORDER_BITS
 
 
-def plate_side(size: float) -> float:
-    """Side (m) of the printed plate of a marker whose black square is ``size``."""
-    return size * (1.0 + 2.0 * QUIET_ZONE)
+@dataclass(frozen=True)
+class MarkerPlate:
+    """The printed plate of one marker: grayscale image (rows top to bottom) and the
+    width in pixels of its black square."""
+
+    image: np.ndarray
+    square_pixels: int
+
+    def side(self, size: float) -> float:
+        """Side (m) of the plate when its black square is ``size`` wide."""
+        return size * self.image.shape[1] / self.square_pixels
 
 
-def marker_image(name: str, marker_id: int, pixels: int = 240) -> np.ndarray:
-    """The printed plate, grayscale uint8 with rows from top to bottom: the black square
-    of about ``pixels`` pixels and the white quiet zone around it. Cells are a whole
-    multiple of 8 pixels so that cells stay sharp and the margin is exactly
-    ``QUIET_ZONE`` of the square."""
+def marker_plate(name: str, marker_id: int) -> MarkerPlate:
+    """The plate of marker ``marker_id`` of dictionary ``name``: whole cells, a quiet
+    zone of about ``QUIET_ZONE``, ``TEXTURE_PIXELS`` square."""
     n = modules(name)
-    side = n * 8 * max(1, round(pixels / n / 8))
-    square = cv2.aruco.generateImageMarker(dictionary(name), int(marker_id), side, borderBits=BORDER_BITS)
-    margin = round(side * QUIET_ZONE)
-    return cv2.copyMakeBorder(square, margin, margin, margin, margin, cv2.BORDER_CONSTANT, value=255)
+    cell = round(TEXTURE_PIXELS / ((1.0 + 2.0 * QUIET_ZONE) * n))
+    if (n * cell) % 2:
+        cell -= 1  # an even square leaves equal margins
+    square = cv2.aruco.generateImageMarker(dictionary(name), int(marker_id), n * cell, borderBits=BORDER_BITS)
+    margin = (TEXTURE_PIXELS - n * cell) // 2
+    image = cv2.copyMakeBorder(square, margin, margin, margin, margin, cv2.BORDER_CONSTANT, value=255)
+    return MarkerPlate(image, n * cell)
 
 
 def marker_corners(size: float) -> np.ndarray:

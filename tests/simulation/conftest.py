@@ -5,6 +5,8 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
+import numpy as np
+import pinocchio as pin
 import pytest
 
 from manipulation.scene import Scene, build_scene
@@ -24,3 +26,25 @@ def compiled(name: str) -> tuple[Scene, MujocoScene]:
 @pytest.fixture(params=BUNDLED)
 def bundled(request) -> tuple[Scene, MujocoScene]:
     return compiled(request.param)
+
+
+def grasp_configuration(scene, gripper: str, handle: str, q0: np.ndarray, offset: float = 0.0) -> np.ndarray:
+    """Robot joints putting ``gripper`` on ``handle`` (backed off ``offset`` along the
+    approach axis x), by damped Gauss-Newton on the SE(3) error."""
+    model, data = scene.model, scene.model.createData()
+    g, h = scene.grippers[gripper].frame_id, scene.handles[handle].frame_id
+    robot = np.arange(scene.robot_slice().stop)
+    q = q0.copy()
+    for _ in range(200):
+        pin.framesForwardKinematics(model, data, q)
+        target = data.oMf[h] * pin.SE3(np.eye(3), np.array([-offset, 0.0, 0.0]))
+        err = pin.log6(data.oMf[g].inverse() * target).vector
+        if np.linalg.norm(err) < 1e-10:
+            break
+        J = pin.computeFrameJacobian(model, data, q, g, pin.LOCAL)[:, robot]
+        dq = np.zeros(model.nv)
+        step = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(6), err)
+        dq[robot] = step * min(1.0, 0.2 / np.linalg.norm(step))
+        q = np.clip(pin.integrate(model, q, dq), model.lowerPositionLimit, model.upperPositionLimit)
+    assert np.linalg.norm(err) < 1e-8
+    return q

@@ -9,29 +9,7 @@ import pytest
 
 from manipulation.errors import ManipError
 from manipulation.simulation import Simulator
-from tests.simulation.conftest import compiled
-
-
-def _grasp_configuration(scene, gripper: str, handle: str, q0: np.ndarray, offset: float = 0.0) -> np.ndarray:
-    """Robot joints putting ``gripper`` on ``handle`` (backed off ``offset`` along the
-    approach axis x), by damped Gauss-Newton on the SE(3) error."""
-    model, data = scene.model, scene.model.createData()
-    g, h = scene.grippers[gripper].frame_id, scene.handles[handle].frame_id
-    robot = np.arange(scene.robot_slice().stop)
-    q = q0.copy()
-    for _ in range(200):
-        pin.framesForwardKinematics(model, data, q)
-        target = data.oMf[h] * pin.SE3(np.eye(3), np.array([-offset, 0.0, 0.0]))
-        err = pin.log6(data.oMf[g].inverse() * target).vector
-        if np.linalg.norm(err) < 1e-10:
-            break
-        J = pin.computeFrameJacobian(model, data, q, g, pin.LOCAL)[:, robot]
-        dq = np.zeros(model.nv)
-        step = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(6), err)
-        dq[robot] = step * min(1.0, 0.2 / np.linalg.norm(step))
-        q = np.clip(pin.integrate(model, q, dq), model.lowerPositionLimit, model.upperPositionLimit)
-    assert np.linalg.norm(err) < 1e-8
-    return q
+from tests.simulation.conftest import compiled, grasp_configuration
 
 
 def _hold(sim: Simulator, seconds: float) -> None:
@@ -87,13 +65,13 @@ def test_servos_track_a_moving_reference():
 
 def test_weld_keeps_the_object_with_the_gripper():
     scene, mj = compiled("ur3_box_table")
-    q = _grasp_configuration(scene, "ur3/gripper", "box/handle", scene.q_init)
+    q = grasp_configuration(scene, "ur3/gripper", "box/handle", scene.q_init)
     sim = Simulator(mj, q)
     before = sim.gripper_pose("ur3/gripper").inverse() * sim.handle_pose("box/handle")
     assert np.linalg.norm(pin.log6(before).vector) < 1e-6
     sim.grasp("ur3/gripper", "box/handle")
     assert sim.weld_active("ur3/gripper", "box/handle")
-    q_ref = _move(sim, q, _grasp_configuration(scene, "ur3/gripper", "box/handle", q, offset=0.1), 1.0)
+    q_ref = _move(sim, q, grasp_configuration(scene, "ur3/gripper", "box/handle", q, offset=0.1), 1.0)
     box = sim.object_pose("box")
     assert box.translation[2] > 0.1  # lifted off the table
     rel = sim.gripper_pose("ur3/gripper").inverse() * sim.handle_pose("box/handle")
@@ -107,7 +85,7 @@ def test_weld_keeps_the_object_with_the_gripper():
 
 def test_weld_activation_does_not_pull_the_object():
     scene, mj = compiled("ur3_box_table")
-    q = _grasp_configuration(scene, "ur3/gripper", "box/handle", scene.q_init, offset=0.01)  # 1 cm short
+    q = grasp_configuration(scene, "ur3/gripper", "box/handle", scene.q_init, offset=0.01)  # 1 cm short
     sim = Simulator(mj, q)
     box = sim.object_pose("box")
     sim.activate_weld("ur3/gripper", "box/handle")
@@ -118,12 +96,12 @@ def test_weld_activation_does_not_pull_the_object():
 
 def test_fingers_hold_the_box_by_friction():
     scene, mj = compiled("panda_box")
-    q = _grasp_configuration(scene, "panda/hand", "box/top", scene.q_init)
+    q = grasp_configuration(scene, "panda/hand", "box/top", scene.q_init)
     sim = Simulator(mj, q)
     sim.command(q)
     sim.grasp("panda/hand", "box/top")
     _hold(sim, 0.3)
-    _move(sim, q, _grasp_configuration(scene, "panda/hand", "box/top", q, offset=0.1), 1.0)
+    _move(sim, q, grasp_configuration(scene, "panda/hand", "box/top", q, offset=0.1), 1.0)
     assert sim.object_pose("box").translation[2] > 0.1
     rel = sim.gripper_pose("panda/hand").inverse() * sim.handle_pose("box/top")
     assert np.linalg.norm(rel.translation) < 5e-3

@@ -1,0 +1,107 @@
+"""Marker detection and pose: ArUco/AprilTag corners in an image, the marker's pose in
+the camera frame by IPPE (square planar target), and in the world with the camera's pose.
+
+The camera frame is OpenCV's (z forward, x right, y down); the marker frame has z out of
+the face, x right, y up, with the black square's corners at (+-s/2, +-s/2, 0). With the
+camera pose ``T_wc`` (the world pose of a fixed camera; forward kinematics of the
+measured joints for a wrist camera) the marker is at ``T_wm = T_wc T_cm``, and the body
+carrying it at ``T_wb = T_wm T_bm^-1`` where ``T_bm`` is the marker's pose on the body.
+
+AprilTag corner refinement reports corners in the pixel-corner convention (the centre
+of the top-left pixel at (0.5, 0.5)), half a pixel off OpenCV's pixel-centre convention
+of K; the corners are shifted back before PnP.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Literal
+
+import cv2
+import numpy as np
+import pinocchio as pin
+
+from manipulation.scene.frames import MarkerFrame
+from manipulation.vision.camera import Intrinsics
+from manipulation.vision.markers import dictionary, marker_corners
+
+Refinement = Literal["apriltag", "subpix", "none"]
+_REFINEMENT = {
+    "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG,
+    "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
+    "none": cv2.aruco.CORNER_REFINE_NONE,
+}
+_CORNER_OFFSET = {"apriltag": 0.5, "subpix": 0.0, "none": 0.0}  # pixels to subtract
+
+
+@dataclass(frozen=True)
+class MarkerObservation:
+    """One marker seen in one image."""
+
+    marker: str  # '<body>/<marker>'
+    corners: np.ndarray  # (4, 2) pixels, OpenCV's pixel-centre convention, OpenCV's corner order
+    camera_marker: pin.SE3  # marker in the camera frame
+    world_marker: pin.SE3  # marker in the world
+    reprojection_error: float  # RMS over the 4 corners (pixels)
+
+    @property
+    def distance(self) -> float:
+        return float(np.linalg.norm(self.camera_marker.translation))
+
+    def body_pose(self, body_marker: pin.SE3) -> pin.SE3:
+        """The world pose of the body carrying the marker, ``body_marker`` being the
+        marker's pose on that body."""
+        return self.world_marker * body_marker.inverse()
+
+
+def _se3(rvec: np.ndarray, tvec: np.ndarray) -> pin.SE3:
+    R, _ = cv2.Rodrigues(rvec)
+    return pin.SE3(R, np.asarray(tvec, dtype=float).reshape(3))
+
+
+class MarkerDetector:
+    """Finds the scene's markers in images of one camera.
+
+    ``markers`` are the scene's marker records (dictionary, id, size); markers whose id
+    the scene does not declare are ignored."""
+
+    def __init__(self, markers: Iterable[MarkerFrame], intrinsics: Intrinsics, refinement: Refinement = "apriltag") -> None:
+        self.intrinsics = intrinsics
+        self.refinement = refinement
+        self._by_code: dict[tuple[str, int], MarkerFrame] = {}
+        for mk in markers:
+            self._by_code[(mk.dictionary, mk.marker_id)] = mk
+        params = cv2.aruco.DetectorParameters()
+        params.cornerRefinementMethod = _REFINEMENT[refinement]
+        self._detectors = {name: cv2.aruco.ArucoDetector(dictionary(name), params) for name in {d for d, _ in self._by_code}}
+
+    def detect(self, image: np.ndarray, camera_pose: pin.SE3 | None = None) -> dict[str, MarkerObservation]:
+        """The declared markers visible in ``image`` (RGB (H, W, 3) or gray (H, W), uint8),
+        keyed by marker name; ``camera_pose`` is the camera's optical frame in the world
+        (identity: poses stay in the camera frame)."""
+        gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+        T_wc = camera_pose if camera_pose is not None else pin.SE3.Identity()
+        out: dict[str, MarkerObservation] = {}
+        for name, detector in self._detectors.items():
+            corners, ids, _ = detector.detectMarkers(gray)
+            if ids is None:
+                continue
+            for c, marker_id in zip(corners, ids.reshape(-1)):
+                mk = self._by_code.get((name, int(marker_id)))
+                if mk is None:
+                    continue
+                observation = self._pose(mk, c.reshape(4, 2).astype(float) - _CORNER_OFFSET[self.refinement], T_wc)
+                if observation is not None:
+                    out[mk.name] = observation
+        return out
+
+    def _pose(self, mk: MarkerFrame, pixels: np.ndarray, T_wc: pin.SE3) -> MarkerObservation | None:
+        obj = marker_corners(mk.size)
+        ok, rvec, tvec = cv2.solvePnP(obj, pixels, self.intrinsics.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        if not ok:
+            return None
+        T_cm = _se3(rvec, tvec)
+        projected = self.intrinsics.project((T_cm.rotation @ obj.T).T + T_cm.translation)
+        rms = float(np.sqrt(np.mean(np.sum((projected - pixels) ** 2, axis=1))))
+        return MarkerObservation(mk.name, pixels, T_cm, T_wc * T_cm, rms)

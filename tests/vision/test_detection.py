@@ -1,0 +1,97 @@
+"""Marker poses from rendered images against MuJoCo's ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from manipulation.simulation import Simulator
+from manipulation.vision import Intrinsics, MarkerDetector
+from tests.simulation.conftest import compiled, grasp_configuration
+from tests.vision.conftest import marker_scene, pose_error, true_marker_pose
+
+
+def _random_placements(n: int, spread: float, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield pin.SE3(pin.utils.rotate("z", rng.uniform(-np.pi, np.pi)), np.array([*rng.uniform(-spread, spread, 2), 0.0]))
+
+
+def _errors(size: float, n: int, seed: int) -> np.ndarray:
+    """Translation (m) and rotation (rad) errors of ``n`` random placements of a marker of
+    side ``size`` seen from 0.5 m, 0.6 rad off its normal."""
+    scene, mj = marker_scene(size=size, distance=0.5, tilt=0.6)
+    detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["cam"]))
+    out = []
+    with Simulator(mj) as sim:
+        for placement in _random_placements(n, 0.05, seed):
+            sim.set_object_pose("box", placement)
+            seen = detector.detect(sim.render("cam"), sim.camera_pose("cam"))["box/tag"]
+            assert seen.distance == pytest.approx(0.5, abs=0.06)
+            assert seen.reprojection_error < 0.5
+            out.append(pose_error(true_marker_pose(scene, sim.configuration(), "box/tag"), seen.world_marker))
+    return np.array(out)
+
+
+def test_pose_within_2mm_and_1deg_at_half_a_metre():
+    errors = _errors(size=0.06, n=10, seed=4)
+    assert errors[:, 0].max() < 2e-3 and errors[:, 1].max() < np.radians(1.0)
+
+
+def test_a_4cm_marker_at_half_a_metre():
+    """panda_box's marker: about 45 pixels wide at 0.5 m. AprilTag corners are within
+    0.1-0.4 px, which leaves an occasional rotation error above 1 degree."""
+    errors = _errors(size=0.04, n=12, seed=4)
+    assert errors[:, 0].max() < 3e-3 and np.median(errors[:, 0]) < 1.5e-3
+    assert np.median(errors[:, 1]) < np.radians(0.5) and errors[:, 1].max() < np.radians(2.0)
+
+
+def test_body_pose_from_the_marker():
+    scene, mj = marker_scene()
+    detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["cam"]))
+    with Simulator(mj) as sim:
+        placement = pin.SE3(pin.utils.rotate("z", 0.7), np.array([0.02, -0.03, 0.0]))
+        sim.set_object_pose("box", placement)
+        seen = detector.detect(sim.render("cam"), sim.camera_pose("cam"))["box/tag"]
+    body_marker = scene.model.frames[scene.markers["box/tag"].frame_id].placement
+    translation, rotation = pose_error(placement, seen.body_pose(body_marker))
+    assert translation < 3e-3 and rotation < np.radians(1.0)
+
+
+def test_fixed_camera_of_panda_box():
+    """0.55-0.8 m away at a grazing angle, a 4 cm marker: the bound is looser than at 0.5 m."""
+    scene, mj = compiled("panda_box")
+    detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["scene"]))
+    rng = np.random.default_rng(1)
+    with Simulator(mj) as sim:
+        for _ in range(5):
+            xy = rng.uniform([0.35, -0.25], [0.65, 0.25])
+            sim.set_object_pose("box", pin.SE3(pin.utils.rotate("z", rng.uniform(-np.pi, np.pi)), np.array([*xy, 0.025])))
+            seen = detector.detect(sim.render("scene"), sim.camera_pose("scene"))
+            translation, rotation = pose_error(true_marker_pose(scene, sim.configuration(), "box/top"), seen["box/top"].world_marker)
+            assert translation < 6e-3 and rotation < np.radians(1.0)
+
+
+def test_wrist_camera_pose_from_forward_kinematics():
+    """The wrist camera's pose comes from pinocchio on the simulated joints, not from MuJoCo."""
+    scene, mj = compiled("panda_box")
+    q = grasp_configuration(scene, "panda/hand", "box/top", scene.q_init, offset=0.15)
+    data = scene.model.createData()
+    with Simulator(mj, q) as sim:
+        pin.framesForwardKinematics(scene.model, data, sim.configuration())
+        T_wc = data.oMf[scene.cameras["wrist"].frame_id]
+        detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["wrist"]))
+        seen = detector.detect(sim.render("wrist"), T_wc)
+    translation, rotation = pose_error(true_marker_pose(scene, q, "box/top"), seen["box/top"].world_marker)
+    assert translation < 2e-3 and rotation < np.radians(1.0)
+
+
+def test_undeclared_markers_and_empty_images_give_nothing():
+    scene, mj = compiled("panda_box")
+    K = Intrinsics.from_mujoco(mj.model, mj.camera_ids["scene"])
+    assert MarkerDetector([], K).detect(np.zeros((480, 640, 3), np.uint8)) == {}
+    with Simulator(mj) as sim:
+        image = sim.render("scene")
+    assert MarkerDetector([], K).detect(image) == {}
+    assert set(MarkerDetector(scene.markers.values(), K).detect(image)) == {"box/top"}
