@@ -126,11 +126,12 @@ def check_handles(inv: Inventory, goal_objects: Sequence[str]) -> list[Finding]:
     for h in inv.handles:
         if h.name in graspable:
             continue
-        rules = ", ".join(f"#{i + 1}" for i in sorted({deciding_rule(inv.rules, g, h.name) for g in inv.grippers}))
+        deciding = sorted({deciding_rule(inv.rules, g, h.name) for g in inv.grippers})
+        rules = ("rule " if len(deciding) == 1 else "rules ") + ", ".join(f"#{i + 1}" for i in deciding)
         stuck = h.object in goal_objects and not any(o.object == h.object and o.name in graspable for o in inv.handles)
         out.append(Finding(
             "error" if stuck else "warning", "ungraspable-handle", h.name,
-            f"no gripper may grasp handle '{h.name}': rules {rules} forbid it to every gripper"
+            f"no gripper may grasp handle '{h.name}': {rules} of 'rules' forbid it to every gripper"
             + (f", and no other handle of '{h.object}' can be grasped although it has a goal pose" if stuck else "")
             + ". Allow one gripper with a rule placed before them, or remove the handle."))
     return out

@@ -82,7 +82,7 @@ def test_handle_no_gripper_may_grasp(handover) -> None:
     findings = check_graph(compile_graph(one_end), one_end)
     (f,) = [f for f in findings if f.code == "ungraspable-handle"]
     assert (f.level, f.subject) == ("warning", "bar/right_end")
-    assert "rules #1" in f.message
+    assert "rule #1 of 'rules'" in f.message
     nothing = scene_from_text(text.replace(rules, rules + "  - {allow: false}\n"))
     findings = check_graph(compile_graph(nothing), nothing)
     assert {(f.level, f.subject) for f in findings if f.code == "ungraspable-handle"} == {
