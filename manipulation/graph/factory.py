@@ -20,6 +20,9 @@ names come out in one order, stable from run to run. A state is admissible when
   in the air. We leave out the states where it is not held instead, because a released
   object falls in the simulation: it must be held from the initial configuration on.
 
+Objects lie on the environment's contact surfaces only (no stacking: an object's own
+surfaces are never a support), as HPP's factory with its ``envContacts``.
+
 Adding grasp (g, h) of object o to state S gives state S' and, as HPP's
 ``makeTransition``, a forward ``g > h | S`` and a backward ``g < h | S'`` waypoint
 transition through the waypoint states
