@@ -26,7 +26,8 @@ class Diagnostics:
 
     def report(self, limit: int = 12) -> str:
         """One paragraph: what was tried, where it failed, what to try."""
-        rows = sorted(self.tried, key=lambda t: -self.tried[t])[:limit]
+        names = set(self.tried) | set(self.projection_failures) | set(self.collision_failures)
+        rows = sorted(names, key=lambda t: (-self.tried[t] - self.projection_failures[t] - self.collision_failures[t], t))[:limit]
         lines = [f"  {t}: {self.tried[t]} tried, {self.projection_failures[t]} projection failures, "
                  f"{self.collision_failures[t]} collision failures" for t in rows]
         worst_collision = max(self.collision_failures.values(), default=0)

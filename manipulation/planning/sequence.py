@@ -39,6 +39,16 @@ SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
 
 
 @dataclass(frozen=True)
+class _Piece:
+    """A segment of the plan being built: ``pending`` when it holds only its two ends
+    (a long motion planned at the end), ``step`` the step that chose them."""
+
+    segment: Segment
+    step: int
+    pending: bool
+
+
+@dataclass(frozen=True)
 class Step:
     """One waypoint transition of a sequence, with what its release places where."""
 
@@ -117,31 +127,55 @@ class SequenceSolver:
         self.gc = pp.constraints
 
     def solve(self, steps: list[Step]) -> list[Segment] | None:
-        return self._solve_from(steps, 0, self.pp.q_start, [])
+        segments, _ = self._solve_from(steps, 0, self.pp.q_start, [])
+        return segments
 
-    def _solve_from(self, steps: list[Step], k: int, q: np.ndarray, done: list[Segment]) -> list[Segment] | None:
+    def _solve_from(self, steps: list[Step], k: int, q: np.ndarray, done: list[_Piece]) -> tuple[list[Segment] | None, int]:
+        """``(segments, k_failed)``: the whole plan from step ``k`` on, or ``None`` and the
+        step to back up to (a long motion that failed sends the search back to the step
+        that chose its ends)."""
         pp = self.pp
         if k == len(steps):
-            final = self._to_goal(q)
-            return None if final is None else done + final
+            return self._plan_long_motions(done)
         step = steps[k]
         attempts = PICK_ATTEMPTS if step.transition.direction == "grasp" else RELEASE_ATTEMPTS
         for attempt in range(attempts):
             pp.check_time()
             pp.diagnostics.iterations += 1
             pp.diagnostics.tried[step.transition.name] += 1
-            segments = self._cross(step, q, attempt)
-            if segments is None:
+            crossed = self._cross(step, q, attempt)
+            if crossed is None:
                 continue
             pp.diagnostics.reached(step.transition.target, k + 1)
-            pp.diagnostics.nodes += len(segments)
-            result = self._solve_from(steps, k + 1, segments[-1].waypoints[-1], done + segments)
+            pp.diagnostics.nodes += len(crossed)
+            pieces = [_Piece(seg, k, pending) for seg, pending in crossed]
+            result, failed = self._solve_from(steps, k + 1, crossed[-1][0].waypoints[-1], done + pieces)
             if result is not None:
-                return result
-        return None
+                return result, -1
+            if failed < k:
+                return None, failed
+        return None, k - 1
+
+    def _plan_long_motions(self, pieces: list[_Piece]) -> tuple[list[Segment] | None, int]:
+        """Plan the transit and transfer motions left as their two ends (the cheap parts
+        of every step were solved first, as StatesPathFinder solves the waypoints first)."""
+        pp = self.pp
+        out = []
+        for piece in pieces:
+            seg = piece.segment
+            if piece.pending:
+                path = pp.connect(seg.transition, seg.waypoints[0], seg.waypoints[1], TRANSIT_BUDGET)
+                if path is None:
+                    return None, piece.step
+                seg = seg.with_path(path)
+            out.append(seg)
+        final = self._to_goal(out[-1].waypoints[-1] if out else pp.q_start)
+        if final is None:
+            return None, pieces[-1].step if pieces else -1
+        return out + final, -1
 
     # -- one waypoint transition ----------------------------------------------------------
-    def _cross(self, step: Step, q: np.ndarray, attempt: int) -> list[Segment] | None:
+    def _cross(self, step: Step, q: np.ndarray, attempt: int) -> list[tuple[Segment, bool]] | None:
         t = step.transition
         subs = [self.graph.transition(n) for n in t.chain]
         waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
@@ -249,20 +283,28 @@ class SequenceSolver:
         return False
 
     # -- motions ---------------------------------------------------------------------------
-    def _motions(self, subs: list[Transition], qs: list[np.ndarray]) -> list[Segment] | None:
+    def _motions(self, subs: list[Transition], qs: list[np.ndarray]) -> list[tuple[Segment, bool]] | None:
         """One segment per sub-transition: the first (transit or transfer) may need a
         planner, the approach and lift moves are short."""
         pp = self.pp
         segments = []
         for i, e in enumerate(subs):
             qa, qb = qs[i], qs[i + 1]
+            pending = False
             if pin.distance(pp.model, qa, qb) < 1e-9:
                 path = qa[None, :].copy()
+            elif i == 0:
+                # the transit or transfer: planned once every waypoint of the sequence is
+                # solved; only its ends are checked now (on one leaf)
+                if not pp.constraints.path(e.name, qa).is_satisfied(qb, 10 * pp.settings.error_threshold):
+                    pp.diagnostics.projection_failures[e.name] += 1
+                    return None
+                path, pending = np.array([qa, qb]), True
             else:
-                path = pp.connect(e.name, qa, qb, TRANSIT_BUDGET if i == 0 else SHORT_BUDGET)
+                path = pp.connect(e.name, qa, qb, SHORT_BUDGET)
                 if path is None:
                     return None
-            segments.append(Segment(e.name, e.source, e.target, path, np.zeros(len(path))))
+            segments.append((Segment(e.name, e.source, e.target, path, np.zeros(len(path))), pending))
         return segments
 
     def _to_goal(self, q: np.ndarray) -> list[Segment] | None:
