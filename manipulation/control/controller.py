@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.control.measurement import MeasurementBlender
-from manipulation.control.solvers import HierarchicalSolver, LevelEquation, QPCascade, SolverResult
+from manipulation.control.solvers import HierarchicalSolver, LevelEquation, QPCascade, SolverResult, make_solver
 from manipulation.control.stack import TaskStack
 from manipulation.control.state import ControlState
 
@@ -66,7 +66,10 @@ class Controller:
 
     @classmethod
     def for_scene(cls, scene, solver: HierarchicalSolver | None = None, **kwargs) -> Controller:
-        """A controller of the robots of a ``manipulation.scene.Scene``."""
+        """A controller of the robots of a ``manipulation.scene.Scene``; the solver
+        defaults to the problem's ``controller.solver`` (``hqp`` or ``pinv``)."""
+        if solver is None:
+            solver = make_solver(scene.problem.controller.solver)
         objects = tuple(ObjectSlot(o.name, o.idx_q) for o in sorted(scene.objects.values(), key=lambda o: o.idx_q))
         nv = min((o.idx_v for o in scene.objects.values()), default=scene.nv)
         ctrl = cls(scene.model, nv, objects, solver, **kwargs)
@@ -103,11 +106,10 @@ class Controller:
             full[: self.nq_robot] = q
         else:
             raise ValueError(f"q has {len(q)} values; give the robot joints ({self.nq_robot}) or the composite configuration ({self.model.nq})")
-        if self.objects:
-            modelled = {o.name: pin.XYZQUATToSE3(full[o.idx_q:o.idx_q + 7]) for o in self.objects}
-            blended = self.blender.blend(modelled, measured, t)
-            for o in self.objects:
-                full[o.idx_q:o.idx_q + 7] = pin.SE3ToXYZQUAT(blended[o.name])
+        slots = {o.name: o.idx_q for o in self.objects}
+        blended = self.blender.blend(slots, lambda obj: pin.XYZQUATToSE3(full[slots[obj]:slots[obj] + 7]), measured, t)
+        for obj, M in blended.items():
+            full[slots[obj]:slots[obj] + 7] = pin.SE3ToXYZQUAT(M)
         return full
 
     def step(self, q: np.ndarray, t: float, measured: Mapping[str, pin.SE3] | None = None) -> ControlOutput:

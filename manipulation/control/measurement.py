@@ -3,7 +3,7 @@ lost changes the command continuously."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,23 +33,25 @@ class MeasurementBlender:
     def weight(self, obj: str) -> float:
         return self._weight.get(obj, 0.0)
 
-    def blend(self, modelled: Mapping[str, pin.SE3], measured: Mapping[str, pin.SE3], t: float) -> dict[str, pin.SE3]:
-        """Poses of the objects of ``modelled`` as the tasks should see them at ``t``."""
+    def blend(self, objects: Iterable[str], modelled: Callable[[str], pin.SE3], measured: Mapping[str, pin.SE3],
+              t: float) -> dict[str, pin.SE3]:
+        """Poses at ``t`` of the objects that differ from their model (weight above 0);
+        ``modelled(obj)`` gives the modelled pose, asked for only while blending."""
         dt = 0.0 if self._t is None else max(t - self._t, 0.0)
         self._t = t
         step = 1.0 if self.blend_time <= 0 else dt / self.blend_time
         out = {}
-        for obj, M_model in modelled.items():
+        for obj in objects:
             seen = obj in measured
             if seen:
                 self._last[obj] = measured[obj]
-            w = self._weight.get(obj, 0.0)
+            w = self._weight.get(obj)
             # the first measurement of a run is taken as it is: there is no command yet to keep continuous
-            w = 1.0 if seen and self._weight.get(obj) is None and dt == 0.0 else float(np.clip(w + (step if seen else -step), 0.0, 1.0))
+            w = 1.0 if seen and w is None and dt == 0.0 else float(np.clip((w or 0.0) + (step if seen else -step), 0.0, 1.0))
             self._weight[obj] = w
-            if w == 0.0 or obj not in self._last:
-                out[obj] = M_model
-            else:
-                xi = pin.log6(M_model.actInv(self._last[obj])).vector
-                out[obj] = M_model * pin.exp6(w * xi)
+            if w == 1.0:
+                out[obj] = self._last[obj]
+            elif w > 0.0:
+                M_model = modelled(obj)
+                out[obj] = M_model * pin.exp6(w * pin.log6(M_model.actInv(self._last[obj])).vector)
         return out
