@@ -3,8 +3,8 @@ references it sends, grasps and releases, cameras, and the ground truth of objec
 
 Joint servos: each robot joint follows ``force = kp (q* - q) + kv (v* - v)`` with
 gravity compensated, so a kinematic controller that integrates its velocity command
-``q* <- q* + v* dt`` and sends both gets tracking errors of a few tenths of a
-milliradian. Vectors are in our layout (``scene.layout``, size ``nq``/``nv``);
+``q* <- q* + v* dt`` and sends both tracks within about 1 mrad at 0.4 rad/s (3-4 mrad
+just after a step in velocity). Vectors are in our layout (``scene.layout``, size ``nq``/``nv``);
 object entries are read, never commanded.
 """
 

@@ -69,9 +69,8 @@ class MarkerDetector:
     def __init__(self, markers: Iterable[MarkerFrame], intrinsics: Intrinsics, refinement: Refinement = "apriltag") -> None:
         self.intrinsics = intrinsics
         self.refinement = refinement
-        self._by_code: dict[tuple[str, int], MarkerFrame] = {}
-        for mk in markers:
-            self._by_code[(mk.dictionary, mk.marker_id)] = mk
+        self._by_name = {mk.name: mk for mk in markers}
+        self._by_code = {(mk.dictionary, mk.marker_id): mk for mk in self._by_name.values()}
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = _REFINEMENT[refinement]
         self._detectors = {name: cv2.aruco.ArucoDetector(dictionary(name), params) for name in {d for d, _ in self._by_code}}
@@ -80,23 +79,31 @@ class MarkerDetector:
         """The declared markers visible in ``image`` (RGB (H, W, 3) or gray (H, W), uint8),
         keyed by marker name; ``camera_pose`` is the camera's optical frame in the world
         (identity: poses stay in the camera frame)."""
-        gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
-        T_wc = camera_pose if camera_pose is not None else pin.SE3.Identity()
         out: dict[str, MarkerObservation] = {}
+        for name, pixels in self.corners(image).items():
+            observation = self.pose(name, pixels, camera_pose)
+            if observation is not None:
+                out[name] = observation
+        return out
+
+    def corners(self, image: np.ndarray) -> dict[str, np.ndarray]:
+        """The corners (4, 2) of each declared marker found in ``image``, in OpenCV's
+        pixel-centre convention."""
+        gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+        out: dict[str, np.ndarray] = {}
         for name, detector in self._detectors.items():
             corners, ids, _ = detector.detectMarkers(gray)
             if ids is None:
                 continue
             for c, marker_id in zip(corners, ids.reshape(-1)):
                 mk = self._by_code.get((name, int(marker_id)))
-                if mk is None:
-                    continue
-                observation = self._pose(mk, c.reshape(4, 2).astype(float) - _CORNER_OFFSET[self.refinement], T_wc)
-                if observation is not None:
-                    out[mk.name] = observation
+                if mk is not None:
+                    out[mk.name] = c.reshape(4, 2).astype(float) - _CORNER_OFFSET[self.refinement]
         return out
 
-    def _pose(self, mk: MarkerFrame, pixels: np.ndarray, T_wc: pin.SE3) -> MarkerObservation | None:
+    def pose(self, marker: str, pixels: np.ndarray, camera_pose: pin.SE3 | None = None) -> MarkerObservation | None:
+        """The pose of ``marker`` whose corners are ``pixels`` (None if PnP fails)."""
+        mk = self._by_name[marker]
         obj = marker_corners(mk.size)
         ok, rvec, tvec = cv2.solvePnP(obj, pixels, self.intrinsics.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
         if not ok:
@@ -104,4 +111,5 @@ class MarkerDetector:
         T_cm = _se3(rvec, tvec)
         projected = self.intrinsics.project((T_cm.rotation @ obj.T).T + T_cm.translation)
         rms = float(np.sqrt(np.mean(np.sum((projected - pixels) ** 2, axis=1))))
+        T_wc = camera_pose if camera_pose is not None else pin.SE3.Identity()
         return MarkerObservation(mk.name, pixels, T_cm, T_wc * T_cm, rms)
