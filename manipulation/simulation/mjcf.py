@@ -352,7 +352,8 @@ def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: dict[str, str]) -> d
     return {key: mujoco.mj_name2id(model, kind, name) for key, name in names.items()}
 
 
-def _initial_qpos(model: mujoco.MjModel, layout: ConfigurationMap, scene: Scene, fingers: dict[str, FingerServo]) -> np.ndarray:
+def _initial_qpos(model: mujoco.MjModel, layout: ConfigurationMap, scene: Scene) -> np.ndarray:
+    """The scene's init, with the joints our layout lacks (fingers open, locked joints) at their value."""
     qpos = layout.qpos(scene.q_init, model.qpos0)
     for joint, value in scene.locked.items():
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
@@ -387,7 +388,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
     servos = tuple(JointServo(j, actuator(p), actuator(v)) for j, p, v in servo_names)
     fingers = {g: FingerServo(g, tuple(actuator(a) for a in acts), lo, hi) for g, (acts, lo, hi) in finger_names.items()}
     layout = configuration_map(scene.layout, model, scene.nq, scene.nv)
-    qpos = _initial_qpos(model, layout, scene, fingers)
+    qpos = _initial_qpos(model, layout, scene)
     _tune_servos(model, qpos, servos)
     return MujocoScene(
         model=model,

@@ -62,9 +62,7 @@ class Simulator:
         servos holding the posture."""
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = self.mj.qpos_init if q is None else self.mj.layout.qpos(q, self.mj.qpos_init)
-        self.data.eq_active[:] = self.model.eq_active0
-        for (_, _), eq in self.mj.welds.items():
-            self.data.eq_active[eq] = 0
+        self.data.eq_active[:] = self.model.eq_active0  # welds are built inactive
         mujoco.mj_forward(self.model, self.data)
         self.data.ctrl[self._pos_act] = self.data.qpos[self._servo_qadr]
         self.data.ctrl[self._vel_act] = 0.0

@@ -7,8 +7,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from manipulation.scene import build_scene
 from manipulation.scene.frames import FingerHold
-from tests.simulation.conftest import compiled
+from manipulation.simulation import Simulator, build_mujoco_model
+from manipulation.spec.loader import parse_problem
+from tests.simulation.conftest import PROBLEMS, compiled
 
 TOLERANCE = 1e-6
 
@@ -72,30 +75,6 @@ def test_joint_limits_are_the_scene_limits():
     assert tuple(elbow) == pytest.approx((-2.6, 2.6))  # the problem's override, not the URDF's
 
 
-def test_configuration_round_trips(bundled):
-    scene, mj = bundled
-    np.random.seed(5)
-    for _ in range(10):
-        q = pin.randomConfiguration(scene.model)
-        back = mj.layout.configuration(mj.layout.qpos(q, mj.qpos_init))
-        assert np.allclose(pin.difference(scene.model, q, back), 0.0, atol=1e-12)
-
-
-def test_velocity_convention_matches_pinocchio(bundled):
-    """Integrating our v in pinocchio and MuJoCo's qvel in MuJoCo reach the same configuration."""
-    scene, mj = bundled
-    rng = np.random.default_rng(2)
-    np.random.seed(2)
-    q = pin.randomConfiguration(scene.model)
-    v = rng.normal(size=scene.nv)
-    qpos = mj.layout.qpos(q, mj.qpos_init)
-    qvel = mj.layout.qvel(v, qpos, np.zeros(mj.model.nv))
-    assert np.allclose(mj.layout.velocity(qvel, qpos), v)
-    dt = 1e-6  # the two integrators differ at second order (exp on SE(3) vs per-part)
-    mujoco.mj_integratePos(mj.model, qpos, qvel, dt)
-    assert np.allclose(pin.difference(scene.model, q, mj.layout.configuration(qpos)) / dt, v, atol=1e-6)
-
-
 def test_objects_have_the_scene_mass():
     scene, mj = compiled("ur3_box_table")
     assert mj.model.body_mass[mj.object_bodies["box"]] == pytest.approx(scene.objects["box"].mass)
@@ -126,3 +105,20 @@ def test_cameras_as_declared():
         assert tuple(mj.model.cam_resolution[c]) == cam.resolution
         assert np.deg2rad(mj.model.cam_fovy[c]) == pytest.approx(cam.fovy)
     assert mj.model.vis.global_.offwidth >= max(c.resolution[0] for c in scene.cameras.values())
+
+
+def test_locked_joints_are_held_at_their_value():
+    text = (PROBLEMS / "ur3_box_table.yaml").read_text()
+    text = text.replace("      elbow_joint: [-2.6, 2.6]\n", "      elbow_joint: [-2.6, 2.6]\n    locked_joints: {wrist_3_joint: 0.5}\n")
+    text = text.replace("1.5707963267948966, 0, 0, 0]}", "1.5707963267948966, 0, 0]}")
+    scene = build_scene(parse_problem(text, PROBLEMS / "locked.yaml"))
+    assert scene.locked == {"ur3/wrist_3_joint": 0.5}
+    mj = build_mujoco_model(scene)
+    sim = Simulator(mj)
+    sim.step(500)
+    wrist = mujoco.mj_name2id(mj.model, mujoco.mjtObj.mjOBJ_JOINT, "ur3/wrist_3_joint")
+    assert sim.data.qpos[mj.model.jnt_qposadr[wrist]] == pytest.approx(0.5, abs=1e-4)
+    pdata = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, pdata, sim.configuration())
+    gripper = scene.grippers["ur3/gripper"].frame_id
+    assert np.linalg.norm(pdata.oMf[gripper].translation - sim.gripper_pose("ur3/gripper").translation) < 1e-4

@@ -1,0 +1,46 @@
+"""URDF text prepared for MuJoCo: visuals dropped, meshes resolved, fixed links kept."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from manipulation.errors import ProblemError
+from manipulation.simulation.urdf import prepared_urdf, urdf_spec
+from manipulation.spec.resources import resolve_uri
+
+UR3 = "package://example-robot-data/robots/ur_description/urdf/ur3_gripper.urdf"
+DAE = "package://example-robot-data/robots/ur_description/meshes/ur3/visual/base.dae"
+
+
+def test_meshes_are_absolute_and_visuals_gone():
+    urdf = resolve_uri(UR3, Path("."))
+    root = ET.fromstring(prepared_urdf(urdf, "ur3"))
+    assert root.find("link/visual") is None
+    files = [m.get("filename") for m in root.iter("mesh")]
+    assert files and all(Path(f).is_absolute() and Path(f).is_file() for f in files)
+    assert root.find("mujoco/compiler").get("fusestatic") == "false"
+
+
+def test_fixed_links_survive():
+    spec = urdf_spec(resolve_uri(UR3, Path(".")), "ur3")
+    names = {b.name for b in spec.bodies}
+    assert {"tool0", "ee_link", "wrist_3_link"} <= names
+
+
+def test_a_collision_mesh_mujoco_cannot_read_is_a_located_error(tmp_path):
+    urdf = tmp_path / "thing.urdf"
+    urdf.write_text(f"""<robot name="thing"><link name="base">
+      <collision><geometry><mesh filename="{DAE}"/></geometry></collision></link></robot>""")
+    with pytest.raises(ProblemError, match=r"robots.thing.*base.dae.*Convert it"):
+        prepared_urdf(urdf, "robots.thing")
+
+
+def test_a_missing_mesh_is_a_located_error(tmp_path):
+    urdf = tmp_path / "thing.urdf"
+    urdf.write_text("""<robot name="thing"><link name="base">
+      <collision><geometry><mesh filename="meshes/none.stl"/></geometry></collision></link></robot>""")
+    with pytest.raises(ProblemError, match="none.stl"):
+        prepared_urdf(urdf, "robots.thing")
