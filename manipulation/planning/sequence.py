@@ -184,6 +184,10 @@ class SequenceSolver:
             return None
         return self._motions(subs, [q] + waypoints)
 
+    def _guess(self, q: np.ndarray) -> np.ndarray:
+        """Where a waypoint's projection starts when the current configuration did not do."""
+        return self.pp.random_robot(q)
+
     def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int) -> list[np.ndarray] | None:
         """Waypoints of the chain's targets, each on the leaf through the previous one."""
         pp = self.pp
@@ -193,7 +197,7 @@ class SequenceSolver:
             if cs.is_satisfied(previous):
                 out.append(previous.copy())
                 continue
-            guess = previous if i > 0 or attempt == 0 else pp.random_robot(previous)
+            guess = previous if i > 0 or attempt == 0 else self._guess(previous)
             qi = pp.project(cs, guess, e.name)
             if qi is None:
                 return None
@@ -215,7 +219,7 @@ class SequenceSolver:
         state = e.target
         grasp_name = next(c.name for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
         cs = self.gc.waypoint(state, fixed={f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
-        guess = q if attempt == 0 else pp.random_robot(q)
+        guess = q if attempt == 0 else self._guess(q)
         guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
         q_anchor = pp.project(cs, guess, e.name)
         if q_anchor is None:

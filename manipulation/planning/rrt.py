@@ -1,0 +1,303 @@
+r"""The ``rrt`` planner: the manipulation RRT of the method (HPP's M-RRT), two trees.
+
+One tree grows from the start, one from a goal configuration (the goal's object poses,
+the robot where the goal puts it or anywhere collision-free). Each iteration, for each
+tree:
+
+1. :math:`q_{rand}` = a random configuration (robot joints in their bounds);
+2. :math:`q_{near}` = the nearest node;
+3. a transition :math:`e` leaving the state of :math:`q_{near}`, drawn by weight (the loop of
+   the state counts as weight 1: a transit or transfer inside the leaf);
+4. :math:`q_{proj}` = :math:`q_{rand}` projected on the leaf of :math:`e` through
+   :math:`q_{near}` (for a waypoint transition: each waypoint in turn, as the ``sequence``
+   planner does; a release places the object where :math:`q_{rand}` puts it or, half of
+   the time, where a node of the *other* tree has it: HPP's level-set edges, which make
+   leaves of both trees meet);
+5. extend: the straight move on the leaf, collision-checked; a loop keeps its valid
+   prefix, a waypoint transition must be valid as a whole;
+6. insert the new node, then try to connect it to the nodes of the other tree that
+   share its leaf (same state, same right-hand sides): a straight move on that leaf.
+
+The trees meet when a connection is valid; the path is the start tree's branch, the
+connection and the goal tree's branch reversed (each sub-transition by its reverse).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.graph import Transition
+from manipulation.planning.plan_file import Segment
+from manipulation.planning.problem import PlanningProblem
+from manipulation.planning.sequence import SequenceSolver, Step
+
+MAX_STEP = 1.0  # rad: q_rand is brought at most this far from q_near (robot joints)
+LEVEL_SET_PROBABILITY = 0.5
+CONNECT_CANDIDATES = 4
+
+
+@dataclass
+class Node:
+    q: np.ndarray
+    state: str
+    parent: int  # -1 for the root
+    segments: tuple[Segment, ...]  # from the parent to this node
+
+
+@dataclass
+class Tree:
+    nodes: list[Node] = field(default_factory=list)
+    _qs: list[np.ndarray] = field(default_factory=list)
+
+    def add(self, node: Node) -> int:
+        self.nodes.append(node)
+        self._qs.append(node.q)
+        return len(self.nodes) - 1
+
+    def nearest(self, q: np.ndarray, weights: np.ndarray) -> int:
+        d = (np.asarray(self._qs) - q) * weights
+        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+
+    def branch(self, i: int) -> list[Segment]:
+        """Segments from the root to node ``i``."""
+        out: list[Segment] = []
+        while self.nodes[i].parent >= 0:
+            out = list(self.nodes[i].segments) + out
+            i = self.nodes[i].parent
+        return out
+
+
+class _Extender(SequenceSolver):
+    """Waypoint chains solved as the sequence planner does, from the random configuration."""
+
+    def __init__(self, pp: PlanningProblem) -> None:
+        super().__init__(pp)
+        self.q_rand: np.ndarray | None = None
+        self.placement: np.ndarray | None = None
+
+    def _guess(self, q: np.ndarray) -> np.ndarray:
+        out = q.copy()
+        r = self.pp.scene.robot_slice()
+        out[r] = self.q_rand[r]
+        return out
+
+    def _placement_source(self, step: Step, q: np.ndarray, attempt: int) -> np.ndarray | None:
+        if self.placement is not None:
+            return self.placement
+        return super()._placement_source(step, q, attempt)
+
+
+class ManipulationRRT:
+    def __init__(self, pp: PlanningProblem) -> None:
+        self.pp = pp
+        self.graph = pp.graph
+        self.extender = _Extender(pp)
+        self.weights = np.ones(pp.model.nq)
+        self.weights[pp.scene.robot_slice().stop:] = 0.5
+        self.reverse = _reverse_names(pp)
+
+    def _goal_root(self) -> np.ndarray | None:
+        pp = self.pp
+        q = pp.q_goal.copy()
+        if not pp.scene.goal_robots:
+            q[pp.scene.robot_slice()] = pp.q_start[pp.scene.robot_slice()]
+        for _ in range(100):
+            r = pp.constraints.state(pp.goal_state).project(q)
+            if r.success and pp.validator.is_free(r.q) and pp.goal_reached(r.q):
+                return r.q
+            q = pp.random_robot(pp.q_goal)
+        return None
+
+    def solve(self, progress=None) -> list[Segment]:
+        pp = self.pp
+        q_goal = self._goal_root()
+        if q_goal is None:
+            raise pp.failed("no collision-free robot configuration reaches the goal poses")
+        trees = (Tree(), Tree())
+        trees[0].add(Node(pp.q_start, pp.start_state, -1, ()))
+        trees[1].add(Node(q_goal, pp.goal_state, -1, ()))
+        direct = self._connect(trees[0], 0, trees[1], only=[0])
+        if direct is not None:
+            return self._path(trees, *direct)
+        while True:
+            pp.check_time()
+            pp.diagnostics.iterations += 1
+            for k in (0, 1):
+                tree, other = trees[k], trees[1 - k]
+                i_new = self._extend(tree, other)
+                if i_new is None:
+                    continue
+                node = tree.nodes[i_new]
+                pp.diagnostics.nodes += 1
+                pp.diagnostics.reached(node.state, self._depth(tree, i_new) if k == 0 else 0)
+                hit = self._connect(tree, i_new, other)
+                if hit is not None:
+                    a, b, link = hit
+                    return self._path(trees, a, b, link) if k == 0 else self._path(trees, b, a, [self._reversed(s) for s in reversed(link)])
+            if progress is not None and pp.diagnostics.iterations % 10 == 0:
+                progress(pp.diagnostics)
+
+    def _depth(self, tree: Tree, i: int) -> int:
+        d = 0
+        while tree.nodes[i].parent >= 0:
+            d += 1
+            i = tree.nodes[i].parent
+        return d
+
+    # -- extension ---------------------------------------------------------------------------
+    def _extend(self, tree: Tree, other: Tree) -> int | None:
+        pp = self.pp
+        q_rand = pp.random_robot(pp.q_start)
+        i_near = tree.nearest(q_rand, self.weights)
+        near = tree.nodes[i_near]
+        r = pp.scene.robot_slice()
+        step = q_rand[r] - near.q[r]
+        norm = np.linalg.norm(step)
+        if norm > MAX_STEP:
+            q_rand[r] = near.q[r] + step * (MAX_STEP / norm)
+        e = self._select(near.state)
+        pp.diagnostics.tried[e.name] += 1
+        if e.is_loop:
+            segments = self._extend_loop(e, near.q, q_rand)
+        else:
+            segments = self._extend_chain(e, near.q, q_rand, other)
+        if segments is None:
+            return None
+        return tree.add(Node(segments[-1].waypoints[-1], segments[-1].to_state, i_near, tuple(segments)))
+
+    def _select(self, state: str) -> Transition:
+        out = [t for t in self.graph.out_transitions(state) if (t.is_loop or t.is_waypoint_transition) and not t.name.endswith("_ls")]
+        w = np.array([max(1.0, float(t.weight)) if t.is_loop else float(t.weight) for t in out])
+        return out[int(self.pp.rng.choice(len(out), p=w / w.sum()))]
+
+    def _extend_loop(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray) -> list[Segment] | None:
+        from manipulation.planning.leaf import LeafMotion
+
+        pp = self.pp
+        cs = pp.constraints.path(e.name, q_near)
+        guess = q_near.copy()
+        guess[pp.scene.robot_slice()] = q_rand[pp.scene.robot_slice()]
+        target = pp.project(cs, guess, e.name) if cs.implicit else cs.apply_explicit(guess)
+        if target is None:
+            return None
+        path = LeafMotion.of(cs, q_near, pp.settings.projection_step).straight(q_near, target)
+        if path is None:
+            pp.diagnostics.projection_failures[e.name] += 1
+            return None
+        kept = [path[0]]
+        for a, b in zip(path[:-1], path[1:]):
+            s = pp.validator.first_invalid(a, b)
+            if s is not None:
+                pp.diagnostics.collision_failures[e.name] += 1
+                break
+            kept.append(b)
+        if len(kept) < 2 or pin.distance(pp.model, kept[0], kept[-1]) < 1e-3:
+            return None
+        return [Segment(e.name, e.source, e.target, np.array(kept), np.zeros(len(kept)))]
+
+    def _extend_chain(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray, other: Tree) -> list[Segment] | None:
+        pp, ex = self.pp, self.extender
+        ex.q_rand = q_rand
+        ex.placement = None
+        obj = pp.scene.handles[e.grasp[1]].object
+        if e.direction == "release" and pp.rng.random() < LEVEL_SET_PROBABILITY:
+            ex.placement = self._placement_from(other, obj, q_near)
+        step = Step(e, obj, False)
+        crossed = ex._cross(step, q_near, attempt=1)
+        if crossed is None:
+            return None
+        out = []
+        for seg, pending in crossed:
+            if pending:
+                path = pp.connect(seg.transition, seg.waypoints[0], seg.waypoints[1], plan_budget=0.0)
+                if path is None:
+                    return None
+                seg = seg.with_path(path)
+            out.append(seg)
+        return out
+
+    def _placement_from(self, other: Tree, obj: str, q: np.ndarray) -> np.ndarray | None:
+        """A configuration like ``q`` with ``obj`` where a node of ``other`` placed it."""
+        pp = self.pp
+        placed = [n for n in other.nodes if any(c == obj for c in self.graph.state(n.state).placed)]
+        if not placed:
+            return None
+        n = placed[int(pp.rng.integers(len(placed)))]
+        out = q.copy()
+        i = pp.scene.objects[obj].idx_q
+        out[i:i + 7] = n.q[i:i + 7]
+        return out
+
+    # -- connection --------------------------------------------------------------------------
+    def _connect(self, tree: Tree, i: int, other: Tree, only: list[int] | None = None):
+        """``(i, j, segments)``: node ``i`` of ``tree`` joined to node ``j`` of ``other`` by a
+        straight move on their shared leaf; ``None`` when no candidate is valid."""
+        pp = self.pp
+        node = tree.nodes[i]
+        loop = next((t for t in self.graph.out_transitions(node.state) if t.is_loop), None)
+        if loop is None:
+            return None
+        cs = pp.constraints.path(loop.name, node.q)
+        candidates = only if only is not None else [j for j, n in enumerate(other.nodes) if n.state == node.state]
+        candidates = [j for j in candidates if cs.is_satisfied(other.nodes[j].q, 10 * pp.settings.error_threshold)]
+        candidates.sort(key=lambda j: float(pin.distance(pp.model, node.q, other.nodes[j].q)))
+        for j in candidates[:CONNECT_CANDIDATES]:
+            path = pp.connect(loop.name, node.q, other.nodes[j].q, plan_budget=0.0)
+            if path is not None:
+                return i, j, [Segment(loop.name, loop.source, loop.target, path, np.zeros(len(path)))]
+        return None
+
+    def _path(self, trees: tuple[Tree, Tree], a: int, b: int, link: list[Segment]) -> list[Segment]:
+        """Start tree to node ``a``, ``link``, then node ``b`` of the goal tree back to its root."""
+        start = trees[0].branch(a)
+        back = [self._reversed(s) for s in reversed(trees[1].branch(b))]
+        return start + link + back
+
+    def _reversed(self, s: Segment) -> Segment:
+        name = self.reverse.get(s.transition, s.transition)
+        t = self.graph.transition(name)
+        return Segment(name, t.source, t.target, s.waypoints[::-1].copy(), np.zeros(len(s.waypoints)))
+
+
+def _reverse_names(pp: PlanningProblem) -> dict[str, str]:
+    """Each sub-transition's reverse: the same leaf crossed the other way (``f_01`` of a
+    grasp is ``_10`` of the matching release); loops are their own."""
+    graph = pp.graph
+    out = {}
+    chains = [t for t in graph.transitions if t.is_waypoint_transition and not t.name.endswith("_ls")]
+    for t in chains:
+        back = next((u for u in chains if u.grasp == t.grasp and u.source == t.target and u.target == t.source), None)
+        if back is None:
+            continue
+        for a, b in zip(t.chain, reversed(back.chain)):
+            out[a] = b
+    return out
+
+
+def plan_rrt(pp: PlanningProblem, progress=None) -> list[Segment]:
+    segments = ManipulationRRT(pp).solve(progress)
+    return _merged_loops(pp, segments)
+
+
+def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]:
+    """Consecutive segments along one loop (one leaf) joined and shortened."""
+    from manipulation.planning.leaf import LeafMotion
+    from manipulation.planning.shortcut import shortcut
+
+    out: list[Segment] = []
+    for s in segments:
+        if out and out[-1].transition == s.transition and pp.graph.transition(s.transition).is_loop:
+            out[-1] = out[-1].with_path(np.vstack([out[-1].waypoints, s.waypoints[1:]]))
+        else:
+            out.append(s)
+    result = []
+    for s in out:
+        if len(s.waypoints) > 2:
+            cs = pp.constraints.path(s.transition, s.waypoints[0])
+            motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step)
+            s = s.with_path(shortcut(s.waypoints, motion, pp.validator, pp.rng))
+        result.append(s)
+    return result
