@@ -67,6 +67,7 @@ class _Structure:
 
     model: pin.Model
     explicit: tuple[Explicit, ...]  # solved by substitution, in dependency order
+    chained: tuple[Explicit, ...]  # those whose output moves with the free variables
     implicit: tuple[Implicit, ...]  # including the implicit forms of rejected explicits
     converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
@@ -143,6 +144,7 @@ class ConstraintSet:
         self._s = _Structure(
             model=model,
             explicit=tuple(accepted),
+            chained=tuple(x for x in accepted if x.input_joints),
             implicit=all_implicit,
             converted=tuple(converted),
             levels=levels,
@@ -273,7 +275,7 @@ class ConstraintSet:
         kin, stale = self._kin, True
         written: set[int] = set()
         for e in self._s.explicit:
-            if stale or not written.isdisjoint(e.input_joints):
+            if e.input_joints and (stale or not written.isdisjoint(e.input_joints)):
                 kin.update(q, jacobians=False)
                 stale, written = False, set()
             q[e.out_q] = e.output_configuration(kin, self._rhs[e.name])
@@ -286,7 +288,7 @@ class ConstraintSet:
         if not s.levels:
             return []
         kin.update(q, jacobians=jacobian)
-        T = self._explicit_chain(kin) if jacobian and s.explicit else None
+        T = self._explicit_chain(kin) if jacobian and s.chained else None
         out = []
         for level in s.levels:
             if len(level) == 1:
@@ -325,7 +327,7 @@ class ConstraintSet:
         s = self._s
         T = np.zeros((s.model.nv, len(s.free)))
         T[s.free, np.arange(len(s.free))] = 1.0
-        for e in s.explicit:
+        for e in s.chained:
             T[e.out_v] = e.output_jacobian(kin, self._rhs[e.name]) @ T
         return T
 

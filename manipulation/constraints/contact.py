@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from .function import DifferentiableFunction
 from .kinematics import Kinematics
-from .polygon import ConvexPolygon
+from .polygon import _ZERO2, _ZERO22, ConvexPolygon
+
+_INSIDE = (_ZERO2, _ZERO22)
 from .transformation import RelativeTransformation
 
 DEFAULT_MARGIN = 1e-4
@@ -50,12 +51,12 @@ def tilt(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e, de
 
 
-@dataclass(frozen=True)
 class _ContactState:
-    pair: int
-    M: pin.SE3
-    outside: np.ndarray
-    doutside: np.ndarray
+    __slots__ = ("pair", "M", "outside", "doutside", "inside")
+
+    def __init__(self, pair: int, M: pin.SE3, outside: np.ndarray, doutside: np.ndarray) -> None:
+        self.pair, self.M, self.outside, self.doutside = pair, M, outside, doutside
+        self.inside = outside is _INSIDE[0]
 
 
 class _PolygonPairs:
@@ -145,12 +146,16 @@ class Placement(DifferentiableFunction):
         if not jacobian:
             return value, None
         xi = self.pairs.body_velocity_jacobian(kin, st)
-        dt = R @ xi[:3]
         J = np.empty((5, self.model.nv))
-        J[0] = dt[2]
-        J[1:3] = st.doutside @ dt[:2]
+        if st.inside:
+            J[0] = R[2] @ xi[:3]
+            J[1:3] = 0.0
+        else:
+            dt = R @ xi[:3]
+            J[0] = dt[2]
+            J[1:3] = st.doutside @ dt[:2]
         # d(R e_z) = R (w x e_z) = -R [e_z]x w
-        J[3:5] = de_du @ (R @ _Z_CROSS) @ xi[3:]
+        J[3:5] = (de_du @ (R @ _Z_CROSS)) @ xi[3:]
         return value, J
 
 

@@ -109,6 +109,10 @@ class _FreeFlyerPose(Explicit):
         _check_root_free_flyer(model, output_joint, name)
         super().__init__(model, name, output_joint, input_joints)
         self._joint_placement_inv = model.jointPlacements[output_joint].inverse()
+        self._joint_at_origin = model.jointPlacements[output_joint].isIdentity(1e-15)
+        self._cache_key: np.ndarray | None = None
+        self._cache: tuple[pin.SE3, np.ndarray] | None = None
+        self._constant_q: np.ndarray | None = None
 
     @abstractmethod
     def parent_frame(self, rhs: np.ndarray) -> int | None: ...
@@ -117,13 +121,34 @@ class _FreeFlyerPose(Explicit):
     def relative(self, rhs: np.ndarray) -> pin.SE3:
         """:math:`C(\\text{rhs})`: the output joint frame in the parent frame."""
 
-    def output_configuration(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
-        oMj = kin.placement(self.parent_frame(rhs)) * self.relative(rhs)
-        return pin.SE3ToXYZQUAT(self._joint_placement_inv * oMj)
+    def _relative_cached(self, rhs: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+        # a set keeps each rhs array unchanged until it replaces it: cache by identity
+        if rhs is not self._cache_key:
+            C = self.relative(rhs)
+            self._cache = (C, C.inverse().action)
+            self._cache_key = rhs
+            if not self.input_joints:
+                # a frame on no joint is fixed in the world: its model placement is oMf
+                parent = self.parent_frame(rhs)
+                oMp = pin.SE3.Identity() if parent is None else self.model.frames[parent].placement
+                self._constant_q = self._configuration(oMp * C)
+        return self._cache
+
+    def _configuration(self, oMj: pin.SE3) -> np.ndarray:
+        if not self._joint_at_origin:
+            oMj = self._joint_placement_inv * oMj
+        return pin.SE3ToXYZQUAT(oMj)
+
+    def output_configuration(self, kin: Kinematics | None, rhs: np.ndarray) -> np.ndarray:
+        """``kin`` may be ``None`` when ``input_joints`` is empty (a fixed parent frame)."""
+        C, _ = self._relative_cached(rhs)
+        if not self.input_joints:
+            return self._constant_q
+        return self._configuration(kin.placement(self.parent_frame(rhs)) * C)
 
     def output_jacobian(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
-        C = self.relative(rhs)
-        return C.inverse().action @ kin.local_jacobian(self.parent_frame(rhs))
+        _, Ad_C_inv = self._relative_cached(rhs)
+        return Ad_C_inv @ kin.local_jacobian(self.parent_frame(rhs))
 
 
 class ExplicitRelativePose(_FreeFlyerPose):

@@ -37,9 +37,10 @@ class SolverSettings:
     max_damping: float = 1e6
     armijo: float = 1e-4
     stall_iterations: int = 4
-    """Give up ("stalled") after this many accepted steps in a row each reducing the
-    error norm by less than ``stall_decrease`` (a local minimum: usually a singular
-    configuration or a bound); 0 disables."""
+    """Give up ("stalled") after this many iterations in a row that each reduce the error
+    of the first unsatisfied level by less than ``stall_decrease`` (relative) or fail
+    their line search: a local minimum, usually a singular configuration or a bound;
+    0 disables."""
     stall_decrease: float = 0.01
 
 
@@ -208,6 +209,9 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
                     return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
         else:
             mu *= 10.0
+            slow += 1  # no progress at all counts as slow progress
+            if settings.stall_iterations and slow >= settings.stall_iterations:
+                return SolverResult(False, q, float(np.sqrt(sum(norms))), it + 1, "stalled")
             if mu > settings.max_damping:
                 return SolverResult(False, q, float(np.sqrt(sum(norms))), it + 1, "stalled")
     norm2 = sum(norms)

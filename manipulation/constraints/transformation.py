@@ -80,6 +80,10 @@ class RelativeTransformation(DifferentiableFunction):
         self._a_identity = self.M_a.isIdentity(1e-15)
         self._b_identity = self.M_b.isIdentity(1e-15)
         self._full = len(self.rows) == 6
+        # a frame on the universe (world, table, ground) has a zero Jacobian: skip it
+        self._a_moves = self.frame_a is not None and model.frames[self.frame_a].parentJoint != 0
+        self._b_moves = self.frame_b is not None and model.frames[self.frame_b].parentJoint != 0
+        self._zero = np.zeros((6, model.nv))
 
     def depends_on_joints(self) -> frozenset[int]:
         return frame_supporting_joints(self.model, self.frame_a) | frame_supporting_joints(
@@ -98,10 +102,13 @@ class RelativeTransformation(DifferentiableFunction):
 
     def body_velocity_jacobian(self, kin: Kinematics, M: pin.SE3) -> np.ndarray:
         """6 x nv map from the tangent space to the body velocity ``M^-1 dM`` of ``M``."""
-        xi = kin.local_jacobian(self.frame_b)
-        if not self._b_identity:
-            xi = self._Ad_Mb_inv @ xi
-        if self.frame_a is not None:
+        if self._b_moves:
+            xi = kin.local_jacobian(self.frame_b)
+            if not self._b_identity:
+                xi = self._Ad_Mb_inv @ xi
+        else:
+            xi = self._zero
+        if self._a_moves:
             # (M_a M)^-1 = M^-1 M_a^-1: maps frame-a velocities into the body frame of M
             Minv = M.inverse()
             Ad = (Minv if self._a_identity else Minv * self._Ma_inv).action
