@@ -7,10 +7,12 @@ prints JSON lines:
    detect_ms_median, detect_ms_p95, pnp_ms_median, pnp_ms_p95}
       per frame at the camera's declared resolution, the object moved at random on its
       support between frames; detect = grayscale + ArUco detection with AprilTag corner
-      refinement, pnp = IPPE_SQUARE pose of each marker found;
+      refinement, pnp = IPPE_SQUARE pose of each marker found, detect_window = detection
+      and pose with the marker expected 1.4 cm from where it is (searched in a window);
   {"bench": "simulation", mode, steps, steps_per_s, real_time_factor, timestep}
       one servo command per step as a controller would send it; mode "physics" without
-      images, "camera_30hz" with every camera rendered and searched at 30 Hz.
+      images, "camera_30hz" with every camera rendered and searched at 30 Hz (in a
+      window around the last detection once a marker is seen).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from manipulation.spec import load_problem
 from manipulation.vision import Intrinsics, MarkerDetector
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+OFF = pin.SE3(np.eye(3), np.array([0.01, 0.01, 0.0]))  # the belief's error in the windowed detection
 
 
 def stats(name: str, seconds: list[float]) -> dict[str, float]:
@@ -36,11 +39,18 @@ def stats(name: str, seconds: list[float]) -> dict[str, float]:
     return {f"{name}_ms_median": round(float(np.median(ms)), 3), f"{name}_ms_p95": round(float(np.percentile(ms, 95)), 3)}
 
 
+def true_marker_pose(scene, sim: Simulator, marker: str) -> pin.SE3:
+    """The true world pose of a marker, from pinocchio on the simulated configuration."""
+    data = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, data, sim.configuration())
+    return data.oMf[scene.markers[marker].frame_id].copy()
+
+
 def camera_bench(scene, sim: Simulator, camera: str, frames: int, rng: np.random.Generator) -> dict:
     mj = sim.mj
     detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids[camera]))
     home = {o: sim.object_pose(o) for o in scene.objects}
-    render, detect, pnp, seen = [], [], [], 0
+    render, detect, pnp, windowed, seen = [], [], [], [], 0
     sim.render(camera)  # the first call creates the GL context
     for _ in range(frames):
         for o, pose in home.items():
@@ -59,12 +69,17 @@ def camera_bench(scene, sim: Simulator, camera: str, frames: int, rng: np.random
         if found:
             pnp.append((t3 - t2) / len(found))
             seen += 1
+            believed = {k: true_marker_pose(scene, sim, k) * OFF for k in found}
+            t4 = time.perf_counter()
+            detector.detect(image, sim.camera_pose(camera), expected=believed)
+            windowed.append(time.perf_counter() - t4)
     for o, pose in home.items():
         sim.set_object_pose(o, pose)
     width, height = (int(x) for x in mj.model.cam_resolution[mj.camera_ids[camera]])
     out = {"bench": "camera", "problem": scene.problem.name, "camera": camera, "resolution": [width, height], "frames": frames,
            "seen_rate": seen / frames, **stats("render", render), **stats("detect", detect)}
-    out.update(stats("pnp", pnp) if pnp else {"pnp_ms_median": None, "pnp_ms_p95": None})
+    for name, values in (("pnp", pnp), ("detect_window", windowed)):
+        out.update(stats(name, values) if pnp else {f"{name}_ms_median": None, f"{name}_ms_p95": None})
     return out
 
 
@@ -76,13 +91,15 @@ def simulation_bench(scene, sim: Simulator, seconds: float, camera_rate: float |
     v = np.zeros(scene.nv)
     steps = round(seconds / sim.timestep)
     every = round(1.0 / (camera_rate * sim.timestep)) if camera_rate else 0
+    last: dict[str, dict] = {c: {} for c in detectors}
     t0 = time.perf_counter()
     for k in range(steps):
         sim.command(q, v)
         sim.step()
         if every and k % every == 0:
             for c, detector in detectors.items():
-                detector.detect(sim.render(c), sim.camera_pose(c))
+                seen = detector.detect(sim.render(c), sim.camera_pose(c), expected=last[c])
+                last[c] = {name: o.world_marker for name, o in seen.items()}
     wall = time.perf_counter() - t0
     return {"bench": "simulation", "problem": scene.problem.name, "mode": "camera_30hz" if camera_rate else "physics",
             "cameras": len(detectors) if camera_rate else 0, "steps": steps, "steps_per_s": round(steps / wall),

@@ -14,7 +14,7 @@ of K; the corners are shifted back before PnP.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -75,20 +75,54 @@ class MarkerDetector:
         params.cornerRefinementMethod = _REFINEMENT[refinement]
         self._detectors = {name: cv2.aruco.ArucoDetector(dictionary(name), params) for name in {d for d, _ in self._by_code}}
 
-    def detect(self, image: np.ndarray, camera_pose: pin.SE3 | None = None) -> dict[str, MarkerObservation]:
+    def detect(self, image: np.ndarray, camera_pose: pin.SE3 | None = None,
+               expected: Mapping[str, pin.SE3] | None = None) -> dict[str, MarkerObservation]:
         """The declared markers visible in ``image`` (RGB (H, W, 3) or gray (H, W), uint8),
         keyed by marker name; ``camera_pose`` is the camera's optical frame in the world
-        (identity: poses stay in the camera frame)."""
+        (identity: poses stay in the camera frame).
+
+        ``expected`` (marker name -> world pose, e.g. the filter's estimates) makes it
+        faster: each such marker is searched first in a window around where it should
+        appear, and the whole image only if a declared marker is still missing."""
+        gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+        found: dict[str, np.ndarray] = {}
+        T_wc = camera_pose if camera_pose is not None else pin.SE3.Identity()
+        for name, T_wm in (expected or {}).items():
+            window = self._window(name, T_wc.actInv(T_wm), gray.shape)
+            if window is not None:
+                x0, y0, x1, y1 = window
+                pixels = self.corners(gray[y0:y1, x0:x1]).get(name)
+                if pixels is not None:
+                    found[name] = pixels + (x0, y0)
+        if len(found) < len(self._by_name):
+            found = {**self.corners(gray), **found}
         out: dict[str, MarkerObservation] = {}
-        for name, pixels in self.corners(image).items():
+        for name, pixels in found.items():
             observation = self.pose(name, pixels, camera_pose)
             if observation is not None:
                 out[name] = observation
         return out
 
+    def _window(self, marker: str, T_cm: pin.SE3, shape: tuple[int, ...]) -> tuple[int, int, int, int] | None:
+        """Pixel bounds (x0, y0, x1, y1) around the marker at ``T_cm``, with a margin of
+        half its size and 16 pixels; None when it is behind the camera or not in the image."""
+        mk = self._by_name.get(marker)
+        if mk is None:
+            return None
+        points = (T_cm.rotation @ (2.0 * marker_corners(mk.size)).T).T + T_cm.translation
+        if np.any(points[:, 2] <= 1e-3):
+            return None
+        uv = self.intrinsics.project(points)
+        lo, hi = uv.min(axis=0), uv.max(axis=0)
+        margin = 0.5 * (hi - lo).max() + 16.0
+        height, width = shape[:2]
+        x0, y0 = int(max(lo[0] - margin, 0)), int(max(lo[1] - margin, 0))
+        x1, y1 = int(min(hi[0] + margin, width)), int(min(hi[1] + margin, height))
+        return (x0, y0, x1, y1) if x1 - x0 > 8 and y1 - y0 > 8 else None
+
     def corners(self, image: np.ndarray) -> dict[str, np.ndarray]:
-        """The corners (4, 2) of each declared marker found in ``image``, in OpenCV's
-        pixel-centre convention."""
+        """The corners (4, 2) of each declared marker found in ``image`` (RGB or gray),
+        in OpenCV's pixel-centre convention."""
         gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
         out: dict[str, np.ndarray] = {}
         for name, detector in self._detectors.items():

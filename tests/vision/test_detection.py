@@ -95,3 +95,18 @@ def test_undeclared_markers_and_empty_images_give_nothing():
         image = sim.render("scene")
     assert MarkerDetector([], K).detect(image) == {}
     assert set(MarkerDetector(scene.markers.values(), K).detect(image)) == {"box/top"}
+
+
+def test_expected_poses_give_the_same_result_from_a_window():
+    scene, mj = compiled("panda_box")
+    detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["scene"]))
+    with Simulator(mj) as sim:
+        image, T_wc = sim.render("scene"), sim.camera_pose("scene")
+        truth = true_marker_pose(scene, sim.configuration(), "box/top")
+    full = detector.detect(image, T_wc)["box/top"]
+    near = truth * pin.SE3(pin.utils.rotate("z", 0.3), np.array([0.015, -0.01, 0.0]))
+    windowed = detector.detect(image, T_wc, expected={"box/top": near})["box/top"]
+    assert np.allclose(windowed.corners, full.corners, atol=1e-3)
+    # a wrong belief (behind the camera, or elsewhere) falls back to the whole image
+    for wrong in (T_wc * pin.SE3(np.eye(3), np.array([0.0, 0.0, -1.0])), pin.SE3(np.eye(3), np.array([0.5, 0.5, 0.0]))):
+        assert np.allclose(detector.detect(image, T_wc, expected={"box/top": wrong})["box/top"].corners, full.corners)
