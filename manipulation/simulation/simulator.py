@@ -189,9 +189,28 @@ class Simulator:
         r.update_scene(self.data, camera=c)
         return r.render()
 
+    def render_view(self, size: tuple[int, int] = (640, 480), lookat: np.ndarray | None = None, distance: float | None = None,
+                    azimuth: float = 135.0, elevation: float = -30.0) -> np.ndarray:
+        """An RGB image from a free camera (for videos): aimed at ``lookat`` from ``distance``
+        (default: MuJoCo's view of the whole model), ``azimuth``/``elevation`` in degrees."""
+        cam = mujoco.MjvCamera()
+        mujoco.mjv_defaultFreeCamera(self.model, cam)
+        if lookat is not None:
+            cam.lookat[:] = lookat
+        if distance is not None:
+            cam.distance = distance
+        cam.azimuth, cam.elevation = azimuth, elevation
+        r = self._renderer(size[0], size[1], False)
+        r.update_scene(self.data, camera=cam)
+        return r.render()
+
     def _renderer(self, width: int, height: int, depth: bool) -> mujoco.Renderer:
         key = (width, height, depth)
         if key not in self._renderers:
+            limit = (int(self.model.vis.global_.offwidth), int(self.model.vis.global_.offheight))
+            if width > limit[0] or height > limit[1]:
+                raise ProblemError(f"an image of {width}x{height} is larger than the offscreen buffer {limit[0]}x{limit[1]}: "
+                                   f"build the model with build_mujoco_model(scene, offscreen=({width}, {height})).")
             r = mujoco.Renderer(self.model, height=height, width=width)
             if depth:
                 r.enable_depth_rendering()

@@ -140,3 +140,12 @@ def test_cameras_render_at_their_resolution():
     assert rgb.shape == (480, 640, 3) and rgb.dtype == np.uint8
     assert depth.shape == (480, 640) and 0.3 < float(np.median(depth)) < 3.0
     assert rgb.std() > 10  # not a blank image
+
+
+def test_free_view_for_videos_and_the_offscreen_limit():
+    scene, mj = compiled("ur3_box_table")  # no camera declared
+    with Simulator(mj) as sim:
+        image = sim.render_view((320, 240))
+        assert image.shape == (240, 320, 3) and image.std() > 10
+        with pytest.raises(ManipError, match="offscreen"):
+            sim.render_view((1920, 1080))
