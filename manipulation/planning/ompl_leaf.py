@@ -28,7 +28,8 @@ _seeded: int | None = None
 
 
 def seed_ompl(seed: int) -> None:
-    """Seed OMPL once per process (a later call with another seed is refused)."""
+    """Seed OMPL, once per process: a later call changes nothing (OMPL ignores seeds set
+    after its first random draw), so only a process's first plan repeats bit for bit."""
     global _seeded
     from ompl import util as ou
 
@@ -36,8 +37,6 @@ def seed_ompl(seed: int) -> None:
         ou.RNG.setSeed(int(seed) + 1)  # OMPL treats 0 as "no seed given"
         ou.setLogLevel(ou.LOG_ERROR)
         _seeded = int(seed)
-    elif _seeded != int(seed):
-        raise RuntimeError(f"OMPL was already seeded with {_seeded} in this process; plan with seed {seed} in a new process")
 
 
 def _ompl():

@@ -1,0 +1,41 @@
+import numpy as np
+import pinocchio as pin
+
+from manipulation.planning.validation import MotionBound, SegmentValidator
+
+
+def _corners(go) -> np.ndarray:
+    c, r = np.asarray(go.geometry.aabb_center), go.geometry.aabb_radius
+    return c + r / np.sqrt(3) * np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+
+
+def test_bound_exceeds_every_point_displacement(box_table) -> None:
+    scene = box_table
+    model, data, geom = scene.model, scene.model.createData(), scene.geom
+    gdata = pin.GeometryData(geom)
+    bound = MotionBound(model, geom)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q0, q1 = pin.randomConfiguration(model), pin.randomConfiguration(model)
+        q1 = pin.interpolate(model, q0, q1, rng.uniform(0.01, 0.3))
+        B = bound(q0, q1)
+        pts = []
+        for s in np.linspace(0, 1, 41):
+            pin.updateGeometryPlacements(model, data, geom, gdata, pin.interpolate(model, q0, q1, s))
+            pts.append(np.concatenate([_corners(go) @ gdata.oMg[g].rotation.T + gdata.oMg[g].translation
+                                       for g, go in enumerate(geom.geometryObjects)]))
+        travelled = np.max(np.sum(np.linalg.norm(np.diff(np.array(pts), axis=0), axis=2), axis=0))
+        assert travelled <= B + 1e-9
+
+
+def test_segment_through_the_table_is_rejected(box_table) -> None:
+    v = SegmentValidator(box_table, 0.005)
+    q0 = box_table.q_init.copy()
+    q1 = q0.copy()
+    q1[1] = 0.0  # shoulder lift to the horizontal: the forearm sweeps through the table
+    q1[2] = 1.2
+    assert v.is_free(q0)
+    assert not v.is_valid_segment(q0, q1)
+    s = v.first_invalid(q0, q1)
+    assert s is not None and 0 < s <= 1
+    assert v.intervals(q0, q1) >= v.bound(q0, q1) / 0.005
