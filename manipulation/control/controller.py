@@ -12,6 +12,7 @@ from manipulation.control.measurement import MeasurementBlender
 from manipulation.control.solvers import HierarchicalSolver, LevelEquation, QPCascade, SolverResult, make_solver
 from manipulation.control.stack import TaskStack
 from manipulation.control.state import ControlState
+from manipulation.control.tasks import PostureTask
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,14 @@ class ControlOutput:
     solver: SolverResult
 
 
+def joint_velocity(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The joint velocity a posture task asks for: ``v`` itself for revolute and
+    prismatic joints (J = I), else the least-squares solution of ``J qdot = v``."""
+    if np.array_equal(J, np.eye(len(v))):
+        return v
+    return np.linalg.lstsq(J, v, rcond=None)[0]
+
+
 def smoothstep(x: float) -> float:
     """:math:`3x^2 - 2x^3` on [0, 1]: zero slope at both ends."""
     x = min(max(x, 0.0), 1.0)
@@ -42,7 +51,9 @@ class Controller:
 
     ``step(q, t, measured)`` builds the state (objects at their measured poses, blended
     with the modelled ones), asks every task for :math:`J_k \dot q = v_k`, solves the
-    hierarchy under the joint bounds and returns :math:`\dot q_r`.
+    hierarchy under the joint bounds and returns :math:`\dot q_r`. The posture task's
+    velocity is also the solver's damping reference: in the directions a nearly singular
+    task cannot see, the robot moves as planned instead of stopping.
 
     Switching stacks at :math:`t_s` keeps the command continuous: the difference
     :math:`\delta = \dot q_{\mathrm{prev}} - \dot q_{\mathrm{new}}(t_s)` is added to the
@@ -118,7 +129,7 @@ class Controller:
         full = self.composite_configuration(q, t, measured or {})
         state = ControlState.compute(self.model, self.data, full, t, self.nv)
         lower, upper = self.stack.limits.bounds(state)
-        equations, errors = [], {}
+        equations, errors, reference = [], {}, None
         for level in self.stack.levels:
             Js, vs = [], []
             for task in level.tasks:
@@ -127,9 +138,11 @@ class Controller:
                 Js.append(w * J)
                 vs.append(w * v)
                 errors[task.name] = e
+                if isinstance(task, PostureTask):
+                    reference = joint_velocity(J, v)
             if Js:
                 equations.append(LevelEquation(level.name, np.vstack(Js), np.concatenate(vs)))
-        result = self.solver.solve(equations, lower, upper)
+        result = self.solver.solve(equations, lower, upper, reference)
         qdot = np.clip(self._blend_switch(result.qdot, t), lower, upper)
         self._last_qdot = qdot
         converged = {task.name: task.is_converged(errors[task.name]) for task in self.stack.tasks()}

@@ -6,6 +6,8 @@ from __future__ import annotations
 import difflib
 from typing import Literal
 
+import numpy as np
+
 from manipulation.control.gains import AdaptiveGain, ConstantGain, Gain
 from manipulation.control.stack import Level, TaskStack
 from manipulation.control.tasks import JointLimits, PostureTask, RelativePoseTask, TaskFrame, system_tasks
@@ -33,12 +35,15 @@ def robot_velocity_count(scene) -> int:
     return min((o.idx_v for o in scene.objects.values()), default=scene.nv)
 
 
-def trajectory_of(scene, trajectory) -> JointTrajectory:
-    """A :class:`JointTrajectory` from one, or from ``(times (K,), configs (K, nq))``."""
+def trajectory_of(scene, trajectory, start_time: float = 0.0) -> JointTrajectory:
+    """A :class:`JointTrajectory` from one, or from ``(times (K,), configs (K, nq))``,
+    its times shifted by ``start_time``."""
     if isinstance(trajectory, JointTrajectory):
-        return trajectory
+        if start_time == 0.0:
+            return trajectory
+        return JointTrajectory.from_waypoints(scene.model, trajectory.times + start_time, trajectory.configs, trajectory.velocities)
     times, configs = trajectory
-    return JointTrajectory.from_waypoints(scene.model, times, configs)
+    return JointTrajectory.from_waypoints(scene.model, np.asarray(times, dtype=float) + start_time, configs)
 
 
 def _named(table: dict, name: str | None, what: str, kind: str):
@@ -52,50 +57,60 @@ def _named(table: dict, name: str | None, what: str, kind: str):
     return table[name]
 
 
+def _handle_frame(scene, handle: str | None, holder: str | None, kind: str) -> TaskFrame:
+    h = _named(scene.handles, handle, "handle", kind)
+    if holder is None:
+        return TaskFrame(h.name, h.frame_id)
+    other = _named(scene.grippers, holder, "gripper holding the object", kind)
+    return TaskFrame(h.name, h.frame_id, other.frame_id, other.name)
+
+
 def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, settings: ControllerSettings, *,
-                    gripper: str | None = None, handle: str | None = None, surface: str | None = None,
-                    support: str | None = None, other_gripper: str | None = None) -> RelativePoseTask | None:
+                    gripper: str | None = None, handle: str | None = None, holder: str | None = None,
+                    surface: str | None = None, support: str | None = None) -> RelativePoseTask | None:
     """The transition task of a segment, or ``None`` for transit and transfer. Its
     reference is the relative pose along the planned trajectory, so it agrees with the
     posture task wherever the world is as planned, and wins where it is not."""
     if kind in ("transit", "transfer"):
         return None
     g = _named(scene.grippers, gripper, "gripper", kind)
-    frame_g = TaskFrame(g.name, g.frame_id)
-    mask: tuple[bool, ...] = (True,) * 6
+    frame_a, mask = TaskFrame(g.name, g.frame_id), (True,) * 6
     if kind in ("grasp", "release"):
-        h = _named(scene.handles, handle, "handle", kind)
-        frame_a, frame_b, mask = frame_g, TaskFrame(h.name, h.frame_id), h.mask
-    elif kind in ("put", "lift"):
+        frame_b, mask = _handle_frame(scene, handle, holder, kind), scene.handles[handle].mask
+    elif kind == "handover":
+        if handle is None:  # the two grippers themselves
+            other = _named(scene.grippers, holder, "gripper holding the object", kind)
+            frame_b = TaskFrame(other.name, other.frame_id)
+        else:
+            frame_b, mask = _handle_frame(scene, handle, holder, kind), scene.handles[handle].mask
+    else:  # put, lift: the held object's surface on the support
         obj = _named(scene.surfaces, surface, "object contact surface", kind)
         env = _named(scene.surfaces, support, "environment contact surface", kind)
         frame_a, frame_b = TaskFrame(env.name, env.frame_id), TaskFrame(obj.name, obj.frame_id, g.frame_id, g.name)
-    else:  # handover
-        other = _named(scene.grippers, other_gripper, "second gripper", kind)
-        frame_a, frame_b = frame_g, TaskFrame(other.name, other.frame_id)
     reference = PlannedRelativePose.along(trajectory, frame_a.frame_id, frame_b.frame_id)
     return RelativePoseTask(f"{kind}:{frame_a.name}->{frame_b.name}", frame_a, frame_b, reference, gain, mask=mask,
                             position_tolerance=settings.tolerance_position, orientation_tolerance=settings.tolerance_orientation)
 
 
 def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = None, handle: str | None = None,
-                      surface: str | None = None, support: str | None = None, other_gripper: str | None = None,
-                      settings: ControllerSettings | None = None, name: str | None = None) -> TaskStack:
+                      holder: str | None = None, surface: str | None = None, support: str | None = None,
+                      settings: ControllerSettings | None = None, start_time: float = 0.0, name: str | None = None) -> TaskStack:
     """The task stack of one segment of the plan.
 
     ``kind``: transit, grasp (or approach), transfer, release, put, lift, handover.
     ``trajectory``: the planned segment, a :class:`JointTrajectory` or
-    ``(times (K,), configs (K, nq))`` of the composite configuration. Frames by name:
-    ``gripper`` and ``handle`` (grasp, release); ``gripper`` holding the object,
-    ``surface`` (object) and ``support`` (environment) (put, lift); ``gripper`` and
-    ``other_gripper`` (handover). Gains, tolerances and the control rate come from
-    ``settings`` (default: the problem's ``controller`` section).
+    ``(times (K,), configs (K, nq))`` of the composite configuration, times shifted by
+    ``start_time``. Frames by name: ``gripper`` and ``handle`` (grasp, release, handover),
+    ``holder`` the gripper that holds the handle's object (handover, or a release after
+    one; None when the object lies); for put and lift ``gripper`` holds the object whose
+    ``surface`` meets the environment's ``support``. Gains, tolerances and the control
+    rate come from ``settings`` (default: the problem's ``controller`` section).
     """
     kind = ALIASES.get(kind, kind)
     if kind not in KINDS:
         raise ValueError(f"unknown segment kind '{kind}' (known: {', '.join(KINDS)})")
     settings = settings if settings is not None else scene.problem.controller
-    traj = trajectory_of(scene, trajectory)
+    traj = trajectory_of(scene, trajectory, start_time)
     nv = robot_velocity_count(scene)
     limits = JointLimits.from_model(scene.model, nv, 1.0 / settings.rate)
     levels = []
@@ -103,7 +118,7 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     if system:
         levels.append(Level("system", system))
     task = transition_task(scene, kind, traj, gain_from_settings(settings.transition_gain, settings.adaptive_gain), settings,
-                           gripper=gripper, handle=handle, surface=surface, support=support, other_gripper=other_gripper)
+                           gripper=gripper, handle=handle, holder=holder, surface=surface, support=support)
     if task is not None:
         levels.append(Level("transition", (task,)))
     # with a transition task the posture gives way wherever the world differs from the
@@ -112,4 +127,3 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
                           tolerance=None if task is not None else 10 * settings.tolerance_orientation)
     levels.append(Level("posture", (posture,)))
     return TaskStack(name or kind, kind, limits, tuple(levels), traj.start, traj.end, traj)
-

@@ -20,7 +20,8 @@ class JointTrajectory:
     waypoint velocities ``velocities`` (K, nv), so that the feed-forward is continuous.
     Without them, a waypoint's velocity is the mean of its two adjacent segments'
     ``difference(q_i, q_{i+1}) / dt`` and the ends are at rest, as a planned segment is.
-    Outside ``[times[0], times[-1]]`` the reference holds its end at rest.
+    Outside ``[times[0], times[-1]]`` the reference holds its end at rest. Times may
+    repeat (a segment not yet timed): waypoints sharing a time collapse onto the last.
     """
 
     model: pin.Model = field(repr=False)
@@ -35,8 +36,14 @@ class JointTrajectory:
         configs = np.atleast_2d(np.asarray(configs, dtype=float))
         if times.ndim != 1 or len(times) != len(configs) or configs.shape[1] != model.nq:
             raise ValueError(f"a trajectory needs times (K,) and configs (K, {model.nq}); got {times.shape} and {configs.shape}")
-        if len(times) > 1 and np.any(np.diff(times) <= 0):
-            raise ValueError("trajectory times must be strictly increasing")
+        if np.any(np.diff(times) < 0):
+            raise ValueError("trajectory times must not decrease")
+        # waypoints at the same time as the next one (a path not yet timed, a pause of
+        # zero length) collapse onto the last of them
+        keep = np.append(np.diff(times) > 0, True)
+        times, configs = times[keep], configs[keep]
+        if velocities is not None:
+            velocities = np.asarray(velocities, dtype=float)[keep] if len(keep) == len(velocities) else velocities
         if velocities is None:
             velocities = _waypoint_velocities(model, times, configs)
         velocities = np.asarray(velocities, dtype=float)

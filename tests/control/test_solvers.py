@@ -54,8 +54,8 @@ def test_lower_level_uses_what_the_upper_one_leaves(ur3):
     J2, v2 = np.eye(6), rng.normal(size=6)
     levels = [LevelEquation("position", J1, v1), LevelEquation("posture", J2, v2)]
     big = 1e3 * np.ones(6)
-    x_top = QPCascade().solve(levels[:1], -big, big).qdot
-    x = QPCascade().solve(levels, -big, big).qdot
+    x_top = QPCascade(regularization=1e-9).solve(levels[:1], -big, big).qdot
+    x = QPCascade(regularization=1e-9).solve(levels, -big, big).qdot
     np.testing.assert_allclose(J1 @ x, v1, atol=1e-6)
     assert np.linalg.norm(x - v2) < np.linalg.norm(x_top - v2) - 0.1
 
@@ -66,7 +66,7 @@ def test_cascade_and_pseudo_inverse_agree_on_compatible_tasks(seed):
     x0 = rng.uniform(-0.5, 0.5, N)
     levels = [LevelEquation(lv.name, lv.J, lv.J @ x0) for lv in random_levels(rng, rows=(3, 2, 7))]
     lower, upper = -np.ones(N), np.ones(N)
-    qp = QPCascade().solve(levels, lower, upper)
+    qp = QPCascade(regularization=1e-9).solve(levels, lower, upper)
     pinv = PseudoInverseSolver(damping=1e-6).solve(levels, lower, upper)
     np.testing.assert_allclose(qp.qdot, x0, atol=1e-5)
     np.testing.assert_allclose(pinv.qdot, x0, atol=1e-5)
@@ -92,11 +92,15 @@ def test_on_a_real_grasp_task_the_two_solvers_agree(panda):
     J, v, _ = task.linear_equation(s)
     levels = [LevelEquation("grasp", J, v), LevelEquation("posture", np.eye(7), np.zeros(7))]
     big = 10 * np.ones(7)
+    qp = QPCascade(regularization=1e-8).solve(levels, -big, big)
+    pinv = PseudoInverseSolver(damping=1e-4).solve(levels, -big, big)
+    np.testing.assert_allclose(J @ qp.qdot, v, atol=1e-6)
+    np.testing.assert_allclose(qp.qdot, pinv.qdot, atol=1e-5)
+    # the default damping of both (mu^2 = 1e-4) keeps them together
     qp = QPCascade().solve(levels, -big, big)
-    pinv = PseudoInverseSolver(damping=1e-6).solve(levels, -big, big)
-    # the regularisation (1e-6) damps the QP like a pseudo-inverse damping
-    np.testing.assert_allclose(J @ qp.qdot, v, atol=1e-5)
-    np.testing.assert_allclose(qp.qdot, pinv.qdot, atol=2e-5)
+    pinv = PseudoInverseSolver().solve(levels, -big, big)
+    np.testing.assert_allclose(J @ qp.qdot, v, atol=1e-3)
+    np.testing.assert_allclose(qp.qdot, pinv.qdot, atol=1e-5)
 
 
 def test_pseudo_inverse_clips_to_the_bounds():

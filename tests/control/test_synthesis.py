@@ -48,10 +48,14 @@ def test_transition_stacks_put_the_transition_task_above_the_posture(panda, kind
 
 def test_handover_relates_the_two_grippers(dual):
     traj = JointTrajectory.constant(dual.model, dual.q_init, 0.0, 1.0)
-    stack = stack_for_segment(dual, "handover", traj, gripper="left/gripper", other_gripper="right/gripper")
+    stack = stack_for_segment(dual, "handover", traj, gripper="left/gripper", holder="right/gripper")
     task = stack.levels[0].tasks[0]
     assert (task.frame_a.name, task.frame_b.name) == ("left/gripper", "right/gripper")
     assert len(stack.limits.velocity) == 12  # both arms
+    # with the handle: the handle held by the other gripper
+    task = stack_for_segment(dual, "handover", traj, gripper="right/gripper", handle="bar/right_end",
+                             holder="left/gripper").levels[0].tasks[0]
+    assert (task.frame_a.name, task.frame_b.name, task.frame_b.carrier_name) == ("right/gripper", "bar/right_end", "left/gripper")
 
 
 def test_symmetric_handle_masks_its_free_rotation():

@@ -28,8 +28,17 @@ def test_waypoints_are_reached_and_velocities_are_continuous(panda):
 def test_bad_arrays_are_refused(panda):
     with pytest.raises(ValueError, match="configs"):
         JointTrajectory.from_waypoints(panda.model, [0.0, 1.0], np.zeros((2, 3)))
-    with pytest.raises(ValueError, match="increasing"):
-        JointTrajectory.from_waypoints(panda.model, [0.0, 0.0], [panda.q_init, panda.q_init])
+    with pytest.raises(ValueError, match="decrease"):
+        JointTrajectory.from_waypoints(panda.model, [0.0, 1.0, 0.5], [panda.q_init] * 3)
+
+
+def test_repeated_times_collapse_onto_the_last_waypoint(panda):
+    q1 = panda.q_init.copy()
+    q1[:7] += 0.2
+    traj = JointTrajectory.from_waypoints(panda.model, [0.0, 0.0], [panda.q_init, q1])
+    assert len(traj.times) == 1 and traj.start == traj.end == 0.0
+    np.testing.assert_allclose(traj.sample(0.0)[0], q1)
+    np.testing.assert_allclose(traj.sample(0.0)[1], 0.0)
 
 
 def test_pose_interpolation_twist_is_the_derivative():

@@ -31,7 +31,9 @@ class SolverResult:
 class HierarchicalSolver(Protocol):
     name: str
 
-    def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray) -> SolverResult: ...
+    def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray,
+              reference: np.ndarray | None = None) -> SolverResult:
+        """``reference``: the velocity kept where a level is damped (default zero)."""
 
     def reset(self) -> None:
         """Forget warm-start data (a new stack)."""

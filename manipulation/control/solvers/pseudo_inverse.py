@@ -29,23 +29,26 @@ class PseudoInverseSolver:
     r"""Strict priorities in closed form, each level in the null space of those above:
 
     .. math::
-        \dot q_1 = J_1^{+} v_1, \quad
+        \dot q_0 = \dot q_{\mathrm{ref}}, \quad
         \dot q_k = \dot q_{k-1} + (J_k N_{k-1})^{+}\,(v_k - J_k\,\dot q_{k-1}), \quad
         N_k = N_{k-1} - (J_k N_{k-1})^{+}(J_k N_{k-1})
 
     with damped inverses (damping :math:`\mu`), then clipped to the bounds
     :math:`[l, u]` (the clipping may break the hierarchy; the QP cascade does not).
+    :math:`\dot q_{\mathrm{ref}}` (default zero) is what the damped directions keep: the
+    method's :math:`N u` term.
     """
 
-    damping: float = 1e-3
+    damping: float = 1e-2  # mu^2 equals the QP cascade's regularisation, so the two compare
     name: str = "pseudo_inverse"
 
     def reset(self) -> None:
         pass
 
-    def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray) -> SolverResult:
+    def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray,
+              reference: np.ndarray | None = None) -> SolverResult:
         n = len(lower)
-        qdot = np.zeros(n)
+        qdot = np.zeros(n) if reference is None else np.array(reference, dtype=float)
         N = np.eye(n)
         for lv in levels:
             JN = lv.J @ N

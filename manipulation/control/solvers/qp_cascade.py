@@ -13,10 +13,11 @@ from manipulation.control.solvers.base import LevelEquation, SolverResult, resid
 FEASIBILITY_TOL = 1e-7
 
 
-def null_space_basis(A: np.ndarray, rank_tol: float = 1e-9) -> np.ndarray:
-    """Orthonormal basis (n, n - rank) of the null space of ``A`` (m, n)."""
+def null_space_basis(A: np.ndarray, threshold: float = 1e-9) -> np.ndarray:
+    """Orthonormal basis (n, n - r) of the right singular vectors of ``A`` (m, n) whose
+    singular value is at most ``threshold``."""
     _, s, Vt = np.linalg.svd(A, full_matrices=True)
-    rank = int(np.sum(s > rank_tol * max(1.0, s[0] if len(s) else 0.0)))
+    rank = int(np.sum(s > threshold))
     return Vt[rank:].T
 
 
@@ -38,13 +39,18 @@ class QPCascade:
     r"""One QP per level, each keeping the optima of the levels above:
 
     .. math::
-        \dot q_k = \arg\min_{\dot q}\ \tfrac12\|J_k\dot q - v_k\|^2 + \tfrac{\epsilon}{2}\|\dot q - \dot q_{k-1}\|^2
+        \dot q_k = \arg\min_{\dot q}\ \tfrac12\|J_k\dot q - v_k\|^2 + \tfrac{\epsilon}{2}\|\dot q - \dot q_{\mathrm{ref}}\|^2
         \quad\text{s.t.}\quad J_i\,\dot q = J_i\,\dot q_{k-1}\ (i < k), \qquad l \le \dot q \le u
 
     This is the slack formulation: level k minimises its slack
     :math:`w_k = J_k\dot q - v_k`, and the slacks of the levels above are frozen at their
     optima :math:`w_i^* = J_i\dot q_{k-1} - v_i`, so a lower level that cannot be met keeps
     a large slack and cannot move an upper one.
+
+    The regularisation is a damping: where :math:`J_k` is nearly singular, the solution
+    goes to the reference :math:`\dot q_{\mathrm{ref}}` (zero, or the velocity the
+    posture task asks for, so that a stretched arm keeps moving through its singularity
+    as planned) rather than to large velocities.
 
     The equalities are eliminated rather than handed to the solver: with
     :math:`Z_{k-1}` an orthonormal basis of the null space of :math:`[J_1; \dots; J_{k-1}]`,
@@ -59,7 +65,7 @@ class QPCascade:
     between calls and warm-started with its previous solution.
     """
 
-    regularization: float = 1e-6
+    regularization: float = 1e-4
     max_iter: int = 100
     max_iter_in: int = 30
     eps_abs: float = 1e-9
@@ -85,9 +91,11 @@ class QPCascade:
         self._qps[level] = (d, qp)
         return qp, True
 
-    def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray) -> SolverResult:
+    def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray,
+              reference: np.ndarray | None = None) -> SolverResult:
         n = len(lower)
         qdot = np.clip(np.zeros(n), lower, upper)
+        reference = np.zeros(n) if reference is None else reference
         Z = np.eye(n)
         iterations, solved = [], True
         for k, lv in enumerate(levels):
@@ -100,7 +108,7 @@ class QPCascade:
                 continue
             JZ = lv.J @ Z
             H = JZ.T @ JZ + self.regularization * np.eye(d)
-            g = -JZ.T @ (lv.v - lv.J @ qdot)
+            g = -JZ.T @ (lv.v - lv.J @ qdot) - self.regularization * (Z.T @ (reference - qdot))
             qp, new = self._qp(k, d, n)
             # no equilibration: Z is orthonormal and H of order J^T J, and a preconditioner
             # computed once goes stale as Z turns (then ProxQP needs hundreds of iterations)
