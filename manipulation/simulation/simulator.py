@@ -42,11 +42,22 @@ class Simulator:
         self.data = mujoco.MjData(mj.model)
         self._renderers: dict[tuple[int, int, bool], mujoco.Renderer] = {}
         servos = mj.servos
-        self._servo_dof = np.array([self.model.jnt_dofadr[self.model.actuator_trnid[s.position, 0]] for s in servos], dtype=int)
         self._servo_qadr = np.array([self.model.jnt_qposadr[self.model.actuator_trnid[s.position, 0]] for s in servos], dtype=int)
         self._pos_act = np.array([s.position for s in servos], dtype=int)
         self._vel_act = np.array([s.velocity for s in servos], dtype=int)
+        self._servo_q, self._servo_v, self._circle = self._servo_indices()
+        self._has_circle = bool(self._circle.any())
         self.reset(q)
+
+    def _servo_indices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per servo: our configuration index (cos t for a continuous joint), our velocity
+        index, and whether the joint is continuous."""
+        layout = self.mj.layout
+        by_adr = {int(a): (int(i), int(j), False) for a, i, j in zip(layout.scalar_adr_q, layout.scalar_q, layout.scalar_v)}
+        by_adr.update({int(a): (int(i), int(j), True) for a, i, j in zip(layout.circle_adr_q, layout.circle_q, layout.circle_v)})
+        rows = [by_adr[int(a)] for a in self._servo_qadr]
+        return (np.array([r[0] for r in rows], dtype=int), np.array([r[1] for r in rows], dtype=int),
+                np.array([r[2] for r in rows], dtype=bool))
 
     # -------------------------------------------------------------- state
     @property
@@ -82,14 +93,14 @@ class Simulator:
         """Joint references for every robot joint: positions ``q_ref`` (size nq) and
         feed-forward velocities ``v_ref`` (size nv, default zero), in our layout. A
         continuous joint is driven the short way round to its reference angle."""
-        target = self.mj.layout.qpos(q_ref, self.data.qpos)[self._servo_qadr]
-        current = self.data.qpos[self._servo_qadr]
-        self.data.ctrl[self._pos_act] = current + _wrap(target - current, self._continuous())
-        velocity = np.zeros(self.model.nv) if v_ref is None else self.mj.layout.qvel(v_ref, self.data.qpos, self.data.qvel)
-        self.data.ctrl[self._vel_act] = velocity[self._servo_dof]
-
-    def _continuous(self) -> np.ndarray:
-        return ~self.model.jnt_limited[self.model.actuator_trnid[self._pos_act, 0]].astype(bool)
+        target = np.asarray(q_ref, dtype=float)[self._servo_q]
+        if self._has_circle:
+            c = self._servo_q[self._circle]
+            target[self._circle] = np.arctan2(q_ref[c + 1], q_ref[c])
+            current = self.data.qpos[self._servo_qadr]
+            target = current + _wrap(target - current, self._circle)
+        self.data.ctrl[self._pos_act] = target
+        self.data.ctrl[self._vel_act] = 0.0 if v_ref is None else np.asarray(v_ref, dtype=float)[self._servo_v]
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` timesteps with the current commands."""

@@ -3,12 +3,16 @@ ground truth reads and perturbs objects, cameras render."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from manipulation.errors import ManipError
+from manipulation.scene.frames import LayoutEntry
 from manipulation.simulation import Simulator
+from manipulation.simulation.layout import configuration_map
+from manipulation.simulation.mjcf import JointServo, MujocoScene
 from tests.simulation.conftest import compiled, grasp_configuration
 
 
@@ -149,3 +153,27 @@ def test_free_view_for_videos_and_the_offscreen_limit():
         assert image.shape == (240, 320, 3) and image.std() > 10
         with pytest.raises(ManipError, match="offscreen"):
             sim.render_view((1920, 1080))
+
+
+WHEEL = """
+<mujoco>
+  <worldbody>
+    <body name="wheel"><joint name="r/wheel" type="hinge" axis="0 0 1" limited="false"/><geom size="0.1" mass="1"/></body>
+  </worldbody>
+  <actuator>
+    <position name="p" joint="r/wheel" kp="10"/>
+    <velocity name="v" joint="r/wheel" kv="1"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_a_continuous_joint_is_driven_the_short_way_round():
+    model = mujoco.MjModel.from_xml_string(WHEEL)
+    layout = configuration_map((LayoutEntry("r/wheel", "joint", 0, 2, 0, 1),), model, 2, 1)
+    mj = MujocoScene(model, layout, np.array([-np.pi + 0.1]), (JointServo("r/wheel", 0, 1),), {}, {}, {}, {}, {}, {}, {}, {})
+    sim = Simulator(mj)
+    target = np.pi - 0.1
+    sim.command(np.array([np.cos(target), np.sin(target)]), np.array([0.5]))
+    assert sim.data.ctrl[0] == pytest.approx(-np.pi - 0.1)  # -0.2 rad, not +6.08
+    assert sim.data.ctrl[1] == pytest.approx(0.5)
