@@ -23,7 +23,8 @@ def _clampable_slots(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
     for j in model.joints[1:]:
         kind = j.shortname()
         if kind == "JointModelFreeFlyer":
-            cand, vector = range(j.idx_q, j.idx_q + 3), False
+            # one-to-one with the world-frame translation columns the solver uses
+            cand, vector = range(j.idx_q, j.idx_q + 3), True
         elif kind == "JointModelPlanar":
             cand, vector = range(j.idx_q, j.idx_q + 2), False
         elif "Spherical" in kind or "UB" in kind or "Composite" in kind:
@@ -62,6 +63,30 @@ def _topological_order(explicit: Sequence[Explicit]) -> list[int] | None:
 
 
 @dataclass(frozen=True)
+class _FreeFlyer:
+    """A free-flyer solved by Newton, parameterized as R^3 x SO(3): world-frame
+    translation velocity (so that a bound on x, y or z is a bound on one column, as for a
+    revolute joint) and body angular velocity."""
+
+    idx_q: int
+    lin: np.ndarray  # its translation columns among the free columns
+    ang: np.ndarray
+    v_lin: np.ndarray  # the same in the full tangent space
+    v_ang: np.ndarray
+
+
+def _free_flyers(model: pin.Model, free: np.ndarray) -> tuple[_FreeFlyer, ...]:
+    col = {c: k for k, c in enumerate(free)}
+    out = []
+    for j in model.joints[1:]:
+        if j.shortname() == "JointModelFreeFlyer" and all(c in col for c in range(j.idx_v, j.idx_v + 6)):
+            cols = np.array([col[c] for c in range(j.idx_v, j.idx_v + 6)])
+            v = np.arange(j.idx_v, j.idx_v + 6)
+            out.append(_FreeFlyer(j.idx_q, cols[:3], cols[3:], v[:3], v[3:]))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
 class _Structure:
     """What copies of a set share: the constraints, their solving order, the free columns."""
 
@@ -72,6 +97,7 @@ class _Structure:
     converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
     free: np.ndarray  # tangent columns solved by Newton
+    free_flyers: tuple[_FreeFlyer, ...]
     all_free: bool
     settings: SolverSettings
     rhs_from_input: frozenset[str]
@@ -149,6 +175,7 @@ class ConstraintSet:
             converted=tuple(converted),
             levels=levels,
             free=free,
+            free_flyers=_free_flyers(model, free),
             all_free=len(free) == model.nv,
             settings=settings,
             rhs_from_input=frozenset(rhs_from_input),
@@ -301,7 +328,7 @@ class ConstraintSet:
                     continue
                 if c._has_inequality:
                     J = np.where((e == 0.0)[:, None], 0.0, J)
-                out.append((e, J @ T if T is not None else (J if s.all_free else J[:, s.free])))
+                out.append((e, self._solver_basis(J @ T if T is not None else (J if s.all_free else J[:, s.free]), q)))
                 continue
             es, Js = [], []
             for i in level:
@@ -318,8 +345,16 @@ class ConstraintSet:
                 out.append((e, None))
                 continue
             J = np.vstack(Js) if len(Js) > 1 else Js[0]
-            out.append((e, J @ T if T is not None else (J if s.all_free else J[:, s.free])))
+            out.append((e, self._solver_basis(J @ T if T is not None else (J if s.all_free else J[:, s.free]), q)))
         return out
+
+    def _solver_basis(self, J: np.ndarray, q: np.ndarray) -> np.ndarray:
+        r"""``J`` (a fresh array) with free-flyer translation columns in the world frame:
+        the body velocity is :math:`v = R^T \dot p`, so :math:`J_p = J_v R^T`."""
+        for ff in self._s.free_flyers:
+            R = pin.Quaternion(q[ff.idx_q + 3 : ff.idx_q + 7]).matrix()
+            J[:, ff.lin] = J[:, ff.lin] @ R.T
+        return J
 
     def _explicit_chain(self, kin: Kinematics) -> np.ndarray:
         r""":math:`T = \partial q / \partial q_{free}` (nv x n_free): identity on the free
@@ -381,7 +416,22 @@ class ConstraintSet:
         s = self._s
         v = np.zeros(s.model.nv)
         v[s.free] = delta
-        q = pin.integrate(s.model, q, v)
+        if not s.free_flyers:
+            q = pin.integrate(s.model, q, v)
+        else:
+            q_old = q
+            for ff in s.free_flyers:
+                v[ff.v_lin] = 0.0
+                v[ff.v_ang] = 0.0
+            q = pin.integrate(s.model, q_old, v)
+            for ff in s.free_flyers:
+                # R^3 x SO(3): p += dp (world), R <- R exp(w) (body)
+                i = ff.idx_q
+                q[i : i + 3] = q_old[i : i + 3] + delta[ff.lin]
+                R = pin.Quaternion(q_old[i + 3 : i + 7]).matrix() @ pin.exp3(delta[ff.ang])
+                quat = pin.Quaternion(R)
+                quat.normalize()
+                q[i + 3 : i + 7] = quat.coeffs()
         self._clamp(q)
         self._substitute(q)
         return q

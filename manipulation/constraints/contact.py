@@ -114,8 +114,10 @@ class Placement(DifferentiableFunction):
     z along its normal), :math:`\Pi_P` the closest point of P (so rows 1-2 vanish when the
     centre is over P) and tilt the angle between the normals (:func:`tilt`). ``f = 0``:
     the surfaces are parallel, opposed, ``margin`` apart, the centre over P. With several
-    polygons the pair is the nearest one, as in HPP's ``ConvexShapeContact``; a
-    preplacement is the same with ``margin + distance`` (:func:`preplacement`).
+    polygons the pair is the nearest one at each evaluation, as in HPP's
+    ``ConvexShapeContact`` (so a leaf, which must stay on one pair, is better made with
+    :class:`ExplicitPlacement`, whose rhs holds the pair); a preplacement is the same with
+    ``margin + distance`` (:func:`preplacement`).
     """
 
     def __init__(

@@ -42,6 +42,8 @@ class SolverSettings:
     their line search: a local minimum, usually a singular configuration or a bound;
     0 disables."""
     stall_decrease: float = 0.01
+    max_step: float | None = None
+    """Largest step (infinity norm of the tangent vector, rad or m), ``None``: no limit."""
 
 
 @dataclass(frozen=True)
@@ -182,6 +184,11 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
                 masked.append((e, J))
             delta = hierarchical_step(masked, lam, n_free)
             delta[frozen] = 0.0
+        if settings.max_step is not None:
+            # a trust region: big Gauss-Newton steps from far away jump into the bounds
+            big = float(np.abs(delta).max())
+            if big > settings.max_step:
+                delta *= settings.max_step / big
         # slope of ||e_k||^2 along delta: 2 e_k . J_k delta
         slopes = [2.0 * float(e @ (J @ delta)) for e, J in levels]
         alpha = 1.0

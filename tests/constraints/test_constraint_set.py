@@ -101,7 +101,10 @@ def test_pregrasp_projection_puts_gripper_above_handle(scene, rng):
 
 
 def test_leaf_rhs_is_the_one_of_its_configuration(scene, rng):
-    pl = placement(scene)
+    # one target polygon: an implicit placement picks the nearest pair at every
+    # evaluation, so a leaf over several targets is ExplicitPlacement's job (its rhs
+    # holds the pair, see test_explicit_leaf_rhs_and_rhs_from_input)
+    pl = Placement(scene.model, [scene.box_bottom], [scene.table])
     comp = PlacementComplement(pl)
     base = ConstraintSet(
         scene.model, [Implicit.equal_to_zero(pl), Implicit.equality(comp)], name="transit"
