@@ -11,8 +11,8 @@ prints JSON lines:
       and pose with the marker expected 1.4 cm from where it is (searched in a window);
   {"bench": "simulation", mode, steps, steps_per_s, real_time_factor, timestep}
       one servo command per step as a controller would send it; mode "physics" without
-      images, "camera_30hz" with every camera rendered and searched at 30 Hz (in a
-      window around the last detection once a marker is seen).
+      images, "camera_30hz" with the listed cameras (each alone, then all) rendered and
+      searched at 30 Hz (in a window around the last detection once a marker is seen).
 """
 
 from __future__ import annotations
@@ -83,14 +83,14 @@ def camera_bench(scene, sim: Simulator, camera: str, frames: int, rng: np.random
     return out
 
 
-def simulation_bench(scene, sim: Simulator, seconds: float, camera_rate: float | None) -> dict:
+def simulation_bench(scene, sim: Simulator, seconds: float, cameras: list[str], camera_rate: float = 30.0) -> dict:
     mj = sim.mj
-    detectors = {c: MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, i)) for c, i in mj.camera_ids.items()}
+    detectors = {c: MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids[c])) for c in cameras}
     sim.reset()
     q = sim.configuration()
     v = np.zeros(scene.nv)
     steps = round(seconds / sim.timestep)
-    every = round(1.0 / (camera_rate * sim.timestep)) if camera_rate else 0
+    every = round(1.0 / (camera_rate * sim.timestep)) if cameras else 0
     last: dict[str, dict] = {c: {} for c in detectors}
     t0 = time.perf_counter()
     for k in range(steps):
@@ -101,8 +101,8 @@ def simulation_bench(scene, sim: Simulator, seconds: float, camera_rate: float |
                 seen = detector.detect(sim.render(c), sim.camera_pose(c), expected=last[c])
                 last[c] = {name: o.world_marker for name, o in seen.items()}
     wall = time.perf_counter() - t0
-    return {"bench": "simulation", "problem": scene.problem.name, "mode": "camera_30hz" if camera_rate else "physics",
-            "cameras": len(detectors) if camera_rate else 0, "steps": steps, "steps_per_s": round(steps / wall),
+    return {"bench": "simulation", "problem": scene.problem.name, "mode": f"camera_{camera_rate:g}hz" if cameras else "physics",
+            "cameras": cameras, "steps": steps, "steps_per_s": round(steps / wall),
             "real_time_factor": round(steps * sim.timestep / wall, 2), "timestep": sim.timestep}
 
 
@@ -118,9 +118,10 @@ def main() -> None:
     with Simulator(build_mujoco_model(scene)) as sim:
         for camera in scene.cameras:
             print(json.dumps(camera_bench(scene, sim, camera, args.frames, rng)), flush=True)
-        print(json.dumps(simulation_bench(scene, sim, args.seconds, None)), flush=True)
-        if scene.cameras:
-            print(json.dumps(simulation_bench(scene, sim, args.seconds, 30.0)), flush=True)
+        print(json.dumps(simulation_bench(scene, sim, args.seconds, [])), flush=True)
+        for cameras in ([[c] for c in scene.cameras] + [list(scene.cameras)]) if len(scene.cameras) > 1 else [list(scene.cameras)]:
+            if cameras:
+                print(json.dumps(simulation_bench(scene, sim, args.seconds, cameras)), flush=True)
 
 
 if __name__ == "__main__":
