@@ -39,6 +39,17 @@ def _clampable_slots(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
     return np.array(slots, dtype=int), np.array(pairs, dtype=int).reshape(-1, 2)
 
 
+def _revolute_slots(model: pin.Model) -> np.ndarray:
+    """Configuration slots of bounded 1-dof revolute joints (an angle and the same angle
+    plus 2 pi are one posture)."""
+    out = []
+    for j in model.joints[1:]:
+        kind = j.shortname()
+        if j.nq == 1 and (kind.startswith("JointModelR") and "UB" not in kind):
+            out.append(j.idx_q)
+    return np.array(out, dtype=int)
+
+
 def _topological_order(explicit: Sequence[Explicit]) -> list[int] | None:
     """Indices of ``explicit`` so that each comes after those whose output it reads;
     ``None`` on a cycle."""
@@ -106,6 +117,9 @@ class _Structure:
     clamp_hi: np.ndarray
     vector_pairs: np.ndarray  # (q slot, free column index) of bounded vector coordinates
     vector_lo: np.ndarray
+    revolute: np.ndarray
+    revolute_lo: np.ndarray
+    revolute_hi: np.ndarray
     vector_hi: np.ndarray
 
 
@@ -184,6 +198,9 @@ class ConstraintSet:
             clamp_hi=model.upperPositionLimit[slots].copy(),
             vector_pairs=vector_pairs,
             vector_lo=model.lowerPositionLimit[vector_pairs[:, 0]].copy(),
+            revolute=(rev := _revolute_slots(model)),
+            revolute_lo=model.lowerPositionLimit[rev].copy(),
+            revolute_hi=model.upperPositionLimit[rev].copy(),
             vector_hi=model.upperPositionLimit[vector_pairs[:, 0]].copy(),
         )
         self.name = name
@@ -408,6 +425,15 @@ class ConstraintSet:
 
     def start(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
+        s = self._s
+        if len(s.revolute):
+            # an angle outside the bounds is brought back by turns of 2 pi when that lands
+            # inside them (the same posture) before any clamping
+            x, lo, hi = q[s.revolute], s.revolute_lo, s.revolute_hi
+            if (x < lo).any() or (x > hi).any():
+                turns = np.ceil((lo - x) / (2 * np.pi))
+                y = x + 2 * np.pi * turns
+                q[s.revolute] = np.where((x < lo) | (x > hi), np.where(y <= hi, y, x), x)
         self._clamp(q)
         self._substitute(q)
         return q
