@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.ompl_leaf import seed_ompl
@@ -23,8 +22,8 @@ def plan(scene: Scene, planner: str, seed: int, timeout: float,
     when no plan is found within ``timeout`` seconds, with the diagnostic."""
     started = time.monotonic() if started is None else started
     seed_ompl(seed)
-    t0 = time.monotonic()
     pp = PlanningProblem.of(scene, seed, timeout)
+    t0 = time.monotonic()  # the planner's time, as HPP's solve(): the graph and start are set up
     try:
         if planner == "sequence":
             from manipulation.planning.sequence import plan_sequence
@@ -53,5 +52,3 @@ def time_segment(scene: Scene, segment: Segment) -> Segment:
     return segment.with_path(waypoints, times)
 
 
-def problem_path_for_plan(path: Path) -> str:
-    return str(path)
