@@ -79,11 +79,9 @@ class _FreeFlyer:
     translation velocity (so that a bound on x, y or z is a bound on one column, as for a
     revolute joint) and body angular velocity."""
 
-    idx_q: int
-    lin: np.ndarray  # its translation columns among the free columns
-    ang: np.ndarray
-    v_lin: np.ndarray  # the same in the full tangent space
-    v_ang: np.ndarray
+    pose: slice  # its 7 configuration slots
+    lin: slice  # its translation columns among the free columns
+    v_lin: slice  # the same in the full tangent space
 
 
 def _free_flyers(model: pin.Model, free: np.ndarray) -> tuple[_FreeFlyer, ...]:
@@ -91,9 +89,9 @@ def _free_flyers(model: pin.Model, free: np.ndarray) -> tuple[_FreeFlyer, ...]:
     out = []
     for j in model.joints[1:]:
         if j.shortname() == "JointModelFreeFlyer" and all(c in col for c in range(j.idx_v, j.idx_v + 6)):
-            cols = np.array([col[c] for c in range(j.idx_v, j.idx_v + 6)])
-            v = np.arange(j.idx_v, j.idx_v + 6)
-            out.append(_FreeFlyer(j.idx_q, cols[:3], cols[3:], v[:3], v[3:]))
+            k = col[j.idx_v]  # the 6 columns stay contiguous among the free ones
+            out.append(_FreeFlyer(slice(j.idx_q, j.idx_q + 7), slice(k, k + 3),
+                                  slice(j.idx_v, j.idx_v + 3)))
     return tuple(out)
 
 
@@ -369,7 +367,7 @@ class ConstraintSet:
         r"""``J`` (a fresh array) with free-flyer translation columns in the world frame:
         the body velocity is :math:`v = R^T \dot p`, so :math:`J_p = J_v R^T`."""
         for ff in self._s.free_flyers:
-            R = pin.Quaternion(q[ff.idx_q + 3 : ff.idx_q + 7]).matrix()
+            R = pin.XYZQUATToSE3(q[ff.pose]).rotation
             J[:, ff.lin] = J[:, ff.lin] @ R.T
         return J
 
@@ -442,22 +440,11 @@ class ConstraintSet:
         s = self._s
         v = np.zeros(s.model.nv)
         v[s.free] = delta
-        if not s.free_flyers:
-            q = pin.integrate(s.model, q, v)
-        else:
-            q_old = q
-            for ff in s.free_flyers:
-                v[ff.v_lin] = 0.0
-                v[ff.v_ang] = 0.0
-            q = pin.integrate(s.model, q_old, v)
-            for ff in s.free_flyers:
-                # R^3 x SO(3): p += dp (world), R <- R exp(w) (body)
-                i = ff.idx_q
-                q[i : i + 3] = q_old[i : i + 3] + delta[ff.lin]
-                R = pin.Quaternion(q_old[i + 3 : i + 7]).matrix() @ pin.exp3(delta[ff.ang])
-                quat = pin.Quaternion(R)
-                quat.normalize()
-                q[i + 3 : i + 7] = quat.coeffs()
+        for ff in s.free_flyers:
+            # world translation step -> body velocity; pinocchio's exp6 then moves the
+            # translation by dp up to second order, which Newton does not mind
+            v[ff.v_lin] = pin.XYZQUATToSE3(q[ff.pose]).rotation.T @ v[ff.v_lin]
+        q = pin.integrate(s.model, q, v)
         self._clamp(q)
         self._substitute(q)
         return q

@@ -36,7 +36,7 @@ class SolverSettings:
     """Smallest line-search step before the damping is raised instead."""
     max_damping: float = 1e6
     armijo: float = 1e-4
-    stall_iterations: int = 4
+    stall_iterations: int = 3
     """Give up ("stalled") after this many iterations in a row that each reduce the error
     of the first unsatisfied level by less than ``stall_decrease`` (relative) or fail
     their line search: a local minimum, usually a singular configuration or a bound;
