@@ -11,7 +11,7 @@ import pinocchio as pin
 from manipulation.control.measurement import MeasurementBlender
 from manipulation.control.solvers import HierarchicalSolver, LevelEquation, QPCascade, SolverResult, make_solver
 from manipulation.control.stack import TaskStack
-from manipulation.control.state import ControlState
+from manipulation.control.state import ControlState, robot_velocity_count
 from manipulation.control.tasks import PostureTask
 
 
@@ -82,8 +82,7 @@ class Controller:
         if solver is None:
             solver = make_solver(scene.problem.controller.solver)
         objects = tuple(ObjectSlot(o.name, o.idx_q) for o in sorted(scene.objects.values(), key=lambda o: o.idx_q))
-        nv = min((o.idx_v for o in scene.objects.values()), default=scene.nv)
-        ctrl = cls(scene.model, nv, objects, solver, **kwargs)
+        ctrl = cls(scene.model, robot_velocity_count(scene), objects, solver, **kwargs)
         ctrl._q_model = np.array(scene.q_init, dtype=float)
         return ctrl
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from manipulation.control.tasks.base import Task
 from manipulation.control.tasks.limits import JointLimits
+from manipulation.control.trajectory import JointTrajectory
 
 STACKS_FORMAT = "manip.stacks/1"
 
@@ -40,7 +41,7 @@ class TaskStack:
     levels: tuple[Level, ...]
     start: float
     end: float
-    model_trajectory: object | None = None  # JointTrajectory of the segment, if any
+    model_trajectory: JointTrajectory | None = None  # the planned segment
 
     def tasks(self) -> tuple[Task, ...]:
         return tuple(t for lv in self.levels for t in lv.tasks)

@@ -9,9 +9,9 @@ import numpy as np
 import pinocchio as pin
 
 
-def robot_nv(model: pin.Model, first_object_idx_v: int | None) -> int:
-    """Number of robot velocity variables: the composite model puts robots first."""
-    return model.nv if first_object_idx_v is None else first_object_idx_v
+def robot_velocity_count(scene) -> int:
+    """Velocity variables of the robots: the composite model puts them before the objects."""
+    return min((o.idx_v for o in scene.objects.values()), default=scene.nv)
 
 
 @dataclass

@@ -10,6 +10,7 @@ import numpy as np
 
 from manipulation.control.gains import AdaptiveGain, ConstantGain, Gain
 from manipulation.control.stack import Level, TaskStack
+from manipulation.control.state import robot_velocity_count
 from manipulation.control.tasks import JointLimits, PostureTask, RelativePoseTask, TaskFrame, system_tasks
 from manipulation.control.trajectory import JointTrajectory, PlannedRelativePose
 from manipulation.errors import ProblemError
@@ -29,10 +30,6 @@ def gain_from_settings(value: float, adaptive: bool) -> Gain:
     if not adaptive:
         return ConstantGain(value)
     return AdaptiveGain(ADAPTIVE_RATIO * value, value, ADAPTIVE_SLOPE * value)
-
-
-def robot_velocity_count(scene) -> int:
-    return min((o.idx_v for o in scene.objects.values()), default=scene.nv)
 
 
 def trajectory_of(scene, trajectory, start_time: float = 0.0) -> JointTrajectory:

@@ -10,7 +10,7 @@ import pytest
 
 from manipulation.control import Controller, JointTrajectory
 from manipulation.control.state import ControlState
-from manipulation.control.synthesis import robot_velocity_count
+from manipulation.control.state import robot_velocity_count
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from manipulation.control import Controller, JointTrajectory, PseudoInverseSolver, QPCascade, stack_for_segment
-from manipulation.control.synthesis import robot_velocity_count
+from manipulation.control.state import robot_velocity_count
 
 from .conftest import grasp_trajectory, run_closed_loop
 

@@ -13,7 +13,6 @@ from manipulation.control import Controller, stacks_to_json
 from manipulation.control.segments import segment_frames, segment_stack
 from manipulation.graph import compile_graph
 
-from .conftest import run_closed_loop
 
 EXPECTED_UR3 = {
     "Loop | f": "transit", "Loop | 0-0": "transfer",
@@ -47,39 +46,55 @@ def test_a_second_gripper_makes_a_handover(dual):
     assert (frames.kind, frames.holder) == ("release", "left/gripper")
 
 
-@pytest.fixture(scope="module")
-def ur3_plan(ur3):
-    from manipulation.planning.planner import plan
-    return plan(ur3, "sequence", 0, 60.0)
+PLAN_KINDS = {
+    "ur3_box_table": ["grasp", "grasp", "lift", "transfer", "transfer", "put", "release", "release"],
+    "panda_box": ["grasp", "grasp", "lift", "transfer", "transfer", "put", "release", "release", "transit"],
+}
 
 
-def test_a_plan_runs_stack_after_stack(ur3, ur3_graph, ur3_plan):
-    dt = 1.0 / ur3.problem.controller.rate
+def run_plan(scene, graph, plan, settle: float = 0.2):
+    """Every segment's stack in turn, integrating the command on the robot joints (the
+    objects where the plan has them); yields (stack, outputs of its steps)."""
+    dt = 1.0 / scene.problem.controller.rate
     stacks, t0 = [], 0.0
-    for k, seg in enumerate(ur3_plan.segments):
-        stacks.append(segment_stack(ur3, ur3_graph, seg, start_time=t0, name=f"{k}:{seg.transition}"))
-        t0 += float(seg.times[-1]) + 0.2  # a short settle between segments
-    doc = json.loads(stacks_to_json(stacks))
-    assert [s["kind"] for s in doc["stacks"]] == [EXPECTED_UR3[s.transition] for s in ur3_plan.segments]
-
-    ctrl = Controller.for_scene(ur3)
-    nq = ur3.robot_slice().stop
-    q, commands, worst_tracking = ur3.q_init[:nq].copy(), [], 0.0
-    lo, hi = ur3.model.lowerPositionLimit[:nq], ur3.model.upperPositionLimit[:nq]
+    for k, seg in enumerate(plan.segments):
+        stacks.append(segment_stack(scene, graph, seg, start_time=t0, name=f"{k}:{seg.transition}"))
+        t0 += float(seg.times[-1]) + settle
+    ctrl = Controller.for_scene(scene)
+    q = scene.q_init[: scene.robot_slice().stop].copy()
     for stack, nxt in zip(stacks, stacks[1:] + [None]):
         ctrl.set_stack(stack, stack.start)
-        until = nxt.start if nxt is not None else stack.end + 0.2
-        t = stack.start
+        until, t, outs = (nxt.start if nxt is not None else stack.end + settle), stack.start, []
         while t < until - 1e-9:
-            out = ctrl.step(q, t)  # robot joints only: objects where the plan has them
+            out = ctrl.step(q, t)
             q = q + dt * out.qdot
             t += dt
-            commands.append(out.qdot)
+            outs.append((q, out))
+        yield stack, outs
+
+
+@pytest.mark.parametrize("problem", ["ur3_box_table", "panda_box"])
+def test_a_plan_runs_stack_after_stack(problem):
+    from manipulation.planning.planner import plan as make_plan
+
+    from .conftest import scene_of
+    scene = scene_of(problem)
+    graph = compile_graph(scene)
+    plan = make_plan(scene, "sequence", 0, 60.0)
+    nq = scene.robot_slice().stop
+    lo, hi = scene.model.lowerPositionLimit[:nq], scene.model.upperPositionLimit[:nq]
+    kinds, commands, worst_tracking, stacks = [], [], 0.0, []
+    for stack, outs in run_plan(scene, graph, plan):
+        kinds.append(stack.kind)
+        stacks.append(stack)
+        for q, out in outs:
             assert np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12)
             worst_tracking = max(worst_tracking, float(np.linalg.norm(out.errors["posture"])))
+            commands.append(out.qdot)
         assert out.complete, stack.name
-    jumps = np.abs(np.diff(np.array(commands), axis=0)).max()
+    assert kinds == PLAN_KINDS[problem]
     assert worst_tracking < 0.02  # rad: the plan is followed
-    assert jumps < 0.05  # rad/s per control period: no jump at any boundary
-    final = ctrl.stack.model_configuration(ctrl.stack.end)
-    np.testing.assert_allclose(q, final[:nq], atol=2e-3)
+    assert np.abs(np.diff(np.array(commands), axis=0)).max() < 0.05  # rad/s per period: no jump anywhere
+    np.testing.assert_allclose(q, plan.segments[-1].waypoints[-1][:nq], atol=2e-3)
+    doc = json.loads(stacks_to_json(stacks))
+    assert [s["kind"] for s in doc["stacks"]] == kinds

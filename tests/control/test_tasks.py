@@ -17,7 +17,7 @@ from manipulation.control import (
     RelativePoseTask,
     TaskFrame,
 )
-from manipulation.control.synthesis import robot_velocity_count
+from manipulation.control.state import robot_velocity_count
 
 from .conftest import robot_step, state_at
 
