@@ -27,6 +27,7 @@ COMMAND_MODULES = [
     "manipulation.cli.problem",
     "manipulation.cli.plan",
     "manipulation.cli.graph",
+    "manipulation.cli.execute",
 ]
 
 _debug = False

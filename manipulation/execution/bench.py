@@ -1,0 +1,107 @@
+"""Robustness measured: one plan, many executions with the real objects moved at random
+within a range (the same draw with vision on and off, so the two rates compare trial by
+trial)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from manipulation.execution.executor import ExecutionOptions, execute
+from manipulation.execution.perturbation import Perturbation, random_perturbation
+
+
+@dataclass(frozen=True)
+class Trial:
+    index: int
+    vision: bool
+    perturbations: tuple[Perturbation, ...]
+
+
+def draw_trials(objects: Iterable[str], trials: int, shift: float, turn: float, seed: int,
+                modes: tuple[bool, ...]) -> list[Trial]:
+    """Trial k perturbs every object with the generator seeded ``seed + k``, once per mode."""
+    out = []
+    for k in range(trials):
+        rng = np.random.default_rng(seed + k)
+        draw = tuple(random_perturbation(o, shift, turn, rng) for o in objects)
+        out.extend(Trial(k, vision, draw) for vision in modes)
+    return out
+
+
+def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
+    """One JSON line: the trial, its success, failure reason and final object errors."""
+    report, _ = execute(scene, plan, roles, ExecutionOptions(vision=trial.vision, perturbations=trial.perturbations), mj=mj)
+    return {
+        "trial": trial.index,
+        "vision": trial.vision,
+        "perturb": [p.text() for p in trial.perturbations],
+        "success": report.success,
+        "failure": None if report.failure is None else {"segment": report.failure.segment, "reason": report.failure.reason},
+        "objects": {k: {"position_error": v.position_error, "angle_error": v.angle_error} for k, v in report.objects.items()},
+        "simulated_s": report.simulated_s,
+        "wall_s": report.wall_s,
+    }
+
+
+def summarize(lines: list[dict]) -> dict:
+    """Success rate and final errors (median, worst over the objects) per vision mode."""
+    out: dict = {"summary": True, "trials": len({x["trial"] for x in lines})}
+    for vision in (True, False):
+        rows = [x for x in lines if x["vision"] is vision]
+        if not rows:
+            continue
+        pos = [e["position_error"] for x in rows for e in x["objects"].values()]
+        ang = [e["angle_error"] for x in rows for e in x["objects"].values()]
+        reasons: dict[str, int] = {}
+        for x in rows:
+            if not x["success"]:
+                r = x["failure"]["reason"] if x["failure"] else "off_goal"
+                reasons[r] = reasons.get(r, 0) + 1
+        out["vision_on" if vision else "vision_off"] = {
+            "success_rate": sum(x["success"] for x in rows) / len(rows),
+            "runs": len(rows),
+            "position_error_median": float(np.median(pos)) if pos else None,
+            "position_error_max": float(np.max(pos)) if pos else None,
+            "angle_error_median_deg": math.degrees(float(np.median(ang))) if ang else None,
+            "angle_error_max_deg": math.degrees(float(np.max(ang))) if ang else None,
+            "failures": reasons,
+            "realtime_factor": sum(x["simulated_s"] for x in rows) / max(sum(x["wall_s"] for x in rows), 1e-9),
+        }
+    return out
+
+
+_CONTEXT: tuple | None = None  # (scene, plan, roles) inherited by forked workers
+
+
+def _worker(trial: Trial) -> dict:
+    scene, plan, roles = _CONTEXT
+    return run_trial(scene, plan, roles, trial)
+
+
+def run_trials(scene, plan, roles, trials: list[Trial], jobs: int = 1,
+               on_line: Callable[[dict], None] | None = None) -> list[dict]:
+    """Every trial's line, in order; ``jobs`` > 1 runs them in forked processes."""
+    global _CONTEXT
+    lines = []
+    if jobs <= 1:
+        from manipulation.simulation import build_mujoco_model
+
+        mj = build_mujoco_model(scene)
+        for trial in trials:
+            lines.append(run_trial(scene, plan, roles, trial, mj))
+            if on_line:
+                on_line(lines[-1])
+        return lines
+    import multiprocessing as mp
+
+    _CONTEXT = (scene, plan, roles)
+    with mp.get_context("fork").Pool(jobs) as pool:
+        for line in pool.imap(_worker, trials):
+            lines.append(line)
+            if on_line:
+                on_line(line)
+    return lines

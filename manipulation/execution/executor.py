@@ -1,0 +1,370 @@
+"""Running a plan in MuJoCo: one task stack per segment, the controller closed on the
+simulated joints, the grippers acting at the ends of their segments.
+
+Each control period :math:`\\Delta t = 1/\\text{rate}`:
+
+1. read the simulated joints :math:`q_r` (never the planned ones);
+2. place each object where the executor believes it is: held, at
+   :math:`{}^oM_g(q_r)\\,{}^gM_o` with the grasp measured when it closed; else where it
+   was last seen or left (the plan's pose at first), blended with the filtered marker
+   pose when a camera sees it (vision on);
+3. solve the stack for :math:`\\dot q_r`, integrate the joint reference
+   :math:`q^* \\leftarrow q^* \\oplus \\dot q_r\\Delta t` and send :math:`(q^*, \\dot q_r)` to
+   the servos; step MuJoCo.
+
+A segment is complete when its tasks are within tolerance and its planned time has
+elapsed; it fails when that takes more than ``max_extra_time`` past the planned end.
+A weld gripper welds when its grasp segment completes (the relative pose taken as it
+is, and refused if the handle is not at the gripper: a grasp missed); a finger gripper
+closes then, and opens at the start of its release segment, each followed by
+``execution.settle_time`` for the fingers to move. Ground truth is used only to judge
+(an object dropped, a grasp missed, the final errors), never to control.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.control import Controller, JointTrajectory
+from manipulation.control.measurement import MeasurementBlender
+from manipulation.errors import ExecutionFailed
+from manipulation.execution.perception import Perception
+from manipulation.execution.perturbation import Perturbation
+from manipulation.execution.report import ExecutionReport, Failure, ObjectResult, SegmentRecord, pose_error, task_error_summary
+from manipulation.execution.segments import SegmentRole
+from manipulation.execution.stacks import segment_stack
+from manipulation.vision import MarkerLost
+
+WELD_REACH = (0.01, 0.1)  # m, rad: a weld closes only on a handle this close to the gripper
+DROP_DISTANCE = (0.02, 0.35)  # m, rad: a held object this far from where it was grasped has slipped out
+LIMIT_MARGIN = 0.01  # rad or m past a position limit that counts as hitting it
+WINDUP = 0.05  # largest gap kept between the integrated joint reference and the joints
+TRACKED_KINDS = ("approach", "grasp")  # segments whose task needs the pose of an object not held
+
+
+@dataclass(frozen=True)
+class ExecutionOptions:
+    vision: bool = True
+    perturbations: tuple[Perturbation, ...] = ()
+    realtime: bool = False
+    max_extra_time: float = 2.0  # s past a segment's planned end
+    record_every: int = 5  # control steps between two samples of the error traces
+    progress: Callable[[float], None] | None = None  # simulated time so far
+    on_step: Callable[[object, float], None] | None = None  # (simulator, time): video frames
+
+
+@dataclass
+class Trace:
+    """Task errors over time, sampled every ``record_every`` control steps."""
+
+    t: list[float] = field(default_factory=list)
+    segment: list[int] = field(default_factory=list)
+    transition_position: list[float] = field(default_factory=list)  # m (nan: no transition task)
+    transition_orientation: list[float] = field(default_factory=list)  # rad
+    posture: list[float] = field(default_factory=list)  # rad
+    boundaries: list[float] = field(default_factory=list)
+
+
+class _Stop(Exception):
+    def __init__(self, failure: Failure) -> None:
+        super().__init__(failure.message)
+        self.failure = failure
+
+
+@dataclass
+class _Grip:
+    handle: str
+    obj: str
+    offset: pin.SE3  # object in gripper, as the executor believes it
+    truth: pin.SE3 | None = None  # object in gripper in the simulator, once the fingers settled
+
+
+class Executor:
+    """Executes ``plan`` (segments with their ``roles``) on the MuJoCo model of ``scene``."""
+
+    def __init__(self, scene, plan, roles: tuple[SegmentRole, ...], sim, options: ExecutionOptions = ExecutionOptions(),
+                 plan_path: str = "") -> None:
+        self.scene = scene
+        self.plan = plan
+        self.roles = roles
+        self.sim = sim
+        self.options = options
+        self.settings = scene.problem.controller
+        self.execution = scene.problem.execution
+        self.data = scene.model.createData()
+        self.controller = Controller.for_scene(scene)
+        self.dt = 1.0 / self.settings.rate
+        self.substeps = max(1, int(round(self.dt / sim.timestep)))
+        self.vision = options.vision and bool(scene.cameras) and bool(scene.markers)
+        self.perception = Perception.of(scene, sim) if self.vision else None
+        self.blender = MeasurementBlender(0.1)
+        self.belief: dict[str, pin.SE3] = {}
+        self.grips: dict[str, _Grip] = {}
+        self.dropped: set[str] = set()
+        self.trace = Trace()
+        self.report = ExecutionReport(plan_path, plan.problem, plan.problem_sha256, self.vision, self.controller.solver.name,
+                                      [p.to_dict() for p in options.perturbations])
+        self._nq_robot = self.controller.nq_robot
+        self._nv = self.controller.nv
+        self._model_q = pin.neutral(scene.model)
+        self._last_qdot: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ setup
+    def _start(self) -> None:
+        q0 = np.array(self.plan.segments[0].waypoints[0], dtype=float)
+        self.sim.reset(q0)
+        for obj in self.scene.objects:
+            self.belief[obj] = self.scene.object_pose(q0, obj)
+        for p in self.options.perturbations:
+            self.sim.set_object_pose(p.obj, p.apply(self.sim.object_pose(p.obj)))
+        self.q_ref = self.sim.configuration()
+        self.t = 0.0
+
+    # ------------------------------------------------------------------ beliefs
+    def _model_pose(self, obj: str) -> pin.SE3:
+        for g, grip in self.grips.items():
+            if grip.obj == obj:
+                return self.data.oMf[self.scene.grippers[g].frame_id] * grip.offset
+        return self.belief[obj]
+
+    def _composite(self, q_sim: np.ndarray, tracked: tuple[str, ...]) -> tuple[np.ndarray, dict[str, pin.SE3]]:
+        """The composite configuration the tasks see, and the measured object poses."""
+        q = q_sim.copy()
+        pin.framesForwardKinematics(self.scene.model, self.data, q)  # gripper and camera frames: robot joints only
+        model = {o: self._model_pose(o) for o in self.scene.objects}
+        measured = self.perception.update(self.t, q, self.data, model, tracked) if self.perception is not None else {}
+        slots = {o: info.idx_q for o, info in self.scene.objects.items()}
+        seen = self.blender.blend(slots, lambda o: model[o], measured, self.t)
+        for o, info in self.scene.objects.items():
+            q[info.idx_q:info.idx_q + 7] = pin.SE3ToXYZQUAT(seen.get(o, model[o]))
+        return q, measured
+
+    # ------------------------------------------------------------------ grippers
+    def _close(self, role: SegmentRole, q: np.ndarray) -> None:
+        g, h = role.gripper, role.handle
+        if g not in self.sim.mj.fingers:
+            dp, da = pose_error(self.sim.handle_pose(h), self.sim.gripper_pose(g))
+            if dp > WELD_REACH[0] or da > WELD_REACH[1]:
+                self._fail(role, None, "grasp_missed",
+                           f"grasp missed: when '{g}' closed, handle '{h}' was {1000 * dp:.1f} mm and {np.degrees(da):.1f} deg "
+                           f"away from it (a weld needs {1000 * WELD_REACH[0]:.0f} mm and {np.degrees(WELD_REACH[1]):.0f} deg)")
+        self.sim.grasp(g, h)
+        oMg = self.data.oMf[self.scene.grippers[g].frame_id]
+        obj_pose = self.scene.object_pose(q, role.obj)
+        self.grips[g] = _Grip(h, role.obj, oMg.actInv(obj_pose))
+        self.blender.reset()
+        if self.perception is not None:
+            self.perception.start_tracking(role.obj)
+
+    def _open(self, role: SegmentRole) -> None:
+        g = role.gripper
+        grip = self.grips.pop(g, None)
+        if grip is not None:
+            q = self.sim.configuration()
+            pin.framesForwardKinematics(self.scene.model, self.data, q)
+            self.belief[grip.obj] = self.data.oMf[self.scene.grippers[g].frame_id] * grip.offset
+        self.sim.release(g)
+        self.blender.reset()
+
+    def _settle_time(self, gripper: str | None) -> float:
+        return self.execution.settle_time if gripper in self.sim.mj.fingers else 0.0
+
+    # ------------------------------------------------------------------ checks
+    def _fail(self, role: SegmentRole, task: str | None, reason: str, message: str) -> None:
+        raise _Stop(Failure(role.index, role.transition, task, reason,
+                            f"segment {role.index} ('{role.transition}', {role.kind}): {message}."))
+
+    def _check(self, role: SegmentRole, q_sim: np.ndarray) -> None:
+        model = self.scene.model
+        qr = q_sim[: self._nq_robot]
+        lo, hi = model.lowerPositionLimit[: self._nq_robot], model.upperPositionLimit[: self._nq_robot]
+        finite = (np.abs(lo) < 1e10) & (np.abs(hi) < 1e10)
+        over = np.maximum(lo - qr, qr - hi)
+        over = np.where(finite, over, 0.0)
+        worst = float(np.max(over, initial=0.0))
+        self.report.max_limit_violation = max(self.report.max_limit_violation, worst)
+        if worst > LIMIT_MARGIN:
+            k = int(np.argmax(over))
+            name = self.scene.variable_names()[k]
+            self._fail(role, "joint_limits", "limit", f"joint '{name}' went {worst:.3f} past its limit [{lo[k]:.3f}, {hi[k]:.3f}]")
+        for g, grip in self.grips.items():
+            rel = self.sim.gripper_pose(g).actInv(self.sim.object_pose(grip.obj))
+            if grip.truth is None:
+                continue
+            dp, da = pose_error(rel, grip.truth)
+            if dp > DROP_DISTANCE[0] or da > DROP_DISTANCE[1]:
+                self.dropped.add(grip.obj)
+                self._fail(role, None, "dropped", f"object '{grip.obj}' dropped: it moved {1000 * dp:.0f} mm and "
+                           f"{np.degrees(da):.0f} deg away from where '{g}' grasped it")
+
+    # ------------------------------------------------------------------ the loop
+    def run(self) -> ExecutionReport:
+        wall = time.perf_counter()
+        self._start()
+        try:
+            for role, seg in zip(self.roles, self.plan.segments):
+                self._run_segment(role, seg)
+            self._hold(self.execution.settle_time)
+        except _Stop as stop:
+            self.report.failure = stop.failure
+        self.report.simulated_s = self.t
+        self.report.wall_s = time.perf_counter() - wall
+        self._judge()
+        if self.perception is not None:
+            s = self.perception.stats
+            self.report.perception = {"frames": s.frames, "detections": s.detections,
+                                      "render_ms": 1000 * s.render_s / max(s.frames, 1),
+                                      "detect_ms": 1000 * s.detect_s / max(s.frames, 1)}
+        return self.report
+
+    def _judge(self) -> None:
+        for obj in self.scene.goal_objects:
+            dp, da = pose_error(self.sim.object_pose(obj), self.scene.object_pose(self.scene.q_goal, obj))
+            self.report.objects[obj] = ObjectResult(dp, da, obj in self.dropped)
+
+    def _run_segment(self, role: SegmentRole, seg) -> None:
+        dwell = 0.0
+        previous = self.roles[role.index - 1] if role.index > 0 else None
+        if role.action == "release":
+            self._open(role)
+            dwell = self._settle_time(role.gripper)
+        elif previous is not None and previous.action == "grasp":
+            dwell = self._settle_time(previous.gripper)
+        t0 = self.t + dwell
+        times = np.asarray(seg.times, dtype=float) + t0
+        trajectory = JointTrajectory.from_waypoints(self.scene.model, times, seg.waypoints)
+        tracked = (role.obj,) if role.kind in TRACKED_KINDS and role.obj is not None else ()
+        if self.perception is not None:
+            for obj in tracked:
+                if obj not in self.perception.estimates:
+                    self.perception.start_tracking(obj)
+        q_sim = self.sim.configuration()
+        q, _ = self._composite(q_sim, tracked)
+        stack = segment_stack(self.scene, role, trajectory, q)
+        self.controller.set_stack(stack, self.t)
+        record = SegmentRecord(role.index, role.transition, role.kind, self.t, t0, trajectory.end)
+        self.report.segments.append(record)
+        self.trace.boundaries.append(self.t)
+        steps = 0
+        settled = False
+        while True:
+            q_sim = self.sim.configuration()
+            if not settled and self.t >= t0:
+                for g, grip in self.grips.items():  # the fingers have closed: what holding looks like
+                    if grip.truth is None:
+                        grip.truth = self.sim.gripper_pose(g).actInv(self.sim.object_pose(grip.obj))
+                settled = True
+            self._check(role, q_sim)
+            try:
+                q, measured = self._composite(q_sim, tracked)
+            except MarkerLost as e:
+                self._fail(role, stack.levels[-2].tasks[0].name if len(stack.levels) > 1 else None, "marker_lost", str(e).rstrip("."))
+            out = self.controller.step(q, self.t)
+            posture = out.errors["posture"]
+            record.add_tracking(float(np.linalg.norm(posture)))
+            self._trace(role, out, steps)
+            jump = 0.0 if self._last_qdot is None else float(np.max(np.abs(out.qdot - self._last_qdot)))
+            self.report.max_command_jump = max(self.report.max_command_jump, jump)
+            if steps < 3:
+                self.report.boundary_command_jump = max(self.report.boundary_command_jump, jump)
+            self._last_qdot = out.qdot
+            if out.complete:
+                break
+            if self.t > trajectory.end + self.options.max_extra_time:
+                self._timeout(role, stack, out)
+            self._advance(out.qdot)
+            steps += 1
+        record.end = self.t
+        for task in stack.tasks():
+            record.task_errors[task.name] = task_error_summary(task.name, out.errors[task.name], task.describe()["type"])
+        for obj in tracked:
+            record.vision[obj] = "vision" if obj in measured else "model"
+        if role.action == "grasp":
+            self._close(role, q)
+        for obj in tracked:  # what was seen stays believed
+            self.belief[obj] = self.scene.object_pose(q, obj)
+
+    def _timeout(self, role: SegmentRole, stack, out) -> None:
+        late = [t for t in stack.tasks() if not out.converged[t.name]]
+        task = late[0] if late else None
+        detail = ", ".join(f"'{t.name}' error {np.linalg.norm(out.errors[t.name]):.4f}" for t in late)
+        self._fail(role, task.name if task else None, "timeout",
+                   f"not complete {self.options.max_extra_time:g} s after its planned end ({detail or 'no task late'}); "
+                   "something blocks the motion or the world is too far from the plan")
+
+    def _hold(self, duration: float) -> None:
+        """Keep the last stack running (its references at rest) for ``duration`` seconds."""
+        end = self.t + duration
+        while self.t < end:
+            q, _ = self._composite(self.sim.configuration(), ())
+            out = self.controller.step(q, self.t)
+            self._advance(out.qdot)
+
+    def _advance(self, qdot: np.ndarray) -> None:
+        v = np.zeros(self.scene.nv)
+        v[: self._nv] = qdot
+        self.q_ref = pin.integrate(self.scene.model, self.q_ref, v * self.dt)
+        q_sim = self.sim.configuration()
+        gap = self.q_ref[: self._nq_robot] - q_sim[: self._nq_robot]
+        self.q_ref[: self._nq_robot] = q_sim[: self._nq_robot] + np.clip(gap, -WINDUP, WINDUP)
+        self.sim.command(self.q_ref, v)
+        self.sim.step(self.substeps)
+        self.t += self.dt
+        if self.options.on_step is not None:
+            self.options.on_step(self.sim, self.t)
+        if self.options.progress is not None:
+            self.options.progress(self.t)
+        if self.options.realtime:
+            ahead = self.t - (time.perf_counter() - self._wall0())
+            if ahead > 0:
+                time.sleep(ahead)
+
+    def _wall0(self) -> float:
+        if not hasattr(self, "_wall_start"):
+            self._wall_start = time.perf_counter() - self.t
+        return self._wall_start
+
+    def _trace(self, role: SegmentRole, out, steps: int) -> None:
+        if steps % self.options.record_every:
+            return
+        tr = self.trace
+        tr.t.append(self.t)
+        tr.segment.append(role.index)
+        tr.posture.append(float(np.linalg.norm(out.errors["posture"])))
+        names = [n for n in out.errors if n != "posture"]
+        if names:
+            e = out.errors[names[0]]
+            tr.transition_position.append(float(np.linalg.norm(e[:3])))
+            tr.transition_orientation.append(float(np.linalg.norm(e[3:])))
+        else:
+            tr.transition_position.append(float("nan"))
+            tr.transition_orientation.append(float("nan"))
+
+
+def execute(scene, plan, roles: tuple[SegmentRole, ...], options: ExecutionOptions = ExecutionOptions(), plan_path: str = "",
+            mj=None) -> tuple[ExecutionReport, Trace]:
+    """Build the simulation of ``scene`` (or use ``mj``), run ``plan`` in it and return the
+    report and the error traces. Failures are in ``report.failure``, not raised."""
+    from manipulation.simulation import Simulator, build_mujoco_model
+
+    mj = mj if mj is not None else build_mujoco_model(scene)
+    with Simulator(mj) as sim:
+        executor = Executor(scene, plan, roles, sim, options, plan_path)
+        report = executor.run()
+    return report, executor.trace
+
+
+def failure_error(report: ExecutionReport) -> ExecutionFailed:
+    """The :class:`ExecutionFailed` (exit code 4) a failed report stands for."""
+    if report.failure is not None:
+        return ExecutionFailed(f"execution failed in {report.failure.message} "
+                               "The report names every segment's errors; 'manip execute --plot' shows them over time.")
+    far = [f"'{k}' ended {1000 * v.position_error:.1f} mm and {np.degrees(v.angle_error):.2f} deg from its goal"
+           for k, v in report.objects.items() if not v.within_tolerance]
+    return ExecutionFailed("execution completed but " + "; ".join(far or ["no object has a goal"])
+                           + " (tolerance 5 mm and 3 deg). The grasp or the placement drifted: see the report's task errors.")

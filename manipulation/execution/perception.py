@@ -1,0 +1,113 @@
+"""What the executor sees: each camera rendered at its rate, markers detected and
+filtered, and turned into object poses,
+
+.. math:: {}^oM_{\\mathrm{object}} = {}^oM_{\\mathrm{marker}}\\;({}^{\\mathrm{object}}M_{\\mathrm{marker}})^{-1}
+
+A camera on a robot link is placed by forward kinematics on the simulated joints (what
+a real robot knows), a fixed one where the problem declares it. Only the objects a
+segment tracks are filtered, so the lost-marker policy applies to the markers the
+running transition task needs, not to an object lying out of view meanwhile."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.vision import FilterSettings, Intrinsics, MarkerDetector, PoseFilter
+
+
+@dataclass
+class CameraFeed:
+    name: str
+    frame_id: int
+    on_robot: bool
+    period: float
+    detector: MarkerDetector
+    next_time: float = 0.0
+
+
+@dataclass
+class PerceptionStats:
+    frames: int = 0  # images rendered
+    detections: int = 0  # marker observations accepted into a filter
+    render_s: float = 0.0
+    detect_s: float = 0.0
+
+
+@dataclass
+class Perception:
+    """Cameras and filters of a scene; ``update`` is called every control step."""
+
+    scene: object
+    sim: object
+    settings: FilterSettings
+    feeds: list[CameraFeed]
+    markers: dict[str, list[tuple[str, pin.SE3]]]  # object -> [(marker, marker in object)]
+    filters: dict[str, PoseFilter] = field(default_factory=dict)
+    estimates: dict[str, pin.SE3] = field(default_factory=dict)  # object -> last filtered pose (vision or hold)
+    stats: PerceptionStats = field(default_factory=PerceptionStats)
+
+    @classmethod
+    def of(cls, scene, sim) -> "Perception":
+        feeds = []
+        for cam in scene.cameras.values():
+            K = Intrinsics.from_mujoco(sim.model, sim.mj.camera_ids[cam.name])
+            feeds.append(CameraFeed(cam.name, cam.frame_id, cam.parent is not None, 1.0 / cam.rate,
+                                    MarkerDetector(scene.markers.values(), K)))
+        markers: dict[str, list[tuple[str, pin.SE3]]] = {}
+        for mk in scene.markers.values():
+            if mk.owner in scene.objects:
+                markers.setdefault(mk.owner, []).append((mk.name, scene.model.frames[mk.frame_id].placement.copy()))
+        settings = FilterSettings.from_execution(scene.problem.execution)
+        return cls(scene, sim, settings, feeds, markers)
+
+    def can_see(self, obj: str) -> bool:
+        return bool(self.feeds) and obj in self.markers
+
+    def start_tracking(self, obj: str) -> None:
+        """Forget what was seen of ``obj``: it has moved since (grasped, carried, released)."""
+        for name, _ in self.markers.get(obj, []):
+            self.filters[name] = PoseFilter(name, self.settings)
+        self.estimates.pop(obj, None)
+
+    def update(self, t: float, q: np.ndarray, data: pin.Data, model_poses: dict[str, pin.SE3],
+               tracked: tuple[str, ...]) -> dict[str, pin.SE3]:
+        """Object poses measured for the ``tracked`` objects (filtered; held while lost
+        as the policy says), given the composite ``q`` whose kinematics are in ``data``.
+        Raises :class:`~manipulation.vision.MarkerLost` as the policy says."""
+        import time
+
+        due = [f for f in self.feeds if t + 1e-9 >= f.next_time]
+        tracked = tuple(o for o in tracked if o in self.markers)
+        if not due or not tracked:
+            return {o: self.estimates[o] for o in tracked if o in self.estimates}
+        seen: dict[str, pin.SE3] = {}
+        best: dict[str, float] = {}
+        for f in due:
+            f.next_time += f.period * max(1, int((t - f.next_time) / f.period) + 1)
+            T_wc = data.oMf[f.frame_id] if f.on_robot else self.sim.camera_pose(f.name)
+            t0 = time.perf_counter()
+            image = self.sim.render(f.name)
+            t1 = time.perf_counter()
+            observations = f.detector.detect(image, T_wc)
+            self.stats.frames += 1
+            self.stats.render_s += t1 - t0
+            self.stats.detect_s += time.perf_counter() - t1
+            for name, obs in observations.items():
+                if obs.distance < best.get(name, np.inf):
+                    seen[name], best[name] = obs.world_marker, obs.distance
+        for obj in tracked:
+            poses = []
+            for name, in_object in self.markers[obj]:
+                model_marker = model_poses[obj] * in_object
+                estimate = self.filters.setdefault(name, PoseFilter(name, self.settings)).update(t, seen.get(name), model_marker)
+                if estimate.source != "model":
+                    poses.append(estimate.pose * in_object.inverse())
+                    self.stats.detections += estimate.source == "vision"
+            if poses:
+                self.estimates[obj] = poses[0]
+            else:
+                self.estimates.pop(obj, None)
+        return {o: self.estimates[o] for o in tracked if o in self.estimates}

@@ -1,0 +1,65 @@
+"""An MP4 of the run, rendered offscreen (EGL) from the problem's first fixed camera, or
+from a free camera looking at the workspace when the problem declares none."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+FPS = 30
+SIZE = (640, 480)  # the model's offscreen buffer
+
+
+class VideoRecorder:
+    """Call it every control step with ``(sim, t)``; it renders a frame every 1/FPS s.
+    ``close`` moves the finished file into place (never a half-written video)."""
+
+    def __init__(self, path: str | Path, scene, sim_model) -> None:
+        import cv2
+        import mujoco
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, self._tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=".mp4", dir=self.path.parent)
+        os.close(fd)
+        self._writer = cv2.VideoWriter(self._tmp, cv2.VideoWriter_fourcc(*"mp4v"), FPS, SIZE)
+        self._renderer = mujoco.Renderer(sim_model, height=SIZE[1], width=SIZE[0])
+        fixed = [c.name for c in scene.cameras.values() if c.parent is None]
+        self._camera = fixed[0] if fixed else self._free_camera(scene, mujoco)
+        self._next = 0.0
+        self.frames = 0
+
+    @staticmethod
+    def _free_camera(scene, mujoco):
+        ws = scene.problem.workspace
+        lower, upper = np.asarray(ws.lower, dtype=float), np.asarray(ws.upper, dtype=float)
+        cam = mujoco.MjvCamera()
+        cam.lookat[:] = 0.5 * (lower + upper) * np.array([1, 1, 0.5])
+        cam.distance = 0.9 * float(np.linalg.norm(upper - lower))
+        cam.azimuth, cam.elevation = 150.0, -30.0
+        return cam
+
+    def __call__(self, sim, t: float) -> None:
+        import cv2
+
+        if t + 1e-9 < self._next:
+            return
+        self._next += 1.0 / FPS
+        camera = sim.mj.camera_ids[self._camera] if isinstance(self._camera, str) else self._camera
+        self._renderer.update_scene(sim.data, camera=camera)
+        self._writer.write(cv2.cvtColor(self._renderer.render(), cv2.COLOR_RGB2BGR))
+        self.frames += 1
+
+    def close(self, keep: bool = True) -> None:
+        self._writer.release()
+        self._renderer.close()
+        if keep:
+            mask = os.umask(0)
+            os.umask(mask)
+            os.chmod(self._tmp, 0o666 & ~mask)  # mkstemp made it private
+            os.replace(self._tmp, self.path)
+        else:
+            Path(self._tmp).unlink(missing_ok=True)
