@@ -117,6 +117,9 @@ class Controller:
         else:
             raise ValueError(f"q has {len(q)} values; give the robot joints ({self.nq_robot}) or the composite configuration ({self.model.nq})")
         slots = {o.name: o.idx_q for o in self.objects}
+        unknown = set(measured) - set(slots)
+        if unknown:
+            raise ValueError(f"measured poses of unknown objects {sorted(unknown)} (objects: {sorted(slots)})")
         blended = self.blender.blend(slots, lambda obj: pin.XYZQUATToSE3(full[slots[obj]:slots[obj] + 7]), measured, t)
         for obj, M in blended.items():
             full[slots[obj]:slots[obj] + 7] = pin.SE3ToXYZQUAT(M)
@@ -144,8 +147,8 @@ class Controller:
         result = self.solver.solve(equations, lower, upper, reference)
         qdot = np.clip(self._blend_switch(result.qdot, t), lower, upper)
         self._last_qdot = qdot
-        converged = {task.name: task.is_converged(errors[task.name]) for task in self.stack.tasks()}
-        return ControlOutput(qdot, errors, converged, t >= self.stack.end and all(converged.values()), result)
+        converged = self.stack.converged(errors)
+        return ControlOutput(qdot, errors, converged, self.stack.is_complete(converged, t), result)
 
     def _blend_switch(self, qdot: np.ndarray, t: float) -> np.ndarray:
         if self._switch is None:

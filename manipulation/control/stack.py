@@ -46,8 +46,12 @@ class TaskStack:
     def tasks(self) -> tuple[Task, ...]:
         return tuple(t for lv in self.levels for t in lv.tasks)
 
-    def is_complete(self, errors: dict[str, np.ndarray], t: float) -> bool:
-        return t >= self.end and all(task.is_converged(errors[task.name]) for task in self.tasks())
+    def converged(self, errors: dict[str, np.ndarray]) -> dict[str, bool]:
+        """Task name -> whether its error is within its tolerance."""
+        return {task.name: task.is_converged(errors[task.name]) for task in self.tasks()}
+
+    def is_complete(self, converged: dict[str, bool], t: float) -> bool:
+        return t >= self.end and all(converged.values())
 
     def model_configuration(self, t: float) -> np.ndarray | None:
         if self.model_trajectory is None:

@@ -136,6 +136,8 @@ def test_robot_only_state_takes_objects_from_the_plan(panda):
     np.testing.assert_allclose(full, robot_only, atol=1e-9)
     with pytest.raises(ValueError, match="robot joints"):
         ctrl2.step(panda.q_init[:3], 0.1)
+    with pytest.raises(ValueError, match="unknown objects"):
+        ctrl2.step(panda.q_init, 0.1, {"ball": pin.SE3.Identity()})
 
 
 def test_both_solvers_track_a_compatible_stack_alike(panda):
