@@ -148,6 +148,7 @@ class ConstraintSet:
         name: str = "",
     ) -> None:
         implicit, explicit = list(implicit), list(explicit)
+        rhs_from_input = frozenset(rhs_from_input)
         names = [c.name for c in implicit] + [e.name for e in explicit]
         dup = {n for n in names if names.count(n) > 1}
         if dup:
@@ -159,7 +160,11 @@ class ConstraintSet:
             if any(a.output_joint == e.output_joint for a in accepted) or (
                 _topological_order(trial) is None
             ):
-                converted.append((e, e.as_implicit()))
+                # with its rhs re-taken from the input, an implicit form keeping the
+                # parameter rows would pin the object where the input has it: a state
+                # means any leaf, so those rows are dropped
+                state = e.name in rhs_from_input
+                converted.append((e, e.as_state_implicit() if state else e.as_implicit()))
             else:
                 accepted = trial
         order = _topological_order(accepted)
@@ -190,7 +195,7 @@ class ConstraintSet:
             free_flyers=_free_flyers(model, free),
             all_free=len(free) == model.nv,
             settings=settings,
-            rhs_from_input=frozenset(rhs_from_input),
+            rhs_from_input=rhs_from_input,
             clamp_slots=slots,
             clamp_lo=model.lowerPositionLimit[slots].copy(),
             clamp_hi=model.upperPositionLimit[slots].copy(),
@@ -303,7 +308,10 @@ class ConstraintSet:
         own = self._n_own_implicit()
         rhs = [self._rhs[c.name] for c in self._s.implicit[:own]]
         for e, _ in self._s.converted:
-            rhs.extend(e.implicit_rhs(self._rhs[e.name]))
+            if e.name in self._s.rhs_from_input:
+                rhs.extend(e.state_implicit_rhs(self._rhs[e.name]))
+            else:
+                rhs.extend(e.implicit_rhs(self._rhs[e.name]))
         self._implicit_rhs = rhs
 
     # -- evaluation ---------------------------------------------------------------------

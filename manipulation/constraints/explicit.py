@@ -72,11 +72,20 @@ class Explicit(ABC):
 
     @abstractmethod
     def as_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
-        """Implicit constraints defining the same set."""
+        """Implicit constraints defining the same set (the same leaf, for a rhs)."""
 
     @abstractmethod
     def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
         """The rhs of each of ``as_implicit()`` matching the explicit ``rhs``."""
+
+    def as_state_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
+        """Implicit constraints defining the union of all leaves (the parameterizable rows
+        dropped): what a set solving it implicitly with its rhs taken from the input
+        means. Equal to ``as_implicit`` when not parameterizable."""
+        return self.as_implicit(priority)
+
+    def state_implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
+        return self.implicit_rhs(rhs)
 
     def checked_rhs(self, rhs: np.ndarray) -> np.ndarray:
         out = np.array(rhs, dtype=float).reshape(-1)
@@ -219,6 +228,19 @@ class ExplicitRelativePose(_FreeFlyerPose):
     def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
         return (np.array(rhs, dtype=float),)
 
+    def as_state_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
+        if not self.parameterizable:
+            return self.as_implicit(priority)
+        f = self.function
+        mask = tuple(not p for p in self._param_rows)
+        rows = RelativeTransformation(self.model, f.frame_a, f.frame_b, f.M_a, f.M_b, mask)
+        return (Implicit.equal_to_zero(rows, priority, self.name),)
+
+    def state_implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
+        if not self.parameterizable:
+            return self.implicit_rhs(rhs)
+        return (np.zeros(int((~self._param_rows).sum())),)
+
 
 def explicit_grasp(
     model: pin.Model,
@@ -322,6 +344,12 @@ class ExplicitPlacement(_FreeFlyerPose):
     def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
         return (np.zeros(5), np.array(rhs[1:4], dtype=float))
 
+    def as_state_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
+        return self.as_implicit(priority)[:1]
+
+    def state_implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
+        return (np.zeros(5),)
+
 
 class ExplicitLockedJoint(Explicit):
     """A joint set to a value: ``q_j = rhs``, with no input. ``parameterizable``: the rhs
@@ -365,6 +393,12 @@ class ExplicitLockedJoint(Explicit):
     def as_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
         comp = Comparison.EQUALITY if self._parameterizable else Comparison.EQUAL_TO_ZERO
         return (Implicit(self.function, (comp,) * self.function.output_size, priority, self.name),)
+
+    def as_state_implicit(self, priority: int = 0) -> tuple[Implicit, ...]:
+        return () if self._parameterizable else self.as_implicit(priority)
+
+    def state_implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
+        return () if self._parameterizable else self.implicit_rhs(rhs)
 
     def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
         # rhs (-) value: exact since q (-) value = rhs (-) value  <=>  q = rhs

@@ -328,3 +328,27 @@ def test_rejects_bad_inputs(scene):
         grasp(model, "no such frame", scene.handle)
     with pytest.raises(ValueError):
         ExplicitRelativePose(model, scene.handle, scene.gripper)  # gripper is not on a free-flyer
+
+
+def test_converted_explicit_in_a_state_leaves_its_parameters_free(scene, rng):
+    """Grasp (explicit) and placement (converted) of the box, the placement's rhs taken
+    from the input: the box may end anywhere on the table, not only under its input."""
+    model = scene.model
+    eg = explicit_grasp(model, scene.gripper, scene.handle)
+    ep = ExplicitPlacement(model, [scene.box_bottom], [scene.table])
+    state = ConstraintSet(model, [], [eg, ep], rhs_from_input=[ep.name])
+    assert state.converted == (ep,)
+    assert [c.name for c in state.implicit] == [ep.name]  # the Placement rows only
+    leaf_like = ConstraintSet(model, [], [eg, ep])
+    moved, done = 0, 0
+    for _ in range(10):
+        q = scene.random_q(rng)
+        res = state.project(q)
+        if not res.success:
+            continue
+        done += 1
+        assert np.linalg.norm(grasp_fn(scene).value(res.q)) < 1e-10
+        assert np.linalg.norm(placement(scene).value(res.q)) < 1e-4
+        leaf_like.set_rhs_from(q)
+        moved += not leaf_like.is_satisfied(res.q)
+    assert done >= 3 and moved >= 1
