@@ -82,6 +82,7 @@ class _Grip:
     obj: str
     offset: pin.SE3  # object in gripper, as the executor believes it
     truth: pin.SE3 | None = None  # object in gripper in the simulator, once the fingers settled
+    segment: int = 0  # the segment that closed the gripper
 
 
 class Executor:
@@ -156,7 +157,7 @@ class Executor:
         self.sim.grasp(g, h)
         oMg = self.data.oMf[self.scene.grippers[g].frame_id]
         obj_pose = self.scene.object_pose(q, role.obj)
-        self.grips[g] = _Grip(h, role.obj, oMg.actInv(obj_pose))
+        self.grips[g] = _Grip(h, role.obj, oMg.actInv(obj_pose), segment=role.index)
         self.blender.reset()
         if self.perception is not None:
             self.perception.start_tracking(role.obj)
@@ -199,8 +200,10 @@ class Executor:
             dp, da = pose_error(rel, grip.truth)
             if dp > DROP_DISTANCE[0] or da > DROP_DISTANCE[1]:
                 self.dropped.add(grip.obj)
-                self._fail(role, None, "dropped", f"object '{grip.obj}' dropped: it moved {1000 * dp:.0f} mm and "
-                           f"{np.degrees(da):.0f} deg away from where '{g}' grasped it")
+                # slipping out as soon as the gripper moves means it never held the object
+                reason = "grasp_missed" if role.index == grip.segment + 1 else "dropped"
+                self._fail(role, None, reason, f"object '{grip.obj}' {reason.replace('_', ' ')}: it moved {1000 * dp:.0f} mm "
+                           f"and {np.degrees(da):.0f} deg away from where '{g}' closed on it")
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> ExecutionReport:

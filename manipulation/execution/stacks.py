@@ -8,7 +8,8 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.control import JointLimits, JointTrajectory, Level, PlannedRelativePose, PostureTask, RelativePoseTask, TaskFrame, TaskStack
-from manipulation.control.synthesis import gain_from_settings, robot_velocity_count
+from manipulation.control.state import robot_velocity_count
+from manipulation.control.synthesis import gain_from_settings
 from manipulation.control.tasks import system_tasks
 from manipulation.execution.references import OffsetReference
 from manipulation.execution.segments import SegmentRole
