@@ -32,14 +32,41 @@ class BoxScene:
     def random_q(self, rng: np.random.Generator) -> np.ndarray:
         q = np.empty(self.model.nq)
         q[:6] = rng.uniform(-np.pi, np.pi, 6)
-        q[6:9] = rng.uniform([-0.4, -0.4, 0.0], [0.4, 0.4, 0.4])
-        quat = rng.normal(size=4)
-        q[9:13] = quat / np.linalg.norm(quat)
+        for i in range(6, self.model.nq, 7):
+            q[i : i + 3] = rng.uniform([-0.4, -0.4, 0.0], [0.4, 0.4, 0.4])
+            quat = rng.normal(size=4)
+            q[i + 3 : i + 7] = quat / np.linalg.norm(quat)
         return q
 
 
 def _xyzquat(x, y, z, qx, qy, qz, qw) -> pin.SE3:
     return pin.XYZQUATToSE3(np.array([x, y, z, qx, qy, qz, qw], dtype=float))
+
+
+def _box(name: str) -> pin.Model:
+    obj = pin.Model()
+    j = obj.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), f"{name}/root_joint")
+    obj.appendBodyToJoint(j, pin.Inertia.FromBox(0.1, 0.04, 0.04, 0.04), pin.SE3.Identity())
+    body = obj.addBodyFrame(f"{name}/base_link", j, pin.SE3.Identity(), obj.addJointFrame(j, 0))
+    # handle x axis (approach) pointing down -z_box: the gripper comes from above
+    Ry = pin.utils.rotate("y", np.pi / 2)
+    obj.addFrame(pin.Frame(f"{name}/handle", j, body, pin.SE3(Ry, np.zeros(3)), pin.FrameType.OP_FRAME))
+    obj.lowerPositionLimit[:3] = -1.0
+    obj.upperPositionLimit[:3] = 1.0
+    return obj
+
+
+def box_polygon(name: str, z: float, normal_z: float) -> ConvexPolygon:
+    """A box face: the bottom (z = -HALF, facing down) or the top (z = +HALF, facing up)."""
+    sq = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float) * HALF
+    return ConvexPolygon(f"{name}/base_link", np.column_stack((sq, np.full(4, z))), (0, 0, normal_z),
+                         f"{name}/{'top' if normal_z > 0 else 'bottom'}")
+
+
+def build_two_boxes() -> pin.Model:
+    """The UR3 with two boxes (``box`` and ``box2``), for stacking."""
+    base = build_box_scene().model
+    return pin.appendModel(base, _box("box2"), 0, pin.SE3.Identity())
 
 
 def build_box_scene() -> BoxScene:
@@ -62,20 +89,8 @@ def build_box_scene() -> BoxScene:
         pin.Frame("table/top", 0, 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.1])),
                   pin.FrameType.OP_FRAME)
     )
-    obj = pin.Model()
-    j = obj.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "box/root_joint")
-    obj.appendBodyToJoint(j, pin.Inertia.FromBox(0.1, 0.04, 0.04, 0.04), pin.SE3.Identity())
-    body = obj.addBodyFrame("box/base_link", j, pin.SE3.Identity(), obj.addJointFrame(j, 0))
-    # handle x axis (approach) pointing down -z_box: the gripper comes from above
-    Ry = pin.utils.rotate("y", np.pi / 2)
-    obj.addFrame(pin.Frame("box/handle", j, body, pin.SE3(Ry, np.zeros(3)), pin.FrameType.OP_FRAME))
-    obj.lowerPositionLimit[:3] = -1.0
-    obj.upperPositionLimit[:3] = 1.0
-    model = pin.appendModel(robot, obj, 0, pin.SE3.Identity())
-    sq = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float) * HALF
-    bottom = ConvexPolygon(
-        "box/base_link", np.column_stack((sq, np.full(4, -HALF))), (0, 0, -1), "box/bottom"
-    )
+    model = pin.appendModel(robot, _box("box"), 0, pin.SE3.Identity())
+    bottom = box_polygon("box", -HALF, -1.0)
     table = ConvexPolygon(
         "table/top",
         np.array([[0.1, -0.3, 0.1], [0.45, -0.3, 0.1], [0.45, 0.3, 0.1], [0.1, 0.3, 0.1]]),
