@@ -149,3 +149,45 @@ def test_both_solvers_track_a_compatible_stack_alike(panda):
         outs.append(np.array([o.qdot for _, _, o in run_closed_loop(ctrl, panda.q_init, 0.0, 0.5, DT)]))
     assert np.abs(outs[0]).max() > 0.1
     np.testing.assert_allclose(outs[0], outs[1], atol=1e-3)
+
+
+def test_handover_brings_the_second_gripper_to_the_handle_the_first_one_holds(dual):
+    """Both arms move; the bar goes with the left gripper (as a grasp holds it), and the
+    right gripper reaches the bar's right handle held by the left one."""
+    from manipulation.control import ConstantGain, ConstantPose, Level, PostureTask, RelativePoseTask, TaskFrame, TaskStack
+    from manipulation.control.tasks import JointLimits
+
+    model, data = dual.model, dual.model.createData()
+    left, right = dual.grippers["left/gripper"], dual.grippers["right/gripper"]
+    handle, held = dual.handles["bar/right_end"], dual.handles["bar/left_end"]
+    bar = dual.objects["bar"]
+
+    def attach(q):  # the bar where the left gripper holds it
+        pin.framesForwardKinematics(model, data, q)
+        q[bar.idx_q:bar.idx_q + 7] = pin.SE3ToXYZQUAT(data.oMf[left.frame_id] * held.placement.inverse())
+        return q
+
+    q = attach(dual.q_init.copy())
+    target = pin.SE3(np.eye(3), np.array([-0.05, 0.0, 0.0]))  # 5 cm before the handle along its -x
+    task = RelativePoseTask("handover", TaskFrame(right.name, right.frame_id),
+                            TaskFrame(handle.name, handle.frame_id, left.frame_id, left.name),
+                            ConstantPose(target.inverse()), ConstantGain(5.0))
+    nv = robot_velocity_count(dual)
+    stack = TaskStack("handover", "handover", JointLimits.from_model(model, nv, DT),
+                      (Level("transition", (task,)),
+                       Level("posture", (PostureTask("posture", JointTrajectory.constant(model, q), ConstantGain(1.0), tolerance=None),))),
+                      0.0, 0.0)
+    ctrl = Controller(model, nv, solver=QPCascade())
+    ctrl.set_stack(stack, 0.0)
+    moved = np.zeros(nv)
+    for k in range(1500):
+        out = ctrl.step(q, k * DT)
+        dv = np.zeros(model.nv)
+        dv[:nv] = out.qdot * DT
+        q = attach(pin.integrate(model, q, dv))
+        moved += np.abs(out.qdot) * DT
+    assert moved[:6].sum() > 0.05 and moved[6:].sum() > 0.05  # both arms took part
+    pin.framesForwardKinematics(model, data, q)
+    reached = data.oMf[handle.frame_id].actInv(data.oMf[right.frame_id])
+    assert np.linalg.norm(pin.log6(target.actInv(reached)).vector) < 1e-3
+    assert out.converged["handover"]
