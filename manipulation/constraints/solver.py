@@ -42,6 +42,11 @@ class SolverSettings:
     their line search: a local minimum, usually a singular configuration or a bound;
     0 disables."""
     stall_decrease: float = 0.01
+    stall_window: int = 6
+    stall_ratio: float = 0.5
+    """Also give up when the first unsatisfied level's error is not below ``stall_ratio``
+    times what it was ``stall_window`` iterations before (a slow creep along a bound:
+    converging runs shrink it much faster); ``stall_window`` 0 disables."""
     max_step: float | None = None
     """Largest step (infinity norm of the tangent vector, rad or m), ``None``: no limit."""
 
@@ -165,12 +170,21 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
     share = threshold2 / max(1, len(norms))
     mu = settings.damping
     slow = 0
+    history: list[tuple[int | None, float]] = []
+    window, ratio2 = settings.stall_window, settings.stall_ratio**2
     for it in range(settings.max_iterations):
         norm2 = sum(norms)
         if norm2 <= threshold2:
             return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged")
         if n_free == 0:
             return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
+        if window:
+            k = _first_unsatisfied(norms, threshold2)
+            history.append((k, norms[k]))
+            if len(history) > window:
+                k_old, n_old = history[-1 - window]
+                if k_old == k and norms[k] > ratio2 * n_old:
+                    return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
         # each level damped by its own error: a level converges quadratically whatever
         # the (possibly infeasible) levels below it
         lam = [mu * n + 1e-12 for n in norms]
