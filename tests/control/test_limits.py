@@ -23,3 +23,4 @@ def test_unbounded_velocities_get_the_default(panda):
     limits = JointLimits.from_model(panda.model, 7, period=0.002, default_velocity=1.5)
     assert np.all(np.isfinite(limits.velocity)) and limits.velocity[0] == 2.175
     assert limits.describe()["lower"][0] is not None
+    assert limits.describe()["joints"][0] == "panda/panda_joint1"

@@ -33,6 +33,7 @@ class JointLimits:
     idx_q: np.ndarray  # (nv,) configuration index of each velocity variable, -1 where none
     period: float
     gain: float = 0.5
+    names: tuple[str, ...] = ()  # joint of each velocity variable, for reading the dump
 
     @classmethod
     def from_model(cls, model: pin.Model, nv: int, period: float, default_velocity: float = 2.0, gain: float = 0.5) -> JointLimits:
@@ -41,9 +42,12 @@ class JointLimits:
             raise ValueError(f"joint limits need period > 0 and 0 < gain <= 1, got {period}, {gain}")
         lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
         idx_q = np.full(nv, -1)
-        for j in model.joints[1:]:
-            if j.idx_v >= nv or j.nv == 0:
+        names = [""] * nv
+        for jid, j in enumerate(model.joints):
+            if jid == 0 or j.idx_v >= nv or j.nv == 0:
                 continue
+            for k in range(j.nv):
+                names[j.idx_v + k] = model.names[jid] if j.nv == 1 else f"{model.names[jid]}[{k}]"
             if j.nq == j.nv:
                 for k in range(j.nv):
                     iq, iv = j.idx_q + k, j.idx_v + k
@@ -53,7 +57,7 @@ class JointLimits:
                     idx_q[iv] = iq
         velocity = np.array(model.velocityLimit[:nv], dtype=float)
         velocity[~(np.isfinite(velocity) & (velocity > 0) & (velocity < UNBOUNDED))] = default_velocity
-        return cls(lower, upper, velocity, idx_q, period, gain)
+        return cls(lower, upper, velocity, idx_q, period, gain, tuple(names))
 
     def bounds(self, state: ControlState) -> tuple[np.ndarray, np.ndarray]:
         """``(l, u)`` with ``l <= u`` even when ``q`` is already past a limit (then the
@@ -71,4 +75,4 @@ class JointLimits:
         def finite(a: np.ndarray) -> list:
             return [float(x) if np.isfinite(x) else None for x in a]
         return {"name": "joint_limits", "type": "joint_limits", "period": self.period, "gain": self.gain,
-                "lower": finite(self.lower), "upper": finite(self.upper), "velocity": finite(self.velocity)}
+                "joints": list(self.names), "lower": finite(self.lower), "upper": finite(self.upper), "velocity": finite(self.velocity)}
