@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from manipulation.planning.leaf import ReducedLeaf, free_slots
+from manipulation.planning.leaf import ReducedLeaf
 from manipulation.planning.validation import SegmentValidator
 
 _seeded: int | None = None
@@ -106,6 +106,3 @@ def _lifted_motion_valid(leaf: ReducedLeaf, x0: np.ndarray, x1: np.ndarray, vali
     qs = leaf.lifted_path(x0, x1)
     return all(validator.is_valid_segment(a, b) for a, b in zip(qs[:-1], qs[1:]))
 
-
-def is_reducible(constraints) -> bool:
-    return not constraints.implicit and free_slots(constraints) is not None

@@ -32,8 +32,8 @@ from manipulation.graph import Grasp, Placement, Transition
 from manipulation.planning.plan_file import Segment
 from manipulation.planning.problem import PlanningProblem
 
-PICK_ATTEMPTS = 40
-RELEASE_ATTEMPTS = 40
+PICK_ATTEMPTS = 25
+RELEASE_ATTEMPTS = 8
 TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
 SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
 

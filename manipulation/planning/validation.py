@@ -111,14 +111,14 @@ class SegmentValidator:
     def _skip_static_pairs(self) -> list[str]:
         """Switch off the pairs of two geometries that never move (a robot's fixed base on
         the table): their answer is the same at every configuration, so it is computed
-        once; the pairs found in collision are returned (the problem is then infeasible)."""
+        once; the pairs found in collision are returned (the problem is then infeasible).
+        Every other pair of the checker is switched on."""
         geom = self.scene.geom
         static = [geom.geometryObjects[p.first].parentJoint == 0 and geom.geometryObjects[p.second].parentJoint == 0
                   for p in geom.collisionPairs]
         touching = [str(c) for c in self.checker.contacts(self.scene.q_init)
                     if static[_pair_index(geom, c.geometry_a, c.geometry_b)]]
-        active = self.checker._active & ~np.array(static, dtype=bool)
-        self.checker.set_active_pairs(active)
+        self.checker.set_active_pairs(~np.array(static, dtype=bool))
         return touching
 
     def is_free(self, q: np.ndarray) -> bool:
