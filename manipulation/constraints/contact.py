@@ -87,8 +87,14 @@ class _PolygonPairs:
     def state(self, kin: Kinematics, pair: int | None = None) -> _ContactState:
         """The nearest pair (HPP's criterion: in-plane offset^2 + normal distance^2), or the
         given one."""
+        if pair is not None or len(self.pairs) == 1:
+            k = 0 if pair is None else pair
+            rt, _, env = self.pairs[k]
+            M = rt.relative_pose(kin)
+            out, dout = env.polygon_2d.outside_offset(M.translation[:2])
+            return _ContactState(k, M, out, dout)
         best = None
-        candidates = range(len(self.pairs)) if pair is None else (pair,)
+        candidates = range(len(self.pairs))
         for k in candidates:
             rt, _, env = self.pairs[k]
             M = rt.relative_pose(kin)

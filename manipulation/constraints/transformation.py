@@ -84,6 +84,11 @@ class RelativeTransformation(DifferentiableFunction):
         self._a_moves = self.frame_a is not None and model.frames[self.frame_a].parentJoint != 0
         self._b_moves = self.frame_b is not None and model.frames[self.frame_b].parentJoint != 0
         self._zero = np.zeros((6, model.nv))
+        # a fixed frame a: (oMa M_a)^-1 once for all (frames on the universe have their
+        # model placement as world placement)
+        if not self._a_moves:
+            oMa = pin.SE3.Identity() if self.frame_a is None else model.frames[self.frame_a].placement
+            self._fixed_a_inv = (oMa * self.M_a).inverse()
 
     def depends_on_joints(self) -> frozenset[int]:
         return frame_supporting_joints(self.model, self.frame_a) | frame_supporting_joints(
@@ -92,6 +97,11 @@ class RelativeTransformation(DifferentiableFunction):
 
     def relative_pose(self, kin: Kinematics) -> pin.SE3:
         """The unmasked :math:`M(q)`."""
+        if not self._a_moves:
+            oMb = kin.placement(self.frame_b)
+            if not self._b_identity:
+                oMb = oMb * self.M_b
+            return self._fixed_a_inv * oMb
         oMa = kin.placement(self.frame_a)
         if not self._a_identity:
             oMa = oMa * self.M_a
