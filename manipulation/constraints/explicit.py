@@ -23,7 +23,6 @@ from .kinematics import (
     frame_id,
     frame_supporting_joints,
     joint_configuration_slots,
-    joint_id,
     joint_tangent_columns,
 )
 from .locked_joint import LockedJoint
