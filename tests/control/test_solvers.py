@@ -139,3 +139,30 @@ def test_zero_width_bounds_are_respected():
     lower = upper = np.full(N, 0.2)
     result = QPCascade(max_iter=30).solve(levels, lower, upper)
     np.testing.assert_allclose(result.qdot, 0.2)
+
+
+def test_posture_cannot_degrade_a_conflicting_grasp_task(ur3):
+    """Gripper position towards a point out of reach (bounds active) over a posture that
+    pulls elsewhere: the position residual is the same with and without the posture."""
+    from manipulation.control import JointLimits, JointTrajectory, PostureTask
+
+    g, h = ur3.grippers["ur3/gripper"], ur3.handles["box/handle"]
+    s = state_at(ur3, ur3.q_init, 0.0)
+    far = pin.SE3(np.eye(3), np.array([0.0, 0.0, 2.0]))  # 2 m above the handle
+    task = RelativePoseTask("reach", TaskFrame(h.name, h.frame_id), TaskFrame(g.name, g.frame_id),
+                            PoseInterpolation(far, far, 0.0, 1.0), ConstantGain(5.0), mask=(True,) * 3 + (False,) * 3)
+    q_other = ur3.q_init.copy()
+    q_other[:6] += np.array([-0.5, 0.4, -0.6, 0.5, 0.7, -0.3])
+    posture = PostureTask("posture", JointTrajectory.constant(ur3.model, q_other), ConstantGain(5.0))
+    J1, v1, _ = task.linear_equation(s)
+    J2, v2, _ = posture.linear_equation(s)
+    lower, upper = JointLimits.from_model(ur3.model, 6, 0.002).bounds(s)
+    upper = np.minimum(upper, 0.5)  # tighter, so that the bounds are active
+    lower = np.maximum(lower, -0.5)
+    solver = QPCascade()
+    alone = solver.solve([LevelEquation("reach", J1, v1)], lower, upper)
+    both = solver.solve([LevelEquation("reach", J1, v1), LevelEquation("posture", J2, v2)], lower, upper)
+    assert np.any(np.isclose(np.abs(alone.qdot), 0.5))  # a bound is active
+    assert both.residuals[0] == pytest.approx(alone.residuals[0], abs=1e-6)
+    assert both.residuals[0] > 1.0  # the target is out of reach
+    assert both.residuals[1] < np.linalg.norm(v2) - 0.1  # the posture still got something
