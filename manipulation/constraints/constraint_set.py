@@ -208,6 +208,7 @@ class ConstraintSet:
         )
         self.name = name
         self._clamped = False
+        self._wrap = True
         self._kin = Kinematics(model)
         self._rhs: dict[str, np.ndarray] = {c.name: c.default_rhs() for c in implicit}
         self._rhs.update({e.name: e.default_rhs() for e in explicit})
@@ -253,6 +254,7 @@ class ConstraintSet:
         other.name = self.name
         other._kin = self._kin
         other._clamped = False
+        other._wrap = True
         other._rhs = {k: v.copy() for k, v in self._rhs.items()}
         other._implicit_rhs = [r.copy() for r in self._implicit_rhs]
         return other
@@ -412,10 +414,20 @@ class ConstraintSet:
         }
 
     # -- projection ---------------------------------------------------------------------
-    def project(self, q: np.ndarray, settings: SolverSettings | None = None) -> SolverResult:
-        """Newton projection of ``q`` on the set (see :mod:`.solver`)."""
+    def project(
+        self, q: np.ndarray, settings: SolverSettings | None = None, wrap_angles: bool = True
+    ) -> SolverResult:
+        """Newton projection of ``q`` on the set (see :mod:`.solver`). Never raises on an
+        infeasible set: ``success`` is false and ``residual`` says by how much.
+
+        ``q`` is first brought into the bounds: with ``wrap_angles`` a revolute angle out
+        of its bounds is turned by multiples of 2 pi when that lands inside them (a random
+        sample: the same posture), then every bounded coordinate is clamped. A path
+        projector passes ``wrap_angles=False``: its guesses are next to the previous
+        sample and must not jump by a turn."""
         if self._s.rhs_from_input:
             self.set_rhs_from(q, self._s.rhs_from_input)
+        self._wrap = wrap_angles
         return solve(self, q, len(self._s.free), settings or self._s.settings)
 
     # NewtonProblem protocol
@@ -432,7 +444,7 @@ class ConstraintSet:
     def start(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
         s = self._s
-        if len(s.revolute):
+        if self._wrap and len(s.revolute):
             # an angle outside the bounds is brought back by turns of 2 pi when that lands
             # inside them (the same posture) before any clamping
             x, lo, hi = q[s.revolute], s.revolute_lo, s.revolute_hi

@@ -40,6 +40,10 @@ class ProjectedPath:
 
 @dataclass(frozen=True)
 class ProgressiveProjector:
+    """Projects straight paths on the leaf ``constraints`` holds (its rhs set, e.g. by
+    ``with_rhs_from(q_start)``; a set with ``rhs_from_input`` would re-take them at every
+    sample and the path would not stay in one leaf)."""
+
     constraints: ConstraintSet
     step: float = 0.05
     """Largest distance between consecutive targets (``pin.distance``)."""
@@ -56,7 +60,7 @@ class ProgressiveProjector:
         n = max(1, int(np.ceil(length / self.step)))
         samples = [q0]
         previous_target = q0
-        end = cs.project(q1)
+        end = cs.project(q1, wrap_angles=False)
         goal = end.q if end.success else q1
         previous_to_goal = float(pin.distance(model, q0, goal))
         for k in range(1, n + 1):
@@ -65,7 +69,7 @@ class ProgressiveProjector:
             guess = pin.integrate(
                 model, samples[-1], pin.difference(model, previous_target, target)
             )
-            res = cs.project(guess)
+            res = cs.project(guess, wrap_angles=False)
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")
             jump = float(pin.distance(model, samples[-1], res.q))

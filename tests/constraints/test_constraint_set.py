@@ -352,3 +352,17 @@ def test_converted_explicit_in_a_state_leaves_its_parameters_free(scene, rng):
         leaf_like.set_rhs_from(q)
         moved += not leaf_like.is_satisfied(res.q)
     assert done >= 3 and moved >= 1
+
+
+def test_start_angles_wrapped_or_clamped(scene, rng):
+    model = scene.model
+    q_ref = scene.random_q(rng)
+    cs = ConstraintSet(model, [Implicit.equal_to_zero(LockedJoint(model, "box/root_joint", q_ref[6:13]))])
+    q = scene.random_q(rng)
+    q[5] = 5.0  # wrist_3, bounds [-pi, pi]
+    q[4] = -7.0  # out by more than a turn below: -7 + 2 pi is inside
+    res = cs.project(q)
+    assert res.success
+    assert res.q[5] == pytest.approx(5.0 - 2 * np.pi) and res.q[4] == pytest.approx(-7.0 + 2 * np.pi)
+    clamped = cs.project(q, wrap_angles=False)
+    assert clamped.q[5] == pytest.approx(np.pi) and clamped.q[4] == pytest.approx(-np.pi)
