@@ -366,3 +366,17 @@ def test_start_angles_wrapped_or_clamped(scene, rng):
     assert res.q[5] == pytest.approx(5.0 - 2 * np.pi) and res.q[4] == pytest.approx(-7.0 + 2 * np.pi)
     clamped = cs.project(q, wrap_angles=False)
     assert clamped.q[5] == pytest.approx(np.pi) and clamped.q[4] == pytest.approx(-np.pi)
+
+
+def test_object_held_where_it_lies_in_the_world(scene, rng):
+    """ExplicitRelativePose from the world, all rows parameters: the box keeps the pose of
+    the configuration the leaf was taken from."""
+    model = scene.model
+    stays = ExplicitRelativePose(model, None, "box/base_link", comparison=(Comparison.EQUALITY,) * 6, name="stays")
+    assert stays.input_joints == frozenset()
+    q0 = scene.random_q(rng)
+    leaf = ConstraintSet(model, [], [stays]).with_rhs_from(q0)
+    res = leaf.project(scene.random_q(rng))
+    assert res.success and res.iterations == 0
+    np.testing.assert_allclose(res.q[6:9], q0[6:9], atol=1e-12)
+    assert abs(abs(res.q[9:13] @ q0[9:13]) - 1) < 1e-12
