@@ -286,7 +286,7 @@ class PlannerSettings(Closed):
     collision_step: PositiveFloat = Field(default=0.005, description="max motion of any body point between two collision checks (m)")
     preplacement_distance: PositiveFloat = Field(default=0.05, description="height of the preplace waypoint above the surface (m)")
     default_clearance: PositiveFloat = Field(default=0.05, description="pregrasp distance of handles that give none (m)")
-    max_velocity_scale: Annotated[float, Field(gt=0, le=1)] = 1.0
+    max_velocity_scale: Annotated[float, Field(gt=0, le=1)] = Field(default=0.8, description="fraction of the joint velocity limits the plan may use (the rest is headroom for feedback)")
     max_acceleration: PositiveFloat = Field(default=2.0, description="joint acceleration limit (rad/s^2 or m/s^2)")
 
 
