@@ -1,0 +1,69 @@
+"""Plans executed in MuJoCo: the objects reach their goals, the hierarchy's limits hold,
+the command is continuous across segments, and vision corrects a perturbed grasp that
+fails open-loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from manipulation.execution import ExecutionOptions, classify, execute, parse_perturbation
+from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE
+from tests.execution.conftest import graph_of, plan_of, scene_of
+
+# commanded velocity change between two control steps (rad/s); a jump at a switch would
+# be the planned speed itself (tenths of rad/s)
+CONTINUOUS = 0.05
+
+
+def run(name: str, **options):
+    scene, plan = scene_of(name), plan_of(name)
+    return execute(scene, plan, classify(graph_of(name), scene, plan), ExecutionOptions(**options))
+
+
+def assert_reached_goal(report) -> None:
+    assert report.failure is None, report.failure
+    for obj, result in report.objects.items():
+        assert result.position_error < POSITION_TOLERANCE and result.angle_error < ANGLE_TOLERANCE, (obj, result)
+    assert report.success
+
+
+@pytest.mark.slow
+def test_ur3_box_table_puts_the_box_on_its_goal() -> None:
+    report, trace = run("ur3_box_table", vision=False)
+    assert_reached_goal(report)
+    assert report.max_limit_violation == 0.0
+    assert report.boundary_command_jump < CONTINUOUS and report.max_command_jump < CONTINUOUS
+    assert len(report.segments) == len(plan_of("ur3_box_table").segments)
+    for seg in report.segments:  # a segment ends when planned, give or take the tolerance's settling
+        assert seg.end is not None and seg.end - seg.planned_end < 0.5
+    assert len(trace.t) > 100 and len(trace.boundaries) == len(report.segments)
+
+
+@pytest.mark.slow
+def test_panda_box_holds_the_box_by_friction_to_its_goal() -> None:
+    report, _ = run("panda_box", vision=False)
+    assert_reached_goal(report)
+    assert report.max_limit_violation == 0.0
+    assert report.boundary_command_jump < CONTINUOUS
+
+
+@pytest.mark.slow
+def test_perturbed_grasp_succeeds_with_vision_and_fails_open_loop() -> None:
+    shift = (parse_perturbation("box:0.02,-0.015,10deg", ["box"]),)
+    seen, _ = run("panda_box", vision=True, perturbations=shift)
+    assert_reached_goal(seen)
+    assert seen.perception["detections"] > 0
+    assert seen.segments[1].vision == {"box": "vision"}  # the grasp was servoed on the marker
+    blind, _ = run("panda_box", vision=False, perturbations=shift)
+    assert not blind.success
+    assert blind.failure is not None and blind.failure.reason in ("grasp_missed", "dropped")
+    assert blind.failure.segment <= 2
+
+
+@pytest.mark.slow
+def test_dual_arm_handover_completes() -> None:
+    report, _ = run("dual_arm_handover", vision=False)
+    assert_reached_goal(report)
+    kinds = [s.kind for s in report.segments]
+    assert "handover" in kinds and all(s.end is not None for s in report.segments)
