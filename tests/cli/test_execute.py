@@ -1,0 +1,80 @@
+"""``manip execute`` and ``manip bench execute``: reports, exit codes, refused plans."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from manipulation.cli import main
+
+PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
+BOX = str(PROBLEMS / "ur3_box_table.yaml")
+
+
+@pytest.fixture(scope="module")
+def box_plan(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("plans") / "box.json"
+    assert main(["plan", BOX, "-o", str(path), "--seed", "1", "-q"]) == 0
+    return path
+
+
+def test_a_plan_for_another_problem_is_refused(box_plan: Path, tmp_path: Path, capsys) -> None:
+    report = tmp_path / "report.json"
+    code = main(["execute", str(box_plan), "--problem", str(PROBLEMS / "panda_box.yaml"), "-o", str(report), "-q"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "SHA-256" in err and "manip plan" in err
+    assert not report.exists()
+
+
+@pytest.mark.parametrize("content", ["not json", '{"format": "manip-plan/1"}'])
+def test_corrupt_plan_files_exit_2(tmp_path: Path, content: str, capsys) -> None:
+    plan = tmp_path / "plan.json"
+    plan.write_text(content)
+    assert main(["execute", str(plan), "-q"]) == 2
+    assert str(plan) in capsys.readouterr().err
+
+
+def test_missing_plan_and_bad_perturbation_exit_2(box_plan: Path, tmp_path: Path, capsys) -> None:
+    assert main(["execute", str(tmp_path / "none.json"), "-q"]) == 2
+    assert "no such plan file" in capsys.readouterr().err
+    assert main(["execute", str(box_plan), "--perturb", "cup:0,0,0", "-q"]) == 2
+    assert "no object 'cup'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_execute_writes_report_plot_and_stacks(box_plan: Path, tmp_path: Path) -> None:
+    report, plot, stacks = tmp_path / "r.json", tmp_path / "e.png", tmp_path / "s.json"
+    code = main(["execute", str(box_plan), "-o", str(report), "--plot", str(plot), "--dump-stacks", str(stacks), "-q"])
+    assert code == 0
+    doc = json.loads(report.read_text())
+    assert doc["format"] == "manip-execution-report/1" and doc["success"] is True
+    assert doc["objects"]["box"]["position_error"] < 0.005
+    assert [s["kind"] for s in doc["segments"]][:3] == ["approach", "grasp", "lift"]
+    assert all({"max", "rms"} <= set(s["tracking_error"]) for s in doc["segments"])
+    dumped = json.loads(stacks.read_text())
+    assert len(dumped["stacks"]) == len(doc["segments"])
+    assert [lv["name"] for lv in dumped["stacks"][1]["levels"]] == ["hard_limits", "transition", "posture"]
+    assert plot.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+def test_a_failed_execution_exits_4_naming_the_segment(box_plan: Path, tmp_path: Path, capsys) -> None:
+    report = tmp_path / "r.json"
+    code = main(["execute", str(box_plan), "--perturb", "box:0.03,0,0", "-o", str(report), "-q"])
+    assert code == 4
+    err = capsys.readouterr().err
+    assert "grasp missed" in err and "segment 1" in err
+    doc = json.loads(report.read_text())
+    assert doc["success"] is False and doc["failure"]["reason"] == "grasp_missed"
+
+
+@pytest.mark.slow
+def test_bench_execute_prints_trials_and_a_summary(capsys) -> None:
+    code = main(["bench", "execute", BOX, "--trials", "1", "--vision", "off", "--perturb-range", "0.001,0.5deg", "--seed", "1"])
+    assert code == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert len(lines) == 2 and lines[0]["trial"] == 0 and lines[0]["vision"] is False
+    assert lines[-1]["summary"] is True and lines[-1]["vision_off"]["success_rate"] == 1.0
