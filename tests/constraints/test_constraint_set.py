@@ -380,3 +380,25 @@ def test_object_held_where_it_lies_in_the_world(scene, rng):
     assert res.success and res.iterations == 0
     np.testing.assert_allclose(res.q[6:9], q0[6:9], atol=1e-12)
     assert abs(abs(res.q[9:13] @ q0[9:13]) - 1) < 1e-12
+
+
+def test_state_with_pregrasp_lets_newton_choose_the_leaf(scene, rng):
+    """Pregrasp + placement (explicit, rhs from input): solved in its state form the box
+    may slide on the table, kept explicit it stays under its input."""
+    model = scene.model
+    pg = Implicit.equal_to_zero(pregrasp(model, scene.gripper, scene.handle, scene.clearance))
+    ep = ExplicitPlacement(model, [scene.box_bottom], [scene.table])
+    solved = ConstraintSet(model, [pg], [ep], rhs_from_input=[ep.name])
+    pinned = ConstraintSet(model, [pg], [ep], rhs_from_input=[ep.name], solve_states=False)
+    assert solved.converted == (ep,) and [c.name for c in solved.implicit] == [pg.name, ep.name]
+    assert pinned.explicit == (ep,)
+    Q = [scene.random_q(rng) for _ in range(30)]
+    ok_solved = ok_pinned = 0
+    for q in Q:
+        a, b = solved.project(q), pinned.project(q)
+        ok_solved += a.success
+        ok_pinned += b.success
+        if b.success:  # pinned: the box where the input's projection on the table is
+            leaf = ConstraintSet(model, [], [ep], rhs_from_input=[ep.name]).project(q).q
+            np.testing.assert_allclose(b.q[6:13], leaf[6:13], atol=1e-9)
+    assert ok_solved > ok_pinned
