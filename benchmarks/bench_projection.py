@@ -4,7 +4,7 @@
 the same ``--configs`` file).
 
 usage: python benchmarks/bench_projection.py [--n 2000] [--seed 1] [--configs Q.npy]
-                                             [--save-configs Q.npy]
+                                             [--save-configs Q.npy] [--via constraints|graph]
 prints one JSON line per state: {state, n, success_rate, t_median_us, t_p95_us, iterations_median}
 
 The states are built here from ``manipulation.constraints`` directly, the way HPP's graph
@@ -103,13 +103,25 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--configs", help="an (n, 20) .npy array of configurations to project")
     ap.add_argument("--save-configs", help="write the configurations used to this .npy file")
+    ap.add_argument("--via", choices=("constraints", "graph"), default="constraints",
+                    help="states built here (default) or by the compiled graph through "
+                         "manipulation.planning.numerical")
     a = ap.parse_args()
     scene = build_scene(load_problem(PROBLEM))
     rng = np.random.default_rng(a.seed)
     Q = list(np.load(a.configs)) if a.configs else [shoot(rng) for _ in range(a.n)]
     if a.save_configs:
         np.save(a.save_configs, np.array(Q))
-    for name, cs in states(scene).items():
+    if a.via == "graph":
+        from manipulation.graph import compile_graph
+        from manipulation.planning.numerical import GraphConstraints
+
+        graph = compile_graph(scene)
+        gc = GraphConstraints.of(scene, graph)
+        sets = {s.name: gc.state(s.name) for s in graph.states}
+    else:
+        sets = states(scene)
+    for name, cs in sets.items():
         ok, ts, its = 0, [], []
         for q in Q:
             t0 = time.perf_counter()
@@ -118,7 +130,7 @@ def main() -> None:
             ok += res.success
             its.append(res.iterations)
         ts = np.array(ts) * 1e6
-        print(json.dumps(dict(peer="manip", problem="ur3_spheres", state=name, n=len(Q),
+        print(json.dumps(dict(peer="manip", via=a.via, problem="ur3_spheres", state=name, n=len(Q),
                               success_rate=round(ok / len(Q), 4),
                               t_median_us=round(float(np.median(ts)), 1),
                               t_p95_us=round(float(np.percentile(ts, 95)), 1),

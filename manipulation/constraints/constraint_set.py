@@ -135,10 +135,12 @@ class ConstraintSet:
     ``with_rhs_from`` share everything but the rhs, so a leaf per tree node is cheap.
     The names in ``rhs_from_input`` are re-taken from the configuration being projected at
     the start of each ``project``: a state (union of leaves) rather than a leaf. With
-    ``solve_states`` such a parameterizable explicit constraint whose output an implicit
-    constraint of the set reads is solved in its state form instead (implicit, parameter
-    rows dropped, see ``Explicit.as_state_implicit``): Newton then picks the leaf (on
-    ur3-spheres, pregrasp-state success 33 % -> 60 %); without, the leaf is the input's.
+    ``solve_states`` such a parameterizable explicit constraint that pins its output in
+    the world (no input joints: a placement on a fixed surface) while an implicit
+    constraint of the set reads that output is solved in its state form instead
+    (implicit, parameter rows dropped, see ``Explicit.as_state_implicit``): Newton then
+    picks the leaf (on ur3-spheres, pregrasp-state success 33 % -> 60 %); without, the
+    leaf is the input's.
     Not thread-safe (one pinocchio ``Data`` per set and its copies).
     """
 
@@ -163,10 +165,12 @@ class ConstraintSet:
         read = frozenset().union(*(c.function.depends_on_joints() for c in implicit))
         for e in explicit:
             trial = accepted + [e]
-            if solve_states and e.name in rhs_from_input and e.parameterizable and e.output_joint in read:
-                # a state whose object an implicit constraint also moves (a pregrasp of a
-                # placed object): let Newton choose the leaf, e.g. slide the object
-                # towards the gripper, rather than pin it where the input has it
+            if (solve_states and e.name in rhs_from_input and e.parameterizable
+                    and not e.input_joints and e.output_joint in read):
+                # a state whose object an implicit constraint also needs to move, while
+                # the explicit form pins it in the world (a pregrasp of a placed object):
+                # let Newton choose the leaf, e.g. slide the object towards the gripper.
+                # (An object that follows free variables, as a grasped one, stays explicit.)
                 converted.append((e, e.as_state_implicit()))
             elif any(a.output_joint == e.output_joint for a in accepted) or (
                 _topological_order(trial) is None
