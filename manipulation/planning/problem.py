@@ -17,7 +17,7 @@ from manipulation.planning.leaf import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.ompl_leaf import plan_in_reduced_leaf
 from manipulation.planning.shortcut import shortcut
-from manipulation.planning.validation import SegmentValidator
+from manipulation.planning.validation import SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene
 
 STATE_TOLERANCE = 1e-3
@@ -53,13 +53,18 @@ class PlanningProblem:
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
         graph = graph or compile_graph(scene)
         gc = GraphConstraints.of(scene, graph)
-        validator = SegmentValidator(scene, scene.problem.planner.collision_step)
-        _refuse_collisions(scene, validator)
+        step = scene.problem.planner.collision_step
+        exact = SegmentValidator(scene, step)
+        _refuse_collisions(scene, exact)
         start_state, q_start = _state_of(scene, graph, gc, scene.q_init, "init", compare=None)
         compare = _goal_slots(scene)
         goal_state, q_goal = _state_of(scene, graph, gc, scene.q_goal, "goal", compare=compare)
+        if not exact.is_free(q_start):
+            raise BadStartOrGoal(_collision_message(exact, q_start, "init"))
+        # plan with convex hulls unless they make the start collide (a concave part in use)
+        validator = SegmentValidator(with_convex_hulls(scene), step)
         if not validator.is_free(q_start):
-            raise BadStartOrGoal(_collision_message(validator, q_start, "init"))
+            validator = exact
         return cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
                    q_start, start_state, goal_state, q_goal)
 

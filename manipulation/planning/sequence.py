@@ -38,6 +38,11 @@ TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
 SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
 
 
+class _Blocked(Exception):
+    """A goal placement is taken by a body that does not move before it: the sequence
+    cannot succeed."""
+
+
 @dataclass(frozen=True)
 class _Piece:
     """A segment of the plan being built: ``pending`` when it holds only its two ends
@@ -127,7 +132,10 @@ class SequenceSolver:
         self.gc = pp.constraints
 
     def solve(self, steps: list[Step]) -> list[Segment] | None:
-        segments, _ = self._solve_from(steps, 0, self.pp.q_start, [])
+        try:
+            segments, _ = self._solve_from(steps, 0, self.pp.q_start, [])
+        except _Blocked:
+            return None
         return segments
 
     def _solve_from(self, steps: list[Step], k: int, q: np.ndarray, done: list[_Piece]) -> tuple[list[Segment] | None, int]:
@@ -215,6 +223,12 @@ class SequenceSolver:
         placed = self._placement_source(step, q, attempt)
         if placed is None:
             return None
+        if self._placement_blocked(step.obj, placed):
+            if step.final_release:
+                # the goal pose is taken by a body that stays put during this release: no
+                # other attempt of this step can do better, the sequence is hopeless
+                raise _Blocked()
+            return None
         e = subs[anchor]
         state = e.target
         grasp_name = next(c.name for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
@@ -273,6 +287,16 @@ class SequenceSolver:
         if not r.success or self._blocks_a_goal(step.obj, r.q):
             return None
         return r.q
+
+    def _placement_blocked(self, obj: str, q: np.ndarray) -> bool:
+        """Whether ``obj`` placed as in ``q`` collides with a body other than a robot."""
+        scene = self.pp.scene
+        for c in self.pp.validator.checker.contacts(q):
+            owners = {c.owner_a, c.owner_b}
+            if obj in owners and not any(scene.owner_kind.get(o) == "robot" for o in owners):
+                self.pp.diagnostics.collision_failures[f"place {obj}"] += 1
+                return True
+        return False
 
     def _blocks_a_goal(self, obj: str, q: np.ndarray) -> bool:
         """Whether ``obj`` placed in ``q`` sits where another object must go."""

@@ -19,8 +19,10 @@ moves no body point more than :math:`\delta` (``collision_step``) between two ch
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -69,6 +71,19 @@ def _geometry_radii(model: pin.Model, geom: pin.GeometryModel) -> tuple[np.ndarr
             reach += offset[j]
             j = model.parents[j]
     return supports, radius
+
+
+def with_convex_hulls(scene: Scene) -> Scene:
+    """``scene`` with every mesh replaced by its convex hull, for the planner's checks: a
+    hull contains its mesh, so what is collision-free with hulls is collision-free with
+    the meshes (the converse fails only near concave parts), and a hull query costs a
+    fraction of a mesh one (GJK instead of triangle pairs)."""
+    geom = scene.geom.copy()
+    for go in geom.geometryObjects:
+        if isinstance(go.geometry, coal.BVHModelBase) and go.geometry.num_vertices > 3:
+            go.geometry.buildConvexHull(True, "Qt")
+            go.geometry = go.geometry.convex
+    return dataclasses.replace(scene, geom=geom)
 
 
 class MotionBound:
