@@ -10,6 +10,7 @@ running transition task needs, not to an object lying out of view meanwhile."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,21 +78,23 @@ class Perception:
         """Object poses measured for the ``tracked`` objects (filtered; held while lost
         as the policy says), given the composite ``q`` whose kinematics are in ``data``.
         Raises :class:`~manipulation.vision.MarkerLost` as the policy says."""
-        import time
-
         due = [f for f in self.feeds if t + 1e-9 >= f.next_time]
         tracked = tuple(o for o in tracked if o in self.markers)
         if not due or not tracked:
             return {o: self.estimates[o] for o in tracked if o in self.estimates}
         seen: dict[str, pin.SE3] = {}
         best: dict[str, float] = {}
+        # where each marker should be: searched there first, in a window of the image
+        expected = {name: self.estimates.get(obj, model_poses[obj]) * in_object
+                    for obj in tracked for name, in_object in self.markers[obj]}
         for f in due:
-            f.next_time += f.period * max(1, int((t - f.next_time) / f.period) + 1)
+            while f.next_time <= t + 1e-9:
+                f.next_time += f.period
             T_wc = data.oMf[f.frame_id] if f.on_robot else self.sim.camera_pose(f.name)
             t0 = time.perf_counter()
             image = self.sim.render(f.name)
             t1 = time.perf_counter()
-            observations = f.detector.detect(image, T_wc)
+            observations = f.detector.detect(image, T_wc, expected)
             self.stats.frames += 1
             self.stats.render_s += t1 - t0
             self.stats.detect_s += time.perf_counter() - t1
