@@ -107,6 +107,7 @@ class _Structure:
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
     free: np.ndarray  # tangent columns solved by Newton
     free_flyers: tuple[_FreeFlyer, ...]
+    has_quaternions: bool
     all_free: bool
     settings: SolverSettings
     rhs_from_input: frozenset[str]
@@ -208,6 +209,7 @@ class ConstraintSet:
             levels=levels,
             free=free,
             free_flyers=_free_flyers(model, free),
+            has_quaternions=any(j.nq != j.nv for j in model.joints[1:]),
             all_free=len(free) == model.nv,
             settings=settings,
             rhs_from_input=rhs_from_input,
@@ -366,7 +368,7 @@ class ConstraintSet:
                 if not jacobian:
                     out.append((e, None))
                     continue
-                if c._has_inequality:
+                if c.has_inequality:
                     J = np.where((e == 0.0)[:, None], 0.0, J)
                 out.append((e, self._solver_basis(J @ T if T is not None else (J if s.all_free else J[:, s.free]), q)))
                 continue
@@ -377,7 +379,7 @@ class ConstraintSet:
                 e = c.error(value, self._implicit_rhs[i])
                 es.append(e)
                 if jacobian:
-                    if c._has_inequality:
+                    if c.has_inequality:
                         J = np.where((e == 0.0)[:, None], 0.0, J)
                     Js.append(J)
             e = np.concatenate(es) if len(es) > 1 else es[0]
@@ -459,6 +461,8 @@ class ConstraintSet:
     def start(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
         s = self._s
+        if s.has_quaternions:
+            pin.normalize(s.model, q)  # a sample's quaternions need not be unit
         if self._wrap and len(s.revolute):
             # an angle outside the bounds is brought back by turns of 2 pi when that lands
             # inside them (the same posture) before any clamping

@@ -79,6 +79,12 @@ class Implicit:
         return self.function.output_size
 
     @property
+    def has_inequality(self) -> bool:
+        """Whether some row is SUPERIOR or INFERIOR (its Jacobian rows then vanish where the
+        inequality holds)."""
+        return self._has_inequality
+
+    @property
     def parameterizable(self) -> bool:
         """Whether some row has a parameter rhs (EQUALITY)."""
         return len(self._equality_rows) > 0

@@ -402,3 +402,11 @@ def test_state_with_pregrasp_lets_newton_choose_the_leaf(scene, rng):
             leaf = ConstraintSet(model, [], [ep], rhs_from_input=[ep.name]).project(q).q
             np.testing.assert_allclose(b.q[6:13], leaf[6:13], atol=1e-9)
     assert ok_solved > ok_pinned
+
+
+def test_unnormalized_sample_quaternion(scene, rng):
+    cs = ConstraintSet(scene.model, [Implicit.equal_to_zero(placement(scene))])
+    q = scene.random_q(rng)
+    q[9:13] *= 3.0
+    res = cs.project(q)
+    assert res.success and np.linalg.norm(res.q[9:13]) == pytest.approx(1.0, abs=1e-12)
