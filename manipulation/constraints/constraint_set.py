@@ -462,7 +462,7 @@ class ConstraintSet:
         q = np.array(q, dtype=float)
         s = self._s
         if s.has_quaternions:
-            pin.normalize(s.model, q)  # a sample's quaternions need not be unit
+            q = pin.normalize(s.model, q)  # a sample's quaternions need not be unit
         if self._wrap and len(s.revolute):
             # an angle outside the bounds is brought back by turns of 2 pi when that lands
             # inside them (the same posture) before any clamping
