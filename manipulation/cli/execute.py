@@ -85,6 +85,8 @@ def execute(
     total = sum(float(s.times[-1]) for s in plan.segments)
     update, bar = _progress(total, quiet)
     use_vision = scene.problem.execution.vision if vision is None else vision == "on"
+    if vision == "on" and not (scene.cameras and scene.markers) and not quiet:
+        typer.echo(f"note: {path.name} declares no {'camera' if not scene.cameras else 'marker'}: executing without vision.", err=True)
     options = ExecutionOptions(vision=use_vision, perturbations=tuple(perturbations), realtime=realtime,
                                progress=update, on_step=recorder)
     try:

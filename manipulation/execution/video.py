@@ -34,12 +34,16 @@ class VideoRecorder:
 
     @staticmethod
     def _free_camera(scene, mujoco):
-        ws = scene.problem.workspace
-        lower, upper = np.asarray(ws.lower, dtype=float), np.asarray(ws.upper, dtype=float)
+        """Looking down at the robots' bases and the objects' start and goal, from far
+        enough to frame them all."""
+        points = [scene.object_pose(q, o).translation for q in (scene.q_init, scene.q_goal) for o in scene.objects]
+        points += [scene.model.jointPlacements[j].translation for j in range(1, scene.model.njoints)
+                   if scene.model.parents[j] == 0 and scene.model.joints[j].shortname() != "JointModelFreeFlyer"]
+        points = np.array(points)
         cam = mujoco.MjvCamera()
-        cam.lookat[:] = 0.5 * (lower + upper) * np.array([1, 1, 0.5])
-        cam.distance = 0.9 * float(np.linalg.norm(upper - lower))
-        cam.azimuth, cam.elevation = 150.0, -30.0
+        cam.lookat[:] = points.mean(axis=0) + np.array([0.0, 0.0, 0.15])
+        cam.distance = 1.2 * float(np.ptp(points, axis=0).max()) + 0.6
+        cam.azimuth, cam.elevation = 135.0, -30.0
         return cam
 
     def __call__(self, sim, t: float) -> None:
