@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from .explicit import Explicit
-from .implicit import Implicit
+from .implicit import Comparison, Implicit
 from .kinematics import Kinematics
 from .solver import SolverResult, SolverSettings, solve
 
@@ -106,6 +106,11 @@ class _Structure:
     converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
     free: np.ndarray  # tangent columns solved by Newton
+    free_slice: slice | None  # the free columns as a slice when contiguous (not all)
+    level_rows: tuple[tuple[slice, ...], ...]  # rows of each constraint in its level
+    level_sizes: tuple[int, ...]
+    level_inequality_rows: tuple[np.ndarray, ...]  # rows compared with an inequality
+    level_has_inequality: tuple[bool, ...]
     free_flyers: tuple[_FreeFlyer, ...]
     has_quaternions: bool
     all_free: bool
@@ -200,6 +205,17 @@ class ConstraintSet:
         unknown = set(rhs_from_input) - {e.name for e in explicit} - {c.name for c in implicit}
         if unknown:
             raise ValueError(f"rhs_from_input names no constraint of the set: {sorted(unknown)}")
+        level_rows, level_sizes, level_ineq = [], [], []
+        for level in levels:
+            rows, k = [], 0
+            for i in level:
+                rows.append(slice(k, k + all_implicit[i].size))
+                k += all_implicit[i].size
+            level_rows.append(tuple(rows))
+            level_sizes.append(k)
+            level_ineq.append(np.array([cmp in (Comparison.SUPERIOR, Comparison.INFERIOR)
+                                        for i in level for cmp in all_implicit[i].comparison]))
+        contiguous = len(free) > 0 and free[-1] - free[0] + 1 == len(free)
         self._s = _Structure(
             model=model,
             explicit=tuple(accepted),
@@ -208,6 +224,12 @@ class ConstraintSet:
             converted=tuple(converted),
             levels=levels,
             free=free,
+            free_slice=(slice(int(free[0]), int(free[-1]) + 1)
+                        if contiguous and len(free) < model.nv else None),
+            level_rows=tuple(level_rows),
+            level_sizes=tuple(level_sizes),
+            level_inequality_rows=tuple(level_ineq),
+            level_has_inequality=tuple(bool(r.any()) for r in level_ineq),
             free_flyers=_free_flyers(model, free),
             has_quaternions=any(j.nq != j.nv for j in model.joints[1:]),
             all_free=len(free) == model.nv,
@@ -358,36 +380,37 @@ class ConstraintSet:
             return []
         kin.update(q, jacobians=jacobian)
         T = self._explicit_chain(kin) if jacobian and s.chained else None
+        rhs = self._implicit_rhs
         out = []
-        for level in s.levels:
+        for k, level in enumerate(s.levels):
             if len(level) == 1:
-                i = level[0]
-                c = s.implicit[i]
+                c = s.implicit[level[0]]
                 value, J = c.function.evaluate(kin, jacobian)
-                e = c.error(value, self._implicit_rhs[i])
-                if not jacobian:
-                    out.append((e, None))
-                    continue
-                if c.has_inequality:
-                    J = np.where((e == 0.0)[:, None], 0.0, J)
-                out.append((e, self._solver_basis(J @ T if T is not None else (J if s.all_free else J[:, s.free]), q)))
-                continue
-            es, Js = [], []
-            for i in level:
-                c = s.implicit[i]
-                value, J = c.function.evaluate(kin, jacobian)
-                e = c.error(value, self._implicit_rhs[i])
-                es.append(e)
-                if jacobian:
-                    if c.has_inequality:
-                        J = np.where((e == 0.0)[:, None], 0.0, J)
-                    Js.append(J)
-            e = np.concatenate(es) if len(es) > 1 else es[0]
+                e = c.error(value, rhs[level[0]])
+            else:
+                # one buffer per level rather than concatenate/vstack (~5 us of Python each)
+                m = s.level_sizes[k]
+                e = np.empty(m)
+                J = np.empty((m, s.model.nv)) if jacobian else None
+                for i, r in zip(level, s.level_rows[k]):
+                    c = s.implicit[i]
+                    value, Ji = c.function.evaluate(kin, jacobian)
+                    e[r] = c.error(value, rhs[i])
+                    if jacobian:
+                        J[r] = Ji
             if not jacobian:
                 out.append((e, None))
                 continue
-            J = np.vstack(Js) if len(Js) > 1 else Js[0]
-            out.append((e, self._solver_basis(J @ T if T is not None else (J if s.all_free else J[:, s.free]), q)))
+            if s.level_has_inequality[k]:
+                # a satisfied inequality row (error 0) does not constrain the step
+                J = np.where(((e == 0.0) & s.level_inequality_rows[k])[:, None], 0.0, J)
+            if T is not None:
+                J = J @ T
+            elif s.free_slice is not None:
+                J = J[:, s.free_slice]
+            elif not s.all_free:
+                J = J[:, s.free]
+            out.append((e, self._solver_basis(J, q) if s.free_flyers else J))
         return out
 
     def _solver_basis(self, J: np.ndarray, q: np.ndarray) -> np.ndarray:
