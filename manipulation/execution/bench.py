@@ -12,6 +12,10 @@ import numpy as np
 
 from manipulation.execution.executor import ExecutionOptions, execute
 from manipulation.execution.perturbation import Perturbation, random_perturbation
+from manipulation.execution.segments import classify
+from manipulation.graph import compile_graph
+from manipulation.scene import build_scene
+from manipulation.spec import load_problem
 
 
 @dataclass(frozen=True)
@@ -74,18 +78,27 @@ def summarize(lines: list[dict]) -> dict:
     return out
 
 
-_CONTEXT: tuple | None = None  # (scene, plan, roles) inherited by forked workers
+_CONTEXT: tuple | None = None  # (scene, plan, roles, mj) of a worker process
+
+
+def _start_worker(problem_path: str, plan) -> None:
+    """Build the scene in the worker: a process started afresh shares no GL or solver
+    state with its parent (a forked one would inherit a rendering context and hang)."""
+    global _CONTEXT
+    from manipulation.simulation import build_mujoco_model
+
+    scene = build_scene(load_problem(problem_path))
+    _CONTEXT = (scene, plan, classify(compile_graph(scene), scene, plan), build_mujoco_model(scene))
 
 
 def _worker(trial: Trial) -> dict:
-    scene, plan, roles = _CONTEXT
-    return run_trial(scene, plan, roles, trial)
+    scene, plan, roles, mj = _CONTEXT
+    return run_trial(scene, plan, roles, trial, mj)
 
 
 def run_trials(scene, plan, roles, trials: list[Trial], jobs: int = 1,
                on_line: Callable[[dict], None] | None = None) -> list[dict]:
-    """Every trial's line, in order; ``jobs`` > 1 runs them in forked processes."""
-    global _CONTEXT
+    """Every trial's line, in order; ``jobs`` > 1 runs them in that many fresh processes."""
     lines = []
     if jobs <= 1:
         from manipulation.simulation import build_mujoco_model
@@ -98,8 +111,7 @@ def run_trials(scene, plan, roles, trials: list[Trial], jobs: int = 1,
         return lines
     import multiprocessing as mp
 
-    _CONTEXT = (scene, plan, roles)
-    with mp.get_context("fork").Pool(jobs) as pool:
+    with mp.get_context("spawn").Pool(jobs, _start_worker, (str(scene.loaded.path), plan)) as pool:
         for line in pool.imap(_worker, trials):
             lines.append(line)
             if on_line:
