@@ -207,7 +207,7 @@ class Executor:
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> ExecutionReport:
-        wall = time.perf_counter()
+        wall = self._wall_start = time.perf_counter()
         self._start()
         try:
             for role, seg in zip(self.roles, self.plan.segments):
@@ -254,14 +254,10 @@ class Executor:
         self.report.segments.append(record)
         self.trace.boundaries.append(self.t)
         steps = 0
-        settled = False
         while True:
             q_sim = self.sim.configuration()
-            if not settled and self.t >= t0:
-                for g, grip in self.grips.items():  # the fingers have closed: what holding looks like
-                    if grip.truth is None:
-                        grip.truth = self.sim.gripper_pose(g).actInv(self.sim.object_pose(grip.obj))
-                settled = True
+            if self.t >= t0:
+                self._note_holds()
             self._check(role, q_sim)
             try:
                 q, measured = self._composite(q_sim, tracked)
@@ -271,11 +267,7 @@ class Executor:
             posture = out.errors["posture"]
             record.add_tracking(float(np.linalg.norm(posture)))
             self._trace(role, out, steps)
-            jump = 0.0 if self._last_qdot is None else float(np.max(np.abs(out.qdot - self._last_qdot)))
-            self.report.max_command_jump = max(self.report.max_command_jump, jump)
-            if steps < 3:
-                self.report.boundary_command_jump = max(self.report.boundary_command_jump, jump)
-            self._last_qdot = out.qdot
+            self._note_command(out.qdot, at_switch=steps < 3)
             if out.complete:
                 break
             if self.t > trajectory.end + self.options.max_extra_time:
@@ -291,6 +283,19 @@ class Executor:
             self._close(role, q)
         for obj in tracked:  # what was seen stays believed
             self.belief[obj] = self.scene.object_pose(q, obj)
+
+    def _note_holds(self) -> None:
+        """Once the fingers have closed, what holding looks like in the simulator."""
+        for g, grip in self.grips.items():
+            if grip.truth is None:
+                grip.truth = self.sim.gripper_pose(g).actInv(self.sim.object_pose(grip.obj))
+
+    def _note_command(self, qdot: np.ndarray, at_switch: bool) -> None:
+        jump = 0.0 if self._last_qdot is None else float(np.max(np.abs(qdot - self._last_qdot)))
+        self.report.max_command_jump = max(self.report.max_command_jump, jump)
+        if at_switch:
+            self.report.boundary_command_jump = max(self.report.boundary_command_jump, jump)
+        self._last_qdot = qdot
 
     def _timeout(self, role: SegmentRole, stack, out) -> None:
         late = [t for t in stack.tasks() if not out.converged[t.name]]
@@ -323,14 +328,9 @@ class Executor:
         if self.options.progress is not None:
             self.options.progress(self.t)
         if self.options.realtime:
-            ahead = self.t - (time.perf_counter() - self._wall0())
+            ahead = self.t - (time.perf_counter() - self._wall_start)
             if ahead > 0:
                 time.sleep(ahead)
-
-    def _wall0(self) -> float:
-        if not hasattr(self, "_wall_start"):
-            self._wall_start = time.perf_counter() - self.t
-        return self._wall_start
 
     def _trace(self, role: SegmentRole, out, steps: int) -> None:
         if steps % self.options.record_every:
