@@ -78,3 +78,12 @@ def test_bench_execute_prints_trials_and_a_summary(capsys) -> None:
     lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
     assert len(lines) == 2 and lines[0]["trial"] == 0 and lines[0]["vision"] is False
     assert lines[-1]["summary"] is True and lines[-1]["vision_off"]["success_rate"] == 1.0
+
+
+def test_a_plan_whose_problem_is_gone_asks_for_it(box_plan: Path, tmp_path: Path, capsys) -> None:
+    doc = json.loads(box_plan.read_text())
+    doc["problem"] = str(tmp_path / "moved.yaml")
+    plan = tmp_path / "plan.json"
+    plan.write_text(json.dumps(doc))
+    assert main(["execute", str(plan), "-q"]) == 2
+    assert "--problem" in capsys.readouterr().err
