@@ -511,6 +511,16 @@ class ConstraintSet:
         self._substitute(q)
         return q
 
+    def free_tangent(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """A full tangent vector ``v`` at ``q`` (pinocchio's basis) as the solver's free
+        coordinates (world-frame free-flyer translations), the inverse of ``step`` to
+        first order."""
+        s = self._s
+        d = v[s.free].copy() if not s.all_free else np.array(v, dtype=float)
+        for ff in s.free_flyers:
+            d[ff.lin] = pin.XYZQUATToSE3(q[ff.pose]).rotation @ v[ff.v_lin]
+        return d
+
     def saturated(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray | None:
         s = self._s
         if not len(s.vector_pairs) or not self._clamped:

@@ -2,10 +2,13 @@ r"""Projection of a straight path on a leaf, step by step (HPP's ProgressiveProj
 
 The straight path :math:`q(t) = \mathrm{interpolate}(q_0, q_1, t)` is cut into targets
 :math:`q(t_k)` no farther apart than ``step`` (configuration-space distance); each target
-is projected starting from the previous projected sample moved by the straight path's
-own increment, :math:`p_{k-1} \oplus (q(t_k) \ominus q(t_{k-1}))`. The projection stops
-at the first sample that fails, or that jumps: farther than ``jump_factor * step`` from
-the previous sample, or no closer to the projected end than the previous sample was.
+is projected starting from the previous projected sample moved towards it along the
+leaf's tangent space, :math:`p_{k-1} \oplus (I - J^+J)(q(t_k) \ominus p_{k-1})`. The projection stops
+at the first sample that fails, that jumps (farther than ``jump_factor`` times the step
+from the previous sample) or that makes no progress (over ``progress_window`` samples, not closer to the
+projected end by ``min_progress`` times the targets' motion: the leaf does not lead there,
+e.g. two inverse-kinematics branches of a rigid leaf). A path is complete when its last sample is the projected end
+(within ``end_tolerance``).
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ class ProjectedPath:
     fraction: float
     success: bool
     reason: str
-    """``"complete"``, ``"start not on the leaf"``, ``"projection failed"`` or ``"jump"``."""
+    """``"complete"``, ``"start not on the leaf"``, ``"projection failed"``, ``"jump"``,
+    ``"no progress"`` or ``"end not reached"``."""
 
     @property
     def end(self) -> np.ndarray:
@@ -48,6 +52,11 @@ class ProgressiveProjector:
     step: float = 0.05
     """Largest distance between consecutive targets (``pin.distance``)."""
     jump_factor: float = 2.0
+    min_progress: float = 0.1
+    """Over ``progress_window`` samples the distance to the projected end must shrink by
+    this fraction of the distance the targets moved."""
+    progress_window: int = 5
+    end_tolerance: float = 1e-3
 
     def project(self, q0: np.ndarray, q1: np.ndarray) -> ProjectedPath:
         model = self.constraints.model
@@ -63,25 +72,46 @@ class ProgressiveProjector:
         end = cs.project(q1, wrap_angles=False)
         goal = end.q if end.success else q1
         previous_to_goal = float(pin.distance(model, q0, goal))
+        to_goal_history, step_history = [previous_to_goal], []
         for k in range(1, n + 1):
             t = k / n
             target = pin.interpolate(model, q0, q1, t)
-            guess = pin.integrate(
-                model, samples[-1], pin.difference(model, previous_target, target)
-            )
-            res = cs.project(guess, wrap_angles=False)
+            res = cs.project(self._toward(samples[-1], target), wrap_angles=False)
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")
             jump = float(pin.distance(model, samples[-1], res.q))
             to_goal = float(pin.distance(model, res.q, goal))
             step_k = float(pin.distance(model, previous_target, target))
-            if jump > self.jump_factor * max(step_k, 1e-12) + 1e-9 or (
-                to_goal > previous_to_goal + 1e-9
-            ):
+            if jump > self.jump_factor * max(step_k, 1e-12) + 1e-9:
                 return self._prefix(samples, (k - 1) / n, "jump")
             samples.append(res.q)
             previous_target, previous_to_goal = target, to_goal
+            to_goal_history.append(to_goal)
+            step_history.append(step_k)
+            w = self.progress_window
+            # over a window, not per step: an explicit output (an object following the
+            # arm) may move away from its end pose for a while on a good path
+            if len(to_goal_history) > w and to_goal > self.end_tolerance and (
+                to_goal > to_goal_history[-1 - w] - self.min_progress * sum(step_history[-w:])
+            ):
+                return self._prefix(samples, k / n, "no progress")
+        if previous_to_goal > self.end_tolerance:
+            return self._prefix(samples, 1.0, "end not reached")
         return self._prefix(samples, 1.0, "complete")
+
+    def _toward(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+        r"""The Newton guess for the next sample: from the previous sample ``q`` towards
+        ``target`` along the leaf's tangent space, :math:`q \oplus (I - J^+ J)(target
+        \ominus q)` (HPP's ``projectOnKernel``): aiming at the straight path's own point,
+        not adding its increments, keeps the samples from drifting along the leaf."""
+        cs = self.constraints
+        d = cs.free_tangent(q, pin.difference(cs.model, q, target))
+        levels = cs.levels(q, jacobian=True)
+        if levels:
+            J = np.vstack([J for _, J in levels])
+            if J.size:
+                d = d - np.linalg.lstsq(J, J @ d, rcond=1e-10)[0]
+        return cs.step(q, d)
 
     @staticmethod
     def _prefix(samples: list[np.ndarray], fraction: float, reason: str) -> ProjectedPath:

@@ -68,19 +68,24 @@ def test_transfer_path_object_follows_gripper(scene, rng):
 def test_implicit_grasp_path_is_projected_sample_by_sample(scene, rng):
     model = scene.model
     cs = ConstraintSet(model, [Implicit.equal_to_zero(grasp(model, scene.gripper, scene.handle))])
-    done = 0
-    for _ in range(5):
-        r0, r1 = cs.project(scene.random_q(rng)), cs.project(scene.random_q(rng))
+    done = tried = 0
+    for _ in range(8):
+        r0 = cs.project(scene.random_q(rng))
+        # an end a planner's extension would pick: a third of the way to a random sample
+        r1 = cs.project(pin.interpolate(model, r0.q, scene.random_q(rng), 0.3))
         if not (r0.success and r1.success):
             continue
+        tried += 1
         projector = ProgressiveProjector(cs, step=0.05)
         path = projector.project(r0.q, r1.q)
         assert_valid_prefix(cs, projector, path)
         # the interpolated straight path itself leaves the manifold between the ends
         mid = pin.interpolate(model, r0.q, r1.q, 0.5)
         assert not cs.is_satisfied(mid)
-        done += path.success
-    assert done >= 2
+        if path.success:
+            done += 1
+            assert pin.distance(model, path.end, r1.q) <= projector.end_tolerance
+    assert tried >= 5 and done >= 0.6 * tried
 
 
 def test_path_to_an_unreachable_end_returns_the_valid_prefix(scene, rng):
@@ -100,7 +105,7 @@ def test_path_to_an_unreachable_end_returns_the_valid_prefix(scene, rng):
         path = projector.project(r0.q, q1)
         assert_valid_prefix(cs, projector, path)
         assert 0.0 <= path.fraction <= 1.0
-        assert path.success == (path.fraction == 1.0)
+        assert not path.success or path.fraction == 1.0
         reasons.add(path.reason)
     assert reasons - {"complete"}, reasons
 
@@ -124,3 +129,31 @@ def test_explicit_transit_leaf(scene, rng):
     path = projector.project(q0, q1)
     assert path.success
     assert_valid_prefix(leaf, projector, path)
+
+
+def test_rigid_leaf_between_two_postures_fails(scene, rng):
+    """Grasped and placed (intersec leaf): the 6-dof arm is locked up to its discrete
+    inverse-kinematics branches, so a path between two different postures cannot stay on
+    the leaf; the projector must not call it complete."""
+    model = scene.model
+    g = explicit_grasp(model, scene.gripper, scene.handle)
+    on_table = Implicit.equal_to_zero(Placement(model, [scene.box_bottom], [scene.table]))
+    state = ConstraintSet(model, [on_table], [g])
+    rigid = ConstraintSet(model, [], [g, ExplicitPlacement(model, [scene.box_bottom], [scene.table])])
+    tried = 0
+    for _ in range(20):
+        r0 = state.project(scene.random_q(rng))
+        if not r0.success:
+            continue
+        leaf = rigid.with_rhs_from(r0.q)
+        r1 = leaf.project(scene.random_q(rng))
+        if not r1.success or pin.distance(model, r0.q, r1.q) < 0.5:
+            continue
+        tried += 1
+        projector = ProgressiveProjector(leaf, step=0.05)
+        path = projector.project(r0.q, r1.q)
+        assert not path.success and path.reason in ("no progress", "jump", "projection failed")
+        assert_valid_prefix(leaf, projector, path)
+        if tried == 3:
+            break
+    assert tried >= 1
