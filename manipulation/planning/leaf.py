@@ -76,23 +76,20 @@ class ReducedLeaf:
         q[self.slots] = x
         return self.constraints.apply_explicit(q)
 
-    def lifted_path(self, x0: np.ndarray, x1: np.ndarray, max_depth: int = 12) -> np.ndarray:
-        """Lifted samples of the straight move ``x0 -> x1`` (both ends included), cut until
-        every chord is within ``tolerance`` of the leaf at its midpoint."""
+    def lifted_path(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
+        """Lifted samples of the straight move ``x0 -> x1`` (both ends included), evenly
+        spaced so that every chord is within ``tolerance`` of the leaf at its midpoint:
+        a chord's deviation shrinks as the square of its length, so ``n`` pieces are
+        ``sqrt(d / tolerance)`` with ``d`` the deviation of the whole move's chord (with
+        a margin of 1.25 for a curvature that varies along the move)."""
         q0, q1 = self.lift(x0), self.lift(x1)
-        out = [q0]
-        self._refine(x0, x1, q0, q1, out, max_depth)
-        return np.array(out)
-
-    def _refine(self, x0, x1, q0, q1, out, depth) -> None:
-        xm = 0.5 * (x0 + x1)
-        qm = self.lift(xm)
         chord = pin.interpolate(self.model, q0, q1, 0.5)
-        if depth == 0 or _max_abs(pin.difference(self.model, chord, qm)) <= self.tolerance:
-            out.append(q1)
-            return
-        self._refine(x0, xm, q0, qm, out, depth - 1)
-        self._refine(xm, x1, qm, q1, out, depth - 1)
+        deviation = _max_abs(pin.difference(self.model, chord, self.lift(0.5 * (x0 + x1))))
+        if deviation <= self.tolerance:
+            return np.array([q0, q1])
+        n = int(np.ceil(1.25 * np.sqrt(deviation / self.tolerance)))
+        inner = [self.lift(x0 + (x1 - x0) * (i / n)) for i in range(1, n)]
+        return np.array([q0, *inner, q1])
 
 
 def _max_abs(v: np.ndarray) -> float:

@@ -62,6 +62,7 @@ class GraphConstraints:
     graph: ConstraintGraph
     settings: SolverSettings
     _cache: dict[tuple, ConstraintSet] = field(default_factory=dict)
+    _numerical: dict[Constraint, object] = field(default_factory=dict)
 
     @classmethod
     def of(cls, scene: Scene, graph: ConstraintGraph) -> "GraphConstraints":
@@ -116,16 +117,10 @@ class GraphConstraints:
         grasped = {(c.gripper, c.handle) for c in constraints if isinstance(c, Grasp)}
         explicit, implicit = [], []
         for c in constraints:
-            if isinstance(c, Grasp):
-                explicit.append(self._grasp(c))
-            elif isinstance(c, Placement):
-                explicit.append(self._placement(c))
-            elif isinstance(c, PreGrasp):
-                implicit.append(self._pregrasp(c))
-            elif isinstance(c, PrePlacement):
-                implicit.append(self._preplacement(c))
-            elif isinstance(c, GraspComplement) and (c.gripper, c.handle) not in grasped:
-                implicit.append(self._grasp_complement(c))
+            if isinstance(c, (Grasp, Placement)):
+                explicit.append(self._numerical_of(c))
+            elif isinstance(c, (PreGrasp, PrePlacement)) or (isinstance(c, GraspComplement) and (c.gripper, c.handle) not in grasped):
+                implicit.append(self._numerical_of(c))
         if first is not None:
             explicit.sort(key=lambda e: e.name != first)
         names = [e.name for e in explicit] + [i.name for i in implicit]
@@ -133,6 +128,24 @@ class GraphConstraints:
         parameterizable = {e.name for e in explicit if e.parameterizable} | {i.name for i in implicit if i.parameterizable}
         return ConstraintSet(self.scene.model, implicit, explicit, self.settings,
                              rhs_from_input=sorted(parameterizable - leaf_names), name=name)
+
+    def warm_up(self) -> None:
+        """Build the sets of every state and transition now (as HPP builds its graph's
+        constraints before solving), so that planning only copies them."""
+        for state in self.graph.states:
+            self.waypoint(state.name)
+        for t in self.graph.transitions:
+            if t.path:
+                self.waypoint(None, t.name)
+                self.waypoint(t.target, t.name)
+
+    def _numerical_of(self, c: Constraint):
+        """The numerical constraint of ``c``, built once (they hold no right-hand side)."""
+        if c not in self._numerical:
+            build = {Grasp: self._grasp, Placement: self._placement, PreGrasp: self._pregrasp,
+                     PrePlacement: self._preplacement, GraspComplement: self._grasp_complement}[type(c)]
+            self._numerical[c] = build(c)
+        return self._numerical[c]
 
     def _grasp(self, c: Grasp) -> ExplicitRelativePose:
         s = self.scene

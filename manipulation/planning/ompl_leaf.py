@@ -104,5 +104,5 @@ def lifted_polyline(leaf: ReducedLeaf, xs: np.ndarray) -> np.ndarray:
 
 def _lifted_motion_valid(leaf: ReducedLeaf, x0: np.ndarray, x1: np.ndarray, validator: SegmentValidator) -> bool:
     qs = leaf.lifted_path(x0, x1)
-    return all(validator.is_valid_segment(a, b) for a, b in zip(qs[:-1], qs[1:]))
+    return validator.is_valid_path(qs, check_start=False)
 

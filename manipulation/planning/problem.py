@@ -17,7 +17,7 @@ from manipulation.planning.leaf import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.ompl_leaf import plan_in_reduced_leaf
 from manipulation.planning.shortcut import shortcut
-from manipulation.planning.validation import SegmentValidator, with_convex_hulls
+from manipulation.planning.validation import ContinuousValidator, SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene
 
 STATE_TOLERANCE = 1e-3
@@ -53,6 +53,7 @@ class PlanningProblem:
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
         graph = graph or compile_graph(scene)
         gc = GraphConstraints.of(scene, graph)
+        gc.warm_up()
         step = scene.problem.planner.collision_step
         exact = SegmentValidator(scene, step)
         _refuse_collisions(scene, exact)
@@ -62,7 +63,7 @@ class PlanningProblem:
         if not exact.is_free(q_start):
             raise BadStartOrGoal(_collision_message(exact, q_start, "init"))
         # plan with convex hulls unless they make the start collide (a concave part in use)
-        validator = SegmentValidator(with_convex_hulls(scene), step)
+        validator = ContinuousValidator(with_convex_hulls(scene), step)
         if not validator.is_free(q_start):
             validator = exact
         return cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
@@ -110,7 +111,7 @@ class PlanningProblem:
             return None
         motion = LeafMotion.of(cs, qa, self.settings.projection_step)
         straight = motion.straight(qa, qb)
-        if straight is not None and all(self.validator.is_valid_segment(a, b) for a, b in zip(straight[:-1], straight[1:])):
+        if straight is not None and self.validator.is_valid_path(straight, check_start=False):
             return straight
         if plan_budget <= 0 or motion.reduced is None:
             self.diagnostics.collision_failures[transition] += 1

@@ -39,7 +39,4 @@ def _valid_straight(qa, qb, motion: LeafMotion, validator: SegmentValidator) -> 
     new = motion.straight(qa, qb)
     if new is None:
         return None
-    for a, b in zip(new[:-1], new[1:]):
-        if not validator.is_valid_segment(a, b):
-            return None
-    return new
+    return new if validator.is_valid_path(new, check_start=False) else None

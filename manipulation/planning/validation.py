@@ -20,6 +20,7 @@ moves no body point more than :math:`\delta` (``collision_step``) between two ch
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 
 import coal
@@ -91,18 +92,25 @@ class MotionBound:
 
     def __init__(self, model: pin.Model, geom: pin.GeometryModel) -> None:
         self.model = model
-        self._parts = _joint_parts(model)
-        supports, self._radius = _geometry_radii(model, geom)
-        self._supports = supports.astype(float)
-        moving = supports.any(axis=1)
-        self._supports, self._radius = self._supports[moving], self._radius[moving]
+        parts = _joint_parts(model)
+        # per joint, which tangent columns make its translation and its rotation: the
+        # norms of those groups are sqrt(G v^2)
+        self._lin = np.zeros((model.njoints, model.nv))
+        self._ang = np.zeros((model.njoints, model.nv))
+        for j, (a, b) in enumerate(parts):
+            self._lin[j, a] = 1.0
+            self._ang[j, b] = 1.0
+        supports, radius = _geometry_radii(model, geom)
+        self._supports, self._radius = supports.astype(float), radius
+
+    def per_geometry(self, v: np.ndarray) -> np.ndarray:
+        """The bound for each geometry (0 for the fixed ones)."""
+        v2 = v * v
+        lin, ang = np.sqrt(self._lin @ v2), np.sqrt(self._ang @ v2)
+        return self._supports @ lin + self._radius @ ang
 
     def of_tangent(self, v: np.ndarray) -> float:
-        lin = np.array([np.linalg.norm(v[a]) if len(a) else 0.0 for a, _ in self._parts])
-        ang = np.array([np.linalg.norm(v[b]) if len(b) else 0.0 for _, b in self._parts])
-        if not len(self._radius):
-            return 0.0
-        return float(np.max(self._supports @ lin + self._radius @ ang))
+        return float(np.max(self.per_geometry(v), initial=0.0))
 
     def __call__(self, q0: np.ndarray, q1: np.ndarray) -> float:
         return self.of_tangent(pin.difference(self.model, q0, q1))
@@ -156,22 +164,111 @@ class SegmentValidator:
         return None
 
     def is_valid_segment(self, q0: np.ndarray, q1: np.ndarray) -> bool:
-        """Every sample after the start collision-free. Samples are visited coarse to fine
-        (bisection order): a colliding segment is rejected sooner on average."""
-        n = self.intervals(q0, q1)
-        for k in _bisection_order(n):
-            if k and not self.is_free(pin.interpolate(self.model, q0, q1, k / n)):
+        """Every sample after the start collision-free."""
+        return self.is_valid_path(np.array([q0, q1]), check_start=False)
+
+    def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True) -> bool:
+        """Every sample of the piecewise geodesic path collision-free. The samples of all
+        pieces are visited coarse to fine (bisection order over the whole path), so that
+        an invalid path is rejected after few checks on average."""
+        waypoints = np.asarray(waypoints)
+        if check_start and not self.is_free(waypoints[0]):
+            return False
+        counts = [self.intervals(a, b) for a, b in zip(waypoints[:-1], waypoints[1:])]
+        ends = np.cumsum(counts)
+        for g in _bisection_order(int(ends[-1])) if len(counts) else ():
+            if g == 0:
+                continue
+            i = int(np.searchsorted(ends, g))  # piece holding global sample g (its end when g == ends[i])
+            k = g - (ends[i - 1] if i else 0)
+            if not self.is_free(pin.interpolate(self.model, waypoints[i], waypoints[i + 1], k / counts[i])):
                 return False
         return True
 
-    def is_valid_path(self, waypoints: np.ndarray) -> bool:
-        """Every sample of the piecewise geodesic path collision-free (start included)."""
-        if not self.is_free(waypoints[0]):
+
+DISTANCE_PAYS = 4.0
+"""A distance query costs about 3.4 collision checks on convex hulls: worth it when it
+certifies at least this many discrete steps."""
+
+
+class ContinuousValidator(SegmentValidator):
+    r"""Segments checked with distances, as HPP's continuous validation: at a sample where
+    pair :math:`k` is :math:`d_k` apart, neither of its geometries can close that gap
+    before :math:`\Delta s = \min_k d_k / (B_{a_k} + B_{b_k})`, :math:`B_g` the motion
+    bound of geometry :math:`g` over the whole segment; the next sample is that far,
+    or the discrete step (:attr:`step` of motion) when it is farther. So the samples are
+    never denser than the discrete validator's, and the segment is proven collision-free
+    wherever the clearance exceeds :attr:`step`. Distances on convex hulls are cheap
+    (GJK); use it with :func:`with_convex_hulls`."""
+
+    def __init__(self, scene: Scene, step: float, checker: CollisionChecker | None = None) -> None:
+        super().__init__(scene, step, checker)
+        geom = scene.geom
+        active = [k for k, p in enumerate(geom.collisionPairs) if self.checker.gdata.activeCollisionPairs[k]]
+        self._pairs = np.array(active, dtype=int)
+        self._a = np.array([geom.collisionPairs[k].first for k in active], dtype=int)
+        self._b = np.array([geom.collisionPairs[k].second for k in active], dtype=int)
+        self._results = [self.checker.gdata.distanceResults[k] for k in active]
+        self.distance_queries = 0
+
+    def _distances(self, q: np.ndarray) -> np.ndarray:
+        self.distance_queries += 1
+        c = self.checker
+        pin.computeDistances(c.model, c.data, c.geom, c.gdata, q)
+        return np.array([r.min_distance for r in self._results])
+
+    def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True) -> bool:
+        """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
+        piece (lower bounds) carry over to the next, so that a dense path far from
+        obstacles costs few queries."""
+        waypoints = np.asarray(waypoints)
+        if check_start and not self.is_free(waypoints[0]):
             return False
-        return all(self.is_valid_segment(a, b) for a, b in zip(waypoints[:-1], waypoints[1:]))
+        carried = None
+        for a, b in zip(waypoints[:-1], waypoints[1:]):
+            ok, carried = self._piece_free(a, b, carried)
+            if not ok:
+                return False
+        return True
+
+    def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None) -> tuple[bool, np.ndarray | None]:
+        """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at ``q0``."""
+        per_geometry = self.bound.per_geometry(pin.difference(self.model, q0, q1))
+        closing = per_geometry[self._a] + per_geometry[self._b]
+        total = float(per_geometry.max(initial=0.0))
+        if total <= 0.0:
+            return True, carried
+        discrete = self.step / total
+        moving = closing > 0
+        s, d, fresh = 0.0, carried, False
+        while True:
+            if d is None:
+                d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s))
+                fresh = True
+                if np.any(d <= 0.0):
+                    return False, None
+            certified = float(np.min(d[moving] / closing[moving])) if moving.any() else np.inf
+            if certified >= 1.0 - s:
+                return True, d - closing * (1.0 - s)
+            if certified < DISTANCE_PAYS * discrete:
+                if not fresh:
+                    d = None  # the carried bounds are stale: measure again here
+                    continue
+                # close to contact: a distance buys little motion, plain checks are cheaper
+                return self._discrete_rest(q0, q1, s, discrete), None
+            s += certified
+            d, fresh = None, False
+
+    def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float) -> bool:
+        n = max(1, int(np.ceil((1.0 - s) / discrete)))
+        for k in _bisection_order(n):
+            if k and not self.is_free(pin.interpolate(self.model, q0, q1, s + (1.0 - s) * k / n)):
+                return False
+        return True
 
 
-def _bisection_order(n: int) -> list[int]:
+@functools.lru_cache(maxsize=4096)
+def _bisection_order(n: int) -> tuple[int, ...]:
     """0..n, endpoints first, then midpoints of ever finer halves."""
     out, seen = [], set()
     for k in (n, 0):
@@ -189,7 +286,7 @@ def _bisection_order(n: int) -> list[int]:
                 out.append(m)
             nxt += [(a, m), (m, b)]
         intervals = nxt
-    return out
+    return tuple(out)
 
 
 
