@@ -39,3 +39,25 @@ def test_segment_through_the_table_is_rejected(box_table) -> None:
     s = v.first_invalid(q0, q1)
     assert s is not None and 0 < s <= 1
     assert v.intervals(q0, q1) >= v.bound(q0, q1) / 0.005
+
+
+def test_continuous_validation_never_accepts_a_colliding_segment(box_table) -> None:
+    """Against a 1 mm sampling of the same (convex hull) geometry."""
+    from manipulation.planning.validation import ContinuousValidator, with_convex_hulls
+
+    hulls = with_convex_hulls(box_table)
+    continuous, fine = ContinuousValidator(hulls, 0.005), SegmentValidator(hulls, 0.001)
+    rng = np.random.default_rng(3)
+    model, rejected = box_table.model, 0
+    for _ in range(60):
+        q0 = box_table.q_init.copy()
+        q0[:6] += rng.uniform(-0.6, 0.6, 6)
+        q1 = q0.copy()
+        q1[:6] += rng.uniform(-1.0, 1.0, 6)
+        if not fine.is_free(q0):
+            continue
+        if not fine.is_valid_segment(q0, q1):
+            rejected += 1
+            assert not continuous.is_valid_path(np.array([q0, q1]))
+    assert rejected > 5  # the fixture does exercise collisions
+    assert continuous.distance_queries > 0
