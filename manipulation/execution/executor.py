@@ -177,8 +177,11 @@ class Executor:
 
     # ------------------------------------------------------------------ checks
     def _fail(self, role: SegmentRole, task: str | None, reason: str, message: str) -> None:
-        raise _Stop(Failure(role.index, role.transition, task, reason,
-                            f"segment {role.index} ('{role.transition}', {role.kind}): {message}."))
+        """Stop, naming the segment and the task: ``task``, else the segment's transition task."""
+        if task is None and self.controller.stack is not None:
+            task = next((lv.tasks[0].name for lv in self.controller.stack.levels if lv.name == "transition"), None)
+        where = f"segment {role.index} ('{role.transition}', {role.kind})" + (f", task '{task}'" if task else "")
+        raise _Stop(Failure(role.index, role.transition, task, reason, f"{where}: {message}."))
 
     def _check(self, role: SegmentRole, q_sim: np.ndarray) -> None:
         model = self.scene.model
@@ -262,7 +265,7 @@ class Executor:
             try:
                 q, measured = self._composite(q_sim, tracked)
             except MarkerLost as e:
-                self._fail(role, stack.levels[-2].tasks[0].name if len(stack.levels) > 1 else None, "marker_lost", str(e).rstrip("."))
+                self._fail(role, None, "marker_lost", str(e).rstrip("."))
             out = self.controller.step(q, self.t)
             posture = out.errors["posture"]
             record.add_tracking(float(np.linalg.norm(posture)))
