@@ -287,11 +287,13 @@ class ConstraintSet:
         return tuple(self._rhs)
 
     # -- right-hand sides ---------------------------------------------------------------
-    def copy(self) -> ConstraintSet:
+    def copy(self, own_workspace: bool = False) -> ConstraintSet:
+        """A set sharing the constraints (and, unless ``own_workspace``, the pinocchio
+        ``Data``: copies must then be used from one thread) with its own rhs."""
         other = object.__new__(ConstraintSet)
         other._s = self._s
         other.name = self.name
-        other._kin = self._kin
+        other._kin = Kinematics(self._s.model) if own_workspace else self._kin
         other._clamped = False
         other._wrap = True
         other._rhs = {k: v.copy() for k, v in self._rhs.items()}
