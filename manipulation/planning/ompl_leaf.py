@@ -40,7 +40,9 @@ def seed_ompl(seed: int) -> None:
 
 
 def _ompl():
-    from ompl import base as ob, geometric as og
+    from ompl import base as ob, geometric as og, util as ou
+
+    ou.setLogLevel(ou.LOG_ERROR)
 
     return ob, og
 

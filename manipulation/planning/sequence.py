@@ -130,6 +130,7 @@ class SequenceSolver:
         self.pp = pp
         self.graph = pp.graph
         self.gc = pp.constraints
+        self._anchors_solved = 0
 
     def solve(self, steps: list[Step]) -> list[Segment] | None:
         try:
@@ -147,6 +148,7 @@ class SequenceSolver:
             return self._plan_long_motions(done)
         step = steps[k]
         attempts = PICK_ATTEMPTS if step.transition.direction == "grasp" else RELEASE_ATTEMPTS
+        anchors_before = self._anchors_solved
         for attempt in range(attempts):
             pp.check_time()
             pp.diagnostics.iterations += 1
@@ -162,7 +164,15 @@ class SequenceSolver:
                 return result, -1
             if failed < k:
                 return None, failed
+        if step.final_release and self._anchors_solved == anchors_before and self._fixed_grasp(step):
+            # the goal placement could not be reached from any of the attempts, and nothing
+            # an earlier step chose changes it (a full grasp, the other objects placed as
+            # in the start or where this sequence put them for good)
+            raise _Blocked()
         return None, k - 1
+
+    def _fixed_grasp(self, step: Step) -> bool:
+        return all(self.pp.scene.handles[step.transition.grasp[1]].mask)
 
     def _plan_long_motions(self, pieces: list[_Piece]) -> tuple[list[Segment] | None, int]:
         """Plan the transit and transfer motions left as their two ends (the cheap parts
@@ -238,6 +248,7 @@ class SequenceSolver:
         q_anchor = pp.project(cs, guess, e.name)
         if q_anchor is None:
             return None
+        self._anchors_solved += 1
         out: list[np.ndarray | None] = [None] * len(subs)
         out[anchor] = q_anchor
         for i in range(anchor - 1, -1, -1):  # backwards: on the leaf of the sub-transition that leaves it

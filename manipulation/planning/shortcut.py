@@ -12,7 +12,7 @@ from manipulation.planning.validation import SegmentValidator
 
 
 def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
-             rng: np.random.Generator, attempts: int = 30) -> np.ndarray:
+             rng: np.random.Generator, attempts: int = 15) -> np.ndarray:
     """The path after up to ``attempts`` random shortcuts (deterministic given ``rng``).
 
     The first attempt is the whole path (a straight move often suffices), then random
