@@ -147,7 +147,8 @@ class ConstraintSet:
     (implicit, parameter rows dropped, see ``Explicit.as_state_implicit``): Newton then
     picks the leaf (on ur3-spheres, pregrasp-state success 33 % -> 60 %); without, the
     leaf is the input's.
-    Not thread-safe (one pinocchio ``Data`` per set and its copies).
+    One pinocchio ``Data`` per set, shared by its copies: use ``copy(own_workspace=True)``
+    for another thread.
     """
 
     def __init__(
@@ -289,7 +290,9 @@ class ConstraintSet:
     # -- right-hand sides ---------------------------------------------------------------
     def copy(self, own_workspace: bool = False) -> ConstraintSet:
         """A set sharing the constraints (and, unless ``own_workspace``, the pinocchio
-        ``Data``: copies must then be used from one thread) with its own rhs."""
+        ``Data``: copies must then be used from one thread) with its own rhs. With
+        ``own_workspace`` the copy may run in another thread (the constraints' own
+        ``value``/``jacobian`` conveniences excepted)."""
         other = object.__new__(ConstraintSet)
         other._s = self._s
         other.name = self.name

@@ -118,9 +118,7 @@ class _FreeFlyerPose(Explicit):
         super().__init__(model, name, output_joint, input_joints)
         self._joint_placement_inv = model.jointPlacements[output_joint].inverse()
         self._joint_at_origin = model.jointPlacements[output_joint].isIdentity(1e-15)
-        self._cache_key: np.ndarray | None = None
-        self._cache: tuple[pin.SE3, np.ndarray] | None = None
-        self._constant_q: np.ndarray | None = None
+        self._cache: tuple | None = None
 
     @abstractmethod
     def parent_frame(self, rhs: np.ndarray) -> int | None: ...
@@ -129,18 +127,23 @@ class _FreeFlyerPose(Explicit):
     def relative(self, rhs: np.ndarray) -> pin.SE3:
         """:math:`C(\\text{rhs})`: the output joint frame in the parent frame."""
 
-    def _relative_cached(self, rhs: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
-        # a set keeps each rhs array unchanged until it replaces it: cache by identity
-        if rhs is not self._cache_key:
+    def _relative_cached(self, rhs: np.ndarray) -> tuple:
+        """``(rhs, C, Ad(C^-1), constant output or None)`` for ``rhs``. A set keeps each rhs
+        array unchanged until it replaces it, so the cache is keyed by identity; it is one
+        tuple, replaced whole, so that threads sharing the constraint never see a key with
+        another key's values."""
+        cache = self._cache
+        if cache is None or cache[0] is not rhs:
             C = self.relative(rhs)
-            self._cache = (C, C.inverse().action)
-            self._cache_key = rhs
+            constant = None
             if not self.input_joints:
                 # a frame on no joint is fixed in the world: its model placement is oMf
                 parent = self.parent_frame(rhs)
                 oMp = pin.SE3.Identity() if parent is None else self.model.frames[parent].placement
-                self._constant_q = self._configuration(oMp * C)
-        return self._cache
+                constant = self._configuration(oMp * C)
+            cache = (rhs, C, C.inverse().action, constant)
+            self._cache = cache
+        return cache
 
     def _configuration(self, oMj: pin.SE3) -> np.ndarray:
         if not self._joint_at_origin:
@@ -149,13 +152,13 @@ class _FreeFlyerPose(Explicit):
 
     def output_configuration(self, kin: Kinematics | None, rhs: np.ndarray) -> np.ndarray:
         """``kin`` may be ``None`` when ``input_joints`` is empty (a fixed parent frame)."""
-        C, _ = self._relative_cached(rhs)
-        if not self.input_joints:
-            return self._constant_q
+        _, C, _, constant = self._relative_cached(rhs)
+        if constant is not None:
+            return constant
         return self._configuration(kin.placement(self.parent_frame(rhs)) * C)
 
     def output_jacobian(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
-        _, Ad_C_inv = self._relative_cached(rhs)
+        _, _, Ad_C_inv, _ = self._relative_cached(rhs)
         return Ad_C_inv @ kin.local_jacobian(self.parent_frame(rhs))
 
 
@@ -369,7 +372,6 @@ class ExplicitLockedJoint(Explicit):
         )
         self._parameterizable = bool(parameterizable)
         self._zero_jacobian = np.zeros((len(self.out_v), model.nv))
-        self._difference_ws = pin.neutral(model), pin.neutral(model)
 
     @property
     def parameterizable(self) -> bool:
@@ -401,7 +403,7 @@ class ExplicitLockedJoint(Explicit):
 
     def implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
         # rhs (-) value: exact since q (-) value = rhs (-) value  <=>  q = rhs
-        a, b = self._difference_ws
+        a, b = pin.neutral(self.model), pin.neutral(self.model)
         a[self.out_q] = self.function.locked_value
         b[self.out_q] = rhs
         return (pin.difference(self.model, a, b)[self.out_v],)
