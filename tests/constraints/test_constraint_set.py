@@ -410,3 +410,25 @@ def test_unnormalized_sample_quaternion(scene, rng):
     q[9:13] *= 3.0
     res = cs.project(q)
     assert res.success and np.linalg.norm(res.q[9:13]) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_copies_with_own_workspace_run_in_threads(scene, rng):
+    from concurrent.futures import ThreadPoolExecutor
+
+    model = scene.model
+    ep = ExplicitPlacement(model, [scene.box_bottom], [scene.table])
+    pg = Implicit.equal_to_zero(pregrasp(model, scene.gripper, scene.handle, scene.clearance))
+    cs = ConstraintSet(model, [pg], [ep], rhs_from_input=[ep.name], solve_states=False)
+    Q = [scene.random_q(rng) for _ in range(16)]
+    expected = [cs.project(q).q for q in Q]
+
+    def run(chunk):
+        mine = cs.copy(own_workspace=True)
+        return [mine.project(q).q for q in chunk]
+
+    with ThreadPoolExecutor(2) as pool:
+        a, b = pool.map(run, (Q[0::2], Q[1::2]))
+    got = [None] * len(Q)
+    got[0::2], got[1::2] = a, b
+    for x, y in zip(got, expected):
+        np.testing.assert_array_equal(x, y)
