@@ -263,7 +263,7 @@ class Executor:
                 self._note_holds()
             self._check(role, q_sim)
             try:
-                q, measured = self._composite(q_sim, tracked)
+                q, _ = self._composite(q_sim, tracked)
             except MarkerLost as e:
                 self._fail(role, None, "marker_lost", str(e).rstrip("."))
             out = self.controller.step(q, self.t)
@@ -281,7 +281,7 @@ class Executor:
         for task in stack.tasks():
             record.task_errors[task.name] = task_error_summary(task.name, out.errors[task.name], task.describe()["type"])
         for obj in tracked:
-            record.vision[obj] = "vision" if obj in measured else "model"
+            record.vision[obj] = self.perception.sources.get(obj, "model") if self.perception is not None else "model"
         if role.action == "grasp":
             self._close(role, q)
         for obj in tracked:  # what was seen stays believed

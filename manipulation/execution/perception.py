@@ -48,6 +48,7 @@ class Perception:
     markers: dict[str, list[tuple[str, pin.SE3]]]  # object -> [(marker, marker in object)]
     filters: dict[str, PoseFilter] = field(default_factory=dict)
     estimates: dict[str, pin.SE3] = field(default_factory=dict)  # object -> last filtered pose (vision or hold)
+    sources: dict[str, str] = field(default_factory=dict)  # object -> where its estimate comes from: vision, hold, model
     stats: PerceptionStats = field(default_factory=PerceptionStats)
 
     @classmethod
@@ -72,6 +73,7 @@ class Perception:
         for name, _ in self.markers.get(obj, []):
             self.filters[name] = PoseFilter(name, self.settings)
         self.estimates.pop(obj, None)
+        self.sources[obj] = "model"
 
     def update(self, t: float, q: np.ndarray, data: pin.Data, model_poses: dict[str, pin.SE3],
                tracked: tuple[str, ...]) -> dict[str, pin.SE3]:
@@ -107,10 +109,13 @@ class Perception:
                 model_marker = model_poses[obj] * in_object
                 estimate = self.filters.setdefault(name, PoseFilter(name, self.settings)).update(t, seen.get(name), model_marker)
                 if estimate.source != "model":
-                    poses.append(estimate.pose * in_object.inverse())
+                    poses.append((estimate.pose * in_object.inverse(), estimate.source))
                     self.stats.detections += estimate.source == "vision"
+            # a marker seen now wins over one held from an earlier frame
+            poses.sort(key=lambda p: p[1] != "vision")
             if poses:
-                self.estimates[obj] = poses[0]
+                self.estimates[obj], self.sources[obj] = poses[0]
             else:
                 self.estimates.pop(obj, None)
+                self.sources[obj] = "model"
         return {o: self.estimates[o] for o in tracked if o in self.estimates}

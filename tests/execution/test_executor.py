@@ -54,7 +54,9 @@ def test_perturbed_grasp_succeeds_with_vision_and_fails_open_loop() -> None:
     seen, _ = run("panda_box", vision=True, perturbations=shift)
     assert_reached_goal(seen)
     assert seen.perception["detections"] > 0
-    assert seen.segments[1].vision == {"box": "vision"}  # the grasp was servoed on the marker
+    # the approach ends on the marker; the hand hides it for the last centimetres of the grasp
+    assert seen.segments[0].vision == {"box": "vision"}
+    assert seen.segments[1].vision["box"] in ("vision", "hold")
     blind, _ = run("panda_box", vision=False, perturbations=shift)
     assert not blind.success
     assert blind.failure is not None and blind.failure.reason in ("grasp_missed", "dropped")
