@@ -72,7 +72,9 @@ class ProgressiveProjector:
         end = cs.project(q1, wrap_angles=False)
         goal = end.q if end.success else q1
         previous_to_goal = float(pin.distance(model, q0, goal))
-        to_goal_history, step_history = [previous_to_goal], []
+        # progress is measured on the free coordinates: those follow the straight path,
+        # an explicit output (an object following the arm) need not approach its end pose
+        to_goal_history, step_history = [self._free_distance(q0, goal)], []
         for k in range(1, n + 1):
             t = k / n
             target = pin.interpolate(model, q0, q1, t)
@@ -85,19 +87,25 @@ class ProgressiveProjector:
             if jump > self.jump_factor * max(step_k, 1e-12) + 1e-9:
                 return self._prefix(samples, (k - 1) / n, "jump")
             samples.append(res.q)
+            step_free = self._free_distance(previous_target, target)
             previous_target, previous_to_goal = target, to_goal
-            to_goal_history.append(to_goal)
-            step_history.append(step_k)
+            free_to_goal = self._free_distance(res.q, goal)
+            to_goal_history.append(free_to_goal)
+            step_history.append(step_free)
             w = self.progress_window
-            # over a window, not per step: an explicit output (an object following the
-            # arm) may move away from its end pose for a while on a good path
+            # over a window, not per step: Newton may trade a little progress for staying
+            # on the leaf
             if len(to_goal_history) > w and to_goal > self.end_tolerance and (
-                to_goal > to_goal_history[-1 - w] - self.min_progress * sum(step_history[-w:])
+                free_to_goal > to_goal_history[-1 - w] - self.min_progress * sum(step_history[-w:])
             ):
                 return self._prefix(samples, k / n, "no progress")
         if previous_to_goal > self.end_tolerance:
             return self._prefix(samples, 1.0, "end not reached")
         return self._prefix(samples, 1.0, "complete")
+
+    def _free_distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        cs = self.constraints
+        return float(np.linalg.norm(cs.free_tangent(a, pin.difference(cs.model, a, b))))
 
     def _toward(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
         r"""The Newton guess for the next sample: from the previous sample ``q`` towards
@@ -105,6 +113,8 @@ class ProgressiveProjector:
         \ominus q)` (HPP's ``projectOnKernel``): aiming at the straight path's own point,
         not adding its increments, keeps the samples from drifting along the leaf."""
         cs = self.constraints
+        if not cs.implicit:
+            return target  # substitution alone puts it on the leaf
         d = cs.free_tangent(q, pin.difference(cs.model, q, target))
         levels = cs.levels(q, jacobian=True)
         if levels:
