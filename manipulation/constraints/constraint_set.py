@@ -95,6 +95,53 @@ def _free_flyers(model: pin.Model, free: np.ndarray) -> tuple[_FreeFlyer, ...]:
     return tuple(out)
 
 
+def _split_explicit(
+    explicit: list[Explicit], implicit: list[Implicit], rhs_from_input: frozenset[str],
+    solve_states: bool,
+) -> tuple[list[Explicit], list[tuple[Explicit, tuple[Implicit, ...]]]]:
+    """(explicit constraints solved by substitution, in the given order; the others with
+    the implicit constraints that replace them)."""
+    accepted: list[Explicit] = []
+    converted: list[tuple[Explicit, tuple[Implicit, ...]]] = []
+    read = frozenset().union(*(c.function.depends_on_joints() for c in implicit))
+    for e in explicit:
+        trial = accepted + [e]
+        state = e.name in rhs_from_input
+        if solve_states and state and e.parameterizable and not e.input_joints and e.output_joint in read:
+            # a state whose object an implicit constraint also needs to move, while the
+            # explicit form pins it in the world (a pregrasp of a placed object): let
+            # Newton choose the leaf, e.g. slide the object towards the gripper. (An
+            # object that follows free variables, as a grasped one, stays explicit.)
+            converted.append((e, e.as_state_implicit()))
+        elif any(a.output_joint == e.output_joint for a in accepted) or (
+            _topological_order(trial) is None
+        ):
+            # with its rhs re-taken from the input, an implicit form keeping the parameter
+            # rows would pin the object where the input has it: a state means any leaf,
+            # so those rows are dropped
+            converted.append((e, e.as_state_implicit() if state else e.as_implicit()))
+        else:
+            accepted = trial
+    return accepted, converted
+
+
+def _level_layout(
+    levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...]
+) -> tuple[list[tuple[slice, ...]], list[int], list[np.ndarray]]:
+    """Per level: the rows of each constraint, the number of rows, the inequality rows."""
+    rows_of, sizes, inequality = [], [], []
+    for level in levels:
+        rows, k = [], 0
+        for i in level:
+            rows.append(slice(k, k + implicit[i].size))
+            k += implicit[i].size
+        rows_of.append(tuple(rows))
+        sizes.append(k)
+        inequality.append(np.array([cmp in (Comparison.SUPERIOR, Comparison.INFERIOR)
+                                    for i in level for cmp in implicit[i].comparison]))
+    return rows_of, sizes, inequality
+
+
 @dataclass(frozen=True)
 class _Structure:
     """What copies of a set share: the constraints, their solving order, the free columns."""
@@ -121,10 +168,10 @@ class _Structure:
     clamp_hi: np.ndarray
     vector_pairs: np.ndarray  # (q slot, free column index) of bounded vector coordinates
     vector_lo: np.ndarray
-    revolute: np.ndarray
+    vector_hi: np.ndarray
+    revolute: np.ndarray  # bounded 1-dof revolute slots, wrapped by 2 pi at the start
     revolute_lo: np.ndarray
     revolute_hi: np.ndarray
-    vector_hi: np.ndarray
 
 
 class ConstraintSet:
@@ -167,28 +214,7 @@ class ConstraintSet:
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise ValueError(f"constraint names must be unique in a set: {sorted(dup)}")
-        accepted: list[Explicit] = []
-        converted: list[tuple[Explicit, tuple[Implicit, ...]]] = []
-        read = frozenset().union(*(c.function.depends_on_joints() for c in implicit))
-        for e in explicit:
-            trial = accepted + [e]
-            if (solve_states and e.name in rhs_from_input and e.parameterizable
-                    and not e.input_joints and e.output_joint in read):
-                # a state whose object an implicit constraint also needs to move, while
-                # the explicit form pins it in the world (a pregrasp of a placed object):
-                # let Newton choose the leaf, e.g. slide the object towards the gripper.
-                # (An object that follows free variables, as a grasped one, stays explicit.)
-                converted.append((e, e.as_state_implicit()))
-            elif any(a.output_joint == e.output_joint for a in accepted) or (
-                _topological_order(trial) is None
-            ):
-                # with its rhs re-taken from the input, an implicit form keeping the
-                # parameter rows would pin the object where the input has it: a state
-                # means any leaf, so those rows are dropped
-                state = e.name in rhs_from_input
-                converted.append((e, e.as_state_implicit() if state else e.as_implicit()))
-            else:
-                accepted = trial
+        accepted, converted = _split_explicit(explicit, implicit, rhs_from_input, solve_states)
         order = _topological_order(accepted)
         accepted = [accepted[i] for i in order]
         all_implicit = tuple(implicit) + tuple(c for _, cs in converted for c in cs)
@@ -206,16 +232,7 @@ class ConstraintSet:
         unknown = set(rhs_from_input) - {e.name for e in explicit} - {c.name for c in implicit}
         if unknown:
             raise ValueError(f"rhs_from_input names no constraint of the set: {sorted(unknown)}")
-        level_rows, level_sizes, level_ineq = [], [], []
-        for level in levels:
-            rows, k = [], 0
-            for i in level:
-                rows.append(slice(k, k + all_implicit[i].size))
-                k += all_implicit[i].size
-            level_rows.append(tuple(rows))
-            level_sizes.append(k)
-            level_ineq.append(np.array([cmp in (Comparison.SUPERIOR, Comparison.INFERIOR)
-                                        for i in level for cmp in all_implicit[i].comparison]))
+        level_rows, level_sizes, level_ineq = _level_layout(levels, all_implicit)
         contiguous = len(free) > 0 and free[-1] - free[0] + 1 == len(free)
         self._s = _Structure(
             model=model,
