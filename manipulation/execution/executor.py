@@ -223,7 +223,7 @@ class Executor:
         self._judge()
         if self.perception is not None:
             s = self.perception.stats
-            self.report.perception = {"frames": s.frames, "detections": s.detections,
+            self.report.perception = {"frames": s.frames, "skipped": s.skipped, "detections": s.detections,
                                       "render_ms": 1000 * s.render_s / max(s.frames, 1),
                                       "detect_ms": 1000 * s.detect_s / max(s.frames, 1)}
         return self.report

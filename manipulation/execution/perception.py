@@ -18,6 +18,8 @@ import pinocchio as pin
 
 from manipulation.vision import FilterSettings, Intrinsics, MarkerDetector, PoseFilter
 
+VIEW_SLACK = 100  # pixels outside the image where an expected marker may still be seen
+
 
 @dataclass
 class CameraFeed:
@@ -32,6 +34,7 @@ class CameraFeed:
 @dataclass
 class PerceptionStats:
     frames: int = 0  # images rendered
+    skipped: int = 0  # frames not rendered: no marker expected in the field of view
     detections: int = 0  # marker observations accepted into a filter
     render_s: float = 0.0
     detect_s: float = 0.0
@@ -93,6 +96,9 @@ class Perception:
             while f.next_time <= t + 1e-9:
                 f.next_time += f.period
             T_wc = data.oMf[f.frame_id] if f.on_robot else self.sim.camera_pose(f.name)
+            if not any(f.detector.intrinsics.sees(T_wc.actInv(M.translation), margin=-VIEW_SLACK) for M in expected.values()):
+                self.stats.skipped += 1
+                continue  # no marker can be in this image: not worth rendering it
             t0 = time.perf_counter()
             image = self.sim.render(f.name)
             t1 = time.perf_counter()
