@@ -1,6 +1,6 @@
 """Plans executed in MuJoCo: the objects reach their goals, the hierarchy's limits hold,
 the command is continuous across segments, and vision corrects a perturbed grasp that
-fails open-loop."""
+fails open-loop, and a hidden marker is handled as the problem says."""
 
 from __future__ import annotations
 
@@ -9,7 +9,10 @@ import pytest
 
 from manipulation.execution import ExecutionOptions, classify, execute, parse_perturbation
 from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE
-from tests.execution.conftest import graph_of, plan_of, scene_of
+from manipulation.graph import compile_graph
+from manipulation.scene import build_scene
+from manipulation.spec import load_problem
+from tests.execution.conftest import PROBLEMS, graph_of, plan_of, scene_of
 
 # commanded velocity change between two control steps (rad/s); a jump at a switch would
 # be the planned speed itself (tenths of rad/s)
@@ -69,3 +72,13 @@ def test_dual_arm_handover_completes() -> None:
     assert_reached_goal(report)
     kinds = [s.kind for s in report.segments]
     assert "handover" in kinds and all(s.end is not None for s in report.segments)
+
+
+@pytest.mark.slow
+def test_a_marker_hidden_by_the_hand_stops_execution_when_the_policy_says_stop(tmp_path) -> None:
+    path = tmp_path / "panda_box_stop.yaml"
+    path.write_text((PROBLEMS / "panda_box.yaml").read_text() + "\nexecution: {marker_lost: stop}\n")
+    scene, plan = build_scene(load_problem(path)), plan_of("panda_box")
+    report, _ = execute(scene, plan, classify(compile_graph(scene), scene, plan), ExecutionOptions(vision=True))
+    assert report.failure is not None and report.failure.reason == "marker_lost"
+    assert report.failure.segment == 1 and "box/top" in report.failure.message  # the grasp, the hand over the marker
