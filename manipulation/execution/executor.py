@@ -149,7 +149,7 @@ class Executor:
     def _close(self, role: SegmentRole, q: np.ndarray) -> None:
         g, h = role.gripper, role.handle
         if g not in self.sim.mj.fingers:
-            dp, da = pose_error(self.sim.handle_pose(h), self.sim.gripper_pose(g))
+            dp, da = self._handle_offset(g, h)
             if dp > WELD_REACH[0] or da > WELD_REACH[1]:
                 self._fail(role, None, "grasp_missed",
                            f"grasp missed: when '{g}' closed, handle '{h}' was {1000 * dp:.1f} mm and {np.degrees(da):.1f} deg "
@@ -161,6 +161,14 @@ class Executor:
         self.blender.reset()
         if self.perception is not None:
             self.perception.start_tracking(role.obj)
+
+    def _handle_offset(self, gripper: str, handle: str) -> tuple[float, float]:
+        """Distance and angle of the true handle from the gripper, over the rows the
+        handle constrains (a symmetric handle may turn freely about its axis)."""
+        rel = self.sim.gripper_pose(gripper).actInv(self.sim.handle_pose(handle))
+        mask = np.asarray(self.scene.handles[handle].mask, dtype=float)
+        return (float(np.linalg.norm(mask[:3] * rel.translation)),
+                float(np.linalg.norm(mask[3:] * pin.log3(rel.rotation))))
 
     def _open(self, role: SegmentRole) -> None:
         g = role.gripper
