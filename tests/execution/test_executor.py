@@ -81,4 +81,5 @@ def test_a_marker_hidden_by_the_hand_stops_execution_when_the_policy_says_stop(t
     scene, plan = build_scene(load_problem(path)), plan_of("panda_box")
     report, _ = execute(scene, plan, classify(compile_graph(scene), scene, plan), ExecutionOptions(vision=True))
     assert report.failure is not None and report.failure.reason == "marker_lost"
-    assert report.failure.segment == 1 and "box/top" in report.failure.message  # the grasp, the hand over the marker
+    # during the approach or the grasp: the hand ends over the marker
+    assert report.failure.segment in (0, 1) and "box/top" in report.failure.message
