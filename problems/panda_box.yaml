@@ -49,6 +49,11 @@ cameras:
     resolution: [640, 480]
     fovy: 1.0
 workspace: {lower: [0, -0.6, -0.1], upper: [1, 0.6, 0.8]}
+planner:
+  # approach only from where the wrist camera sees the whole marker, so that the grasp can
+  # be servoed on it (the fixed camera sees it from 0.7 m, about 25 px wide; once grasped
+  # the hand hides it from both cameras, hence no preplace requirement)
+  visibility: [{camera: wrist, marker: box/top, max_angle: 1.0, margin: 5, waypoints: [pregrasp]}]
 init:
   robots: {panda: default}  # the SRDF's group state: fingertips 0.31 m ahead, 0.49 m up, pointing down
   objects: {box: {xyz: [0.5, -0.2, 0.025]}}

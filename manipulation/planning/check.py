@@ -10,7 +10,8 @@ samples, ``validation.py``'s bound), and at every sample
 
 and across segments: transitions chain in the graph (each starts in the state the
 previous one ended in, where the previous one ended), the first configuration is the
-init, the last one reaches the goal.
+init, the last one reaches the goal, and a segment ending in a waypoint state that
+``planner.visibility`` names ends where the camera sees the marker.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from manipulation.graph import ConstraintGraph, compile_graph
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.plan_file import Plan
 from manipulation.planning.validation import SegmentValidator
+from manipulation.planning.visibility import WaypointVisibility
 from manipulation.scene import Scene
 
 POSE_TOLERANCE = 1e-3  # m / rad: how still a still object is, how rigid a grasp is
@@ -86,6 +88,11 @@ class PlanChecker:
                 gap = pin.distance(scene.model, prev.waypoints[-1], seg.waypoints[0])
                 if gap > 1e-9:
                     out.append(Failure(k, seg.transition, 0, f"starts {gap:.3g} away from where the previous segment ended (a jump)"))
+        visibility = WaypointVisibility(scene, self.graph)
+        for k, seg in enumerate(plan.segments):
+            unseen = visibility.first_unseen(seg.to_state, seg.waypoints[-1])
+            if unseen is not None:
+                out.append(Failure(k, seg.transition, len(seg.waypoints) - 1, f"ends where planner.visibility wants a view of the marker: {unseen}"))
         last = plan.segments[-1].waypoints[-1]
         miss = _goal_miss(scene, last)
         if miss > START_TOLERANCE:

@@ -10,11 +10,13 @@ from dataclasses import dataclass, field
 class Diagnostics:
     """Counts per transition: attempts, projection failures, collision failures (a
     waypoint or a path in collision), and the deepest state a planner reached (the state
-    with the most transitions behind it on the way to the goal)."""
+    with the most transitions behind it on the way to the goal); waypoints that
+    ``planner.visibility`` rejected, per state and reason."""
 
     tried: Counter = field(default_factory=Counter)
     projection_failures: Counter = field(default_factory=Counter)
     collision_failures: Counter = field(default_factory=Counter)
+    visibility_rejections: Counter = field(default_factory=Counter)  # why a waypoint did not see its marker
     deepest_state: str = ""
     deepest_depth: int = -1
     iterations: int = 0
@@ -33,6 +35,9 @@ class Diagnostics:
         worst_collision = max(self.collision_failures.values(), default=0)
         worst_projection = max(self.projection_failures.values(), default=0)
         hints = []
+        if self.visibility_rejections:  # first: without them the waypoints would have been kept
+            hints.append("the required cameras do not see their markers from the waypoints solved: move the camera, "
+                         "relax planner.visibility (max_angle, margin, min_side) or clear the line of sight")
         if worst_projection >= worst_collision:
             hints.append("projections fail most: check that the handles can be reached by the grippers (joint limits, "
                          "robot base pose) and that goal placements lie on contact surfaces")
@@ -42,4 +47,12 @@ class Diagnostics:
         hints.append("a longer --timeout or another --seed may also find a plan")
         deepest = f"deepest state reached: '{self.deepest_state}' after {self.deepest_depth} transitions. " if self.deepest_state else ""
         body = "\n".join(lines) if lines else "  (no transition was tried)"
-        return f"{deepest}Transitions tried:\n{body}\nWhat to try: " + "; ".join(hints) + "."
+        return f"{deepest}Transitions tried:\n{body}\n{self.visibility_report(limit)}What to try: " + "; ".join(hints) + "."
+
+    def visibility_report(self, limit: int = 12) -> str:
+        """``visibility rejected N waypoints:`` and the reasons, most frequent first; empty if none."""
+        total = sum(self.visibility_rejections.values())
+        if not total:
+            return ""
+        rows = "".join(f"\n  {why}: {n}" for why, n in self.visibility_rejections.most_common(limit))
+        return f"visibility rejected {total} waypoint{'s' if total > 1 else ''}:{rows}\n"

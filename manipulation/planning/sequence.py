@@ -31,6 +31,7 @@ import pinocchio as pin
 from manipulation.graph import Grasp, Placement, Transition
 from manipulation.planning.plan_file import Segment
 from manipulation.planning.problem import PlanningProblem
+from manipulation.planning.visibility import WaypointVisibility
 
 PICK_ATTEMPTS = 25
 RELEASE_ATTEMPTS = 8
@@ -130,6 +131,7 @@ class SequenceSolver:
         self.pp = pp
         self.graph = pp.graph
         self.gc = pp.constraints
+        self.visibility = WaypointVisibility(pp.scene, pp.graph, pp.diagnostics)
         self._anchors_solved = 0
 
     def solve(self, steps: list[Step]) -> list[Segment] | None:
@@ -198,7 +200,7 @@ class SequenceSolver:
         subs = [self.graph.transition(n) for n in t.chain]
         waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
             else self._forward_waypoints(subs, q, attempt)
-        if waypoints is None:
+        if waypoints is None or not all(self.visibility.accepts(e.target, qi) for e, qi in zip(subs, waypoints)):
             return None
         return self._motions(subs, [q] + waypoints)
 

@@ -446,6 +446,19 @@ def _add_cameras(b: _Builder) -> dict[str, CameraFrame]:
     return out
 
 
+def _check_visibility(b: _Builder, markers: dict[str, MarkerFrame], cameras: dict[str, CameraFrame]) -> None:
+    """The cameras and markers that the planner's visibility requirements name exist."""
+    for i, req in enumerate(b.problem.planner.visibility):
+        for key, name, known in (("camera", req.camera, cameras), ("marker", req.marker, markers)):
+            if name not in known:
+                close = difflib.get_close_matches(name, list(known), n=1)
+                hint = f" Did you mean '{close[0]}'?" if close else ""
+                declare = "under 'cameras'" if key == "camera" else "under 'markers' of an object or environment body"
+                raise ProblemError(f"{b.loaded.where('planner', 'visibility', i, key)}: planner.visibility names {key} '{name}', "
+                                   f"which the problem does not declare.{hint} Known {key}s: {', '.join(known) or 'none'}; "
+                                   f"declare it {declare}.")
+
+
 # ------------------------------------------------------------------ collision pairs
 def _add_collision_pairs(b: _Builder, kinds: dict[str, str]) -> None:
     """Robot self-collision (the URDF's pairs minus the SRDF's disabled ones) and every
@@ -500,6 +513,7 @@ def build_scene(loaded: LoadedProblem) -> Scene:
     surfaces = _add_surfaces(b)
     markers = _add_markers(b)
     cameras = _add_cameras(b)
+    _check_visibility(b, markers, cameras)
     _add_collision_pairs(b, kinds)
     layout = _layout(b.model, objects)
     robots = {r: tuple(e.name for e in layout if e.kind == "joint" and e.name.startswith(f"{r}/")) for r in loaded.problem.robots}

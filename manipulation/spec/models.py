@@ -276,6 +276,28 @@ class Goal(Closed):
     robots: dict[Name, list[float] | dict[Name, float] | str] = Field(default_factory=dict)
 
 
+class VisibilityRequirement(Closed):
+    """Waypoints from which a camera must see a marker, so that the transition they start
+    can be servoed on it: the planner rejects a waypoint configuration unless the marker's
+    square lies in front of the camera and ``margin`` pixels inside its image, faces it
+    (the angle between the marker's normal and the direction to the camera at most
+    ``max_angle``), spans at least ``min_side`` pixels, and no collision geometry but that
+    of the marker's own body cuts the frustum from the camera to the square.
+
+    It applies to the waypoint states named in ``waypoints`` (``pregrasp``: the gripper at
+    its clearance from the handle; ``preplace``: the object held above its placement) of
+    the grasps of the object that carries the marker (of every object for a marker on an
+    environment body), by the grippers of the robot that carries the camera (every gripper
+    for a camera fixed in the world), whichever way a transition crosses them."""
+
+    camera: Name = Field(description="a camera of 'cameras'")
+    marker: str = Field(description="'<body>/<marker>': a marker of an object or environment body")
+    max_angle: Annotated[float, Field(gt=0, le=math.pi / 2)] = Field(default=1.0, description="largest angle between the marker's normal and the direction to the camera (rad)")
+    margin: NonNegativeFloat = Field(default=5.0, description="how far inside the image every corner must project (pixels)")
+    min_side: NonNegativeFloat = Field(default=20.0, description="shortest side of the marker's image (pixels): farther, a detector cannot read it")
+    waypoints: list[Literal["pregrasp", "preplace"]] = Field(default=["pregrasp"], min_length=1, description="waypoint states the requirement applies to")
+
+
 class PlannerSettings(Closed):
     planner: Literal["sequence", "rrt"] = Field(default="sequence", description="default planner")
     timeout: PositiveFloat = Field(default=60.0, description="seconds")
@@ -288,6 +310,7 @@ class PlannerSettings(Closed):
     default_clearance: PositiveFloat = Field(default=0.05, description="pregrasp distance of handles that give none (m)")
     max_velocity_scale: Annotated[float, Field(gt=0, le=1)] = Field(default=0.8, description="fraction of the joint velocity limits the plan may use (the rest is headroom for feedback)")
     max_acceleration: PositiveFloat = Field(default=2.0, description="joint acceleration limit (rad/s^2 or m/s^2)")
+    visibility: list[VisibilityRequirement] = Field(default_factory=list, description="cameras that must see markers from waypoints (servoing)")
 
 
 class ControllerSettings(Closed):
