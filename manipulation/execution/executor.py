@@ -112,7 +112,6 @@ class Executor:
                                       [p.to_dict() for p in options.perturbations])
         self._nq_robot = self.controller.nq_robot
         self._nv = self.controller.nv
-        self._model_q = pin.neutral(scene.model)
         self._last_qdot: np.ndarray | None = None
 
     # ------------------------------------------------------------------ setup

@@ -4,7 +4,6 @@ fails open-loop, and a hidden marker is handled as the problem says."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from manipulation.execution import ExecutionOptions, classify, execute, parse_perturbation
