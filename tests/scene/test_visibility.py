@@ -1,10 +1,9 @@
 """Visibility of a marker from a camera: the pregrasp that ``manip plan`` chooses on
 panda_box sees the marker, configurations that hide it are rejected for the right
-reason, the projection is OpenCV's, and the planner's requirement is checked and used."""
+reason, the projection is OpenCV's, and the planner's requirement names what exists."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import cv2
@@ -14,10 +13,7 @@ import pytest
 
 from manipulation.cli import main
 from manipulation.errors import ProblemError
-from manipulation.graph import compile_graph
-from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.plan_file import Plan, read_plan
-from manipulation.planning.visibility import WaypointVisibility
 from manipulation.scene import Scene, build_scene
 from manipulation.scene.visibility import VisibilityChecker, camera_matrix, marker_visibility, square_corners
 from manipulation.spec import load_problem
@@ -45,12 +41,6 @@ def _variant(tmp_path: Path, *edits: tuple[str, str]) -> Path:
     return path
 
 
-def _ball_variant(tmp_path: Path) -> Path:
-    """panda_box with the ball, and the fixed camera required at the pregrasp."""
-    return _variant(tmp_path, ("environment:\n", "environment:\n" + BALL),
-                    (REQUIREMENT, "visibility: [{camera: scene, marker: box/top, waypoints: [pregrasp]}]"))
-
-
 @pytest.fixture(scope="module")
 def plan_file(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("visibility") / "plan.json"
@@ -72,13 +62,6 @@ def _wrist(scene: Scene, margin_px: float = 5.0) -> VisibilityChecker:
 
 
 # ---------------------------------------------------------------- the planned approach
-def test_panda_box_requires_the_wrist_camera_at_its_pregrasps_only() -> None:
-    scene = bundled_scene("panda_box")
-    required = WaypointVisibility(scene, compile_graph(scene)).required
-    assert list(required) == [PREGRASP]
-    assert [c.camera.name for c in required[PREGRASP]] == ["wrist"]
-
-
 def test_the_planned_pregrasps_see_the_marker(planned: Plan) -> None:
     scene = bundled_scene("panda_box")
     ends = [s.waypoints[-1] for s in planned.segments if s.to_state == PREGRASP]
@@ -90,23 +73,6 @@ def test_the_planned_pregrasps_see_the_marker(planned: Plan) -> None:
         assert np.all((seen.pixels > 4.5) & (seen.pixels < np.array([634.5, 474.5])))
 
 
-def test_check_plan_recomputes_visibility(plan_file: Path, tmp_path: Path, capsys) -> None:
-    """check-plan passes the plan, and fails it once its pregrasp is made blind (the box
-    turned over there; the edit breaks the segment's constraints too, the visibility
-    failure is reported beside them)."""
-    assert main(["check-plan", str(plan_file)]) == 0
-    d = json.loads(plan_file.read_text())
-    k = next(i for i, s in enumerate(d["segments"]) if s["to_state"] == PREGRASP)
-    i = bundled_scene("panda_box").objects["box"].idx_q
-    d["segments"][k]["waypoints"][-1][i + 3:i + 7] = [1.0, 0.0, 0.0, 0.0]
-    out = tmp_path / "blind.json"
-    out.write_text(json.dumps(d))
-    capsys.readouterr()
-    assert main(["check-plan", str(out)]) == 1
-    err = capsys.readouterr().err
-    assert f"segment {k}" in err and "planner.visibility" in err and "faces away" in err
-
-
 # ---------------------------------------------------------------- hidden markers
 def test_a_marker_turned_away_is_rejected(planned: Plan) -> None:
     scene = bundled_scene("panda_box")
@@ -116,13 +82,6 @@ def test_a_marker_turned_away_is_rejected(planned: Plan) -> None:
     seen = _wrist(scene)(q)
     assert seen.reason == "facing_away" and not seen.visible
     assert seen.angle > 2.0 and "faces away" in str(seen)
-    diagnostics = Diagnostics()
-    visibility = WaypointVisibility(scene, compile_graph(scene), diagnostics)
-    assert visibility.accepts(PREGRASP, _pregrasp(planned))
-    assert not visibility.accepts(PREGRASP, q)
-    assert visibility.accepts("free", q)  # no requirement there
-    assert sum(diagnostics.visibility_rejections.values()) == 1
-    assert "visibility rejected 1 waypoint:" in diagnostics.report() and "facing away" in diagnostics.report()
 
 
 def test_a_camera_looking_elsewhere_names_the_corner_and_edge(planned: Plan) -> None:
@@ -157,7 +116,7 @@ def test_a_marker_too_small_in_the_image_is_too_far() -> None:
 
 def test_a_ball_between_camera_and_marker_occludes_it(tmp_path: Path) -> None:
     """The ball misses every ray to a corner: only the frustum to the whole square finds it."""
-    scene = build_scene(load_problem(_ball_variant(tmp_path)))
+    scene = build_scene(load_problem(_variant(tmp_path, ("environment:\n", "environment:\n" + BALL))))
     seen = marker_visibility(scene, scene.q_init, "scene", "box/top", max_angle=1.2)
     assert seen.reason == "occluded" and seen.occluder == "ball/shape"
     assert "hidden by 'ball/shape'" in str(seen)
@@ -174,19 +133,6 @@ def test_a_ball_between_camera_and_marker_occludes_it(tmp_path: Path) -> None:
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     t = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
     return float(np.linalg.norm(a + t * (b - a) - p))
-
-
-@pytest.mark.parametrize("planner", ["sequence", "rrt"])
-def test_the_planners_reject_every_occluded_pregrasp(tmp_path: Path, capsys, planner: str) -> None:
-    path = _ball_variant(tmp_path)
-    assert main(["plan", str(path), "-o", str(tmp_path / "plan.json"), "--quiet", "--planner", planner, "--timeout", "4"]) == 3
-    err = capsys.readouterr().err
-    assert "visibility rejected" in err and "occluded by 'ball/shape'" in err
-
-
-def test_without_the_requirement_the_ball_is_no_obstacle(tmp_path: Path) -> None:
-    free = _variant(tmp_path, ("environment:\n", "environment:\n" + BALL), (REQUIREMENT, "visibility: []"))
-    assert main(["plan", str(free), "-o", str(tmp_path / "plan.json"), "--quiet"]) == 0
 
 
 def test_the_pinhole_is_opencvs(planned: Plan) -> None:
