@@ -185,8 +185,8 @@ class Executor:
     # ------------------------------------------------------------------ checks
     def _fail(self, role: SegmentRole, task: str | None, reason: str, message: str) -> None:
         """Stop, naming the segment and the task: ``task``, else the segment's transition task."""
-        if task is None and self.controller.stack is not None:
-            task = next((lv.tasks[0].name for lv in self.controller.stack.levels if lv.name == "transition"), None)
+        if task is None and self._transition_task() is not None:
+            task = self._transition_task().name
         where = f"segment {role.index} ('{role.transition}', {role.kind})" + (f", task '{task}'" if task else "")
         raise _Stop(Failure(role.index, role.transition, task, reason, f"{where}: {message}."))
 
@@ -286,7 +286,7 @@ class Executor:
             steps += 1
         record.end = self.t
         for task in stack.tasks():
-            record.task_errors[task.name] = task_error_summary(task.name, out.errors[task.name], task.describe()["type"])
+            record.task_errors[task.name] = task_error_summary(out.errors[task.name], getattr(task, "rows", None))
         for obj in tracked:
             record.vision[obj] = self.perception.sources.get(obj, "model") if self.perception is not None else "model"
         if role.action == "grasp":
@@ -349,14 +349,15 @@ class Executor:
         tr.t.append(self.t)
         tr.segment.append(role.index)
         tr.posture.append(float(np.linalg.norm(out.errors["posture"])))
-        names = [n for n in out.errors if n != "posture"]
-        if names:
-            e = out.errors[names[0]]
-            tr.transition_position.append(float(np.linalg.norm(e[:3])))
-            tr.transition_orientation.append(float(np.linalg.norm(e[3:])))
-        else:
-            tr.transition_position.append(float("nan"))
-            tr.transition_orientation.append(float("nan"))
+        task = self._transition_task()
+        summary = task_error_summary(out.errors[task.name], task.rows) if task is not None else {}
+        tr.transition_position.append(summary.get("position", float("nan")))
+        tr.transition_orientation.append(summary.get("orientation", float("nan")))
+
+    def _transition_task(self):
+        """The running stack's transition task, if it has one."""
+        stack = self.controller.stack
+        return next((lv.tasks[0] for lv in stack.levels if lv.name == "transition"), None) if stack is not None else None
 
 
 def execute(scene, plan, roles: tuple[SegmentRole, ...], options: ExecutionOptions = ExecutionOptions(), plan_path: str = "",

@@ -74,11 +74,14 @@ def pose_error(actual: pin.SE3, goal: pin.SE3) -> tuple[float, float]:
             float(np.linalg.norm(pin.log3(goal.rotation.T @ actual.rotation))))
 
 
-def task_error_summary(name: str, e: np.ndarray, kind: str) -> dict[str, float]:
-    if kind == "relative_pose":
-        full = e if len(e) == 6 else np.pad(e, (0, 6 - len(e)))
-        return {"position": float(np.linalg.norm(full[:3])), "orientation": float(np.linalg.norm(full[3:]))}
-    return {"norm": float(np.linalg.norm(e))}
+def task_error_summary(e: np.ndarray, rows: np.ndarray | None = None) -> dict[str, float]:
+    """Position (m) and orientation (rad) norms of a relative-pose error whose components
+    ``rows`` of (linear, angular) are ``e``; the plain norm of any other error."""
+    if rows is None:
+        return {"norm": float(np.linalg.norm(e))}
+    full = np.zeros(6)
+    full[rows] = e
+    return {"position": float(np.linalg.norm(full[:3])), "orientation": float(np.linalg.norm(full[3:]))}
 
 
 @dataclass
