@@ -206,7 +206,7 @@ class ManipulationRRT:
         if e.direction == "release" and pp.rng.random() < LEVEL_SET_PROBABILITY:
             ex.placement = self._placement_from(other, obj, q_near)
         step = Step(e, obj, False)
-        crossed = ex._cross(step, q_near, attempt=1)
+        crossed = ex.cross(step, q_near, attempt=1)
         if crossed is None:
             return None
         out = []

@@ -155,7 +155,7 @@ class SequenceSolver:
             pp.check_time()
             pp.diagnostics.iterations += 1
             pp.diagnostics.tried[step.transition.name] += 1
-            crossed = self._cross(step, q, attempt)
+            crossed = self.cross(step, q, attempt)
             if crossed is None:
                 continue
             pp.diagnostics.reached(step.transition.target, k + 1)
@@ -195,7 +195,7 @@ class SequenceSolver:
         return out + final, -1
 
     # -- one waypoint transition ----------------------------------------------------------
-    def _cross(self, step: Step, q: np.ndarray, attempt: int) -> list[tuple[Segment, bool]] | None:
+    def cross(self, step: Step, q: np.ndarray, attempt: int) -> list[tuple[Segment, bool]] | None:
         t = step.transition
         subs = [self.graph.transition(n) for n in t.chain]
         waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
