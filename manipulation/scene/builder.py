@@ -515,6 +515,9 @@ def build_scene(loaded: LoadedProblem) -> Scene:
     cameras = _add_cameras(b)
     _check_visibility(b, markers, cameras)
     _add_collision_pairs(b, kinds)
+    for go in b.geom.geometryObjects:
+        # coal leaves a primitive's bounding sphere unset (radius -1) until asked
+        go.geometry.computeLocalAABB()
     layout = _layout(b.model, objects)
     robots = {r: tuple(e.name for e in layout if e.kind == "joint" and e.name.startswith(f"{r}/")) for r in loaded.problem.robots}
     q_init = _configuration(b, robots, loaded.problem.init.robots, loaded.problem.init.objects, None, "init")

@@ -304,3 +304,10 @@ init:
     np.testing.assert_allclose(surfaces["box/box_surface"].normal, [-1, 0, 0])
     np.testing.assert_allclose(surfaces["box/box_surface.1"].normal, [1, 0, 0])
     assert all(s.joint_id == scene.objects["box"].joint_id for s in surfaces.values())
+
+
+def test_every_geometry_has_its_bounding_radius() -> None:
+    scene = bundled_scene("ur3_box_table")
+    radii = {go.name: go.geometry.aabb_radius for go in scene.geom.geometryObjects}
+    assert all(r > 0 for r in radii.values()), radii
+    assert abs(radii["box/shape"] - 0.02 * 3 ** 0.5) < 1e-9
