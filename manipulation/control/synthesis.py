@@ -4,6 +4,7 @@ posture, as the method prescribes."""
 from __future__ import annotations
 
 import difflib
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -62,13 +63,20 @@ def _handle_frame(scene, handle: str | None, holder: str | None, kind: str) -> T
     return TaskFrame(h.name, h.frame_id, other.frame_id, other.name)
 
 
+# turns the planned relative-pose reference of a transition task between two frames into
+# the one the controller follows (e.g. started from the error measured at the start)
+ReferenceAdapter = Callable[[PlannedRelativePose, TaskFrame, TaskFrame], object]
+
+
 def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, settings: ControllerSettings, *,
                     gripper: str | None = None, handle: str | None = None, holder: str | None = None,
-                    surface: str | None = None, support: str | None = None) -> RelativePoseTask | None:
-    """The transition task of a segment, or ``None`` for transit and transfer. Its
-    reference is the relative pose along the planned trajectory, so it agrees with the
-    posture task wherever the world is as planned, and wins where it is not."""
-    if kind in ("transit", "transfer"):
+                    surface: str | None = None, support: str | None = None,
+                    adapt_reference: ReferenceAdapter | None = None, name: str | None = None) -> RelativePoseTask | None:
+    """The transition task of a segment, or ``None`` for transit, and for transfer unless
+    it ends on a placement (``surface`` on ``support``). Its reference is the relative pose
+    along the planned trajectory, so it agrees with the posture task wherever the world is
+    as planned, and wins where it is not; ``adapt_reference`` may change it."""
+    if kind == "transit" or (kind == "transfer" and surface is None):
         return None
     g = _named(scene.grippers, gripper, "gripper", kind)
     frame_a, mask = TaskFrame(g.name, g.frame_id), (True,) * 6
@@ -80,18 +88,21 @@ def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, s
             frame_b = TaskFrame(other.name, other.frame_id)
         else:
             frame_b, mask = _handle_frame(scene, handle, holder, kind), scene.handles[handle].mask
-    else:  # put, lift: the held object's surface on the support
+    else:  # put, lift, a transfer ending on a placement: the held object's surface on the support
         obj = _named(scene.surfaces, surface, "object contact surface", kind)
         env = _named(scene.surfaces, support, "environment contact surface", kind)
         frame_a, frame_b = TaskFrame(env.name, env.frame_id), TaskFrame(obj.name, obj.frame_id, g.frame_id, g.name)
     reference = PlannedRelativePose.along(trajectory, frame_a.frame_id, frame_b.frame_id)
-    return RelativePoseTask(f"{kind}:{frame_a.name}->{frame_b.name}", frame_a, frame_b, reference, gain, mask=mask,
+    if adapt_reference is not None:
+        reference = adapt_reference(reference, frame_a, frame_b)
+    return RelativePoseTask(f"{name or kind}:{frame_a.name}->{frame_b.name}", frame_a, frame_b, reference, gain, mask=mask,
                             position_tolerance=settings.tolerance_position, orientation_tolerance=settings.tolerance_orientation)
 
 
 def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = None, handle: str | None = None,
                       holder: str | None = None, surface: str | None = None, support: str | None = None,
-                      settings: ControllerSettings | None = None, start_time: float = 0.0, name: str | None = None) -> TaskStack:
+                      settings: ControllerSettings | None = None, start_time: float = 0.0, name: str | None = None,
+                      adapt_reference: ReferenceAdapter | None = None) -> TaskStack:
     """The task stack of one segment of the plan.
 
     ``kind``: transit, grasp (or approach), transfer, release, put, lift, handover.
@@ -102,7 +113,11 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     one; None when the object lies); for put and lift ``gripper`` holds the object whose
     ``surface`` meets the environment's ``support``. Gains, tolerances and the control
     rate come from ``settings`` (default: the problem's ``controller`` section).
+    ``adapt_reference`` changes the transition task's planned reference (see
+    :func:`transition_task`). The stack and its task keep the kind as given (an
+    ``approach`` stays named so).
     """
+    given = kind
     kind = ALIASES.get(kind, kind)
     if kind not in KINDS:
         raise ValueError(f"unknown segment kind '{kind}' (known: {', '.join(KINDS)})")
@@ -115,7 +130,8 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     if system:
         levels.append(Level("system", system))
     task = transition_task(scene, kind, traj, gain_from_settings(settings.transition_gain, settings.adaptive_gain), settings,
-                           gripper=gripper, handle=handle, holder=holder, surface=surface, support=support)
+                           gripper=gripper, handle=handle, holder=holder, surface=surface, support=support,
+                           adapt_reference=adapt_reference, name=given)
     if task is not None:
         levels.append(Level("transition", (task,)))
     # with a transition task the posture gives way wherever the world differs from the
@@ -123,4 +139,4 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     posture = PostureTask("posture", traj, gain_from_settings(settings.posture_gain, False),
                           tolerance=None if task is not None else 10 * settings.tolerance_orientation)
     levels.append(Level("posture", (posture,)))
-    return TaskStack(name or kind, kind, limits, tuple(levels), traj.start, traj.end, traj)
+    return TaskStack(name or given, given, limits, tuple(levels), traj.start, traj.end, traj)
