@@ -37,6 +37,7 @@ from manipulation.planning.sequence import SequenceSolver, Step
 MAX_STEP = 1.0  # rad: q_rand is brought at most this far from q_near (robot joints)
 LEVEL_SET_PROBABILITY = 0.5
 CONNECT_CANDIDATES = 4
+SHORTCUT_ATTEMPTS = 5  # per segment of the found path: a tree's branches are already short moves
 
 
 @dataclass
@@ -45,6 +46,7 @@ class Node:
     state: str
     parent: int  # -1 for the root
     segments: tuple[Segment, ...]  # from the parent to this node
+    leaf: np.ndarray = field(default_factory=lambda: np.zeros(0))  # rhs of its state's loop through q
 
 
 @dataclass
@@ -52,10 +54,22 @@ class Tree:
     nodes: list[Node] = field(default_factory=list)
     _qs: list[np.ndarray] = field(default_factory=list)
 
+    _by_state: dict[str, list[int]] = field(default_factory=dict)
+
     def add(self, node: Node) -> int:
         self.nodes.append(node)
         self._qs.append(node.q)
+        self._by_state.setdefault(node.state, []).append(len(self.nodes) - 1)
         return len(self.nodes) - 1
+
+    def on_leaf(self, state: str, leaf: np.ndarray, tolerance: float = 1e-6) -> list[int]:
+        """Nodes in ``state`` whose leaf is ``leaf`` (same right-hand sides)."""
+        out = []
+        for j in self._by_state.get(state, ()):
+            other = self.nodes[j].leaf
+            if other.shape == leaf.shape and (not leaf.size or float(np.max(np.abs(other - leaf))) <= tolerance):
+                out.append(j)
+        return out
 
     def nearest(self, q: np.ndarray, weights: np.ndarray) -> int:
         d = (np.asarray(self._qs) - q) * weights
@@ -117,8 +131,8 @@ class ManipulationRRT:
         if q_goal is None:
             raise pp.failed("no collision-free robot configuration reaches the goal poses")
         trees = (Tree(), Tree())
-        trees[0].add(Node(pp.q_start, pp.start_state, -1, ()))
-        trees[1].add(Node(q_goal, pp.goal_state, -1, ()))
+        trees[0].add(self._node(pp.q_start, pp.start_state, -1, ()))
+        trees[1].add(self._node(q_goal, pp.goal_state, -1, ()))
         direct = self._connect(trees[0], 0, trees[1], only=[0])
         if direct is not None:
             return self._path(trees, *direct)
@@ -166,7 +180,12 @@ class ManipulationRRT:
             segments = self._extend_chain(e, near.q, q_rand, other)
         if segments is None:
             return None
-        return tree.add(Node(segments[-1].waypoints[-1], segments[-1].to_state, i_near, tuple(segments)))
+        return tree.add(self._node(segments[-1].waypoints[-1], segments[-1].to_state, i_near, tuple(segments)))
+
+    def _node(self, q: np.ndarray, state: str, parent: int, segments: tuple[Segment, ...]) -> Node:
+        loop = next((t for t in self.graph.out_transitions(state) if t.is_loop), None)
+        leaf = self.pp.constraints.path(loop.name, q).rhs_vector() if loop is not None else np.zeros(0)
+        return Node(q, state, parent, segments, leaf)
 
     def _select(self, state: str) -> Transition:
         out = [t for t in self.graph.out_transitions(state) if (t.is_loop or t.is_waypoint_transition) and not t.name.endswith("_ls")]
@@ -241,7 +260,7 @@ class ManipulationRRT:
         if loop is None:
             return None
         cs = pp.constraints.path(loop.name, node.q)
-        candidates = only if only is not None else [j for j, n in enumerate(other.nodes) if n.state == node.state]
+        candidates = only if only is not None else other.on_leaf(node.state, node.leaf)
         candidates = [j for j in candidates if cs.is_satisfied(other.nodes[j].q, 10 * pp.settings.error_threshold)]
         candidates.sort(key=lambda j: float(pin.distance(pp.model, node.q, other.nodes[j].q)))
         for j in candidates[:CONNECT_CANDIDATES]:
@@ -298,6 +317,6 @@ def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]
         if len(s.waypoints) > 2:
             cs = pp.constraints.path(s.transition, s.waypoints[0])
             motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step)
-            s = s.with_path(shortcut(s.waypoints, motion, pp.validator, pp.rng))
+            s = s.with_path(shortcut(s.waypoints, motion, pp.validator, pp.rng, attempts=SHORTCUT_ATTEMPTS))
         result.append(s)
     return result
