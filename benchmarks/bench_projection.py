@@ -1,91 +1,55 @@
 #!/usr/bin/env python
-"""Projection speed and success on each state of ur3-spheres, side by side with HPP's
-``peers/hpp/bench_hpp_projection.py`` (same random configurations for the same seed, or
-the same ``--configs`` file).
+"""Projection speed and success on each state of the bundled problems, side by side with
+HPP's ``bench_hpp_projection.py`` (peer scripts of HPP 9.0.2) on the same configurations.
 
-usage: python benchmarks/bench_projection.py [--n 2000] [--seed 1] [--configs Q.npy]
-                                             [--save-configs Q.npy] [--via constraints|graph]
-prints one JSON line per state: {state, n, success_rate, t_median_us, t_p95_us, iterations_median}
+usage: python benchmarks/bench_projection.py [--problems ur3_spheres panda_box ur3_box_table]
+           [--n 300] [--seed 1] [--rounds 1] [--configs Q.npy] [--save-configs DIR]
+           [--hpp-venv DIR] [--hpp-dir DIR]
 
-The states are built here from ``manipulation.constraints`` directly, the way HPP's graph
-builds them for this problem (HPP's names): placements explicit (the pose on the ground
-read from the configuration being projected) except for the object the gripper
-approaches (it may slide on the ground: implicit), the 5-D grasp of a symmetric handle,
-the pregrasp and the preplacement implicit.
+prints one JSON line per state:
+{peer, problem, state, n, success_rate, t_median_us, t_p95_us, iterations_median} and, where
+HPP ran the same state, {hpp_success_rate, hpp_t_median_us, hpp_t_p95_us, ratio_median,
+ratio_p95} (ours / HPP's). The states are the compiled graph's, built as the planners build
+them (``manipulation.planning.numerical``); each configuration is projected with
+``ConstraintSet.project`` and timed alone (wall clock, as HPP's script times
+``graph.applyStateConstraints`` from Python).
+
+HPP runs when ``--hpp-venv`` (or ``$HPP_VENV``) and ``--hpp-dir`` (or ``$HPP_PEER_DIR``, the
+folder of ``bench_hpp_projection.py``) are given, on ur3_spheres only (the peer's only
+projection problem): the configurations go to it as an ``.npy`` file. With ``--rounds R``
+HPP and this project alternate R times and each keeps, per state, its best median and p95
+(the least disturbed round of a shared machine).
+
+Configurations: ur3_spheres draws as HPP's script does, draw for draw (arm uniform in
+[-pi, 4] x [-pi, 0] x [-2.6, 2.6] x [-2 pi, 2 pi]^3, each sphere uniform in x, y in
+[-0.4, 0.4], z in [0, 0.4], random unit quaternion); the other problems draw the robot
+joints uniformly in their bounds and each object uniformly within 0.3 m of its initial
+x, y and 0 to 0.4 m above it, with a random unit quaternion.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from manipulation.constraints import (
-    ConstraintSet,
-    ConvexPolygon,
-    ExplicitPlacement,
-    Implicit,
-    Placement,
-    grasp,
-    pregrasp,
-    preplacement,
-)
+from manipulation.graph import compile_graph
+from manipulation.planning.numerical import GraphConstraints
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
-PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "ur3_spheres.yaml"
-PREPLACEMENT_DISTANCE = 0.05  # HPP's factory default
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+HPP_PROBLEMS = ("ur3_spheres",)
 
 
-def polygon(surface) -> ConvexPolygon:
-    return ConvexPolygon(surface.frame_id, surface.vertices, surface.normal, surface.name)
-
-
-def states(scene) -> dict[str, ConstraintSet]:
-    model = scene.model
-    ground = [polygon(scene.surfaces["ground/top"])]
-    gripper = scene.grippers["ur3/gripper"]
-    out: dict[str, ConstraintSet] = {}
-
-    def place(o: str) -> ExplicitPlacement:
-        return ExplicitPlacement(model, [polygon(scene.surfaces[f"{o}/bottom"])], ground, name=f"place_{o}")
-
-    def grasp_of(o: str) -> Implicit:
-        h = scene.handles[f"{o}/handle"]
-        return Implicit.equal_to_zero(grasp(model, gripper.frame_id, h.frame_id, mask=h.mask,
-                                            name=f"{gripper.name} grasps {h.name}"))
-
-    objs = ("sphere0", "sphere1")
-    p = {o: place(o) for o in objs}
-    out["free"] = ConstraintSet(model, [], list(p.values()), rhs_from_input=[x.name for x in p.values()])
-    for o in objs:
-        other = [x for x in objs if x != o][0]
-        h = scene.handles[f"{o}/handle"]
-        g = grasp_of(o)
-        out[f"{gripper.name} grasps {h.name}"] = ConstraintSet(
-            model, [g], [p[other]], rhs_from_input=[p[other].name])
-        c = h.clearance + gripper.clearance
-        pg = Implicit.equal_to_zero(pregrasp(model, gripper.frame_id, h.frame_id, c, mask=h.mask,
-                                             name=f"{gripper.name} pregrasps {h.name}"))
-        # the grasped object's placement stays implicit: on a state (not a leaf) the
-        # sphere may slide on the ground towards the gripper, as in HPP
-        pl = Implicit.equal_to_zero(Placement(
-            model, [polygon(scene.surfaces[f"{o}/bottom"])], ground, name=f"place_{o}"))
-        out[f"{gripper.name} > {h.name} | f_pregrasp"] = ConstraintSet(
-            model, [pg, pl], [p[other]], rhs_from_input=[p[other].name])
-        out[f"{gripper.name} > {h.name} | f_intersec"] = ConstraintSet(
-            model, [g, pl], [p[other]], rhs_from_input=[p[other].name])
-        pre = Implicit.equal_to_zero(preplacement(
-            model, [polygon(scene.surfaces[f"{o}/bottom"])], ground, PREPLACEMENT_DISTANCE, name=f"preplace_{o}"))
-        out[f"{gripper.name} > {h.name} | f_preplace"] = ConstraintSet(
-            model, [g, pre], [p[other]], rhs_from_input=[p[other].name])
-    return out
-
-
-def shoot(rng: np.random.Generator) -> np.ndarray:
+def shoot_ur3_spheres(rng: np.random.Generator, scene) -> np.ndarray:
     """HPP's script's sampler, draw for draw."""
     lo = np.array([-np.pi, -np.pi, -2.6, -2 * np.pi, -2 * np.pi, -2 * np.pi])
     hi = np.array([4.0, 0.0, 2.6, 2 * np.pi, 2 * np.pi, 2 * np.pi])
@@ -97,30 +61,38 @@ def shoot(rng: np.random.Generator) -> np.ndarray:
     return np.array(q)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--n", type=int, default=2000)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--configs", help="an (n, 20) .npy array of configurations to project")
-    ap.add_argument("--save-configs", help="write the configurations used to this .npy file")
-    ap.add_argument("--via", choices=("constraints", "graph"), default="constraints",
-                    help="states built here (default) or by the compiled graph through "
-                         "manipulation.planning.numerical")
-    a = ap.parse_args()
-    scene = build_scene(load_problem(PROBLEM))
-    rng = np.random.default_rng(a.seed)
-    Q = list(np.load(a.configs)) if a.configs else [shoot(rng) for _ in range(a.n)]
-    if a.save_configs:
-        np.save(a.save_configs, np.array(Q))
-    if a.via == "graph":
-        from manipulation.graph import compile_graph
-        from manipulation.planning.numerical import GraphConstraints
+def shoot_around_init(rng: np.random.Generator, scene) -> np.ndarray:
+    """Robot joints uniform in their bounds, objects near their initial pose."""
+    model = scene.model
+    q = np.array(scene.q_init, dtype=float)
+    for j in model.joints[1:]:
+        i = j.idx_q
+        if j.shortname() == "JointModelFreeFlyer":
+            x0 = q[i : i + 3]
+            q[i : i + 3] = rng.uniform(x0 + [-0.3, -0.3, 0.0], x0 + [0.3, 0.3, 0.4])
+            quat = rng.normal(size=4)
+            q[i + 3 : i + 7] = quat / np.linalg.norm(quat)
+        else:
+            lo = model.lowerPositionLimit[i : i + j.nq]
+            hi = model.upperPositionLimit[i : i + j.nq]
+            q[i : i + j.nq] = rng.uniform(lo, hi)
+    return q
 
-        graph = compile_graph(scene)
-        gc = GraphConstraints.of(scene, graph)
-        sets = {s.name: gc.state(s.name) for s in graph.states}
-    else:
-        sets = states(scene)
+
+SHOOTERS = {"ur3_spheres": shoot_ur3_spheres}
+
+
+def configurations(problem: str, scene, n: int, seed: int, path: str | None) -> np.ndarray:
+    if path:
+        return np.load(path)
+    rng = np.random.default_rng(seed)
+    shoot = SHOOTERS.get(problem, shoot_around_init)
+    return np.array([shoot(rng, scene) for _ in range(n)])
+
+
+def time_states(sets: dict, Q: np.ndarray) -> dict[str, dict]:
+    """Per state: success rate, median and p95 time (us), median iterations."""
+    out = {}
     for name, cs in sets.items():
         ok, ts, its = 0, [], []
         for q in Q:
@@ -130,11 +102,84 @@ def main() -> None:
             ok += res.success
             its.append(res.iterations)
         ts = np.array(ts) * 1e6
-        print(json.dumps(dict(peer="manip", via=a.via, problem="ur3_spheres", state=name, n=len(Q),
-                              success_rate=round(ok / len(Q), 4),
-                              t_median_us=round(float(np.median(ts)), 1),
-                              t_p95_us=round(float(np.percentile(ts, 95)), 1),
-                              iterations_median=float(np.median(its)))), flush=True)
+        out[name] = dict(success_rate=round(ok / len(Q), 4),
+                         t_median_us=round(float(np.median(ts)), 1),
+                         t_p95_us=round(float(np.percentile(ts, 95)), 1),
+                         iterations_median=float(np.median(its)))
+    return out
+
+
+def run_hpp(venv: str, folder: str, configs: Path) -> dict[str, dict]:
+    """HPP's projection of the configurations in ``configs``, per state."""
+    cmd = [str(Path(venv) / "bin" / "python"), "bench_hpp_projection.py", "--configs", str(configs)]
+    done = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, check=True)
+    out = {}
+    for line in done.stdout.splitlines():
+        line = line.strip()
+        if line.startswith("{"):
+            row = json.loads(line)
+            out[row["state"]] = row
+    return out
+
+
+def best(rounds: list[dict[str, dict]]) -> dict[str, dict]:
+    """Per state, the first round's rates with the smallest median and p95 over rounds."""
+    out = {}
+    for name, row in rounds[0].items():
+        row = dict(row)
+        row["t_median_us"] = min(r[name]["t_median_us"] for r in rounds)
+        row["t_p95_us"] = min(r[name]["t_p95_us"] for r in rounds)
+        out[name] = row
+    return out
+
+
+def bench_problem(problem: str, a: argparse.Namespace, hpp: tuple[str, str] | None) -> None:
+    scene = build_scene(load_problem(PROBLEMS / f"{problem}.yaml"))
+    graph = compile_graph(scene)
+    gc = GraphConstraints.of(scene, graph)
+    sets = {s.name: gc.state(s.name) for s in graph.states}
+    configs = a.configs if problem == "ur3_spheres" else None
+    Q = configurations(problem, scene, a.n, a.seed, configs)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(a.save_configs or tmp) / f"{problem}.npy"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.save(path, Q)
+        ours, theirs = [], []
+        for _ in range(a.rounds):
+            if hpp and problem in HPP_PROBLEMS:
+                theirs.append(run_hpp(*hpp, path))
+            ours.append(time_states(sets, Q))
+    ours = best(ours)
+    theirs = best(theirs) if theirs else {}
+    for name, row in ours.items():
+        line = dict(peer="manip", problem=problem, state=name, n=len(Q), **row)
+        if name in theirs:
+            h = theirs[name]
+            line.update(hpp_success_rate=h["success_rate"], hpp_t_median_us=h["t_median_us"],
+                        hpp_t_p95_us=h["t_p95_us"],
+                        ratio_median=round(row["t_median_us"] / h["t_median_us"], 2),
+                        ratio_p95=round(row["t_p95_us"] / h["t_p95_us"], 2))
+        print(json.dumps(line), flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--problems", nargs="+", default=["ur3_spheres", "panda_box", "ur3_box_table"])
+    ap.add_argument("--n", type=int, default=300)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--configs", help="an (n, 20) .npy array of ur3_spheres configurations")
+    ap.add_argument("--save-configs", help="folder to keep the configurations in (PROBLEM.npy)")
+    ap.add_argument("--hpp-venv", default=os.environ.get("HPP_VENV"))
+    ap.add_argument("--hpp-dir", default=os.environ.get("HPP_PEER_DIR"),
+                    help="folder of HPP's bench_hpp_projection.py")
+    a = ap.parse_args()
+    hpp = (a.hpp_venv, a.hpp_dir) if a.hpp_venv and a.hpp_dir else None
+    if hpp is None:
+        print("HPP not run: give --hpp-venv and --hpp-dir (or HPP_VENV and HPP_PEER_DIR)",
+              file=sys.stderr)
+    for problem in a.problems:
+        bench_problem(problem, a, hpp)
 
 
 if __name__ == "__main__":

@@ -125,6 +125,21 @@ def _split_explicit(
     return accepted, converted
 
 
+def _seeded(
+    converted: list[tuple[Explicit, tuple[Implicit, ...]]], accepted: list[Explicit],
+    rhs_from_input: frozenset[str],
+) -> tuple[Explicit, ...]:
+    """The converted explicit constraints of a state that pin their output in the world
+    (no input) and write a joint no substituted constraint writes: their explicit form,
+    with the rhs of the leaf nearest to a configuration, is a start on the state."""
+    written = {e.output_joint for e in accepted}
+    return tuple(
+        e for e, _ in converted
+        if e.name in rhs_from_input and e.parameterizable and not e.input_joints
+        and e.output_joint not in written
+    )
+
+
 def _level_layout(
     levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...]
 ) -> tuple[list[tuple[slice, ...]], list[int], list[np.ndarray]]:
@@ -159,6 +174,7 @@ class _Structure:
     level_inequality_rows: tuple[np.ndarray, ...]  # rows compared with an inequality
     level_has_inequality: tuple[bool, ...]
     free_flyers: tuple[_FreeFlyer, ...]
+    seeded: tuple[Explicit, ...]  # state forms whose explicit form seeds the start
     has_quaternions: bool
     all_free: bool
     settings: SolverSettings
@@ -249,6 +265,7 @@ class ConstraintSet:
             level_inequality_rows=tuple(level_ineq),
             level_has_inequality=tuple(bool(r.any()) for r in level_ineq),
             free_flyers=_free_flyers(model, free),
+            seeded=_seeded(converted, accepted, rhs_from_input),
             has_quaternions=any(j.nq != j.nv for j in model.joints[1:]),
             all_free=len(free) == model.nv,
             settings=settings,
@@ -517,8 +534,19 @@ class ConstraintSet:
                 y = x + 2 * np.pi * turns
                 q[s.revolute] = np.where((x < lo) | (x > hi), np.where(y <= hi, y, x), x)
         self._clamp(q)
+        if self._s.seeded:
+            self._seed(q)
         self._substitute(q)
         return q
+
+    def _seed(self, q: np.ndarray) -> None:
+        """Put the output of each explicit constraint solved in its state form on the leaf
+        nearest to ``q`` (a placed object dropped on its support): the Newton iterations
+        then start with those rows satisfied and only slide it within the state."""
+        kin = self._kin
+        kin.update(q, jacobians=False)
+        for e in self._s.seeded:
+            q[e.out_q] = e.output_configuration(kin, e.rhs_from(kin))
 
     def step(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray:
         s = self._s

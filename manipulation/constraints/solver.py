@@ -8,8 +8,10 @@ convergence near a regular solution, bounded steps near singularities):
 .. math:: \delta \mathrel{+}= A^T (A A^T + \lambda I)^{-1} (-e_k - J_k \delta), \quad
           A = J_k N, \quad N \leftarrow N - A^+ A,
 
-then :math:`q \leftarrow \mathrm{clamp}(q \oplus \alpha\delta)` with a backtracking line
-search on :math:`\lVert e \rVert^2`, and the explicit constraints are re-applied by
+then :math:`q \leftarrow \mathrm{clamp}(q \oplus \alpha\delta)` with a line search on
+:math:`\phi(\alpha) = \lVert e \rVert^2` (Armijo's rule; after a rejected full step, one
+try at the minimizer of the quadratic through :math:`\phi(0), \phi'(0), \phi(1)`, then
+the damping is raised instead), and the explicit constraints are re-applied by
 substitution. A coordinate at a joint bound that the step pushes outward is frozen for
 that step (its column dropped and the step recomputed).
 """
@@ -27,12 +29,12 @@ class SolverSettings:
     error_threshold: float = 1e-4
     """Success when the Euclidean norm of the stacked error is below it (HPP: 1e-4)."""
     max_iterations: int = 40
-    damping: float = 1e-3
+    damping: float = 1e-2
     """Smallest :math:`\\mu` in :math:`\\lambda = \\mu \\lVert e \\rVert^2`. Levenberg-Marquardt
     adaptation: :math:`\\mu` is multiplied by 10 after a failed line search and divided by
     ``damping_decrease`` (down to this value) after a full step."""
     damping_decrease: float = 3.0
-    min_step: float = 0.25
+    min_step: float = 0.1
     """Smallest line-search step before the damping is raised instead."""
     max_damping: float = 1e6
     armijo: float = 1e-4
@@ -47,6 +49,9 @@ class SolverSettings:
     """Also give up when the first unsatisfied level's error is not below ``stall_ratio``
     times what it was ``stall_window`` iterations before (a slow creep along a bound:
     converging runs shrink it much faster); ``stall_window`` 0 disables."""
+    line_search_tries: int = 2
+    """Evaluations per iteration (the full step, then the minimizer of the quadratic
+    model through it) before the step is rejected and the damping raised."""
     max_step: float | None = None
     """Largest step (infinity norm of the tangent vector, rad or m), ``None``: no limit."""
 
@@ -154,6 +159,18 @@ def _lexicographically_better(
     return True
 
 
+def _backtrack(old: list[float], new: list[float], slopes: list[float], alpha: float, threshold2: float) -> float:
+    r"""The minimizer of the quadratic through :math:`\phi(0)`, :math:`\phi'(0)` and
+    :math:`\phi(\alpha)` of the first unsatisfied level's :math:`\phi = \lVert e_k
+    \rVert^2` (clamped to :math:`[0.1, 0.5]\,\alpha`)."""
+    k = _first_unsatisfied(old, threshold2)
+    k = 0 if k is None else k
+    f0, f1, g = old[k], new[k], min(slopes[k], 0.0)
+    curvature = f1 - f0 - g * alpha
+    a = -g * alpha * alpha / (2.0 * curvature) if curvature > 0.0 else 0.5 * alpha
+    return min(max(a, 0.1 * alpha), 0.5 * alpha)
+
+
 def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverSettings) -> SolverResult:
     """Project ``q0`` with ``problem``'s constraints. Never raises on an infeasible problem:
     the result reports the residual.
@@ -207,14 +224,16 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
         slopes = [2.0 * float(e @ (J @ delta)) for e, J in levels]
         alpha = 1.0
         accepted = False
-        while alpha >= settings.min_step:
+        tries = 0
+        while alpha >= settings.min_step and tries < settings.line_search_tries:
+            tries += 1
             q_try = problem.step(q, alpha * delta)
             levels_try = problem.levels(q_try, jacobian=True)
             norms_try = _level_norms2(levels_try)
             if _lexicographically_better(norms, norms_try, slopes, alpha, settings.armijo, share):
                 accepted = True
                 break
-            alpha *= 0.5
+            alpha = _backtrack(norms, norms_try, slopes, alpha, threshold2)
         if accepted:
             k = _first_unsatisfied(norms, threshold2)
             if k is not None and norms_try[k] > norms[k] * (1.0 - settings.stall_decrease) ** 2:

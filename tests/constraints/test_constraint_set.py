@@ -241,7 +241,8 @@ def test_infeasible_fails_cleanly(scene, rng):
 
 def test_lower_priority_in_null_space_of_higher(scene, rng):
     """Level 0: gripper position; level 1: an unreachable gripper orientation + position.
-    Level 0 is met exactly, level 1 only as well as it can be."""
+    From a start on level 0 (from a random one, a joint bound may stop level 0 too), level
+    0 stays met exactly while level 1 is met only as well as it can be."""
     model = scene.model
     p = np.array([0.25, 0.1, 0.2])
     pos = Transformation(model, scene.gripper, None, pin.SE3(np.eye(3), p), (True,) * 3 + (False,) * 3, "position")
@@ -250,7 +251,9 @@ def test_lower_priority_in_null_space_of_higher(scene, rng):
         model,
         [Implicit.equal_to_zero(pos), Implicit(wrong, (Comparison.EQUAL_TO_ZERO,) * 6, priority=1)],
     )
-    res = cs.project(scene.random_q(rng))
+    on_level_0 = ConstraintSet(model, [Implicit.equal_to_zero(pos)])
+    start = next(r.q for r in (on_level_0.project(scene.random_q(rng)) for _ in range(20)) if r.success)
+    res = cs.project(start)
     assert not res.success  # level 1 cannot vanish
     assert np.linalg.norm(pos.value(res.q)) < cs.settings.error_threshold
     assert np.linalg.norm(wrong.value(res.q)[:3]) == pytest.approx(0.1, abs=1e-3)
