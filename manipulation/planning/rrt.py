@@ -37,6 +37,7 @@ from manipulation.planning.sequence import SequenceSolver, Step
 MAX_STEP = 1.0  # rad: q_rand is brought at most this far from q_near (robot joints)
 LEVEL_SET_PROBABILITY = 0.5
 CONNECT_CANDIDATES = 4
+OBJECT_WEIGHT = 0.3  # of an object's coordinates against a joint's (rad) in the nearest-node distance
 SHORTCUT_ATTEMPTS = 5  # per segment of the found path: a tree's branches are already short moves
 
 
@@ -110,7 +111,7 @@ class ManipulationRRT:
         self.graph = pp.graph
         self.extender = _Extender(pp)
         self.weights = np.ones(pp.model.nq)
-        self.weights[pp.scene.robot_slice().stop:] = 0.5
+        self.weights[pp.scene.robot_slice().stop:] = OBJECT_WEIGHT
         self.reverse = _reverse_names(pp)
 
     def _goal_root(self) -> np.ndarray | None:
@@ -164,7 +165,7 @@ class ManipulationRRT:
     # -- extension ---------------------------------------------------------------------------
     def _extend(self, tree: Tree, other: Tree) -> int | None:
         pp = self.pp
-        q_rand = pp.random_robot(pp.q_start)
+        q_rand = self._shoot()
         i_near = tree.nearest(q_rand, self.weights)
         near = tree.nodes[i_near]
         r = pp.scene.robot_slice()
@@ -186,6 +187,17 @@ class ManipulationRRT:
         loop = next((t for t in self.graph.out_transitions(state) if t.is_loop), None)
         leaf = self.pp.constraints.path(loop.name, q).rhs_vector() if loop is not None else np.zeros(0)
         return Node(q, state, parent, segments, leaf)
+
+    def _shoot(self) -> np.ndarray:
+        """Robot joints uniform in their bounds, objects' positions uniform in the
+        workspace (orientations kept), so that no tree is drawn to the start's poses."""
+        pp = self.pp
+        q = pp.random_robot(pp.q_start)
+        lo, hi = pp.model.lowerPositionLimit, pp.model.upperPositionLimit
+        for o in pp.scene.objects.values():
+            i = o.idx_q
+            q[i:i + 3] = lo[i:i + 3] + pp.rng.random(3) * (hi[i:i + 3] - lo[i:i + 3])
+        return q
 
     def _select(self, state: str) -> Transition:
         out = [t for t in self.graph.out_transitions(state) if (t.is_loop or t.is_waypoint_transition) and not t.name.endswith("_ls")]
