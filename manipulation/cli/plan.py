@@ -31,8 +31,8 @@ def _progress_bar(quiet: bool):
     bar = tqdm(total=None, unit=" it", file=sys.stderr, leave=False, dynamic_ncols=True)
 
     def update(d: Diagnostics) -> None:
-        bar.n = d.iterations
-        bar.set_postfix_str(f"nodes {d.nodes}, deepest '{d.deepest_state or '-'}'", refresh=True)
+        bar.set_postfix_str(f"nodes {d.nodes}, deepest '{d.deepest_state or '-'}'", refresh=False)
+        bar.update(d.iterations - bar.n)  # redraws at most every tqdm.mininterval
 
     return update, bar
 

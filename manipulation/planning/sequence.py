@@ -127,8 +127,9 @@ def _steps(pp: PlanningProblem, seq: tuple[Transition, ...]) -> list[Step]:
 class SequenceSolver:
     """Depth-first solution of one sequence, with backtracking (module docstring)."""
 
-    def __init__(self, pp: PlanningProblem) -> None:
+    def __init__(self, pp: PlanningProblem, progress=None) -> None:
         self.pp = pp
+        self.progress = progress
         self.graph = pp.graph
         self.gc = pp.constraints
         self.visibility = WaypointVisibility(pp.scene, pp.graph, pp.diagnostics)
@@ -155,6 +156,8 @@ class SequenceSolver:
             pp.check_time()
             pp.diagnostics.iterations += 1
             pp.diagnostics.tried[step.transition.name] += 1
+            if self.progress is not None:
+                self.progress(pp.diagnostics)
             crossed = self.cross(step, q, attempt)
             if crossed is None:
                 continue
@@ -373,13 +376,11 @@ def _object_radius(pp: PlanningProblem, obj: str) -> float:
 
 def plan_sequence(pp: PlanningProblem, progress=None) -> list[Segment]:
     """Segments from the start to the goal; raises ``Timeout`` (the caller reports it)."""
-    solver = SequenceSolver(pp)
+    solver = SequenceSolver(pp, progress)
     max_length = 4 * max(1, len(pp.scene.objects)) + 2
     tried = 0
     for steps in state_sequences(pp, max_length):
         tried += 1
-        if progress is not None:
-            progress(pp.diagnostics)
         segments = solver.solve(steps)
         if segments is not None:
             return segments
