@@ -125,6 +125,26 @@ def _split_explicit(
     return accepted, converted
 
 
+def _sliding(
+    converted: list[tuple[Explicit, tuple[Implicit, ...]]], accepted: list[Explicit],
+    rhs_from_input: frozenset[str], solve_states: bool,
+) -> tuple[list[tuple[Explicit, tuple[Implicit, ...]]], list[tuple[Explicit, tuple[Implicit, ...]]]]:
+    """(converted constraints of a state whose output Newton can slide from leaf to leaf
+    along a constant basis instead of solving their state form, the other converted
+    ones): a placed object that nothing else writes or reads."""
+    written = {e.output_joint for e in accepted}
+    read = frozenset().union(*(e.input_joints for e in accepted))
+    sliding, rest = [], []
+    for e, forms in converted:
+        slides = (
+            solve_states and e.name in rhs_from_input and e.parameterizable and not e.input_joints
+            and e.output_joint not in written and e.output_joint not in read
+            and e.sliding_basis(e.default_rhs()) is not None
+        )
+        (sliding if slides else rest).append((e, forms))
+    return sliding, rest
+
+
 def _seeded(
     converted: list[tuple[Explicit, tuple[Implicit, ...]]], accepted: list[Explicit],
     rhs_from_input: frozenset[str],
@@ -175,6 +195,11 @@ class _Structure:
     level_has_inequality: tuple[bool, ...]
     free_flyers: tuple[_FreeFlyer, ...]
     seeded: tuple[Explicit, ...]  # state forms whose explicit form seeds the start
+    sliding: tuple[Explicit, ...]  # outputs moved by Newton along their sliding basis
+    sliding_forms: tuple[Implicit, ...]  # their state forms (residual, errors)
+    n_sliding_implicit: int  # the last implicit constraints: what sliding does not keep
+    sliding_cols: tuple[slice, ...]  # their solver variables, after the free columns
+    n_solver: int  # free columns + sliding variables
     has_quaternions: bool
     all_free: bool
     settings: SolverSettings
@@ -233,13 +258,21 @@ class ConstraintSet:
         accepted, converted = _split_explicit(explicit, implicit, rhs_from_input, solve_states)
         order = _topological_order(accepted)
         accepted = [accepted[i] for i in order]
-        all_implicit = tuple(implicit) + tuple(c for _, cs in converted for c in cs)
+        sliding, converted = _sliding(converted, accepted, rhs_from_input, solve_states)
+        inside = tuple(c for e, _ in sliding for c in e.sliding_implicit())
+        all_implicit = tuple(implicit) + tuple(c for _, cs in converted for c in cs) + inside
         priorities = sorted({c.priority for c in all_implicit})
         levels = tuple(
             tuple(i for i, c in enumerate(all_implicit) if c.priority == p) for p in priorities
         )
-        out_cols = np.concatenate([e.out_v for e in accepted]) if accepted else np.array([], int)
+        written = accepted + [e for e, _ in sliding]
+        out_cols = np.concatenate([e.out_v for e in written]) if written else np.array([], int)
         free = np.setdiff1d(np.arange(model.nv), out_cols)
+        sliding_cols, n_solver = [], len(free)
+        for e, _ in sliding:
+            width = e.sliding_basis(e.default_rhs()).shape[1]
+            sliding_cols.append(slice(n_solver, n_solver + width))
+            n_solver += width
         slots, pairs = _clampable_slots(model)
         col_index = {c: k for k, c in enumerate(free)}
         vector_pairs = np.array(
@@ -265,7 +298,12 @@ class ConstraintSet:
             level_inequality_rows=tuple(level_ineq),
             level_has_inequality=tuple(bool(r.any()) for r in level_ineq),
             free_flyers=_free_flyers(model, free),
-            seeded=_seeded(converted, accepted, rhs_from_input),
+            seeded=tuple(e for e, _ in sliding) + _seeded(converted, accepted, rhs_from_input),
+            sliding=tuple(e for e, _ in sliding),
+            sliding_forms=tuple(c for _, cs in sliding for c in cs),
+            n_sliding_implicit=len(inside),
+            sliding_cols=tuple(sliding_cols),
+            n_solver=n_solver,
             has_quaternions=any(j.nq != j.nv for j in model.joints[1:]),
             all_free=len(free) == model.nv,
             settings=settings,
@@ -284,6 +322,8 @@ class ConstraintSet:
         self._clamped = False
         self._wrap = True
         self._kin = Kinematics(model)
+        self._basis = [e.sliding_basis(e.default_rhs()) for e in self._s.sliding]
+        self._rhs_source: np.ndarray | None = None
         self._rhs: dict[str, np.ndarray] = {c.name: c.default_rhs() for c in implicit}
         self._rhs.update({e.name: e.default_rhs() for e in explicit})
         self._implicit_rhs: list[np.ndarray] = []
@@ -314,7 +354,15 @@ class ConstraintSet:
         return tuple(e for e, _ in self._s.converted)
 
     @property
+    def sliding(self) -> tuple[Explicit, ...]:
+        """Explicit constraints of a state whose output Newton moves from leaf to leaf
+        along their sliding basis (a placed object the gripper approaches slides on its
+        support), their state form kept satisfied by construction."""
+        return self._s.sliding
+
+    @property
     def free_columns(self) -> np.ndarray:
+        """Tangent columns solved by Newton (the sliding outputs' excepted)."""
         return self._s.free
 
     @property
@@ -331,6 +379,8 @@ class ConstraintSet:
         other._s = self._s
         other.name = self.name
         other._kin = Kinematics(self._s.model) if own_workspace else self._kin
+        other._basis = list(self._basis)
+        other._rhs_source = None
         other._clamped = False
         other._wrap = True
         other._rhs = {k: v.copy() for k, v in self._rhs.items()}
@@ -366,7 +416,7 @@ class ConstraintSet:
         for c in self._s.implicit[: self._n_own_implicit()]:
             if c.name == name:
                 return c
-        for e in self._s.explicit + self.converted:
+        for e in self._s.explicit + self.converted + self._s.sliding:
             if e.name == name:
                 return e
         raise KeyError(f"no constraint named {name!r} in the set")
@@ -377,12 +427,13 @@ class ConstraintSet:
             if (wanted is None and c.parameterizable) or (wanted is not None and c.name in wanted):
                 value = c.function.evaluate(kin, jacobian=False)[0]
                 self._rhs[c.name] = c.rhs_from_value(value, self._rhs[c.name])
-        for e in self._s.explicit + self.converted:
+        for e in self._s.explicit + self.converted + self._s.sliding:
             if (wanted is None and e.parameterizable) or (wanted is not None and e.name in wanted):
                 self._rhs[e.name] = e.rhs_from(kin)
 
     def _n_own_implicit(self) -> int:
-        return len(self._s.implicit) - sum(len(cs) for _, cs in self._s.converted)
+        s = self._s
+        return len(s.implicit) - sum(len(cs) for _, cs in s.converted) - s.n_sliding_implicit
 
     def _refresh_implicit_rhs(self) -> None:
         own = self._n_own_implicit()
@@ -392,6 +443,7 @@ class ConstraintSet:
                 rhs.extend(e.state_implicit_rhs(self._rhs[e.name]))
             else:
                 rhs.extend(e.implicit_rhs(self._rhs[e.name]))
+        rhs.extend(c.default_rhs() for c in self._s.implicit[len(rhs):])
         self._implicit_rhs = rhs
 
     # -- evaluation ---------------------------------------------------------------------
@@ -443,13 +495,20 @@ class ConstraintSet:
             if s.level_has_inequality[k]:
                 # a satisfied inequality row (error 0) does not constrain the step
                 J = np.where(((e == 0.0) & s.level_inequality_rows[k])[:, None], 0.0, J)
+            J_full = J
             if T is not None:
                 J = J @ T
             elif s.free_slice is not None:
                 J = J[:, s.free_slice]
             elif not s.all_free:
                 J = J[:, s.free]
-            out.append((e, self._solver_basis(J, q) if s.free_flyers else J))
+            if s.free_flyers:
+                J = self._solver_basis(J, q)
+            if s.sliding:
+                J = np.concatenate(
+                    [J] + [J_full[:, e.out_v] @ S for e, S in zip(s.sliding, self._basis)], axis=1
+                )
+            out.append((e, J))
         return out
 
     def _solver_basis(self, J: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -471,13 +530,29 @@ class ConstraintSet:
         return T
 
     def residual(self, q: np.ndarray) -> float:
-        """Norm of the stacked error at ``q`` as it is: the implicit errors and, for the
-        explicit constraints, ``q`` minus its substituted version."""
+        """Norm of the stacked error at ``q`` as it is: the implicit errors (a sliding
+        constraint's by its state form) and, for the explicit constraints, ``q`` minus its
+        substituted version."""
         q = np.asarray(q, dtype=float)
         d = pin.difference(self._s.model, q, self.apply_explicit(q))
         total = float(d @ d)
-        total += sum(float(e @ e) for e, _ in self.levels(q, jacobian=False))
+        if self._s.sliding:
+            errors = self.errors(q)
+            for c in self._s.implicit[len(self._s.implicit) - self._s.n_sliding_implicit:]:
+                errors.pop(c.name)
+            total += sum(float(e @ e) for e in errors.values())
+        else:
+            total += sum(float(e @ e) for e, _ in self.levels(q, jacobian=False))
         return float(np.sqrt(total))
+
+    def _sliding_errors(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Errors of the sliding constraints' state forms (equal to zero) at ``q``."""
+        if not self._s.sliding_forms:
+            return {}
+        kin = self._kin
+        kin.update(np.asarray(q, dtype=float), jacobians=False)
+        return {c.name: c.error(c.function.evaluate(kin, False)[0], np.zeros(c.size))
+                for c in self._s.sliding_forms}
 
     def is_satisfied(self, q: np.ndarray, threshold: float | None = None) -> bool:
         t = self._s.settings.error_threshold if threshold is None else threshold
@@ -487,10 +562,12 @@ class ConstraintSet:
         """Error of each implicit constraint at ``q`` (for diagnostics)."""
         kin = self._kin
         kin.update(np.asarray(q, dtype=float), jacobians=False)
-        return {
+        out = {
             c.name: c.error(c.function.evaluate(kin, False)[0], self._implicit_rhs[i])
             for i, c in enumerate(self._s.implicit)
         }
+        out.update(self._sliding_errors(q))
+        return out
 
     # -- projection ---------------------------------------------------------------------
     def project(
@@ -506,8 +583,12 @@ class ConstraintSet:
         sample and must not jump by a turn."""
         if self._s.rhs_from_input:
             self.set_rhs_from(q, self._s.rhs_from_input)
+            self._rhs_source = q  # the seeds' nearest leaves are these rhs
         self._wrap = wrap_angles
-        return solve(self, q, len(self._s.free), settings or self._s.settings)
+        try:
+            return solve(self, q, self._s.n_solver, settings or self._s.settings)
+        finally:
+            self._rhs_source = None
 
     # NewtonProblem protocol
     def _clamp(self, q: np.ndarray) -> None:
@@ -521,6 +602,7 @@ class ConstraintSet:
             self._clamped = False
 
     def start(self, q: np.ndarray) -> np.ndarray:
+        taken = q is self._rhs_source
         q = np.array(q, dtype=float)
         s = self._s
         if s.has_quaternions:
@@ -535,22 +617,31 @@ class ConstraintSet:
                 q[s.revolute] = np.where((x < lo) | (x > hi), np.where(y <= hi, y, x), x)
         self._clamp(q)
         if self._s.seeded:
-            self._seed(q)
+            self._seed(q, taken)
         self._substitute(q)
         return q
 
-    def _seed(self, q: np.ndarray) -> None:
-        """Put the output of each explicit constraint solved in its state form on the leaf
-        nearest to ``q`` (a placed object dropped on its support): the Newton iterations
-        then start with those rows satisfied and only slide it within the state."""
+    def _seed(self, q: np.ndarray, taken: bool) -> None:
+        """Put the output of each explicit constraint solved in its state form (or slid)
+        on the leaf nearest to ``q`` (a placed object dropped on its support): the Newton
+        iterations then start with those rows satisfied and only slide it within the
+        state. ``taken``: the rhs were just taken from ``q`` (by ``project``)."""
         kin = self._kin
-        kin.update(q, jacobians=False)
+        if not taken:
+            kin.update(q, jacobians=False)
         for e in self._s.seeded:
-            q[e.out_q] = e.output_configuration(kin, e.rhs_from(kin))
+            rhs = self._rhs[e.name] if taken else e.rhs_from(kin)
+            q[e.out_q] = e.output_configuration(kin, rhs)
+        for i, e in enumerate(self._s.sliding):
+            self._basis[i] = e.sliding_basis(self._rhs[e.name] if taken else e.rhs_from(kin))
 
     def step(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray:
         s = self._s
         v = np.zeros(s.model.nv)
+        if s.sliding:
+            for e, S, cols in zip(s.sliding, self._basis, s.sliding_cols):
+                v[e.out_v] = S @ delta[cols]
+            delta = delta[: len(s.free)]
         v[s.free] = delta
         for ff in s.free_flyers:
             # world translation step -> body velocity; pinocchio's exp6 then moves the
@@ -569,6 +660,9 @@ class ConstraintSet:
         d = v[s.free].copy() if not s.all_free else np.array(v, dtype=float)
         for ff in s.free_flyers:
             d[ff.lin] = pin.XYZQUATToSE3(q[ff.pose]).rotation @ v[ff.v_lin]
+        if s.sliding:
+            d = np.concatenate([d] + [np.linalg.lstsq(S, v[e.out_v], rcond=None)[0]
+                                      for e, S in zip(s.sliding, self._basis)])
         return d
 
     def saturated(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray | None:

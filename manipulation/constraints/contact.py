@@ -195,6 +195,31 @@ class PlacementComplement(DifferentiableFunction):
         return value, J
 
 
+class ContactCentreOffset(DifferentiableFunction):
+    r"""Rows 1-2 of ``placement`` alone, :math:`t_{xy} - \Pi_P(t_{xy})`: how far the object's
+    contact centre is outside the target polygon (zero over it, with a zero Jacobian). What
+    is left of a placement for an object moved within it (the plane and the normals kept
+    by construction, see ``ExplicitPlacement.sliding_basis``)."""
+
+    def __init__(self, placement: Placement, name: str | None = None) -> None:
+        super().__init__(placement.model, name or f"{placement.name}/inside", 2)
+        self.placement = placement
+        self._zero = np.zeros((2, placement.model.nv))
+
+    def depends_on_joints(self) -> frozenset[int]:
+        return self.placement.depends_on_joints()
+
+    def evaluate(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        pairs = self.placement.pairs
+        st = pairs.state(kin)
+        if not jacobian:
+            return st.outside, None
+        if st.inside:
+            return st.outside, self._zero
+        xi = pairs.body_velocity_jacobian(kin, st)
+        return st.outside, st.doutside @ (st.M.rotation[:2] @ xi[:3])
+
+
 def preplacement(
     model: pin.Model,
     object_polygons: Sequence[ConvexPolygon],

@@ -15,7 +15,13 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from .contact import DEFAULT_MARGIN, Placement, PlacementComplement, _PolygonPairs
+from .contact import (
+    DEFAULT_MARGIN,
+    ContactCentreOffset,
+    Placement,
+    PlacementComplement,
+    _PolygonPairs,
+)
 from .implicit import Comparison, Implicit
 from .kinematics import (
     FrameRef,
@@ -85,6 +91,18 @@ class Explicit(ABC):
 
     def state_implicit_rhs(self, rhs: np.ndarray) -> tuple[np.ndarray, ...]:
         return self.implicit_rhs(rhs)
+
+    def sliding_basis(self, rhs: np.ndarray) -> np.ndarray | None:
+        """``nv_out x k`` tangent directions of the output joint that move it within the
+        state (from one leaf to the next) and keep every row of :meth:`as_state_implicit`
+        exactly satisfied, at the output of ``rhs``; ``None`` when there is no such
+        constant basis (then a set solves the state form implicitly)."""
+        return None
+
+    def sliding_implicit(self) -> tuple[Implicit, ...]:
+        """The rows of :meth:`as_state_implicit` that moving the output along
+        :meth:`sliding_basis` does not keep satisfied (bounds of the leaves' parameters)."""
+        return ()
 
     def checked_rhs(self, rhs: np.ndarray) -> np.ndarray:
         out = np.array(rhs, dtype=float).reshape(-1)
@@ -302,9 +320,14 @@ class ExplicitPlacement(_FreeFlyerPose):
         super().__init__(model, name, out, inputs)
         # per pair: parent frame, F_env (lifted), (F_joint F_obj)^-1
         self._pair_data = []
+        self._sliding = []
         for rt, _, _ in self.pairs.pairs:
             in_joint = model.frames[rt.frame_b].placement * rt.M_b
             self._pair_data.append((rt.frame_a, rt.M_a, in_joint.inverse()))
+            if not self.input_joints:
+                # the object contact frame C = oMj F (F in the joint) slides as C X,
+                # X = SE3(Rz(psi), [u, v, 0]): joint body velocity Ad_F [u, v, 0, 0, 0, psi]
+                self._sliding.append(in_joint.action[:, [0, 1, 5]].copy())
 
     @property
     def parameterizable(self) -> bool:
@@ -327,6 +350,19 @@ class ExplicitPlacement(_FreeFlyerPose):
         xy = st.M.translation[:2] - st.outside
         yaw = np.arctan2(R[1, 0] - R[0, 1], R[0, 0] + R[1, 1])
         return np.array([float(st.pair), xy[0], xy[1], yaw])
+
+    def sliding_basis(self, rhs: np.ndarray) -> np.ndarray | None:
+        r"""On a fixed support, the object slides on the pair ``rhs[0]``: the body
+        velocities :math:`\mathrm{Ad}_F\,[u, v, 0, 0, 0, \psi]` of its joint, :math:`F` the
+        object contact frame in the joint frame (6 x 3, constant)."""
+        return self._sliding[int(rhs[0])] if self._sliding else None
+
+    def sliding_implicit(self) -> tuple[Implicit, ...]:
+        """The contact centre over the target polygon (:class:`ContactCentreOffset`)."""
+        placement = Placement(
+            self.model, self.object_polygons, self.env_polygons, self.margin, self.name
+        )
+        return (Implicit.equal_to_zero(ContactCentreOffset(placement)),)
 
     def checked_rhs(self, rhs: np.ndarray) -> np.ndarray:
         out = super().checked_rhs(rhs)

@@ -386,20 +386,26 @@ def test_object_held_where_it_lies_in_the_world(scene, rng):
 
 
 def test_state_with_pregrasp_lets_newton_choose_the_leaf(scene, rng):
-    """Pregrasp + placement (explicit, rhs from input): solved in its state form the box
-    may slide on the table, kept explicit it stays under its input."""
+    """Pregrasp + placement (explicit, rhs from input): slid by Newton from leaf to leaf
+    the box may move on the table (and stays placed), kept explicit it stays under its
+    input."""
     model = scene.model
     pg = Implicit.equal_to_zero(pregrasp(model, scene.gripper, scene.handle, scene.clearance))
     ep = ExplicitPlacement(model, [scene.box_bottom], [scene.table])
     solved = ConstraintSet(model, [pg], [ep], rhs_from_input=[ep.name])
     pinned = ConstraintSet(model, [pg], [ep], rhs_from_input=[ep.name], solve_states=False)
-    assert solved.converted == (ep,) and [c.name for c in solved.implicit] == [pg.name, ep.name]
+    assert solved.sliding == (ep,) and [c.name for c in solved.implicit] == [pg.name, f"{ep.name}/inside"]
+    assert len(solved.free_columns) == 6
     assert pinned.explicit == (ep,)
     Q = [scene.random_q(rng) for _ in range(30)]
     ok_solved = ok_pinned = 0
     for q in Q:
         a, b = solved.project(q), pinned.project(q)
         ok_solved += a.success
+        if a.success:  # on the table (plane and normals exactly, the centre over it)
+            f = placement(scene).value(a.q)
+            assert np.abs(f[[0, 3, 4]]).max() < 1e-9 and np.linalg.norm(f[1:3]) < 1e-4
+            assert solved.residual(a.q) < solved.settings.error_threshold
         ok_pinned += b.success
         if b.success:  # pinned: the box where the input's projection on the table is
             leaf = ConstraintSet(model, [], [ep], rhs_from_input=[ep.name]).project(q).q
