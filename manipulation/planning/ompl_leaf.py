@@ -9,8 +9,8 @@ collision-checked with the proven motion bound (``validation.py``), so that what
 accepts is exactly what the plan file will hold.
 
 A leaf with implicit constraints left (a closed chain: an object held by two grippers)
-is planned in OMPL's ``ProjectedStateSpace`` with an ``ob.Constraint`` that evaluates the
-leaf's residual and Jacobian on the free joints.
+is not planned here: the planners move in it by straight moves projected step by step
+(``leaf.LeafMotion``); none of the bundled problems has a path inside such a leaf.
 
 OMPL's random numbers come from one process-wide seed that must be set before any other
 OMPL call (:func:`seed_ompl`); planning never depends on the clock except through the
