@@ -506,7 +506,7 @@ class ConstraintSet:
                 J = self._solver_basis(J, q)
             if s.sliding:
                 J = np.concatenate(
-                    [J] + [J_full[:, e.out_v] @ S for e, S in zip(s.sliding, self._basis)], axis=1
+                    [J] + [J_full[:, x.out_v] @ S for x, S in zip(s.sliding, self._basis)], axis=1
                 )
             out.append((e, J))
         return out

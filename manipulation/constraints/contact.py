@@ -205,11 +205,25 @@ class ContactCentreOffset(DifferentiableFunction):
         super().__init__(placement.model, name or f"{placement.name}/inside", 2)
         self.placement = placement
         self._zero = np.zeros((2, placement.model.nv))
+        self._zero.flags.writeable = False
+        # one pair on a fixed support (the common case): the centre alone, by two point
+        # transformations, tells whether it is over the polygon
+        self._centre = None
+        if len(placement.pairs.pairs) == 1:
+            rt, obj, env = placement.pairs.pairs[0]
+            if not rt._a_moves and rt.frame_b is not None:
+                centre_in_b = rt.M_b.translation.copy()
+                self._centre = (rt._fixed_a_inv, rt.frame_b, centre_in_b, env.polygon_2d)
 
     def depends_on_joints(self) -> frozenset[int]:
         return self.placement.depends_on_joints()
 
     def evaluate(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        if self._centre is not None:
+            a_inv, frame_b, centre_in_b, polygon = self._centre
+            p = a_inv.act(kin.placement(frame_b).act(centre_in_b))
+            if polygon.is_inside(p[:2]):
+                return _ZERO2, (self._zero if jacobian else None)
         pairs = self.placement.pairs
         st = pairs.state(kin)
         if not jacobian:

@@ -93,6 +93,10 @@ class Polygon2D:
         object.__setattr__(self, "offsets", (n * a).sum(axis=1))
         object.__setattr__(self, "inv_len2", 1.0 / (d * d).sum(axis=1))
 
+    def is_inside(self, p: np.ndarray) -> bool:
+        """Whether ``p`` is in the polygon (its boundary included)."""
+        return bool((self.normals @ p - self.offsets).max() <= 0.0)
+
     def outside_offset(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r"""``(e, de/dp)`` where :math:`e = p - \Pi(p)`, :math:`\Pi` the closest point of
         the polygon: zero inside, the outward offset outside. Continuous; :math:`de/dp` is

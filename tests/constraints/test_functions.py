@@ -18,6 +18,8 @@ from manipulation.constraints import (
     tilt,
 )
 
+from manipulation.constraints.contact import ContactCentreOffset
+
 from .conftest import finite_difference_jacobian
 
 
@@ -95,6 +97,19 @@ def test_placement_jacobian_inside_and_outside(scene, rng, xyz):
         q = _q_box_at(scene, rng, xyz)
         for fn in (f, c, pre):
             check_jacobian(scene, fn, q)
+
+
+@pytest.mark.parametrize("supports", ["table", "table+shelf"])
+@pytest.mark.parametrize("xyz", [(0.3, 0.1, 0.05), (0.6, 0.4, 0.05), (-0.5, 0.0, 0.25)])
+def test_contact_centre_offset_is_placement_rows_1_2(scene, rng, xyz, supports):
+    """Over the polygon (table: x, y in [-0.5, 0.5]) and off it; one pair takes the fast path."""
+    env = [scene.table] if supports == "table" else [scene.table, scene.shelf]
+    f = Placement(scene.model, [scene.box_bottom], env)
+    inside = ContactCentreOffset(f)
+    for _ in range(3):
+        q = _q_box_at(scene, rng, xyz)
+        np.testing.assert_allclose(inside.value(q), f.value(q)[1:3], atol=1e-12)
+        check_jacobian(scene, inside, q)
 
 
 def test_placement_zero_exactly_when_resting_with_margin(scene, rng):
