@@ -48,9 +48,11 @@ def _ompl():
 
 
 def plan_in_reduced_leaf(leaf: ReducedLeaf, q0: np.ndarray, q1: np.ndarray, validator: SegmentValidator,
-                         timeout: float, range_: float = 0.5) -> np.ndarray | None:
+                         timeout: float, range_: float = 0.5, rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
     """Lifted waypoints of a collision-free path in ``leaf`` from ``q0`` to ``q1`` (both on
-    the leaf), or ``None`` when RRTConnect finds none within ``timeout`` seconds."""
+    the leaf), or ``None`` when RRTConnect finds none within ``timeout`` seconds.
+    ``rigid``: collision pairs that keep their relative pose on the leaf (see
+    ``validation.ContinuousValidator``)."""
     ob, og = _ompl()
     n = len(leaf.slots)
     space = ob.RealVectorStateSpace(n)
@@ -69,7 +71,7 @@ def plan_in_reduced_leaf(leaf: ReducedLeaf, q0: np.ndarray, q1: np.ndarray, vali
 
     class LiftedMotion(ob.MotionValidator):
         def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
-            return bool(_lifted_motion_valid(leaf, coords(s1), coords(s2), validator))
+            return bool(_lifted_motion_valid(leaf, coords(s1), coords(s2), validator, rigid))
 
     si.setStateValidityChecker(valid)
     motion = LiftedMotion(si)
@@ -104,7 +106,8 @@ def lifted_polyline(leaf: ReducedLeaf, xs: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def _lifted_motion_valid(leaf: ReducedLeaf, x0: np.ndarray, x1: np.ndarray, validator: SegmentValidator) -> bool:
+def _lifted_motion_valid(leaf: ReducedLeaf, x0: np.ndarray, x1: np.ndarray, validator: SegmentValidator,
+                         rigid: frozenset[int]) -> bool:
     qs = leaf.lifted_path(x0, x1)
-    return validator.is_valid_path(qs, check_start=False)
+    return validator.is_valid_path(qs, check_start=False, rigid=rigid)
 

@@ -48,6 +48,7 @@ class PlanningProblem:
     goal_state: str
     q_goal: np.ndarray
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
+    _rigid: dict[str, frozenset[int]] = field(default_factory=dict)
 
     @classmethod
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
@@ -110,18 +111,35 @@ class PlanningProblem:
             self.diagnostics.projection_failures[transition] += 1
             return None
         motion = LeafMotion.of(cs, qa, self.settings.projection_step)
+        rigid = self.rigid_pairs(transition) if motion.reduced is not None else frozenset()
         straight = motion.straight(qa, qb)
-        if straight is not None and self.validator.is_valid_path(straight, check_start=False):
+        if straight is not None and self.validator.is_valid_path(straight, check_start=False, rigid=rigid):
             return straight
         if plan_budget <= 0 or motion.reduced is None:
             self.diagnostics.collision_failures[transition] += 1
             return None
-        path = plan_in_reduced_leaf(motion.reduced, qa, qb, self.validator, min(plan_budget, max(0.0, self.time_left())))
+        path = plan_in_reduced_leaf(motion.reduced, qa, qb, self.validator, min(plan_budget, max(0.0, self.time_left())), rigid=rigid)
         if path is None:
             self.diagnostics.collision_failures[transition] += 1
             self.check_time()
             return None
-        return shortcut(path, motion, self.validator, self.rng)
+        return shortcut(path, motion, self.validator, self.rng, rigid=rigid)
+
+    def rigid_pairs(self, transition: str) -> frozenset[int]:
+        """Collision pairs of a held object and the link of the gripper holding it, along
+        ``transition`` (their relative pose is constant on its leaves)."""
+        if transition not in self._rigid:
+            scene, geom = self.scene, self.scene.geom
+            state = self.graph.state(self.graph.transition(transition).containing)
+            held = {(scene.objects[scene.handles[h].object].joint_id, int(scene.model.frames[scene.grippers[g].frame_id].parentJoint))
+                    for g, h in state.grasps}
+            pairs = set()
+            for k, p in enumerate(geom.collisionPairs):
+                ja, jb = geom.geometryObjects[p.first].parentJoint, geom.geometryObjects[p.second].parentJoint
+                if (ja, jb) in held or (jb, ja) in held:
+                    pairs.add(k)
+            self._rigid[transition] = frozenset(pairs)
+        return self._rigid[transition]
 
     def project(self, cs, guess: np.ndarray, transition: str) -> np.ndarray | None:
         """A collision-free projection of ``guess`` on ``cs`` (counted in the diagnostics)."""

@@ -329,6 +329,7 @@ def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]
         if len(s.waypoints) > 2:
             cs = pp.constraints.path(s.transition, s.waypoints[0])
             motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step)
-            s = s.with_path(shortcut(s.waypoints, motion, pp.validator, pp.rng, attempts=SHORTCUT_ATTEMPTS))
+            rigid = pp.rigid_pairs(s.transition) if motion.reduced is not None else frozenset()
+            s = s.with_path(shortcut(s.waypoints, motion, pp.validator, pp.rng, attempts=SHORTCUT_ATTEMPTS, rigid=rigid))
         result.append(s)
     return result

@@ -12,7 +12,7 @@ from manipulation.planning.validation import SegmentValidator
 
 
 def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
-             rng: np.random.Generator, attempts: int = 15) -> np.ndarray:
+             rng: np.random.Generator, attempts: int = 15, rigid: frozenset[int] = frozenset()) -> np.ndarray:
     """The path after up to ``attempts`` random shortcuts (deterministic given ``rng``).
 
     The first attempt is the whole path (a straight move often suffices), then random
@@ -28,15 +28,15 @@ def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValida
             i, j = sorted(rng.choice(n, size=2, replace=False))
             if j - i < 2:
                 continue
-        new = _valid_straight(path[i], path[j], motion, validator)
+        new = _valid_straight(path[i], path[j], motion, validator, rigid)
         if new is None or motion.length(new) >= motion.length(path[i:j + 1]) - 1e-9:
             continue
         path = np.vstack([path[:i], new, path[j + 1:]])
     return path
 
 
-def _valid_straight(qa, qb, motion: LeafMotion, validator: SegmentValidator) -> np.ndarray | None:
+def _valid_straight(qa, qb, motion: LeafMotion, validator: SegmentValidator, rigid: frozenset[int]) -> np.ndarray | None:
     new = motion.straight(qa, qb)
     if new is None:
         return None
-    return new if validator.is_valid_path(new, check_start=False) else None
+    return new if validator.is_valid_path(new, check_start=False, rigid=rigid) else None

@@ -167,8 +167,9 @@ class SegmentValidator:
         """Every sample after the start collision-free."""
         return self.is_valid_path(np.array([q0, q1]), check_start=False)
 
-    def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True) -> bool:
-        """Every sample of the piecewise geodesic path collision-free. The samples of all
+    def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
+        """Every sample of the piecewise geodesic path collision-free (``rigid`` is for
+        :class:`ContinuousValidator`; sampling needs no hint). The samples of all
         pieces are visited coarse to fine (bisection order over the whole path), so that
         an invalid path is rejected after few checks on average."""
         waypoints = np.asarray(waypoints)
@@ -191,15 +192,27 @@ DISTANCE_PAYS = 4.0
 certifies at least this many discrete steps."""
 
 
+RIGID_DRIFT = 1e-4
+"""Bound (m) on how much a held object moves relative to its gripper along one chord of a
+lifted path: the chord deviates from the leaf by at most 2.5e-5 at its midpoint
+(``leaf.ReducedLeaf``), with a margin for rotation times the object's size."""
+
+
 class ContinuousValidator(SegmentValidator):
     r"""Segments checked with distances, as HPP's continuous validation: at a sample where
     pair :math:`k` is :math:`d_k` apart, neither of its geometries can close that gap
-    before :math:`\Delta s = \min_k d_k / (B_{a_k} + B_{b_k})`, :math:`B_g` the motion
-    bound of geometry :math:`g` over the whole segment; the next sample is that far,
-    or the discrete step (:attr:`step` of motion) when it is farther. So the samples are
-    never denser than the discrete validator's, and the segment is proven collision-free
-    wherever the clearance exceeds :attr:`step`. Distances on convex hulls are cheap
-    (GJK); use it with :func:`with_convex_hulls`."""
+    before :math:`\Delta s = \min_k d_k / c_k`, :math:`c_k = B_{a_k} + B_{b_k}` with
+    :math:`B_g` the motion bound of geometry :math:`g` over the piece; the next sample is
+    that far, and the distances left at the piece's end carry over to the next piece.
+    Where that is less than a few discrete steps (close to contact), the rest of the
+    piece is checked as :class:`SegmentValidator` does (no body point moving more than
+    :attr:`step` between two checks), which costs less there.
+
+    ``rigid`` pairs (a held object and its gripper's link) keep their relative pose on
+    the leaf: along a chord between two lifted samples they drift by the chord's
+    deviation only, so their :math:`c_k` is :data:`RIGID_DRIFT` instead of the sum of
+    their motions. Distances on convex hulls are cheap (GJK); use it with
+    :func:`with_convex_hulls`."""
 
     def __init__(self, scene: Scene, step: float, checker: CollisionChecker | None = None) -> None:
         super().__init__(scene, step, checker)
@@ -209,6 +222,7 @@ class ContinuousValidator(SegmentValidator):
         self._a = np.array([geom.collisionPairs[k].first for k in active], dtype=int)
         self._b = np.array([geom.collisionPairs[k].second for k in active], dtype=int)
         self._results = [self.checker.gdata.distanceResults[k] for k in active]
+        self._position = {k: i for i, k in enumerate(active)}
         self.distance_queries = 0
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
@@ -217,7 +231,7 @@ class ContinuousValidator(SegmentValidator):
         pin.computeDistances(c.model, c.data, c.geom, c.gdata, q)
         return np.array([r.min_distance for r in self._results])
 
-    def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True) -> bool:
+    def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
         """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
         piece (lower bounds) carry over to the next, so that a dense path far from
         obstacles costs few queries."""
@@ -225,16 +239,19 @@ class ContinuousValidator(SegmentValidator):
         if check_start and not self.is_free(waypoints[0]):
             return False
         carried = None
+        held = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
         for a, b in zip(waypoints[:-1], waypoints[1:]):
-            ok, carried = self._piece_free(a, b, carried)
+            ok, carried = self._piece_free(a, b, carried, held)
             if not ok:
                 return False
         return True
 
-    def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None) -> tuple[bool, np.ndarray | None]:
+    def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None,
+                    held: np.ndarray) -> tuple[bool, np.ndarray | None]:
         """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at ``q0``."""
         per_geometry = self.bound.per_geometry(pin.difference(self.model, q0, q1))
         closing = per_geometry[self._a] + per_geometry[self._b]
+        closing[held] = np.minimum(closing[held], RIGID_DRIFT)
         total = float(per_geometry.max(initial=0.0))
         if total <= 0.0:
             return True, carried
