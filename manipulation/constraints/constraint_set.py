@@ -199,6 +199,7 @@ class _Structure:
     sliding_forms: tuple[Implicit, ...]  # their state forms (residual, errors)
     n_sliding_implicit: int  # the last implicit constraints: what sliding does not keep
     sliding_cols: tuple[slice, ...]  # their solver variables, after the free columns
+    sliding_v: tuple[slice, ...]  # their output's tangent columns
     n_solver: int  # free columns + sliding variables
     has_quaternions: bool
     all_free: bool
@@ -274,6 +275,9 @@ class ConstraintSet:
             sliding_cols.append(slice(n_solver, n_solver + width))
             n_solver += width
         slots, pairs = _clampable_slots(model)
+        # explicit outputs are written after clamping: their bounds are their own business
+        if accepted:
+            slots = np.setdiff1d(slots, np.concatenate([e.out_q for e in accepted]))
         col_index = {c: k for k, c in enumerate(free)}
         vector_pairs = np.array(
             [(qi, col_index[vi]) for qi, vi in pairs if vi in col_index], dtype=int
@@ -303,6 +307,7 @@ class ConstraintSet:
             sliding_forms=tuple(c for _, cs in sliding for c in cs),
             n_sliding_implicit=len(inside),
             sliding_cols=tuple(sliding_cols),
+            sliding_v=tuple(slice(int(e.out_v[0]), int(e.out_v[-1]) + 1) for e, _ in sliding),
             n_solver=n_solver,
             has_quaternions=any(j.nq != j.nv for j in model.joints[1:]),
             all_free=len(free) == model.nv,
@@ -453,10 +458,12 @@ class ConstraintSet:
         self._substitute(q)
         return q
 
-    def _substitute(self, q: np.ndarray) -> None:
+    def _substitute(self, q: np.ndarray, constant: bool = True) -> None:
+        """Write every explicit output into ``q``; with ``constant`` false only those with
+        inputs (a Newton step moves no other output: their columns are not solved)."""
         kin, stale = self._kin, True
         written: set[int] = set()
-        for e in self._s.explicit:
+        for e in self._s.explicit if constant else self._s.chained:
             if e.input_joints and (stale or not written.isdisjoint(e.input_joints)):
                 kin.update(q, jacobians=False)
                 stale, written = False, set()
@@ -506,7 +513,7 @@ class ConstraintSet:
                 J = self._solver_basis(J, q)
             if s.sliding:
                 J = np.concatenate(
-                    [J] + [J_full[:, x.out_v] @ S for x, S in zip(s.sliding, self._basis)], axis=1
+                    [J] + [J_full[:, v] @ S for v, S in zip(s.sliding_v, self._basis)], axis=1
                 )
             out.append((e, J))
         return out
@@ -595,7 +602,7 @@ class ConstraintSet:
         s = self._s
         x = q[s.clamp_slots]
         # np.clip costs ~7 us on these sizes; most steps stay inside the bounds
-        if (x < s.clamp_lo).any() or (x > s.clamp_hi).any():
+        if ((x < s.clamp_lo) | (x > s.clamp_hi)).any():
             q[s.clamp_slots] = np.minimum(np.maximum(x, s.clamp_lo), s.clamp_hi)
             self._clamped = True
         else:
@@ -649,7 +656,7 @@ class ConstraintSet:
             v[ff.v_lin] = pin.XYZQUATToSE3(q[ff.pose]).rotation.T @ v[ff.v_lin]
         q = pin.integrate(s.model, q, v)
         self._clamp(q)
-        self._substitute(q)
+        self._substitute(q, constant=False)
         return q
 
     def free_tangent(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -53,6 +53,7 @@ class Implicit:
         object.__setattr__(self, "_codes", codes)
         object.__setattr__(self, "_equality_rows", np.flatnonzero(codes == 1))
         object.__setattr__(self, "_has_inequality", bool(np.any(codes >= 2)))
+        object.__setattr__(self, "_all_zero", bool(np.all(codes == 0)))
 
     @classmethod
     def equal_to_zero(cls, function: DifferentiableFunction, priority: int = 0, name: str = ""):
@@ -100,6 +101,8 @@ class Implicit:
         return out
 
     def error(self, value: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        if self._all_zero:
+            return value  # the rhs of f = 0 rows is 0
         e = value - rhs
         if self._has_inequality:
             codes = self._codes

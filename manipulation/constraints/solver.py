@@ -107,7 +107,7 @@ def hierarchical_step(
 ) -> np.ndarray:
     """The damped prioritized Gauss-Newton step of size ``n`` (see module docstring);
     ``damping``: one damping for all levels or one per level."""
-    delta = np.zeros(n)
+    delta = None
     N = None
     last = len(levels) - 1
     for k, (e, J) in enumerate(levels):
@@ -124,12 +124,13 @@ def hierarchical_step(
                 return A.T @ _solve(A @ A.T + lam * _eye(m), r)
             return _solve(A.T @ A + lam * _eye(n), A.T @ r)
         U, s, Vt = np.linalg.svd(A, full_matrices=False)
-        delta = delta + Vt.T @ ((s / (s * s + lam)) * (U.T @ r))
+        step = Vt.T @ ((s / (s * s + lam)) * (U.T @ r))
+        delta = step if delta is None else delta + step
         if k < last:
             rank = int(np.sum(s > 1e-10 * max(1.0, s[0] if s.size else 0.0)))
             V = Vt[:rank].T
             N = (_eye(n) if N is None else N) - V @ V.T
-    return delta
+    return np.zeros(n) if delta is None else delta
 
 
 def _level_norms2(levels) -> list[float]:
