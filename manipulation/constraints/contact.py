@@ -11,7 +11,7 @@ import pinocchio as pin
 
 from .function import DifferentiableFunction
 from .kinematics import Kinematics
-from .polygon import _ZERO2, _ZERO22, ConvexPolygon
+from .polygon import _EYE2, _ZERO2, _ZERO22, ConvexPolygon
 
 _INSIDE = (_ZERO2, _ZERO22)
 from .transformation import RelativeTransformation
@@ -108,6 +108,10 @@ class _PolygonPairs:
     def body_velocity_jacobian(self, kin: Kinematics, st: _ContactState) -> np.ndarray:
         return self.pairs[st.pair][0].body_velocity_jacobian(kin, st.M)
 
+    def mapped_jacobian(self, kin: Kinematics, st: _ContactState, W: np.ndarray) -> np.ndarray:
+        """``W @`` the body velocity Jacobian of the selected pair (``W``: k x 6)."""
+        return self.pairs[st.pair][0].mapped_body_velocity_jacobian(kin, st.M, W)
+
 
 class Placement(DifferentiableFunction):
     r"""Object contact polygon on the nearest environment polygon, 5 rows:
@@ -153,18 +157,13 @@ class Placement(DifferentiableFunction):
         value[3:5] = e_tilt
         if not jacobian:
             return value, None
-        xi = self.pairs.body_velocity_jacobian(kin, st)
-        J = np.empty((5, self.model.nv))
-        if st.inside:
-            J[0] = R[2] @ xi[:3]
-            J[1:3] = 0.0
-        else:
-            dt = R @ xi[:3]
-            J[0] = dt[2]
-            J[1:3] = st.doutside @ dt[:2]
-        # d(R e_z) = R (w x e_z) = -R [e_z]x w
-        J[3:5] = (de_du @ (R @ _Z_CROSS)) @ xi[3:]
-        return value, J
+        # rows of the body velocity [v, w]: dt = R v, d(R e_z) = R (w x e_z) = -R [e_z]x w
+        W = np.zeros((5, 6))
+        W[0, :3] = R[2]
+        if not st.inside:
+            W[1:3, :3] = st.doutside @ R[:2]
+        W[3:5, 3:] = de_du @ (R @ _Z_CROSS)
+        return value, self.pairs.mapped_jacobian(kin, st, W)
 
 
 class PlacementComplement(DifferentiableFunction):
@@ -188,11 +187,10 @@ class PlacementComplement(DifferentiableFunction):
         value[2] = pin.log3(R)[2]
         if not jacobian:
             return value, None
-        xi = pairs.body_velocity_jacobian(kin, st)
-        J = np.empty((3, self.model.nv))
-        J[:2] = (np.eye(2) - st.doutside) @ (R[:2] @ xi[:3])
-        J[2] = pin.Jlog3(R)[2] @ xi[3:]
-        return value, J
+        W = np.zeros((3, 6))
+        W[:2, :3] = R[:2] if st.inside else (_EYE2 - st.doutside) @ R[:2]
+        W[2, 3:] = pin.Jlog3(R)[2]
+        return value, pairs.mapped_jacobian(kin, st, W)
 
 
 class ContactCentreOffset(DifferentiableFunction):
@@ -230,8 +228,9 @@ class ContactCentreOffset(DifferentiableFunction):
             return st.outside, None
         if st.inside:
             return st.outside, self._zero
-        xi = pairs.body_velocity_jacobian(kin, st)
-        return st.outside, st.doutside @ (st.M.rotation[:2] @ xi[:3])
+        W = np.zeros((2, 6))
+        W[:, :3] = st.doutside @ st.M.rotation[:2]
+        return st.outside, pairs.mapped_jacobian(kin, st, W)
 
 
 def preplacement(

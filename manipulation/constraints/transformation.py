@@ -125,26 +125,41 @@ class RelativeTransformation(DifferentiableFunction):
             xi = xi - Ad @ kin.local_jacobian(self.frame_a)
         return xi
 
+    def mapped_body_velocity_jacobian(self, kin: Kinematics, M: pin.SE3, W: np.ndarray) -> np.ndarray:
+        """``W @ body_velocity_jacobian(kin, M)`` (``W``: k x 6), the 6 x 6 products first:
+        one k x nv product instead of 6 x nv ones."""
+        if not self._a_moves:
+            if not self._b_moves:
+                return np.zeros((W.shape[0], self.model.nv))
+            if not self._b_identity:
+                W = W @ self._Ad_Mb_inv
+            return W @ kin.local_jacobian(self.frame_b)
+        return W @ self.body_velocity_jacobian(kin, M)
+
     def full_error(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """``([t, log3 R], 6 x nv Jacobian)`` before the mask."""
+        return self._error(kin, jacobian, None)
+
+    def _error(
+        self, kin: Kinematics, jacobian: bool, rows: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         M = self.relative_pose(kin)
         R = M.rotation
-        value = np.empty(6)
-        value[:3] = M.translation
-        value[3:] = pin.log3(R)
+        value = np.concatenate((M.translation, pin.log3(R)))
+        if rows is not None:
+            value = value[rows]
         if not jacobian:
             return value, None
-        xi = self.body_velocity_jacobian(kin, M)
-        J = np.empty_like(xi)
-        np.matmul(R, xi[:3], out=J[:3])
-        np.matmul(pin.Jlog3(R), xi[3:], out=J[3:])
-        return value, J
+        # dt = R v, d log3 R = Jlog3(R) w, for the body velocity [v, w] of M
+        W = np.zeros((6, 6))
+        W[:3, :3] = R
+        W[3:, 3:] = pin.Jlog3(R)
+        if rows is not None:
+            W = W[rows]
+        return value, self.mapped_body_velocity_jacobian(kin, M, W)
 
     def evaluate(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        value, J = self.full_error(kin, jacobian)
-        if self._full:
-            return value, J
-        return value[self.rows], (None if J is None else J[self.rows])
+        return self._error(kin, jacobian, None if self._full else self.rows)
 
 
 class Transformation(RelativeTransformation):
