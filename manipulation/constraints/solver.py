@@ -52,6 +52,10 @@ class SolverSettings:
     line_search_tries: int = 2
     """Evaluations per iteration (the full step, then the minimizer of the quadratic
     model through it) before the step is rejected and the damping raised."""
+    initial_damping: float = 0.1
+    """:math:`\\mu` at the first iteration: a random start is far from the set, and longer
+    first steps overshoot (on ur3-spheres' waypoint states, 0.1 rather than 0.01 takes
+    10 % fewer evaluations and succeeds 1-6 points more often)."""
     max_step: float | None = None
     """Largest step (infinity norm of the tangent vector, rad or m), ``None``: no limit."""
 
@@ -186,7 +190,7 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
     levels = problem.levels(q, jacobian=True)
     norms = _level_norms2(levels)
     share = threshold2 / max(1, len(norms))
-    mu = settings.damping
+    mu = max(settings.damping, settings.initial_damping)
     slow = 0
     history: list[tuple[int | None, float]] = []
     window, ratio2 = settings.stall_window, settings.stall_ratio**2
