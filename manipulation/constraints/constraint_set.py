@@ -232,10 +232,15 @@ class ConstraintSet:
     the start of each ``project``: a state (union of leaves) rather than a leaf. With
     ``solve_states`` such a parameterizable explicit constraint that pins its output in
     the world (no input joints: a placement on a fixed surface) while an implicit
-    constraint of the set reads that output is solved in its state form instead
-    (implicit, parameter rows dropped, see ``Explicit.as_state_implicit``): Newton then
-    picks the leaf (on ur3-spheres, pregrasp-state success 33 % -> 60 %); without, the
-    leaf is the input's.
+    constraint of the set reads that output lets Newton pick the leaf (on ur3-spheres,
+    pregrasp-state success 32 % -> 62 %); without, the leaf is the input's. Its output
+    starts on the leaf nearest to the input; then, when the constraint has a sliding
+    basis and nothing else writes or reads its output (``sliding``: an object placed on a
+    fixed support), Newton moves it along that basis, 3 variables that keep the plane and
+    the normals exactly, with only ``Explicit.sliding_implicit`` (the contact centre over
+    its polygon, 2 rows, zero and constant almost everywhere) among the implicit
+    constraints; otherwise it solves the state form (implicit, parameter rows dropped,
+    see ``Explicit.as_state_implicit``).
     One pinocchio ``Data`` per set, shared by its copies: use ``copy(own_workspace=True)``
     for another thread.
     """
