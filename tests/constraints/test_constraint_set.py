@@ -413,6 +413,28 @@ def test_state_with_pregrasp_lets_newton_choose_the_leaf(scene, rng):
     assert ok_solved > ok_pinned
 
 
+def test_sliding_object_moves_on_its_support(scene, rng):
+    """A step along the sliding variables keeps the box placed (plane and normals exactly)
+    and ``free_tangent`` reads them back from a tangent vector along the basis."""
+    model = scene.model
+    pg = Implicit.equal_to_zero(pregrasp(model, scene.gripper, scene.handle, scene.clearance))
+    ep = ExplicitPlacement(model, [scene.box_bottom], [scene.table])
+    cs = ConstraintSet(model, [pg], [ep], rhs_from_input=[ep.name])
+    f = placement(scene)
+    for _ in range(5):
+        q = scene.random_q(rng)
+        cs.set_rhs_from(q, [ep.name])
+        q = cs.start(q)
+        assert np.abs(f.value(q)[[0, 3, 4]]).max() < 1e-12
+        a = rng.uniform(-0.05, 0.05, 3)
+        delta = np.concatenate([np.zeros(6), a])
+        moved = cs.step(q, delta)
+        assert np.abs(f.value(moved)[[0, 3, 4]]).max() < 1e-12
+        assert np.linalg.norm(moved[6:8] - q[6:8]) > 1e-3  # it did slide
+        v = pin.difference(model, q, moved)
+        np.testing.assert_allclose(cs.free_tangent(q, v)[6:], a, atol=1e-3 * np.abs(a).max())
+
+
 def test_unnormalized_sample_quaternion(scene, rng):
     cs = ConstraintSet(scene.model, [Implicit.equal_to_zero(placement(scene))])
     q = scene.random_q(rng)
