@@ -21,6 +21,23 @@ A state and a leaf of it, on any pinocchio model (frames by name or id)::
     leaf = leaf.with_rhs_from(res.q)    # the leaf through res.q (a cheap copy per tree node)
     path = ProgressiveProjector(leaf, step=0.05).project(res.q, q_goal)
 
+Solving (:mod:`.solver`): explicit constraints by substitution, the implicit ones by a
+damped (Levenberg-Marquardt) Newton iteration on the free columns, the damping 0.1 then
+down to 0.01 times the squared error; at most two evaluations per iteration (the full
+step, then the minimizer of the quadratic model through it) and a stop after 2 slow
+iterations in a row. An evaluation is one pinocchio joint-Jacobian pass shared by every
+constraint, each constraint's Jacobian one small k x 6 map times a frame Jacobian. On a
+state whose placed object the gripper approaches (pregrasp), the object starts on the
+leaf nearest to the input and slides on its support (``ConstraintSet.sliding``: 3
+variables instead of 6 and 2 rows instead of the placement's 5).
+
+Measured by ``benchmarks/bench_projection.py`` (300 random configurations of
+ur3-spheres, HPP 9.0.2's ``graph.applyStateConstraints`` on the same ones in the same
+run, best median of 5 rounds, one 2-core machine): median time per projection 0.9-1.0x
+HPP's on free, 0.5-0.65x on the grasps, 1.6-2.0x on pregrasp, 1.5x on intersec,
+1.4-1.5x on preplace (0.7-0.9 ms); success 61-67 % on the waypoint states where HPP
+has 57-60 %.
+
 Conventions: configurations are pinocchio vectors (free-flyer x y z qx qy qz qw);
 Jacobians are w.r.t. the tangent space (``pin.integrate``); a pose error is
 ``[t, log3 R]`` of frame b in frame a; HPP's grasp conventions (handle x axis = approach,
