@@ -146,7 +146,9 @@ class _FreeFlyerPose(Explicit):
         """:math:`C(\\text{rhs})`: the output joint frame in the parent frame."""
 
     def _relative_cached(self, rhs: np.ndarray) -> tuple:
-        """``(rhs, C, Ad(C^-1), constant output or None)`` for ``rhs``. A set keeps each rhs
+        """``(rhs, C, Ad(C^-1) or None, constant output or None)`` for ``rhs`` (the adjoint
+        only for an output that moves with its inputs, the constant for one that does
+        not). A set keeps each rhs
         array unchanged until it replaces it, so the cache is keyed by identity; it is one
         tuple, replaced whole, so that threads sharing the constraint never see a key with
         another key's values."""
@@ -159,7 +161,7 @@ class _FreeFlyerPose(Explicit):
                 parent = self.parent_frame(rhs)
                 oMp = pin.SE3.Identity() if parent is None else self.model.frames[parent].placement
                 constant = self._configuration(oMp * C)
-            cache = (rhs, C, C.inverse().action, constant)
+            cache = (rhs, C, C.inverse().action if constant is None else None, constant)
             self._cache = cache
         return cache
 
@@ -176,7 +178,9 @@ class _FreeFlyerPose(Explicit):
         return self._configuration(kin.placement(self.parent_frame(rhs)) * C)
 
     def output_jacobian(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
-        _, _, Ad_C_inv, _ = self._relative_cached(rhs)
+        _, C, Ad_C_inv, _ = self._relative_cached(rhs)
+        if Ad_C_inv is None:
+            Ad_C_inv = C.inverse().action
         return Ad_C_inv @ kin.local_jacobian(self.parent_frame(rhs))
 
 

@@ -201,8 +201,8 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
             return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged")
         if n_free == 0:
             return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
+        k = _first_unsatisfied(norms, threshold2)
         if window:
-            k = _first_unsatisfied(norms, threshold2)
             history.append((k, norms[k]))
             if len(history) > window:
                 k_old, n_old = history[-1 - window]
@@ -241,7 +241,6 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
                 break
             alpha = _backtrack(norms, norms_try, slopes, alpha, threshold2)
         if accepted:
-            k = _first_unsatisfied(norms, threshold2)
             if k is not None and norms_try[k] > norms[k] * (1.0 - settings.stall_decrease) ** 2:
                 slow += 1
             else:
