@@ -33,10 +33,11 @@ variables instead of 6 and 2 rows instead of the placement's 5).
 
 Measured by ``benchmarks/bench_projection.py`` (300 random configurations of
 ur3-spheres, HPP 9.0.2's ``graph.applyStateConstraints`` on the same ones in the same
-run, best median of 5 rounds, one 2-core machine): median time per projection 0.9-1.0x
-HPP's on free, 0.5-0.65x on the grasps, 1.6-2.0x on pregrasp, 1.5x on intersec,
-1.4-1.5x on preplace (0.7-0.9 ms); success 61-67 % on the waypoint states where HPP
-has 57-60 %.
+run, best median of 5 rounds, one 2-core machine, two runs): median time per projection
+0.9-1.1x HPP's on free, 0.4-0.7x on the grasps, 1.4-2.0x on pregrasp, 1.4-1.8x on
+intersec, 1.35-1.5x on preplace (0.5-0.9 ms; 1.9-2.4 ms, 0.9-1.2 ms and 1.0-1.2 ms
+before the sliding placement and the damping schedule); success 61-67 % on the waypoint
+states where HPP has 57-60 %.
 
 Conventions: configurations are pinocchio vectors (free-flyer x y z qx qy qz qw);
 Jacobians are w.r.t. the tangent space (``pin.integrate``); a pose error is
