@@ -88,10 +88,14 @@ class PlanningProblem:
     def failed(self, what: str) -> PlanningFailed:
         return PlanningFailed(f"{what}. {self.diagnostics.report()}")
 
-    def random_robot(self, q: np.ndarray) -> np.ndarray:
-        """``q`` with the robot joints drawn uniformly in their bounds (objects kept)."""
+    def random_robot(self, q: np.ndarray, robot: str | None = None) -> np.ndarray:
+        """``q`` with the joints of ``robot`` (of every robot when ``None``) drawn uniformly
+        in their bounds; objects and the other robots kept."""
         out = q.copy()
-        r = self.scene.robot_slice()
+        if robot is None:
+            r = np.arange(self.scene.robot_slice().start, self.scene.robot_slice().stop)
+        else:
+            r = np.array([self.model.joints[self.model.getJointId(j)].idx_q for j in self.scene.robots[robot]], dtype=int)
         lo, hi = self.model.lowerPositionLimit[r], self.model.upperPositionLimit[r]
         out[r] = lo + self.rng.random(len(lo)) * (hi - lo)
         return out

@@ -134,6 +134,7 @@ class SequenceSolver:
         self.gc = pp.constraints
         self.visibility = WaypointVisibility(pp.scene, pp.graph, pp.diagnostics)
         self._anchors_solved = 0
+        self._robot: str | None = None
 
     def solve(self, steps: list[Step]) -> list[Segment] | None:
         try:
@@ -170,9 +171,8 @@ class SequenceSolver:
             if failed < k:
                 return None, failed
         if step.final_release and self._anchors_solved == anchors_before and self._fixed_grasp(step):
-            # the goal placement could not be reached from any of the attempts, and nothing
-            # an earlier step chose changes it (a full grasp, the other objects placed as
-            # in the start or where this sequence put them for good)
+            # no attempt reached the goal placement (the projection failed, collisions
+            # aside), and nothing an earlier step chose changes that: the grasp is full
             raise _Blocked()
         return None, k - 1
 
@@ -200,6 +200,7 @@ class SequenceSolver:
     # -- one waypoint transition ----------------------------------------------------------
     def cross(self, step: Step, q: np.ndarray, attempt: int) -> list[tuple[Segment, bool]] | None:
         t = step.transition
+        self._robot = self.pp.scene.grippers[t.grasp[0]].robot
         subs = [self.graph.transition(n) for n in t.chain]
         waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
             else self._forward_waypoints(subs, q, attempt)
@@ -208,8 +209,10 @@ class SequenceSolver:
         return self._motions(subs, [q] + waypoints)
 
     def _guess(self, q: np.ndarray) -> np.ndarray:
-        """Where a waypoint's projection starts when the current configuration did not do."""
-        return self.pp.random_robot(q)
+        """Where a waypoint's projection starts when the current configuration did not do:
+        the joints of the robot whose gripper the step uses drawn at random, the other
+        robots kept where earlier steps left them."""
+        return self.pp.random_robot(q, self._robot)
 
     def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int) -> list[np.ndarray] | None:
         """Waypoints of the chain's targets, each on the leaf through the previous one."""
@@ -250,10 +253,16 @@ class SequenceSolver:
         cs = self.gc.waypoint(state, fixed={f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
         guess = q if attempt == 0 else self._guess(q)
         guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
-        q_anchor = pp.project(cs, guess, e.name)
-        if q_anchor is None:
+        r = cs.project(guess)
+        if not r.success:
+            pp.diagnostics.projection_failures[e.name] += 1
             return None
+        # reachable: what collides may be a body an earlier step placed (another arm)
         self._anchors_solved += 1
+        if not pp.validator.is_free(r.q):
+            pp.diagnostics.collision_failures[e.name] += 1
+            return None
+        q_anchor = r.q
         out: list[np.ndarray | None] = [None] * len(subs)
         out[anchor] = q_anchor
         for i in range(anchor - 1, -1, -1):  # backwards: on the leaf of the sub-transition that leaves it
