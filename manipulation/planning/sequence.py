@@ -35,6 +35,7 @@ from manipulation.planning.visibility import WaypointVisibility
 
 PICK_ATTEMPTS = 25
 RELEASE_ATTEMPTS = 8
+UNREACHABLE_AFTER = 8  # attempts of a step that all fail its first projection before giving it up
 TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
 SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
 
@@ -134,6 +135,7 @@ class SequenceSolver:
         self.gc = pp.constraints
         self.visibility = WaypointVisibility(pp.scene, pp.graph, pp.diagnostics)
         self._anchors_solved = 0
+        self._firsts_solved = 0
         self._robot: str | None = None
 
     def solve(self, steps: list[Step]) -> list[Segment] | None:
@@ -152,8 +154,10 @@ class SequenceSolver:
             return self._plan_long_motions(done)
         step = steps[k]
         attempts = PICK_ATTEMPTS if step.transition.direction == "grasp" else RELEASE_ATTEMPTS
-        anchors_before = self._anchors_solved
+        anchors_before, firsts_before = self._anchors_solved, self._firsts_solved
         for attempt in range(attempts):
+            if attempt >= UNREACHABLE_AFTER and self._firsts_solved == firsts_before and self._anchors_solved == anchors_before:
+                break  # no attempt even reached the first waypoint: the handle is out of reach from here
             pp.check_time()
             pp.diagnostics.iterations += 1
             pp.diagnostics.tried[step.transition.name] += 1
@@ -227,6 +231,8 @@ class SequenceSolver:
             qi = pp.project(cs, guess, e.name)
             if qi is None:
                 return None
+            if i == 0:
+                self._firsts_solved += 1
             out.append(qi)
             previous = qi
         return out
