@@ -27,8 +27,9 @@ class VideoRecorder:
         os.close(fd)
         self._writer = cv2.VideoWriter(self._tmp, cv2.VideoWriter_fourcc(*"mp4v"), FPS, SIZE)
         self._renderer = mujoco.Renderer(sim_model, height=SIZE[1], width=SIZE[0])
-        fixed = [c.name for c in scene.cameras.values() if c.parent is None]
-        self._camera = fixed[0] if fixed else self._free_camera(scene, mujoco)
+        # the problem's cameras are placed for marker detection, close to the objects: a
+        # person watching wants the whole scene
+        self._camera = self._free_camera(scene, mujoco)
         self._next = 0.0
         self.frames = 0
 
@@ -41,8 +42,8 @@ class VideoRecorder:
                    if scene.model.parents[j] == 0 and scene.model.joints[j].shortname() != "JointModelFreeFlyer"]
         points = np.array(points)
         cam = mujoco.MjvCamera()
-        cam.lookat[:] = points.mean(axis=0) + np.array([0.0, 0.0, 0.15])
-        cam.distance = 1.2 * float(np.ptp(points, axis=0).max()) + 0.6
+        cam.lookat[:] = points.mean(axis=0) + np.array([0.0, 0.0, 0.25])
+        cam.distance = 1.2 * float(np.ptp(points, axis=0).max()) + 0.8
         cam.azimuth, cam.elevation = 135.0, -30.0
         return cam
 
