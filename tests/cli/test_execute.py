@@ -47,7 +47,9 @@ def test_missing_plan_and_bad_perturbation_exit_2(box_plan: Path, tmp_path: Path
 @pytest.mark.slow
 def test_execute_writes_report_plot_and_stacks(box_plan: Path, tmp_path: Path) -> None:
     report, plot, stacks = tmp_path / "r.json", tmp_path / "e.png", tmp_path / "s.json"
-    code = main(["execute", str(box_plan), "-o", str(report), "--plot", str(plot), "--dump-stacks", str(stacks), "-q"])
+    video = tmp_path / "run.mp4"
+    code = main(["execute", str(box_plan), "-o", str(report), "--plot", str(plot), "--dump-stacks", str(stacks),
+                 "--video", str(video), "-q"])
     assert code == 0
     doc = json.loads(report.read_text())
     assert doc["format"] == "manip-execution-report/1" and doc["success"] is True
@@ -58,6 +60,13 @@ def test_execute_writes_report_plot_and_stacks(box_plan: Path, tmp_path: Path) -
     assert len(dumped["stacks"]) == len(doc["segments"])
     assert [lv["name"] for lv in dumped["stacks"][1]["levels"]] == ["hard_limits", "transition", "posture"]
     assert plot.read_bytes()[:4] == b"\x89PNG"
+    import cv2
+
+    capture = cv2.VideoCapture(str(video))
+    frames = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    assert frames >= 30 * doc["simulated_s"] * 0.95  # one frame per 1/30 s of simulated time
+    ok, first = capture.read()
+    assert ok and first.std() > 5  # not a blank image
 
 
 @pytest.mark.slow
