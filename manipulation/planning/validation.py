@@ -103,17 +103,52 @@ class MotionBound:
         supports, radius = _geometry_radii(model, geom)
         self._supports, self._radius = supports.astype(float), radius
 
+    def joint_speeds(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint, the norms of the translational and rotational parts of ``v``."""
+        v2 = v * v
+        return np.sqrt(self._lin @ v2), np.sqrt(self._ang @ v2)
+
     def per_geometry(self, v: np.ndarray) -> np.ndarray:
         """The bound for each geometry (0 for the fixed ones)."""
-        v2 = v * v
-        lin, ang = np.sqrt(self._lin @ v2), np.sqrt(self._ang @ v2)
+        return self.of_speeds(*self.joint_speeds(v))
+
+    def of_speeds(self, lin: np.ndarray, ang: np.ndarray) -> np.ndarray:
+        """:meth:`per_geometry` from :meth:`joint_speeds`."""
         return self._supports @ lin + self._radius @ ang
+
+    def relative(self, a: np.ndarray, b: np.ndarray) -> "PairBound":
+        """The bound on how much the distance of geometries ``a[k]`` and ``b[k]`` changes."""
+        sa, sb = self._supports[a].astype(bool), self._supports[b].astype(bool)
+        only_a, only_b = sa & ~sb, sb & ~sa
+        return PairBound(self, (only_a | only_b).astype(float), self._radius[a] * only_a + self._radius[b] * only_b)
 
     def of_tangent(self, v: np.ndarray) -> float:
         return float(np.max(self.per_geometry(v), initial=0.0))
 
     def __call__(self, q0: np.ndarray, q1: np.ndarray) -> float:
         return self.of_tangent(pin.difference(self.model, q0, q1))
+
+
+@dataclasses.dataclass(frozen=True)
+class PairBound:
+    r"""Per collision pair :math:`(a, b)`, the bound on the change of their distance along a
+    segment: the distance depends only on the pose of :math:`b` relative to :math:`a`,
+    which the joints supporting both (their common ancestors) leave unchanged, so
+
+    .. math:: c_{ab} = \sum_{j \in \mathrm{supp}(a) \,\triangle\, \mathrm{supp}(b)}
+              \lVert v_j^{lin} \rVert + \lVert v_j^{ang} \rVert\, r_j
+
+    with :math:`r_j` the radius of whichever of the two geometries :math:`j` moves; a link
+    against a link of the same arm gains the joints above both."""
+
+    bound: MotionBound
+    lin: np.ndarray
+    ang: np.ndarray
+
+    def __call__(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(per pair, per geometry)`` bounds along tangent ``v``."""
+        lin, ang = self.bound.joint_speeds(v)
+        return self.lin @ lin + self.ang @ ang, self.bound.of_speeds(lin, ang)
 
 
 class SegmentValidator:
@@ -201,8 +236,9 @@ lifted path: the chord deviates from the leaf by at most 2.5e-5 at its midpoint
 class ContinuousValidator(SegmentValidator):
     r"""Segments checked with distances, as HPP's continuous validation: at a sample where
     pair :math:`k` is :math:`d_k` apart, neither of its geometries can close that gap
-    before :math:`\Delta s = \min_k d_k / c_k`, :math:`c_k = B_{a_k} + B_{b_k}` with
-    :math:`B_g` the motion bound of geometry :math:`g` over the piece; the next sample is
+    before :math:`\Delta s = \min_k d_k / c_k`, :math:`c_k` the bound of
+    :class:`PairBound` over the piece (the motions of the two geometries, less those of
+    the joints above both); the next sample is
     that far, and the distances left at the piece's end carry over to the next piece.
     Where that is less than a few discrete steps (close to contact), the rest of the
     piece is checked as :class:`SegmentValidator` does (no body point moving more than
@@ -222,6 +258,7 @@ class ContinuousValidator(SegmentValidator):
         self._a = np.array([geom.collisionPairs[k].first for k in active], dtype=int)
         self._b = np.array([geom.collisionPairs[k].second for k in active], dtype=int)
         self._results = [self.checker.gdata.distanceResults[k] for k in active]
+        self._closing = self.bound.relative(self._a, self._b)
         self._position = {k: i for i, k in enumerate(active)}
         self.distance_queries = 0
 
@@ -249,8 +286,7 @@ class ContinuousValidator(SegmentValidator):
     def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None,
                     held: np.ndarray) -> tuple[bool, np.ndarray | None]:
         """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at ``q0``."""
-        per_geometry = self.bound.per_geometry(pin.difference(self.model, q0, q1))
-        closing = per_geometry[self._a] + per_geometry[self._b]
+        closing, per_geometry = self._closing(pin.difference(self.model, q0, q1))
         closing[held] = np.minimum(closing[held], RIGID_DRIFT)
         total = float(per_geometry.max(initial=0.0))
         if total <= 0.0:

@@ -2,6 +2,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.planning.validation import MotionBound, SegmentValidator
+from .conftest import scene_of
 
 
 def _corners(go) -> np.ndarray:
@@ -26,6 +27,33 @@ def test_bound_exceeds_every_point_displacement(box_table) -> None:
                                        for g, go in enumerate(geom.geometryObjects)]))
         travelled = np.max(np.sum(np.linalg.norm(np.diff(np.array(pts), axis=0), axis=2), axis=0))
         assert travelled <= B + 1e-9
+
+
+def test_pair_bound_exceeds_every_change_of_a_pair_distance() -> None:
+    # on an arm, the joints above both links of a pair move neither relative to the other:
+    # the pair bound leaves them out and must still hold
+    scene = scene_of("ur3_spheres")
+    model, data, geom = scene.model, scene.model.createData(), scene.geom
+    gdata = pin.GeometryData(geom)
+    a = np.array([p.first for p in geom.collisionPairs])
+    b = np.array([p.second for p in geom.collisionPairs])
+    bound = MotionBound(model, geom)
+    pair_bound = bound.relative(a, b)
+    rng = np.random.default_rng(2)
+    tighter = 0
+    for _ in range(20):
+        q0, q1 = pin.randomConfiguration(model), pin.randomConfiguration(model)
+        q1 = pin.interpolate(model, q0, q1, rng.uniform(0.01, 0.2))
+        per_pair, per_geometry = pair_bound(pin.difference(model, q0, q1))
+        distances = []
+        for s in np.linspace(0, 1, 21):
+            pin.computeDistances(model, data, geom, gdata, pin.interpolate(model, q0, q1, s))
+            distances.append([r.min_distance for r in gdata.distanceResults])
+        change = np.max(np.abs(np.array(distances) - distances[0]), axis=0)
+        assert np.all(change <= per_pair + 1e-9)
+        assert np.all(per_pair <= per_geometry[a] + per_geometry[b] + 1e-12)
+        tighter += int(np.any(per_pair < 0.5 * (per_geometry[a] + per_geometry[b])))
+    assert tighter > 0  # the self-collision pairs gain
 
 
 def test_segment_through_the_table_is_rejected(box_table) -> None:
