@@ -28,15 +28,17 @@ def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValida
             i, j = sorted(rng.choice(n, size=2, replace=False))
             if j - i < 2:
                 continue
-        new = _valid_straight(path[i], path[j], motion, validator, rigid)
-        if new is None or motion.length(new) >= motion.length(path[i:j + 1]) - 1e-9:
+        new = _shorter_straight(path[i:j + 1], motion)
+        # the length first: a collision check of a move that would not be kept is wasted
+        if new is None or not validator.is_valid_path(new, check_start=False, rigid=rigid):
             continue
         path = np.vstack([path[:i], new, path[j + 1:]])
     return path
 
 
-def _valid_straight(qa, qb, motion: LeafMotion, validator: SegmentValidator, rigid: frozenset[int]) -> np.ndarray | None:
-    new = motion.straight(qa, qb)
-    if new is None:
+def _shorter_straight(sub: np.ndarray, motion: LeafMotion) -> np.ndarray | None:
+    """The straight move between the ends of ``sub`` when it is on the leaf and shorter."""
+    new = motion.straight(sub[0], sub[-1])
+    if new is None or motion.length(new) >= motion.length(sub) - 1e-9:
         return None
-    return new if validator.is_valid_path(new, check_start=False, rigid=rigid) else None
+    return new
