@@ -89,7 +89,18 @@ class GraphConstraints:
         the configuration their rhs is taken from; ``first`` names the explicit
         constraint solved first when two write the same object."""
         fixed = fixed or {}
-        key = (state, transition, tuple(sorted(fixed)), first)
+        cs = self._shape(state, transition, tuple(sorted(fixed)), first).copy()
+        if transition and leaf_q is not None:
+            names = self._leaf_names(transition, cs)
+            if names:
+                cs.set_rhs_from(leaf_q, names)
+        for name, q in fixed.items():
+            cs.set_rhs_from(q, [name])
+        return cs
+
+    def _shape(self, state: str | None, transition: str | None, fixed: tuple[str, ...], first: str | None) -> ConstraintSet:
+        """The set of :meth:`waypoint` before its right-hand sides are set (built once)."""
+        key = (state, transition, fixed, first)
         if key not in self._cache:
             constraints = list(self.graph.state(state).constraints) if state else []
             leaf: list = []
@@ -98,14 +109,7 @@ class GraphConstraints:
                 constraints += list(t.path)
                 leaf = list(t.leaf)
             self._cache[key] = self._build(constraints, leaf, set(fixed), first, name=f"{state} / {transition}")
-        cs = self._cache[key].copy()
-        if transition and leaf_q is not None:
-            names = self._leaf_names(transition, cs)
-            if names:
-                cs.set_rhs_from(leaf_q, names)
-        for name, q in fixed.items():
-            cs.set_rhs_from(q, [name])
-        return cs
+        return self._cache[key]
 
     def _leaf_names(self, transition: str, cs: ConstraintSet) -> list[str]:
         names = {_numerical_name(c, cs.names) for c in self.graph.transition(transition).leaf}
@@ -133,11 +137,17 @@ class GraphConstraints:
         """Build the sets of every state and transition now (as HPP builds its graph's
         constraints before solving), so that planning only copies them."""
         for state in self.graph.states:
-            self.waypoint(state.name)
+            self._shape(state.name, None, (), None)
+            for place, grasp in _placed_and_grasped(self.scene, state.constraints):
+                # a release's anchor: the placement fixed, solved first, the grasp kept
+                self._shape(state.name, None, tuple(sorted((place, grasp))), place)
         for t in self.graph.transitions:
             if t.path:
-                self.waypoint(None, t.name)
-                self.waypoint(t.target, t.name)
+                self._shape(None, t.name, (), None)
+                self._shape(t.target, t.name, (), None)
+                if self.graph.state(t.source).is_waypoint:
+                    # a waypoint solved backwards, on the leaf of the transition leaving it
+                    self._shape(t.source, t.name, (), None)
 
     def _numerical_of(self, c: Constraint):
         """The numerical constraint of ``c``, built once (they hold no right-hand side)."""
@@ -192,6 +202,14 @@ def _numerical_name(c: Constraint, names: Iterable[str]) -> str:
     if isinstance(c, PlacementComplement):
         return f"place_{c.object}"
     return c.name
+
+
+def _placed_and_grasped(scene: Scene, constraints: Iterable[Constraint]) -> list[tuple[str, str]]:
+    """``(placement, grasp)`` numerical names of each object both placed and grasped."""
+    constraints = list(constraints)
+    placed = {c.object for c in constraints if isinstance(c, Placement)}
+    return [(f"place_{o}", c.name) for c in constraints if isinstance(c, Grasp)
+            for o in [scene.handles[c.handle].object] if o in placed]
 
 
 def _unique(constraints: Iterable[Constraint]) -> list[Constraint]:
