@@ -49,6 +49,7 @@ class PlanningProblem:
     q_goal: np.ndarray
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
     _rigid: dict[str, frozenset[int]] = field(default_factory=dict)
+    _joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
 
     @classmethod
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
@@ -133,17 +134,23 @@ class PlanningProblem:
         """Collision pairs of a held object and the link of the gripper holding it, along
         ``transition`` (their relative pose is constant on its leaves)."""
         if transition not in self._rigid:
-            scene, geom = self.scene, self.scene.geom
+            scene = self.scene
             state = self.graph.state(self.graph.transition(transition).containing)
             held = {(scene.objects[scene.handles[h].object].joint_id, int(scene.model.frames[scene.grippers[g].frame_id].parentJoint))
                     for g, h in state.grasps}
-            pairs = set()
-            for k, p in enumerate(geom.collisionPairs):
-                ja, jb = geom.geometryObjects[p.first].parentJoint, geom.geometryObjects[p.second].parentJoint
-                if (ja, jb) in held or (jb, ja) in held:
-                    pairs.add(k)
+            joints = self._pair_joints()
+            pairs = {k for k, (ja, jb) in enumerate(joints) if (ja, jb) in held or (jb, ja) in held}
             self._rigid[transition] = frozenset(pairs)
         return self._rigid[transition]
+
+    def _pair_joints(self) -> list[tuple[int, int]]:
+        """The parent joints of the two geometries of every collision pair (read once: a
+        pinocchio attribute read costs more than the test)."""
+        if not self._joints_of_pairs:
+            geom = self.scene.geom
+            parents = [go.parentJoint for go in geom.geometryObjects]
+            self._joints_of_pairs = [(parents[p.first], parents[p.second]) for p in geom.collisionPairs]
+        return self._joints_of_pairs
 
     def project(self, cs, guess: np.ndarray, transition: str) -> np.ndarray | None:
         """A collision-free projection of ``guess`` on ``cs`` (counted in the diagnostics)."""
