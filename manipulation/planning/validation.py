@@ -287,20 +287,23 @@ class ContinuousValidator(SegmentValidator):
                     held: np.ndarray) -> tuple[bool, np.ndarray | None]:
         """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at ``q0``."""
         closing, per_geometry = self._closing(pin.difference(self.model, q0, q1))
-        closing[held] = np.minimum(closing[held], RIGID_DRIFT)
+        if held.size:
+            closing[held] = np.minimum(closing[held], RIGID_DRIFT)
         total = float(per_geometry.max(initial=0.0))
         if total <= 0.0:
             return True, carried
         discrete = self.step / total
         moving = closing > 0
+        # the loop runs once per distance query: what does not change is taken out of it
+        closing_moving = closing[moving] if moving.any() else None
         s, d, fresh = 0.0, carried, False
         while True:
             if d is None:
                 d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s))
                 fresh = True
-                if np.any(d <= 0.0):
+                if (d <= 0.0).any():
                     return False, None
-            certified = float(np.min(d[moving] / closing[moving])) if moving.any() else np.inf
+            certified = float((d[moving] / closing_moving).min()) if closing_moving is not None else np.inf
             if certified >= 1.0 - s:
                 return True, d - closing * (1.0 - s)
             if certified < DISTANCE_PAYS * discrete:
