@@ -360,7 +360,6 @@ def _add_handles(b: _Builder) -> dict[str, HandleFrame]:
         srdf, _ = _srdf(b.loaded, obj.srdf, ("objects", oname, "srdf"))
         from_srdf = {h.name: h for h in srdf.handles}
         names = list(obj.handles) or list(from_srdf)
-        root = b.model.getJointId(f"{oname}/root_joint")
         for hname in names:
             h = obj.handles.get(hname)
             s = from_srdf.get(hname)
@@ -368,7 +367,7 @@ def _add_handles(b: _Builder) -> dict[str, HandleFrame]:
             if (h is None or h.pose is None) and s is None:
                 raise ProblemError(f"{where}: handle '{oname}/{hname}' has no pose: give 'pose', or declare it in the object's SRDF.")
             link = f"{oname}/{s.link}" if s is not None and (h is None or h.pose is None) else f"{oname}/base_link"
-            link = link if b.model.existBodyName(link) else b.model.frames[b.model.getFrameId(f"{oname}/root_joint")].name
+            link = link if b.model.existBodyName(link) else _body_frame_name(b.model, oname)
             link_frame = b.model.getFrameId(link)
             pose = se3(h.pose) if h is not None and h.pose is not None else se3(s.pose)  # type: ignore[union-attr]
             clearance = (h.clearance if h is not None and h.clearance is not None else (s.clearance if s is not None else default_clearance))
@@ -376,7 +375,6 @@ def _add_handles(b: _Builder) -> dict[str, HandleFrame]:
             frame = b.model.frames[fid]
             out[f"{oname}/{hname}"] = HandleFrame(f"{oname}/{hname}", oname, fid, frame.placement, clearance,
                                                   _mask(h, s.mask if s is not None else (True,) * 6))
-            assert frame.parentJoint == root
     return out
 
 
