@@ -56,21 +56,26 @@ class Tree:
     _qs: list[np.ndarray] = field(default_factory=list)
 
     _by_state: dict[str, list[int]] = field(default_factory=dict)
+    _leaves: dict[str, list[np.ndarray]] = field(default_factory=dict)
 
     def add(self, node: Node) -> int:
         self.nodes.append(node)
         self._qs.append(node.q)
         self._by_state.setdefault(node.state, []).append(len(self.nodes) - 1)
+        self._leaves.setdefault(node.state, []).append(node.leaf)
         return len(self.nodes) - 1
+
+    def in_states(self, states: list[str]) -> list[int]:
+        """Nodes in any of ``states``."""
+        return [j for s in states for j in self._by_state.get(s, ())]
 
     def on_leaf(self, state: str, leaf: np.ndarray, tolerance: float = 1e-6) -> list[int]:
         """Nodes in ``state`` whose leaf is ``leaf`` (same right-hand sides)."""
-        out = []
-        for j in self._by_state.get(state, ()):
-            other = self.nodes[j].leaf
-            if other.shape == leaf.shape and (not leaf.size or float(np.max(np.abs(other - leaf))) <= tolerance):
-                out.append(j)
-        return out
+        ids = self._by_state.get(state, [])
+        if not ids or not leaf.size:
+            return list(ids)
+        others = np.asarray(self._leaves[state])
+        return [ids[k] for k in np.flatnonzero(np.max(np.abs(others - leaf), axis=1) <= tolerance)]
 
     def nearest(self, q: np.ndarray, weights: np.ndarray) -> int:
         d = (np.asarray(self._qs) - q) * weights
@@ -113,6 +118,9 @@ class ManipulationRRT:
         self.weights = np.ones(pp.model.nq)
         self.weights[pp.scene.robot_slice().stop:] = OBJECT_WEIGHT
         self.reverse = _reverse_names(pp)
+        self._other_object_slots = {o: np.array([k for p in pp.scene.objects.values() if p is not pp.scene.objects[o]
+                                                 for k in range(p.idx_q, p.idx_q + 7)], dtype=int) for o in pp.scene.objects}
+        self._placing = {o: [s.name for s in self.graph.states if o in s.placed] for o in pp.scene.objects}
 
     def _goal_root(self) -> np.ndarray | None:
         pp = self.pp
@@ -214,17 +222,15 @@ class ManipulationRRT:
         target = pp.project(cs, guess, e.name) if cs.implicit else cs.apply_explicit(guess)
         if target is None:
             return None
-        path = LeafMotion.of(cs, q_near, pp.settings.projection_step).straight(q_near, target)
+        motion = LeafMotion.of(cs, q_near, pp.settings.projection_step)
+        path = motion.straight(q_near, target)
         if path is None:
             pp.diagnostics.projection_failures[e.name] += 1
             return None
-        kept = [path[0]]
-        for a, b in zip(path[:-1], path[1:]):
-            s = pp.validator.first_invalid(a, b)
-            if s is not None:
-                pp.diagnostics.collision_failures[e.name] += 1
-                break
-            kept.append(b)
+        rigid = pp.rigid_pairs(e.name) if motion.reduced is not None else frozenset()
+        kept = path[:_valid_prefix(pp.validator, path, rigid) + 1]
+        if len(kept) < len(path):
+            pp.diagnostics.collision_failures[e.name] += 1
         if len(kept) < 2 or pin.distance(pp.model, kept[0], kept[-1]) < 1e-3:
             return None
         return [Segment(e.name, e.source, e.target, np.array(kept), np.zeros(len(kept)))]
@@ -235,7 +241,7 @@ class ManipulationRRT:
         ex.placement = None
         obj = pp.scene.handles[e.grasp[1]].object
         if e.direction == "release" and pp.rng.random() < LEVEL_SET_PROBABILITY:
-            ex.placement = self._placement_from(other, obj, q_near)
+            ex.placement = self._placement_from(other, obj, q_near, e.target)
         step = Step(e, obj, False)
         crossed = ex.cross(step, q_near, attempt=1)
         if crossed is None:
@@ -250,17 +256,29 @@ class ManipulationRRT:
             out.append(seg)
         return out
 
-    def _placement_from(self, other: Tree, obj: str, q: np.ndarray) -> np.ndarray | None:
-        """A configuration like ``q`` with ``obj`` where a node of ``other`` placed it."""
+    def _placement_from(self, other: Tree, obj: str, q: np.ndarray, target: str) -> np.ndarray | None:
+        """A configuration like ``q`` with ``obj`` where a node of ``other`` placed it: a
+        node in the release's ``target`` state whose other objects lie where ``q`` has
+        them when there is one (the release then lands on that node's leaf, and the
+        trees can connect at once), any node with ``obj`` placed otherwise."""
         pp = self.pp
-        placed = [n for n in other.nodes if any(c == obj for c in self.graph.state(n.state).placed)]
+        i = pp.scene.objects[obj].idx_q
+        placed = self._same_others(other, target, obj, q) or other.in_states(self._placing[obj])
         if not placed:
             return None
-        n = placed[int(pp.rng.integers(len(placed)))]
+        n = other.nodes[placed[int(pp.rng.integers(len(placed)))]]
         out = q.copy()
-        i = pp.scene.objects[obj].idx_q
         out[i:i + 7] = n.q[i:i + 7]
         return out
+
+    def _same_others(self, other: Tree, state: str, obj: str, q: np.ndarray) -> list[int]:
+        """Nodes of ``other`` in ``state`` with every object but ``obj`` where ``q`` has it."""
+        ids = other.in_states([state])
+        slots = self._other_object_slots[obj]
+        if not ids or not slots.size:
+            return ids
+        qs = np.asarray([other.nodes[j].q[slots] for j in ids])
+        return [ids[k] for k in np.flatnonzero(np.max(np.abs(qs - q[slots]), axis=1) <= 1e-6)]
 
     # -- connection --------------------------------------------------------------------------
     def _connect(self, tree: Tree, i: int, other: Tree, only: list[int] | None = None):
@@ -291,6 +309,18 @@ class ManipulationRRT:
         name = self.reverse.get(s.transition, s.transition)
         t = self.graph.transition(name)
         return Segment(name, t.source, t.target, s.waypoints[::-1].copy(), np.zeros(len(s.waypoints)))
+
+
+def _valid_prefix(validator, path: np.ndarray, rigid: frozenset[int]) -> int:
+    """Index of the last waypoint up to which ``path`` is valid (0: none of it): the whole
+    path checked first (distances carry over from piece to piece), piece by piece only
+    when it fails (an extension keeps its valid prefix)."""
+    if validator.is_valid_path(path, check_start=False, rigid=rigid):
+        return len(path) - 1
+    for k, (a, b) in enumerate(zip(path[:-1], path[1:])):
+        if not validator.is_valid_path(np.array([a, b]), check_start=False, rigid=rigid):
+            return k
+    return len(path) - 1
 
 
 def _reverse_names(pp: PlanningProblem) -> dict[str, str]:
