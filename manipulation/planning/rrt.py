@@ -260,15 +260,23 @@ class ManipulationRRT:
         """A configuration like ``q`` with ``obj`` where a node of ``other`` placed it: a
         node in the release's ``target`` state whose other objects lie where ``q`` has
         them when there is one (the release then lands on that node's leaf, and the
-        trees can connect at once), any node with ``obj`` placed otherwise."""
+        trees can connect at once); otherwise one of the distinct poses ``other`` has
+        placed ``obj`` at, each as likely (most nodes still have the root's pose, the
+        poses a tree moved the object to are the ones worth meeting)."""
         pp = self.pp
         i = pp.scene.objects[obj].idx_q
-        placed = self._same_others(other, target, obj, q) or other.in_states(self._placing[obj])
-        if not placed:
-            return None
-        n = other.nodes[placed[int(pp.rng.integers(len(placed)))]]
+        same = self._same_others(other, target, obj, q)
+        if same:
+            pose = other.nodes[same[int(pp.rng.integers(len(same)))]].q[i:i + 7]
+        else:
+            placed = other.in_states(self._placing[obj])
+            if not placed:
+                return None
+            poses = np.array([other.nodes[j].q[i:i + 7] for j in placed])
+            _, first = np.unique(np.round(poses, 9), axis=0, return_index=True)
+            pose = poses[np.sort(first)[int(pp.rng.integers(len(first)))]]
         out = q.copy()
-        out[i:i + 7] = n.q[i:i + 7]
+        out[i:i + 7] = pose
         return out
 
     def _same_others(self, other: Tree, state: str, obj: str, q: np.ndarray) -> list[int]:
