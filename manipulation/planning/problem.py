@@ -12,6 +12,7 @@ import pinocchio as pin
 
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
+from manipulation.planning.closed_chain import plan_in_closed_chain_leaf
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaf import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
@@ -121,8 +122,16 @@ class PlanningProblem:
         if straight is not None and self.validator.is_valid_path(straight, check_start=False, rigid=rigid):
             return straight
         if plan_budget <= 0 or motion.reduced is None:
-            self.diagnostics.collision_failures[transition] += 1
-            return None
+            # a closed chain (implicit constraints left): the constrained RRTConnect, shortened
+            robots = self.scene.robot_slice()
+            path = None if plan_budget <= 0 else plan_in_closed_chain_leaf(
+                motion, qa, qb, self.validator, self.rng, min(plan_budget, max(0.0, self.time_left())),
+                np.arange(robots.start, robots.stop))
+            if path is None:
+                self.diagnostics.collision_failures[transition] += 1
+                if plan_budget > 0:
+                    self.check_time()
+            return path
         path = plan_in_reduced_leaf(motion.reduced, qa, qb, self.validator, min(plan_budget, max(0.0, self.time_left())), rigid=rigid)
         if path is None:
             self.diagnostics.collision_failures[transition] += 1

@@ -1,5 +1,5 @@
 """The bundled problems say what their comments claim: each loads and builds, objects rest
-on contact surfaces, ur3_spheres is HPP's benchmark, panda_box's box fits the hand and is
+on contact surfaces (dual_arm_carry's bar is in both grippers instead), ur3_spheres is HPP's benchmark, panda_box's box fits the hand and is
 seen by the fixed camera, and the handover needs both arms."""
 
 from __future__ import annotations
@@ -12,11 +12,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from manipulation.graph.checks import grasps_at
 from manipulation.scene import Scene, build_scene
 from manipulation.spec import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
-BUNDLED = ("dual_arm_handover", "panda_box", "ur3_box_table", "ur3_spheres")
+BUNDLED = ("dual_arm_carry", "dual_arm_handover", "panda_box", "ur3_box_table", "ur3_spheres")
+HELD_THROUGHOUT = ("dual_arm_carry",)  # objects without contact surfaces, in the grippers at init and goal
 
 
 @functools.cache
@@ -74,7 +76,7 @@ def test_every_bundled_problem_loads_and_builds() -> None:
         assert scene.grippers and scene.handles and scene.objects
 
 
-@pytest.mark.parametrize("name", BUNDLED)
+@pytest.mark.parametrize("name", [n for n in BUNDLED if n not in HELD_THROUGHOUT])
 def test_objects_rest_on_a_contact_surface_in_init_and_goal(name: str) -> None:
     scene = scene_of(name)
     for q in (scene.q_init, scene.q_goal):
@@ -158,6 +160,15 @@ def test_panda_box_scene_camera_sees_the_marker(which: str) -> None:
     # the marker faces the camera
     to_camera = data.oMf[cam.frame_id].translation - data.oMf[scene.markers["box/top"].frame_id].translation
     assert to_camera @ data.oMf[scene.markers["box/top"].frame_id].rotation[:, 2] > 0
+
+
+# ------------------------------------------------------------------ dual_arm_carry
+def test_carry_holds_the_bar_in_both_grippers_at_init_and_goal() -> None:
+    scene = scene_of("dual_arm_carry")
+    both = {("left/gripper", "bar/left_end"), ("right/gripper", "bar/right_end")}
+    for q in (scene.q_init, scene.q_goal):
+        assert grasps_at(scene, q, tolerance=1e-6) == both
+    assert not any(s.owner == "bar" for s in scene.surfaces.values())  # it can never be put down
 
 
 # ------------------------------------------------------------------ dual_arm_handover

@@ -1,0 +1,248 @@
+r"""Planning inside a closed-chain leaf: a constrained bidirectional RRT (CBiRRT).
+
+A leaf whose constraints stay implicit after substitution (an object held by two
+grippers: the second grasp closes a kinematic loop) is a manifold
+:math:`\mathcal{L} = \{q : h(q) = h_0\}` of the configuration space with no chart of
+robot joints to plan in (``leaf.ReducedLeaf`` does not apply). The planner moves on it
+only through the leaf's own projector, as CBiRRT (Berenson et al., 2009) and OMPL's
+``ProjectedStateSpace`` with RRTConnect do:
+
+- **sample**: :math:`q_{rand}` draws the robot joints uniformly in their bounds (from the
+  given ``np.random.Generator``) and is projected on :math:`\mathcal{L}` by the leaf's
+  Levenberg-Marquardt solver (``ConstraintSet.project``);
+- **extend** (RRT's EXTEND): from the nearest node :math:`q_{near}` of a tree (joint
+  distance) toward :math:`q_{rand}`, at most ``range`` away, by one straight move
+  projected step by step on the leaf (``ProgressiveProjector``: targets at most
+  ``projection_step`` apart, each projected from the previous sample moved along the
+  leaf's tangent space, a jump or a stall ending the move); the collision-free prefix of
+  the projected samples is kept (``validator.is_valid_path`` chord by chord) and its end
+  becomes a node;
+- **connect** (RRTConnect's CONNECT): the other tree extends greedily toward that node,
+  piece after piece, until it reaches it (the trees meet) or stops short;
+- the trees swap roles every iteration, until they meet or the time budget is spent.
+
+Every chord between consecutive waypoints joins two projected samples at most
+``2 projection_step`` apart (the projector's jump bound), so that the straight
+Lie-group interpolation between them (``pinocchio.interpolate``, what the plan file
+means) deviates from the leaf by :math:`O(\kappa\,\delta^2)` only; a chord whose midpoint
+residual exceeds the leaf's error threshold is refined by projecting its midpoint (the
+deviation of a chord shrinks as the square of its length), and a chord that does not
+get there is cut off like a colliding one. The path found is the start tree's branch
+and the goal tree's branch reversed; ``shortcut.py`` then shortens it with the same
+projected straight moves (``leaf.LeafMotion``), whose chords are refined the same way.
+
+Same generator state, same path: the clock only decides when to give up.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.constraints import ConstraintSet, ProgressiveProjector
+from manipulation.planning.leaf import LeafMotion
+from manipulation.planning.shortcut import shortcut
+from manipulation.planning.validation import SegmentValidator
+
+RANGE = 0.5
+"""Largest joint distance (rad) one extension moves toward a sample (OMPL's range)."""
+REFINEMENTS = 4
+"""How many times a chord may be halved before its midpoint is on the leaf."""
+
+
+@dataclass
+class _Tree:
+    """Nodes (configurations on the leaf), their parents and the projected waypoints from
+    the parent (both ends included)."""
+
+    qs: list[np.ndarray] = field(default_factory=list)
+    parents: list[int] = field(default_factory=list)
+    pieces: list[np.ndarray] = field(default_factory=list)
+    _coords: list[np.ndarray] = field(default_factory=list)
+
+    def add(self, q: np.ndarray, parent: int, piece: np.ndarray, slots: np.ndarray) -> int:
+        self.qs.append(q)
+        self.parents.append(parent)
+        self.pieces.append(piece)
+        self._coords.append(q[slots])
+        return len(self.qs) - 1
+
+    def nearest(self, x: np.ndarray) -> int:
+        d = np.asarray(self._coords) - x
+        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+
+    def branch(self, i: int) -> np.ndarray:
+        """Waypoints from the root to node ``i``."""
+        pieces = []
+        while self.parents[i] >= 0:
+            pieces.append(self.pieces[i])
+            i = self.parents[i]
+        out = [self.qs[i]]
+        for p in reversed(pieces):
+            out.extend(p[1:])
+        return np.array(out)
+
+
+@dataclass
+class ClosedChainRRT:
+    """Constrained RRTConnect on the leaf ``constraints`` holds (rhs set, e.g. through
+    ``GraphConstraints.path``), moving the configuration ``slots`` (the robot joints);
+    see the module docstring."""
+
+    constraints: ConstraintSet
+    validator: SegmentValidator
+    rng: np.random.Generator
+    slots: np.ndarray
+    projection_step: float = 0.05
+    range: float = RANGE
+    rigid: frozenset[int] = frozenset()
+    extensions: int = 0
+    """Extensions tried in the last :meth:`plan` (for diagnostics and tests)."""
+
+    def __post_init__(self) -> None:
+        self.slots = np.asarray(self.slots, dtype=int)
+        model = self.constraints.model
+        self._lower = model.lowerPositionLimit[self.slots]
+        self._upper = model.upperPositionLimit[self.slots]
+        self._projector = ProgressiveProjector(self.constraints, self.projection_step)
+
+    @property
+    def model(self) -> pin.Model:
+        return self.constraints.model
+
+    def plan(self, qa: np.ndarray, qb: np.ndarray, timeout: float) -> np.ndarray | None:
+        """Waypoints of a collision-free path on the leaf from ``qa`` to ``qb`` (both on
+        it, both ends exact), or ``None`` when the trees have not met within ``timeout``
+        seconds."""
+        deadline = time.monotonic() + timeout
+        qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
+        trees = (_Tree(), _Tree())
+        trees[0].add(qa, -1, qa[None, :], self.slots)
+        trees[1].add(qb, -1, qb[None, :], self.slots)
+        self.extensions = 0
+        grow, other = 0, 1
+        while time.monotonic() < deadline:
+            target = self._sample(qa)
+            if target is not None:
+                i_new, _ = self._extend(trees[grow], trees[grow].nearest(target[self.slots]), target, self.range)
+                if i_new is not None:
+                    q_new = trees[grow].qs[i_new]
+                    j, reached = self._connect(trees[other], q_new, deadline)
+                    if reached:
+                        return self._path(trees, grow, i_new, j)
+            grow, other = other, grow
+        return None
+
+    # -- the RRTConnect steps -----------------------------------------------------------
+    def _sample(self, template: np.ndarray) -> np.ndarray | None:
+        """A random configuration of the slots projected on the leaf (``None`` when the
+        projection fails: the leaf has no point near it)."""
+        q = template.copy()
+        q[self.slots] = self._lower + self.rng.random(len(self.slots)) * (self._upper - self._lower)
+        r = self.constraints.project(q)
+        return r.q if r.success else None
+
+    def _connect(self, tree: _Tree, target: np.ndarray, deadline: float) -> tuple[int, bool]:
+        """Extend ``tree`` from its node nearest ``target`` toward it, piece after piece
+        (each at most ``range`` long), until it gets there or stops short."""
+        i = tree.nearest(target[self.slots])
+        while time.monotonic() < deadline:
+            j, reached = self._extend(tree, i, target, self.range)
+            if j is None:
+                return i, False
+            if reached:
+                return j, True
+            i = j
+        return i, False
+
+    def _extend(self, tree: _Tree, i: int, target: np.ndarray, length: float) -> tuple[int | None, bool]:
+        """One projected straight move from node ``i`` toward ``target`` (on the leaf), cut
+        at ``length`` of joint distance: the new node and whether it is ``target`` itself
+        (``None`` when not even the first chord is valid)."""
+        self.extensions += 1
+        q0 = tree.qs[i]
+        d = float(np.linalg.norm(target[self.slots] - q0[self.slots]))
+        if d < 1e-9:
+            return i, True
+        whole = d <= length
+        q1 = target if whole else pin.interpolate(self.model, q0, target, length / d)
+        projected = self._projector.project(q0, q1)
+        waypoints = projected.waypoints
+        reached = whole and projected.success
+        if reached:
+            waypoints = waypoints.copy()
+            waypoints[-1] = target  # the projected end is the target itself, up to the solver's threshold
+        kept = self._valid_prefix(waypoints)
+        if len(kept) < 2:
+            return None, False
+        reached = reached and len(kept) == len(waypoints)
+        return tree.add(kept[-1], i, kept, self.slots), reached
+
+    def _valid_prefix(self, waypoints: np.ndarray) -> np.ndarray:
+        """The waypoints up to the first chord that leaves the leaf (after refinement) or
+        collides."""
+        out = [waypoints[0]]
+        for b in waypoints[1:]:
+            chord = chord_on_leaf(self.constraints, out[-1], b)
+            if chord is None or not self.validator.is_valid_path(chord, check_start=False, rigid=self.rigid):
+                break
+            out.extend(chord[1:])
+        return np.array(out)
+
+    def _path(self, trees: tuple[_Tree, _Tree], grow: int, i_new: int, j: int) -> np.ndarray:
+        """The start tree's branch, then the goal tree's branch reversed (they meet at the
+        configuration ``i_new`` of tree ``grow`` = ``j`` of the other)."""
+        a, b = (i_new, j) if grow == 0 else (j, i_new)
+        start, goal = trees[0].branch(a), trees[1].branch(b)
+        return np.vstack([start, goal[::-1][1:]])
+
+
+def chord_on_leaf(constraints: ConstraintSet, a: np.ndarray, b: np.ndarray, depth: int = REFINEMENTS) -> np.ndarray | None:
+    """``[a, ..., b]``: the chord ``a -> b`` (both on the leaf) cut at projected midpoints
+    until the midpoint of every piece is within the leaf's error threshold; ``None`` when
+    ``depth`` halvings do not do or a midpoint projects far from the chord (a jump)."""
+    model = constraints.model
+    mid = pin.interpolate(model, a, b, 0.5)
+    if constraints.is_satisfied(mid):
+        return np.array([a, b])
+    if depth == 0:
+        return None
+    r = constraints.project(mid, wrap_angles=False)
+    if not r.success or pin.distance(model, r.q, mid) > 0.5 * float(pin.distance(model, a, b)):
+        return None
+    first = chord_on_leaf(constraints, a, r.q, depth - 1)
+    second = chord_on_leaf(constraints, r.q, b, depth - 1) if first is not None else None
+    if second is None:
+        return None
+    return np.vstack([first, second[1:]])
+
+
+def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
+                              rng: np.random.Generator, timeout: float, slots: np.ndarray,
+                              rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
+    """Waypoints of a valid path from ``qa`` to ``qb`` on the closed-chain leaf of
+    ``motion`` (:class:`ClosedChainRRT`, then ``shortcut.py``), or ``None`` when the
+    trees have not met within ``timeout`` seconds."""
+    if timeout <= 0:
+        return None
+    planner = ClosedChainRRT(motion.constraints, validator, rng, slots, motion.projection_step, rigid=rigid)
+    path = planner.plan(qa, qb, timeout)
+    return None if path is None else shortened(path, motion, validator, rng, rigid)
+
+
+def shortened(path: np.ndarray, motion: LeafMotion, validator: SegmentValidator, rng: np.random.Generator,
+              rigid: frozenset[int] = frozenset()) -> np.ndarray:
+    """``path`` after random shortcuts (projected straight moves, ``shortcut.py``), its
+    chords refined as the planner's are (:func:`chord_on_leaf`; a refined chord is
+    collision-checked again); ``path`` itself when a chord cannot be refined."""
+    short = shortcut(path, motion, validator, rng, rigid=rigid)
+    out = [short[0]]
+    for a, b in zip(short[:-1], short[1:]):
+        chord = chord_on_leaf(motion.constraints, a, b)
+        if chord is None or (len(chord) > 2 and not validator.is_valid_path(chord, check_start=False, rigid=rigid)):
+            return path
+        out.extend(chord[1:])
+    return np.array(out)

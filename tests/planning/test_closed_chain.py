@@ -1,0 +1,121 @@
+"""The constrained RRTConnect (``closed_chain.py``) on dual_arm_carry, whose bar is held by
+both grippers from start to goal: the straight projected move runs into the wall, the
+planner lifts the bar over it. Paths are checked by ``conftest``'s checker (scene
+geometry only), by ``manip check-plan``'s and by the residual of a fresh leaf at samples
+between waypoints."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from manipulation.planning.check import PlanChecker
+from manipulation.planning.closed_chain import ClosedChainRRT, shortened
+from manipulation.planning.leaf import LeafMotion
+from manipulation.planning.plan_file import Plan, Segment, file_sha256
+from manipulation.planning.planner import time_segment
+from manipulation.planning.problem import PlanningProblem
+from manipulation.scene import build_scene
+from manipulation.spec import load_problem
+
+from .conftest import PROBLEMS, dense_problems, scene_of
+
+PROBLEM = "dual_arm_carry"
+WALL_TOP = 0.12
+BAR_HALF_HEIGHT = 0.02
+
+
+def _problem(seed: int = 0, scene=None) -> PlanningProblem:
+    return PlanningProblem.of(scene or scene_of(PROBLEM), seed, timeout=120)
+
+
+def _loop(pp: PlanningProblem) -> str:
+    """The loop of the two-grasp state: its leaf is the closed chain."""
+    return next(t.name for t in pp.graph.out_transitions(pp.start_state) if t.is_loop)
+
+
+def _motion(pp: PlanningProblem) -> LeafMotion:
+    return LeafMotion.of(pp.constraints.path(_loop(pp), pp.q_start), pp.q_start, pp.settings.projection_step)
+
+
+def _planner(pp: PlanningProblem) -> ClosedChainRRT:
+    r = pp.scene.robot_slice()
+    return ClosedChainRRT(_motion(pp).constraints, pp.validator, pp.rng, np.arange(r.start, r.stop), pp.settings.projection_step)
+
+
+def _as_plan(pp: PlanningProblem, path: np.ndarray) -> Plan:
+    scene, loop = pp.scene, _loop(pp)
+    seg = time_segment(scene, Segment(loop, pp.start_state, pp.goal_state, path, np.zeros(len(path))))
+    file = PROBLEMS / f"{PROBLEM}.yaml"
+    return Plan(str(file), file_sha256(file), 0, "sequence", 0.0, 0.0, tuple(scene.variable_names()), (seg,))
+
+
+def test_the_leaf_is_a_closed_chain_and_its_straight_move_collides() -> None:
+    pp = _problem()
+    assert pp.start_state == pp.goal_state and len(pp.graph.state(pp.start_state).grasps) == 2
+    motion = _motion(pp)
+    assert motion.reduced is None  # the second grasp stays implicit
+    straight = motion.straight(pp.q_start, pp.q_goal)
+    assert straight is not None  # projected all the way...
+    assert not pp.validator.is_valid_path(straight, check_start=False)  # ...through the wall
+    assert pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=0.0) is None
+
+
+def test_the_planner_lifts_the_bar_over_the_wall() -> None:
+    pp = _problem()
+    path = pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=20.0)
+    assert path is not None
+    assert np.array_equal(path[0], pp.q_start) and np.array_equal(path[-1], pp.q_goal)
+    scene = pp.scene
+    plan = _as_plan(pp, path)
+    assert dense_problems(scene, plan) == []
+    checker = PlanChecker(scene)
+    assert [str(f) for f in checker.failures(plan)] == []
+    # a fresh leaf through the start: the residual between waypoints, where the plan file
+    # means the straight Lie-group interpolation
+    leaf = checker.constraints.path(_loop(pp), path[0])
+    worst = max(leaf.residual(pin.interpolate(scene.model, a, b, s))
+                for a, b in zip(path[:-1], path[1:]) for s in np.linspace(0.0, 1.0, 9))
+    assert worst <= checker.tolerance
+    bar = scene.objects["bar"].idx_q
+    assert np.max(path[:, bar + 2]) - BAR_HALF_HEIGHT > WALL_TOP  # over the wall, not through it
+
+
+def test_shortcuts_shorten_a_projected_path_and_keep_it_valid() -> None:
+    pp = _problem(seed=1)
+    planner, motion = _planner(pp), _motion(pp)
+    raw = planner.plan(pp.q_start, pp.q_goal, 20.0)
+    assert raw is not None and planner.extensions > 1
+    short = shortened(raw, motion, pp.validator, pp.rng)
+    assert motion.length(short) < motion.length(raw)
+    assert np.array_equal(short[0], raw[0]) and np.array_equal(short[-1], raw[-1])
+    assert dense_problems(pp.scene, _as_plan(pp, short)) == []
+
+
+def test_same_seed_same_path() -> None:
+    paths = []
+    for _ in range(2):
+        pp = _problem(seed=3)
+        paths.append(pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=20.0))
+    assert paths[0] is not None and np.array_equal(paths[0], paths[1])
+
+
+def test_the_time_budget_is_honoured(tmp_path: Path) -> None:
+    # a wall 2 m high: the chain cannot get the bar over it
+    text = (PROBLEMS / f"{PROBLEM}.yaml").read_text()
+    tall = text.replace("size: [0.3, 0.04, 0.12]}\n    pose: {xyz: [0.4, 0.0, 0.06]}", "size: [0.3, 0.04, 2.0]}\n    pose: {xyz: [0.4, 0.0, 1.0]}")
+    assert tall != text
+    (tmp_path / "tall.yaml").write_text(tall)
+    pp = _problem(scene=build_scene(load_problem(tmp_path / "tall.yaml")))
+    planner = _planner(pp)
+    t0 = time.monotonic()
+    assert planner.plan(pp.q_start, pp.q_goal, 0.5) is None
+    elapsed = time.monotonic() - t0
+    assert 0.5 <= elapsed < 0.8 and planner.extensions > 0
+    t0 = time.monotonic()
+    assert pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=0.3) is None
+    assert time.monotonic() - t0 < 0.6
+    assert pp.diagnostics.collision_failures[_loop(pp)] == 1
