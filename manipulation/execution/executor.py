@@ -17,8 +17,10 @@ elapsed; it fails when that takes more than ``max_extra_time`` past the planned 
 A weld gripper welds when its grasp segment completes (the relative pose taken as it
 is, and refused if the handle is not at the gripper: a grasp missed); a finger gripper
 closes then, and opens at the start of its release segment, each followed by
-``execution.settle_time`` for the fingers to move. Ground truth is used only to judge
-(an object dropped, a grasp missed, the final errors), never to control.
+``execution.settle_time`` for the fingers to move. A gripper already on a handle at the
+plan's first configuration (a plan that starts in a grasp state) holds it from the
+start. Ground truth is used only to judge (an object dropped, a grasp missed, the final
+errors), never to control.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from manipulation.execution.perturbation import Perturbation
 from manipulation.execution.report import ExecutionReport, Failure, ObjectResult, SegmentRecord, pose_error, task_error_summary
 from manipulation.execution.segments import SegmentRole
 from manipulation.execution.stacks import segment_stack
+from manipulation.graph.checks import grasps_at
 from manipulation.vision import MarkerLost
 
 WELD_REACH = (0.01, 0.1)  # m, rad: a weld closes only on a handle this close to the gripper
@@ -120,6 +123,14 @@ class Executor:
         self.sim.reset(q0)
         for obj in self.scene.objects:
             self.belief[obj] = self.scene.object_pose(q0, obj)
+        # what the grippers hold at the start (a plan that starts in a grasp state): no
+        # segment of the plan closes them
+        pin.framesForwardKinematics(self.scene.model, self.data, q0)
+        for g, h in sorted(grasps_at(self.scene, q0)):
+            self.sim.grasp(g, h)
+            obj = self.scene.handles[h].object
+            oMg = self.data.oMf[self.scene.grippers[g].frame_id]
+            self.grips[g] = _Grip(h, obj, oMg.actInv(self.scene.object_pose(q0, obj)), segment=-1)
         for p in self.options.perturbations:
             self.sim.set_object_pose(p.obj, p.apply(self.sim.object_pose(p.obj)))
         self.q_ref = self.sim.configuration()

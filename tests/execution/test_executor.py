@@ -4,11 +4,15 @@ fails open-loop, and a hidden marker is handled as the problem says."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from manipulation.execution import ExecutionOptions, classify, execute, parse_perturbation
 from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE
 from manipulation.graph import compile_graph
+from manipulation.planning.plan_file import Plan, Segment, file_sha256
+from manipulation.planning.planner import time_segment
+from manipulation.planning.problem import PlanningProblem
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 from tests.execution.conftest import PROBLEMS, graph_of, plan_of, scene_of
@@ -71,6 +75,21 @@ def test_dual_arm_handover_completes() -> None:
     assert_reached_goal(report)
     kinds = [s.kind for s in report.segments]
     assert "handover" in kinds and all(s.end is not None for s in report.segments)
+
+
+@pytest.mark.slow
+def test_a_plan_that_starts_with_the_bar_in_both_grippers_carries_it() -> None:
+    # dual_arm_carry: the closed-chain carry over the wall, planned in its one leaf; no
+    # segment closes the grippers, the executor does at the start
+    scene = scene_of("dual_arm_carry")
+    pp = PlanningProblem.of(scene, 0, timeout=60)
+    loop = next(t.name for t in pp.graph.out_transitions(pp.start_state) if t.is_loop)
+    path = pp.connect(loop, pp.q_start, pp.q_goal, plan_budget=20.0)
+    seg = time_segment(scene, Segment(loop, pp.start_state, pp.goal_state, path, np.zeros(len(path))))
+    file = PROBLEMS / "dual_arm_carry.yaml"
+    plan = Plan(str(file), file_sha256(file), 0, "sequence", 0.0, 0.0, tuple(scene.variable_names()), (seg,))
+    report, _ = execute(scene, plan, classify(graph_of("dual_arm_carry"), scene, plan), ExecutionOptions(vision=False))
+    assert_reached_goal(report)
 
 
 @pytest.mark.slow
