@@ -175,22 +175,21 @@ class ClosedChainRRT:
         if reached:
             waypoints = waypoints.copy()
             waypoints[-1] = target  # the projected end is the target itself, up to the solver's threshold
-        kept = self._valid_prefix(waypoints)
+        kept, whole_piece = self._valid_prefix(waypoints)
         if len(kept) < 2:
             return None, False
-        reached = reached and len(kept) == len(waypoints)
-        return tree.add(kept[-1], i, kept, self.slots), reached
+        return tree.add(kept[-1], i, kept, self.slots), reached and whole_piece
 
-    def _valid_prefix(self, waypoints: np.ndarray) -> np.ndarray:
-        """The waypoints up to the first chord that leaves the leaf (after refinement) or
-        collides."""
+    def _valid_prefix(self, waypoints: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The waypoints (refined chords included) up to the first chord that leaves the
+        leaf after refinement or collides, and whether that is all of them."""
         out = [waypoints[0]]
         for b in waypoints[1:]:
             chord = chord_on_leaf(self.constraints, out[-1], b)
             if chord is None or not self.validator.is_valid_path(chord, check_start=False, rigid=self.rigid):
-                break
+                return np.array(out), False
             out.extend(chord[1:])
-        return np.array(out)
+        return np.array(out), True
 
     def _path(self, trees: tuple[_Tree, _Tree], grow: int, i_new: int, j: int) -> np.ndarray:
         """The start tree's branch, then the goal tree's branch reversed (they meet at the
