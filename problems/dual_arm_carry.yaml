@@ -1,7 +1,7 @@
 # Two UR3 arms facing each other, 0.8 m apart, carry a 20 cm bar together over a low wall:
-# the bar starts and ends held by both grippers, so every motion is one of the closed
-# kinematic chain (arm, bar, arm) and the straight move between the two postures runs the
-# grippers into the wall; the chain must lift the bar over it.
+# the bar starts and ends held by both grippers, a closed kinematic chain (arm, bar, arm)
+# whose straight move between the two postures runs the grippers into the wall; the chain
+# must lift the bar over it (or one arm let go while the other carries the bar alone).
 name: dual_arm_carry
 robots:
   left:
