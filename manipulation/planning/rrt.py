@@ -5,18 +5,30 @@ the robot where the goal puts it or anywhere collision-free). Each iteration, fo
 tree:
 
 1. :math:`q_{rand}` = a random configuration (robot joints in their bounds);
-2. :math:`q_{near}` = the nearest node;
+2. :math:`q_{near}` = the nearest node or, a quarter of the time, a node that meets the
+   other tree halfway (below);
 3. a transition :math:`e` leaving the state of :math:`q_{near}`, drawn by weight (the loop of
    the state counts as weight 1: a transit or transfer inside the leaf);
 4. :math:`q_{proj}` = :math:`q_{rand}` projected on the leaf of :math:`e` through
    :math:`q_{near}` (for a waypoint transition: each waypoint in turn, as the ``sequence``
-   planner does; a release places the object where :math:`q_{rand}` puts it or, half of
-   the time, where a node of the *other* tree has it: HPP's level-set edges, which make
-   leaves of both trees meet);
+   planner does);
 5. extend: the straight move on the leaf, collision-checked; a loop keeps its valid
    prefix, a waypoint transition must be valid as a whole;
 6. insert the new node, then try to connect it to the nodes of the other tree that
    share its leaf (same state, same right-hand sides): a straight move on that leaf.
+
+Leaves of the two trees meet only where both trees put every object at the same pose,
+which random placements never do. A release therefore places its object (HPP's
+level-set edges):
+
+- where a node of the other tree has it, when that node is in the release's target
+  state with every other object where :math:`q_{near}` has them: the new node lies on
+  that node's leaf and step 6 can join the trees at once;
+- otherwise, half of the time, at one of the distinct poses the other tree placed the
+  object at (the new node *meets the other tree halfway*: one object agrees; the nodes
+  that keep such an object in place are extended preferentially in step 2, so that the
+  next matching release follows soon);
+- otherwise where the sequence planner would put it (near where it is).
 
 The trees meet when a connection is valid; the path is the start tree's branch, the
 connection and the goal tree's branch reversed (each sub-transition by its reverse).
@@ -36,6 +48,7 @@ from manipulation.planning.sequence import SequenceSolver, Step
 
 MAX_STEP = 1.0  # rad: q_rand is brought at most this far from q_near (robot joints)
 LEVEL_SET_PROBABILITY = 0.5
+FOCUS_PROBABILITY = 0.25  # of extending a node that shares a placement with the other tree
 CONNECT_CANDIDATES = 4
 OBJECT_WEIGHT = 0.3  # of an object's coordinates against a joint's (rad) in the nearest-node distance
 SHORTCUT_ATTEMPTS = 5  # per segment of the found path: a tree's branches are already short moves
@@ -48,6 +61,7 @@ class Node:
     parent: int  # -1 for the root
     segments: tuple[Segment, ...]  # from the parent to this node
     leaf: np.ndarray = field(default_factory=lambda: np.zeros(0))  # rhs of its state's loop through q
+    met: frozenset[str] = frozenset()  # objects lying where the other tree placed them (level-set releases)
 
 
 @dataclass
@@ -57,8 +71,11 @@ class Tree:
 
     _by_state: dict[str, list[int]] = field(default_factory=dict)
     _leaves: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    meeting: list[int] = field(default_factory=list)  # nodes that meet the other tree halfway
 
     def add(self, node: Node) -> int:
+        if node.met:
+            self.meeting.append(len(self.nodes))
         self.nodes.append(node)
         self._qs.append(node.q)
         self._by_state.setdefault(node.state, []).append(len(self.nodes) - 1)
@@ -174,7 +191,7 @@ class ManipulationRRT:
     def _extend(self, tree: Tree, other: Tree) -> int | None:
         pp = self.pp
         q_rand = self._shoot()
-        i_near = tree.nearest(q_rand, self.weights)
+        i_near = self._near(tree, q_rand)
         near = tree.nodes[i_near]
         r = pp.scene.robot_slice()
         step = q_rand[r] - near.q[r]
@@ -183,13 +200,26 @@ class ManipulationRRT:
             q_rand[r] = near.q[r] + step * (MAX_STEP / norm)
         e = self._select(near.state)
         pp.diagnostics.tried[e.name] += 1
+        met = near.met
         if e.is_loop:
             segments = self._extend_loop(e, near.q, q_rand)
         else:
-            segments = self._extend_chain(e, near.q, q_rand, other)
+            segments, level_set = self._extend_chain(e, near.q, q_rand, other)
+            obj = pp.scene.handles[e.grasp[1]].object
+            met = met | {obj} if level_set else met - {obj}
         if segments is None:
             return None
-        return tree.add(self._node(segments[-1].waypoints[-1], segments[-1].to_state, i_near, tuple(segments)))
+        node = self._node(segments[-1].waypoints[-1], segments[-1].to_state, i_near, tuple(segments))
+        node.met = met
+        return tree.add(node)
+
+    def _near(self, tree: Tree, q_rand: np.ndarray) -> int:
+        """The node to extend: now and then one that meets the other tree halfway (a
+        level-set release put an object where the other tree has it; one more matching
+        move can bring both onto one leaf), otherwise the nearest to ``q_rand``."""
+        if tree.meeting and self.pp.rng.random() < FOCUS_PROBABILITY:
+            return tree.meeting[int(self.pp.rng.integers(len(tree.meeting)))]
+        return tree.nearest(q_rand, self.weights)
 
     def _node(self, q: np.ndarray, state: str, parent: int, segments: tuple[Segment, ...]) -> Node:
         loop = next((t for t in self.graph.out_transitions(state) if t.is_loop), None)
@@ -235,46 +265,52 @@ class ManipulationRRT:
             return None
         return [Segment(e.name, e.source, e.target, np.array(kept), np.zeros(len(kept)))]
 
-    def _extend_chain(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray, other: Tree) -> list[Segment] | None:
+    def _extend_chain(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray,
+                      other: Tree) -> tuple[list[Segment] | None, bool]:
+        """The segments crossing waypoint transition ``e`` from ``q_near``, and whether a
+        release put the object where ``other`` has it (a level-set release)."""
         pp, ex = self.pp, self.extender
         ex.q_rand = q_rand
         ex.placement = None
         obj = pp.scene.handles[e.grasp[1]].object
-        if e.direction == "release" and pp.rng.random() < LEVEL_SET_PROBABILITY:
+        if e.direction == "release":
             ex.placement = self._placement_from(other, obj, q_near, e.target)
         step = Step(e, obj, False)
         crossed = ex.cross(step, q_near, attempt=1)
         if crossed is None:
-            return None
+            return None, False
         out = []
         for seg, pending in crossed:
             if pending:
                 path = pp.connect(seg.transition, seg.waypoints[0], seg.waypoints[1], plan_budget=0.0)
                 if path is None:
-                    return None
+                    return None, False
                 seg = seg.with_path(path)
             out.append(seg)
-        return out
+        return out, ex.placement is not None
 
     def _placement_from(self, other: Tree, obj: str, q: np.ndarray, target: str) -> np.ndarray | None:
-        """A configuration like ``q`` with ``obj`` where a node of ``other`` placed it: a
-        node in the release's ``target`` state whose other objects lie where ``q`` has
-        them when there is one (the release then lands on that node's leaf, and the
-        trees can connect at once); otherwise one of the distinct poses ``other`` has
-        placed ``obj`` at, each as likely (most nodes still have the root's pose, the
-        poses a tree moved the object to are the ones worth meeting)."""
+        """A configuration like ``q`` with ``obj`` where a node of ``other`` placed it, or
+        ``None`` (the release draws a placement of its own). A node in the release's
+        ``target`` state whose other objects lie where ``q`` has them is always taken:
+        the release then lands on that node's leaf, and the trees can connect at once.
+        Otherwise, half of the time, one of the distinct poses ``other`` placed ``obj``
+        at, each as likely (most nodes still have the root's pose; the poses a tree moved
+        the object to are the ones worth meeting)."""
         pp = self.pp
         i = pp.scene.objects[obj].idx_q
         same = self._same_others(other, target, obj, q)
         if same:
             pose = other.nodes[same[int(pp.rng.integers(len(same)))]].q[i:i + 7]
-        else:
+        elif pp.rng.random() < LEVEL_SET_PROBABILITY:
             placed = other.in_states(self._placing[obj])
             if not placed:
                 return None
             poses = np.array([other.nodes[j].q[i:i + 7] for j in placed])
             _, first = np.unique(np.round(poses, 9), axis=0, return_index=True)
             pose = poses[np.sort(first)[int(pp.rng.integers(len(first)))]]
+        else:
+            return None
         out = q.copy()
         out[i:i + 7] = pose
         return out
