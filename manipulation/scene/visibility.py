@@ -113,8 +113,15 @@ class Visibility:
 
 def camera_matrix(camera: CameraFrame) -> np.ndarray:
     """The pinhole matrix K (3, 3) of ``camera`` (module docstring)."""
-    width, height = camera.resolution
-    f = 0.5 * height / math.tan(0.5 * camera.fovy)
+    return pinhole_matrix(camera.resolution, camera.fovy)
+
+
+def pinhole_matrix(resolution: tuple[int, int], fovy: float) -> np.ndarray:
+    """K (3, 3) of a camera with square pixels, ``fovy`` (radians) vertical and the principal
+    point at the image centre, for ``resolution`` (width, height) (module docstring):
+    MuJoCo's rendering model."""
+    width, height = resolution
+    f = 0.5 * height / math.tan(0.5 * fovy)
     return np.array([[f, 0.0, 0.5 * width - 0.5], [0.0, f, 0.5 * height - 0.5], [0.0, 0.0, 1.0]])
 
 

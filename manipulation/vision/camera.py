@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from manipulation.scene.visibility import pinhole_matrix
+
 
 @dataclass(frozen=True)
 class Intrinsics:
@@ -42,9 +44,8 @@ class Intrinsics:
     @classmethod
     def from_fovy(cls, resolution: tuple[int, int], fovy: float) -> "Intrinsics":
         """Square pixels, centred principal point; ``resolution`` is (width, height), ``fovy`` radians."""
-        width, height = resolution
-        f = 0.5 * height / math.tan(0.5 * fovy)
-        return cls(width, height, f, f, 0.5 * width - 0.5, 0.5 * height - 0.5)
+        K = pinhole_matrix(resolution, fovy)
+        return cls(int(resolution[0]), int(resolution[1]), K[0, 0], K[1, 1], K[0, 2], K[1, 2])
 
     @classmethod
     def from_mujoco(cls, model, camera: int, resolution: tuple[int, int] | None = None) -> "Intrinsics":
