@@ -90,8 +90,14 @@ def _object_of(pp: PlanningProblem, t: Transition) -> str:
 
 
 def _objects_to_move(pp: PlanningProblem) -> set[str]:
+    """Objects whose goal pose differs from their start and that the goal state does not
+    hold: each must be released on the way (a held one goes there with its grippers in
+    the final transfer)."""
+    held = {pp.scene.handles[h].object for _, h in pp.graph.state(pp.goal_state).grasps}
     out = set()
     for o in pp.scene.goal_objects:
+        if o in held:
+            continue
         i = pp.scene.objects[o].idx_q
         if pin.distance(pp.model, pp.q_start, _with_object(pp.q_start, pp.q_goal, i)) > 1e-3:
             out.add(o)
@@ -372,10 +378,14 @@ class SequenceSolver:
         if not pp.scene.goal_robots:
             return [] if pp.goal_reached(q) else None
         loop = next((t for t in self.graph.out_transitions(pp.goal_state) if t.is_loop), None)
+        if loop is None:
+            return None
         target = q.copy()
         r = pp.scene.robot_slice()
         target[r] = pp.q_goal[r]
-        if loop is None or not pp.validator.is_free(target):
+        # what the grippers hold goes with them
+        target = pp.constraints.path(loop.name, q).apply_explicit(target)
+        if not pp.validator.is_free(target):
             return None
         path = pp.connect(loop.name, q, target, TRANSIT_BUDGET)
         if path is None or not pp.goal_reached(path[-1]):

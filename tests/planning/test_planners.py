@@ -9,7 +9,7 @@ from manipulation.planning.planner import plan
 from .conftest import dense_problems, scene_of
 
 FAST = [("ur3_box_table", "sequence"), ("ur3_box_table", "rrt"), ("panda_box", "sequence"), ("ur3_spheres", "sequence"),
-        ("dual_arm_carry", "rrt")]  # the sequence planner does not reach a goal held in the grippers yet
+        ("dual_arm_carry", "sequence"), ("dual_arm_carry", "rrt")]
 SLOW = [("panda_box", "rrt"), ("dual_arm_handover", "sequence"), ("ur3_spheres", "rrt")]
 
 
