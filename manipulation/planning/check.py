@@ -2,7 +2,9 @@
 segment sampled densely (no body point moves more than ``collision_step`` between two
 samples, ``validation.py``'s bound), and at every sample
 
-- no collision;
+- no collision, and on a transit or transfer segment every pair of bodies that move
+  relative to each other at least ``planner.security_margin`` apart (``clearance.py``:
+  the planners keep it there);
 - the segment's path constraints hold on the leaf through its first waypoint (residual
   at most ``tolerance``);
 - every object that no gripper holds in the segment's state stays where it was at the
@@ -22,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.graph import ConstraintGraph, compile_graph
+from manipulation.planning.clearance import pair_margins
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.plan_file import Plan
 from manipulation.planning.validation import SegmentValidator
@@ -50,6 +53,7 @@ class PlanChecker:
         self.graph = graph or compile_graph(scene)
         self.constraints = GraphConstraints.of(scene, self.graph)
         self.validator = SegmentValidator(scene, scene.problem.planner.collision_step)
+        self._margins: dict[str, SegmentValidator] = {}
         self.tolerance = 2 * scene.problem.planner.error_threshold if tolerance is None else tolerance
         self.data = scene.model.createData()
 
@@ -123,10 +127,23 @@ class PlanChecker:
                     return f
         return None
 
+    def _with_margin(self, transition: str) -> SegmentValidator:
+        """The validator keeping ``planner.security_margin`` along ``transition``."""
+        if transition not in self._margins:
+            margins = pair_margins(self.scene, self.graph, transition, self.scene.problem.planner.security_margin)
+            self._margins[transition] = self.validator.with_margin(margins)
+        return self._margins[transition]
+
     def _sample(self, k, transition, where, q, cs, held, reference) -> Failure | None:
         if not self.validator.is_free(q):
             pairs = "; ".join(str(c) for c in self.validator.checker.contacts(q))
             return Failure(k, transition, where, f"collision: {pairs}")
+        view = self._with_margin(transition)
+        short = view.closest_pair(q) if view is not self.validator else None
+        if short is not None:
+            pair, d = short
+            margin = self.scene.problem.planner.security_margin
+            return Failure(k, transition, where, f"closer than the security margin ({margin:g} m): {pair} {d:.3g} m apart")
         r = cs.residual(q)
         if r > self.tolerance:
             return Failure(k, transition, where, f"leaves its leaf: residual {r:.3g} above {self.tolerance:.3g}")

@@ -12,6 +12,7 @@ import pinocchio as pin
 
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
+from manipulation.planning.clearance import pair_margins
 from manipulation.planning.closed_chain import plan_in_closed_chain_leaf
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaf import LeafMotion
@@ -50,6 +51,7 @@ class PlanningProblem:
     q_goal: np.ndarray
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
     _rigid: dict[str, frozenset[int]] = field(default_factory=dict)
+    _validators: dict[str, SegmentValidator] = field(default_factory=dict)
     _joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
 
     @classmethod
@@ -118,26 +120,36 @@ class PlanningProblem:
             return None
         motion = LeafMotion.of(cs, qa, self.settings.projection_step)
         rigid = self.rigid_pairs(transition) if motion.reduced is not None else frozenset()
+        validator = self.validator_for(transition)
         straight = motion.straight(qa, qb)
-        if straight is not None and self.validator.is_valid_path(straight, check_start=False, rigid=rigid):
+        if straight is not None and validator.is_valid_path(straight, check_start=False, rigid=rigid):
             return straight
         if plan_budget <= 0 or motion.reduced is None:
             # a closed chain (implicit constraints left): the constrained RRTConnect, shortened
             robots = self.scene.robot_slice()
             path = None if plan_budget <= 0 else plan_in_closed_chain_leaf(
-                motion, qa, qb, self.validator, self.rng, min(plan_budget, max(0.0, self.time_left())),
+                motion, qa, qb, validator, self.rng, min(plan_budget, max(0.0, self.time_left())),
                 np.arange(robots.start, robots.stop))
             if path is None:
                 self.diagnostics.collision_failures[transition] += 1
                 if plan_budget > 0:
                     self.check_time()
             return path
-        path = plan_in_reduced_leaf(motion.reduced, qa, qb, self.validator, min(plan_budget, max(0.0, self.time_left())), rigid=rigid)
+        path = plan_in_reduced_leaf(motion.reduced, qa, qb, validator, min(plan_budget, max(0.0, self.time_left())), rigid=rigid)
         if path is None:
             self.diagnostics.collision_failures[transition] += 1
             self.check_time()
             return None
-        return shortcut(path, motion, self.validator, self.rng, rigid=rigid)
+        return shortcut(path, motion, validator, self.rng, rigid=rigid)
+
+    def validator_for(self, transition: str) -> SegmentValidator:
+        """The validator of paths along ``transition``: :attr:`validator` keeping
+        ``planner.security_margin`` between the bodies that move relative to each other on
+        a transit or transfer, the plain one elsewhere (``clearance.py``)."""
+        if transition not in self._validators:
+            margins = pair_margins(self.scene, self.graph, transition, self.settings.security_margin)
+            self._validators[transition] = self.validator.with_margin(margins)
+        return self._validators[transition]
 
     def rigid_pairs(self, transition: str) -> frozenset[int]:
         """Collision pairs of a held object and the link of the gripper holding it, along
@@ -167,7 +179,7 @@ class PlanningProblem:
         if not r.success:
             self.diagnostics.projection_failures[transition] += 1
             return None
-        if not self.validator.is_free(r.q):
+        if not self.validator_for(transition).is_free(r.q):
             self.diagnostics.collision_failures[transition] += 1
             return None
         return r.q

@@ -15,10 +15,31 @@ chain of joint offsets from :math:`j` down to :math:`p`'s body plus the body's b
 sphere (configuration independent). Cutting the segment into
 :math:`n = \lceil B / \delta \rceil` pieces, :math:`B` the bound over every geometry,
 moves no body point more than :math:`\delta` (``collision_step``) between two checks.
+
+**Security margins.** :meth:`SegmentValidator.with_margin` gives a view that keeps pair
+:math:`k` at least :math:`m_k` apart (``planner.security_margin`` on transit and transfer
+motions, ``clearance.py``): a configuration is free when :math:`d_k \ge m_k` for every
+pair (coal's security margin on the collision request), and a segment is valid when
+:math:`d_k(s) \ge m_k` at *every* :math:`s`, not only at the samples:
+
+- where a distance certifies the step (:class:`ContinuousValidator`), :math:`d_k(s') \ge
+  d_k(s) - c_k |s' - s|` (:class:`PairBound`), so the step :math:`(d_k - m_k) / c_k`
+  keeps :math:`d_k - m_k \ge 0` on it;
+- where samples are checked (:class:`SegmentValidator`, and the stretches close to
+  contact of :class:`ContinuousValidator`), two consecutive samples move no body point
+  more than :math:`\delta`, so any point of the segment is within :math:`\delta / 2` of
+  a sample for each of the two bodies of a pair, and their distance differs from the
+  sample's by at most :math:`\delta`: a sample is accepted when :math:`d_k \ge m_k +
+  \delta`, which keeps :math:`d_k - m_k \ge 0` between samples. With :math:`m_k > 0`
+  the sampled check is therefore a proof of a collision-free segment, not only a
+  resolution.
+
+A pair with :math:`m_k = 0` is checked as before (:math:`d_k > 0` at the samples).
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 from collections.abc import Callable
@@ -155,7 +176,10 @@ class SegmentValidator:
     """Collision checks of configurations and of straight segments between them.
 
     ``step`` is the largest motion of any body point between two checks (m). A validity
-    predicate on configurations can be added (e.g. a leaf's residual)."""
+    predicate on configurations can be added (e.g. a leaf's residual). ``margins``: the
+    distance each collision pair keeps (zero here, see :meth:`with_margin`);
+    :attr:`checker` answers for configurations, :attr:`sampler` for the samples of a
+    segment (the margins plus ``step``, module docstring)."""
 
     def __init__(self, scene: Scene, step: float, checker: CollisionChecker | None = None) -> None:
         self.scene = scene
@@ -164,7 +188,38 @@ class SegmentValidator:
         self.checker = checker or CollisionChecker(scene)
         self.static_contacts = self._skip_static_pairs()
         self.bound = MotionBound(scene.model, scene.geom)
+        self.margins = np.zeros(len(scene.geom.collisionPairs))
+        self.sampler = self.checker
         self.checks = 0
+
+    def with_margin(self, margins: np.ndarray) -> "SegmentValidator":
+        """A view of this validator that keeps collision pair ``k`` at least ``margins[k]``
+        apart (module docstring); ``self`` when every margin is zero. The view has its own
+        collision data (the margins live on the collision requests) and shares the rest."""
+        margins = np.asarray(margins, dtype=float)
+        if margins.shape != self.margins.shape or (margins < 0).any():
+            raise ValueError(f"margins must be {self.margins.size} non-negative distances, one per collision pair")
+        if not (margins > 0).any():
+            return self
+        view = copy.copy(self)
+        view.margins = margins
+        view.checker = _checker_with_margins(self.checker, margins)
+        view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, 0.0))
+        return view
+
+    def closest_pair(self, q: np.ndarray) -> tuple[str, float] | None:
+        """The pair of geometries closest to its margin at ``q`` among those that violate it
+        (named ``a <-> b``) and their distance, or ``None`` when ``q`` keeps every margin."""
+        c = self.checker
+        if c.is_collision_free(q):
+            return None
+        pin.computeDistances(c.model, c.data, c.geom, c.gdata, q)
+        active = np.asarray(c.gdata.activeCollisionPairs, dtype=bool)
+        d = np.array([r.min_distance for r in c.gdata.distanceResults])
+        short = np.where(active, d - self.margins, np.inf)
+        k = int(np.argmin(short))
+        p = c.geom.collisionPairs[k]
+        return f"{c.geom.geometryObjects[p.first].name} <-> {c.geom.geometryObjects[p.second].name}", float(d[k])
 
     def _skip_static_pairs(self) -> list[str]:
         """Switch off the pairs of two geometries that never move (a robot's fixed base on
@@ -180,8 +235,15 @@ class SegmentValidator:
         return touching
 
     def is_free(self, q: np.ndarray) -> bool:
+        """``q`` collision-free, every pair at least its margin apart."""
         self.checks += 1
         return self.checker.is_collision_free(q)
+
+    def _sample_free(self, q: np.ndarray) -> bool:
+        """A sample of a segment free, with the margins that cover the motion to the next
+        (module docstring)."""
+        self.checks += 1
+        return self.sampler.is_collision_free(q)
 
     def intervals(self, q0: np.ndarray, q1: np.ndarray) -> int:
         """Number of pieces the segment is cut into so that each moves points at most ``step``."""
@@ -192,9 +254,11 @@ class SegmentValidator:
         """Parameter of the first invalid sample along ``q0 -> q1`` after the start
         (``None`` when every sample is valid): the valid prefix an extension keeps."""
         n = self.intervals(q0, q1)
+        if self.margins.any() and not self._sample_free(q0):
+            return 0.0  # the start is too close for the motion next to it (module docstring)
         for k in range(1, n + 1):
             q = pin.interpolate(self.model, q0, q1, k / n)
-            if not self.is_free(q) or (extra is not None and not extra(q)):
+            if not self._sample_free(q) or (extra is not None and not extra(q)):
                 return k / n
         return None
 
@@ -208,7 +272,8 @@ class SegmentValidator:
         pieces are visited coarse to fine (bisection order over the whole path), so that
         an invalid path is rejected after few checks on average."""
         waypoints = np.asarray(waypoints)
-        if check_start and not self.is_free(waypoints[0]):
+        # with margins the start is a sample like the others: its neighbourhood relies on it
+        if (check_start or self.margins.any()) and not self._sample_free(waypoints[0]):
             return False
         counts = [self.intervals(a, b) for a, b in zip(waypoints[:-1], waypoints[1:])]
         ends = np.cumsum(counts)
@@ -217,7 +282,7 @@ class SegmentValidator:
                 continue
             i = int(np.searchsorted(ends, g))  # piece holding global sample g (its end when g == ends[i])
             k = g - (ends[i - 1] if i else 0)
-            if not self.is_free(pin.interpolate(self.model, waypoints[i], waypoints[i + 1], k / counts[i])):
+            if not self._sample_free(pin.interpolate(self.model, waypoints[i], waypoints[i + 1], k / counts[i])):
                 return False
         return True
 
@@ -260,7 +325,16 @@ class ContinuousValidator(SegmentValidator):
         self._results = [self.checker.gdata.distanceResults[k] for k in active]
         self._closing = self.bound.relative(self._a, self._b)
         self._position = {k: i for i, k in enumerate(active)}
+        self._margin = np.zeros(len(active))  # per active pair
         self.distance_queries = 0
+
+    def with_margin(self, margins: np.ndarray) -> SegmentValidator:
+        view = super().with_margin(margins)
+        if view is not self:
+            assert isinstance(view, ContinuousValidator)
+            view._results = [view.checker.gdata.distanceResults[int(k)] for k in self._pairs]
+            view._margin = view.margins[self._pairs]
+        return view
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
         self.distance_queries += 1
@@ -271,7 +345,8 @@ class ContinuousValidator(SegmentValidator):
     def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
         """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
         piece (lower bounds) carry over to the next, so that a dense path far from
-        obstacles costs few queries."""
+        obstacles costs few queries. With margins, pair :math:`k` is certified for the
+        step :math:`(d_k - m_k) / c_k` (module docstring)."""
         waypoints = np.asarray(waypoints)
         if check_start and not self.is_free(waypoints[0]):
             return False
@@ -296,14 +371,15 @@ class ContinuousValidator(SegmentValidator):
         moving = closing > 0
         # the loop runs once per distance query: what does not change is taken out of it
         closing_moving = closing[moving] if moving.any() else None
+        margin, margin_moving = self._margin, self._margin[moving]
         s, d, fresh = 0.0, carried, False
         while True:
             if d is None:
                 d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s))
                 fresh = True
-                if (d <= 0.0).any():
+                if (d <= 0.0).any() or (d < margin).any():
                     return False, None
-            certified = float((d[moving] / closing_moving).min()) if closing_moving is not None else np.inf
+            certified = float(((d[moving] - margin_moving) / closing_moving).min()) if closing_moving is not None else np.inf
             if certified >= 1.0 - s:
                 return True, d - closing * (1.0 - s)
             if certified < DISTANCE_PAYS * discrete:
@@ -316,11 +392,24 @@ class ContinuousValidator(SegmentValidator):
             d, fresh = None, False
 
     def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float) -> bool:
+        """Samples from ``s`` (whose distances were measured) to the end; with margins the
+        sample at ``s`` is checked too, its neighbourhood needs the margin plus the step."""
         n = max(1, int(np.ceil((1.0 - s) / discrete)))
+        first = 0 if self._margin.any() else 1
         for k in _bisection_order(n):
-            if k and not self.is_free(pin.interpolate(self.model, q0, q1, s + (1.0 - s) * k / n)):
+            if k >= first and not self._sample_free(pin.interpolate(self.model, q0, q1, s + (1.0 - s) * k / n)):
                 return False
         return True
+
+
+def _checker_with_margins(checker: CollisionChecker, margins: np.ndarray) -> CollisionChecker:
+    """A checker of the same scene and active pairs that reports pair ``k`` in collision
+    when its geometries are less than ``margins[k]`` apart."""
+    out = CollisionChecker(checker.scene)
+    out.set_active_pairs(np.asarray(checker.gdata.activeCollisionPairs, dtype=bool))
+    for req, m in zip(out.gdata.collisionRequests, margins):
+        req.security_margin = float(m)
+    return out
 
 
 @functools.lru_cache(maxsize=4096)

@@ -306,6 +306,9 @@ class PlannerSettings(Closed):
     max_projection_iterations: Annotated[int, Field(gt=0)] = 40
     projection_step: PositiveFloat = Field(default=0.05, description="max distance between two projected samples of a path")
     collision_step: PositiveFloat = Field(default=0.005, description="max motion of any body point between two collision checks (m)")
+    security_margin: NonNegativeFloat = Field(
+        default=0.01, description="least distance (m) kept between bodies that move relative to each other along transit and "
+                                  "transfer motions (none on approach, grasp, lift and release moves); 0 turns it off")
     preplacement_distance: PositiveFloat = Field(default=0.05, description="height of the preplace waypoint above the surface (m)")
     default_clearance: PositiveFloat = Field(default=0.05, description="pregrasp distance of handles that give none (m)")
     max_velocity_scale: Annotated[float, Field(gt=0, le=1)] = Field(default=0.8, description="fraction of the joint velocity limits the plan may use (the rest is headroom for feedback)")

@@ -89,3 +89,64 @@ def test_continuous_validation_never_accepts_a_colliding_segment(box_table) -> N
             assert not continuous.is_valid_path(np.array([q0, q1]))
     assert rejected > 5  # the fixture does exercise collisions
     assert continuous.distance_queries > 0
+
+
+def _min_distance_along(checker, model, q0, q1, mask, samples: int = 200) -> float:
+    out = np.inf
+    for s in np.linspace(0.0, 1.0, samples + 1):
+        pin.computeDistances(checker.model, checker.data, checker.geom, checker.gdata, pin.interpolate(model, q0, q1, s))
+        d = np.array([r.min_distance for r in checker.gdata.distanceResults])
+        out = min(out, float(np.min(d[mask], initial=np.inf)))
+    return out
+
+
+def test_a_view_with_margins_never_accepts_a_segment_closer_than_its_margin(box_table) -> None:
+    """Both validators, against a fine sampling of the distances of the same geometry: an
+    accepted segment keeps every margin pair at least the margin apart everywhere, and
+    segments that are collision-free but come closer than the margin are refused."""
+    from manipulation.planning.validation import ContinuousValidator, with_convex_hulls
+
+    hulls = with_convex_hulls(box_table)
+    margin = 0.02
+    continuous, discrete = ContinuousValidator(hulls, 0.005), SegmentValidator(hulls, 0.005)
+    # the pairs with a robot link: the box on the table is 1 mm from it and stays there
+    still = {0, box_table.objects["box"].joint_id}
+    geoms = hulls.geom.geometryObjects
+    mask = np.array([not (geoms[p.first].parentJoint in still and geoms[p.second].parentJoint in still)
+                     for p in hulls.geom.collisionPairs])
+    margins = np.where(mask, margin, 0.0)
+    views = continuous.with_margin(margins), discrete.with_margin(margins)
+    rng = np.random.default_rng(4)
+    model, refused_free, accepted = box_table.model, 0, 0
+    for _ in range(100):
+        q0 = box_table.q_init.copy()
+        q0[:6] += rng.uniform(-0.8, 0.8, 6)
+        q1 = q0.copy()
+        q1[:6] += rng.uniform(-0.3, 0.3, 6)
+        if not views[0].is_free(q0):
+            continue
+        closest = _min_distance_along(continuous.checker, model, q0, q1, mask)
+        for view in views:
+            if view.is_valid_path(np.array([q0, q1]), check_start=False):
+                assert closest >= margin - 1e-6
+                accepted += 1
+        refused_free += int(0.0 < closest < margin and continuous.is_valid_segment(q0, q1))
+    assert refused_free >= 3 and accepted > 10  # the fixture does come closer than the margin without collisions
+
+
+def test_a_configuration_is_free_with_a_margin_only_as_far_as_its_closest_pair(box_table) -> None:
+    v = SegmentValidator(box_table, 0.005)
+    q = box_table.q_init
+    c = v.checker
+    pin.computeDistances(c.model, c.data, c.geom, c.gdata, q)
+    active = np.asarray(c.gdata.activeCollisionPairs, dtype=bool)
+    d = np.array([r.min_distance for r in c.gdata.distanceResults])
+    k = int(np.argmin(np.where(active, d, np.inf)))
+    below, above = np.zeros(len(d)), np.zeros(len(d))
+    below[k], above[k] = 0.9 * d[k], 1.1 * d[k]
+    assert v.with_margin(below).is_free(q) and v.with_margin(below).closest_pair(q) is None
+    pair, distance = v.with_margin(above).closest_pair(q)
+    assert not v.with_margin(above).is_free(q) and abs(distance - d[k]) < 1e-9
+    p = c.geom.collisionPairs[k]
+    assert pair == f"{c.geom.geometryObjects[p.first].name} <-> {c.geom.geometryObjects[p.second].name}"
+    assert v.with_margin(np.zeros(len(d))) is v
