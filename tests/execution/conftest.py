@@ -18,9 +18,8 @@ def scene_of(name: str):
     return build_scene(load_problem(PROBLEMS / f"{name}.yaml"))
 
 
-# seeds whose plans the bundled problems' tests use (the handover's planner is the slowest
-# to find one: seed 2 takes about 30 s)
-SEEDS = {"ur3_box_table": 1, "panda_box": 1, "dual_arm_handover": 2}
+# seeds whose plans the bundled problems' tests use
+SEEDS = {"ur3_box_table": 1, "panda_box": 1, "dual_arm_handover": 1}
 
 
 @cache

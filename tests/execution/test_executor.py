@@ -22,8 +22,8 @@ from tests.execution.conftest import PROBLEMS, graph_of, plan_of, scene_of
 CONTINUOUS = 0.05
 
 
-def run(name: str, **options):
-    scene, plan = scene_of(name), plan_of(name)
+def run(name: str, seed: int | None = None, **options):
+    scene, plan = scene_of(name), plan_of(name, seed)
     return execute(scene, plan, classify(graph_of(name), scene, plan), ExecutionOptions(**options))
 
 
@@ -70,8 +70,11 @@ def test_perturbed_grasp_succeeds_with_vision_and_fails_open_loop() -> None:
 
 
 @pytest.mark.slow
-def test_dual_arm_handover_completes() -> None:
-    report, _ = run("dual_arm_handover", vision=False)
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_dual_arm_handover_completes(seed: int) -> None:
+    # planned without a security margin, seed 1 passed 0.5 mm from the left arm and the
+    # tracking error knocked the bar out
+    report, _ = run("dual_arm_handover", seed, vision=False)
     assert_reached_goal(report)
     kinds = [s.kind for s in report.segments]
     assert "handover" in kinds and all(s.end is not None for s in report.segments)
