@@ -10,8 +10,7 @@ and the ratio of medians (ours / HPP's; below 1 is faster).
     python benchmarks/bench_planning.py [--runs 20] [--timeout 60] [--problems ur3_box_table ur3_spheres]
                                         [--planners sequence rrt] [--hpp-peer DIR] [--no-hpp]
 
-Runs are in one process, seeds 1..runs (numpy's generator per run; OMPL's stream is
-seeded once per process, so run k repeats only in the same order).
+Runs are in one process, seeds 1..runs; a run depends only on its seed.
 HPP: ``HPP_VENV`` (default ``~/.cache/manip-peers/hpp``) must hold the peer venv
 (``setup.sh`` there); its scripts print a ``SUMMARY`` line that is parsed here.
 """

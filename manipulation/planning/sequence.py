@@ -13,7 +13,7 @@ r"""The ``sequence`` planner, in the spirit of HPP's StatesPathFinder.
    placement leaf). The grasp of a symmetric handle keeps its free rotation from the
    pick to the release (the same transfer leaf).
 3. **Motions.** Between consecutive waypoints the path lies in one leaf: the straight
-   move when it is valid, else RRTConnect in the leaf (``ompl_leaf.py``), shortened.
+   move when it is valid, else RRTConnect in the leaf (``leaf_rrt.py``), shortened.
 4. **Backtracking.** A failed waypoint or motion re-draws the transition (a new guess,
    a new placement) a few times, then backs up to the previous transition, then the
    next sequence.

@@ -1,0 +1,49 @@
+import numpy as np
+import pinocchio as pin
+
+import manipulation.planning.problem as problem_module
+from manipulation.planning.leaf import LeafMotion
+from manipulation.planning.leaf_rrt import plan_in_reduced_leaf
+from manipulation.planning.planner import plan
+from manipulation.planning.problem import PlanningProblem
+from .conftest import scene_of
+
+
+def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> None:
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(args[0])
+        return plan_in_reduced_leaf(*args, **kwargs)
+
+    monkeypatch.setattr(problem_module, "plan_in_reduced_leaf", counted)
+    scene = scene_of("ur3_spheres")
+    first = plan(scene, "sequence", 3, 60)
+    assert calls  # seed 3 needs RRTConnect in a leaf (its straight transfer collides)
+    plan(scene, "sequence", 1, 60)
+    again = plan(scene, "sequence", 3, 60)
+    assert len(first.segments) == len(again.segments)
+    for a, b in zip(first.segments, again.segments):
+        assert a.transition == b.transition and np.array_equal(a.waypoints, b.waypoints) and np.array_equal(a.times, b.times)
+
+
+def test_rrt_connect_path_is_valid_and_follows_its_generator() -> None:
+    """Around a sphere of ur3_spheres that blocks the straight move: every lifted piece of
+    the path valid, the ends exact, the same generator state the same path."""
+    scene = scene_of("ur3_spheres")
+    pp = PlanningProblem.of(scene, 0, 60.0)
+    loop = next(t for t in pp.graph.transitions if t.is_loop and t.source == pp.start_state)
+    cs = pp.constraints.path(loop.name, pp.q_start)
+    motion = LeafMotion.of(cs, pp.q_start, pp.settings.projection_step)
+    rng = np.random.default_rng(6)
+    while True:  # a free goal in the leaf that the straight move does not reach
+        qb = motion.reduced.lift(motion.reduced.lower + rng.random(len(motion.reduced.slots)) * (motion.reduced.upper - motion.reduced.lower))
+        if pp.validator.is_free(qb) and not pp.validator.is_valid_path(motion.straight(pp.q_start, qb), check_start=False):
+            break
+    paths = [plan_in_reduced_leaf(motion.reduced, pp.q_start, qb, pp.validator, np.random.default_rng(7), 20.0) for _ in range(2)]
+    path = paths[0]
+    assert path is not None and np.array_equal(path, paths[1])
+    assert np.array_equal(path[0], pp.q_start) and np.array_equal(path[-1], qb)
+    assert pp.validator.is_valid_path(path)
+    assert all(cs.residual(q) <= 10 * cs.settings.error_threshold for q in path)
+    assert max(pin.distance(scene.model, a, b) for a, b in zip(path[:-1], path[1:])) <= 0.5 + 1e-9
