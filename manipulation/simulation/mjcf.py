@@ -10,21 +10,28 @@ What the model holds, and why:
 * the finger joints of ``fingers`` grippers with their own position servos, driven past
   the ``closed`` values so that closing squeezes with ``GRIP_FORCE``;
 * each object as a free body with the scene's geometry and mass; its geoms carry the
-  contact parameters of grasping (elliptic cones, torsional friction, stiff contacts)
-  with priority over the parts they touch;
-* environment bodies static; cameras as declared; markers as thin visual plates;
+  contact parameters of grasping (elliptic cones, torsional and rolling friction, stiff
+  contacts) with priority over the parts they touch;
+* environment bodies static, as their collision geometry says; under each of their
+  contact polygons a thin solid support whose top face is the polygon (``_add_supports``):
+  a contact surface is where objects rest, by definition of the problem, and a collision
+  model may keep its solid below it (HPP's ground.urdf: 1 cm, so that a placed object is
+  not in collision), where an object would fall short of its placement;
+* cameras as declared; markers as thin visual plates;
 * one inactive weld per ``weld`` gripper and handle, activated at grasp (``simulator.py``
   sets its relative pose first, so activation does not pull the object).
 
 Contact filtering: robots do not collide with themselves or each other (the planner
 checks that), everything else does: robot (type 1, affinity 2), object (2, 3),
-environment (2, 1).
+environment (2, 1). Supports touch objects only (0, 2): the planner's collision model does
+not have them, so a robot passing between a polygon and the solid below it is free there
+and must be free here.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -35,7 +42,7 @@ import pinocchio as pin  # noqa: E402
 from manipulation.errors import ProblemError  # noqa: E402
 from manipulation.scene import Scene  # noqa: E402
 from manipulation.scene.builder import se3  # noqa: E402
-from manipulation.scene.frames import FingerHold  # noqa: E402
+from manipulation.scene.frames import ContactSurface, FingerHold  # noqa: E402
 from manipulation.spec import models as m  # noqa: E402
 from manipulation.spec.resources import resolve_uri  # noqa: E402
 from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name  # noqa: E402
@@ -45,7 +52,15 @@ from manipulation.vision.markers import marker_plate  # noqa: E402
 ROBOT_CONTACT = (1, 2)  # contype, conaffinity
 OBJECT_CONTACT = (2, 3)
 ENVIRONMENT_CONTACT = (2, 1)
-OBJECT_FRICTION = (1.0, 0.005, 0.0001)  # sliding, torsional, rolling
+SUPPORT_CONTACT = (0, 2)  # objects (affinity 3) touch it; robots (type 1, affinity 2) do not
+SUPPORT_THICKNESS = 0.005  # m behind each environment contact polygon
+SUPPORT_GROUP = 3  # a geom group the renderers leave out: the supports are not in the images
+# sliding, torsional and rolling friction (condim 6): without rolling friction a released
+# sphere keeps the spin it left the gripper with and rolls on for ever (ur3_spheres:
+# 0.2 mm/s, 3 mm and 9 degrees off by its next grasp); 0.1 mm of rolling friction still lets
+# it roll for seconds (MuJoCo's friction is soft), 1 mm stops it within a second
+OBJECT_CONDIM = 6
+OBJECT_FRICTION = (1.0, 0.005, 0.001)  # sliding, torsional (m), rolling (m)
 OBJECT_SOLREF = (0.01, 1.0)  # time constant (s), damping ratio
 OBJECT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 WELD_SOLREF = (0.01, 1.0)
@@ -93,6 +108,7 @@ class MujocoScene:
     camera_ids: dict[str, int]
     marker_geoms: dict[str, int]
     welds: dict[tuple[str, str], int]  # (gripper, handle) -> equality id
+    supports: dict[str, int] = field(default_factory=dict)  # environment contact surface -> its support geom
 
 
 # ------------------------------------------------------------------ helpers
@@ -247,7 +263,7 @@ def _add_object(spec: mujoco.MjSpec, scene: Scene, name: str, obj: m.Object) -> 
     body.add_freejoint(name=free_joint_name(name))
     for g in geoms:
         _set_contact(g, OBJECT_CONTACT)
-        g.condim, g.friction, g.priority = 4, OBJECT_FRICTION, 1
+        g.condim, g.friction, g.priority = OBJECT_CONDIM, OBJECT_FRICTION, 1
         g.solref, g.solimp = OBJECT_SOLREF, OBJECT_SOLIMP
         g.rgba = obj.color
 
@@ -264,6 +280,32 @@ def _add_environment(spec: mujoco.MjSpec, scene: Scene, name: str, env: m.Enviro
     for g in geoms:
         _set_contact(g, ENVIRONMENT_CONTACT)
         g.rgba = env.color
+
+
+def support_prism(surface: ContactSurface, placement: pin.SE3, thickness: float = SUPPORT_THICKNESS) -> np.ndarray:
+    """Vertices (2N, 3), in the world, of the solid under a contact polygon: the polygon
+    :math:`p_i` and its copy :math:`p_i - t\\,n` pushed ``thickness`` :math:`t` against its
+    outward normal :math:`n`, both through the surface frame's ``placement``. A convex
+    polygon makes a convex prism, which is what MuJoCo collides a mesh as."""
+    top = surface.vertices @ placement.rotation.T + placement.translation
+    normal = placement.rotation @ surface.normal
+    return np.vstack([top, top - thickness * normal])
+
+
+def _add_supports(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str]]:
+    """One support per environment contact surface, in the world body (static)."""
+    out = []
+    for sname, surface in scene.surfaces.items():
+        if surface.on_object:
+            continue
+        # an environment frame hangs on the universe joint: its placement is in the world
+        prism = support_prism(surface, scene.model.frames[surface.frame_id].placement)
+        mesh = spec.add_mesh(name=f"{sname}/support_mesh", uservert=prism.ravel().tolist())
+        g = spec.worldbody.add_geom(name=f"{sname}/support", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name)
+        _set_contact(g, SUPPORT_CONTACT)
+        g.group, g.rgba = SUPPORT_GROUP, [0.5, 0.5, 0.5, 0.3]
+        out.append((sname, g.name))
+    return out
 
 
 def _body_of(spec: mujoco.MjSpec, owner: str):
@@ -370,6 +412,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
         _add_object(spec, scene, name, obj)
     for name, env in scene.problem.environment.items():
         _add_environment(spec, scene, name, env)
+    support_names = _add_supports(spec, scene)
     _add_locks(spec, scene)
     servo_names = _add_servos(spec, scene)
     finger_names = _add_fingers(spec, scene)
@@ -403,4 +446,5 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
         camera_ids=_ids(model, mujoco.mjtObj.mjOBJ_CAMERA, {c: c for c in scene.cameras}),
         marker_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, {k: k for k in scene.markers}),
         welds={(g, h): mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, n) for g, h, n in weld_names},
+        supports=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, dict(support_names)),
     )

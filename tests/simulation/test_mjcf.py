@@ -8,8 +8,9 @@ import pinocchio as pin
 import pytest
 
 from manipulation.scene import build_scene
-from manipulation.scene.frames import FingerHold
+from manipulation.scene.frames import ContactSurface, FingerHold
 from manipulation.simulation import Simulator, build_mujoco_model
+from manipulation.simulation.mjcf import SUPPORT_THICKNESS, support_prism
 from manipulation.spec.loader import parse_problem
 from tests.simulation.conftest import PROBLEMS, compiled
 
@@ -122,3 +123,55 @@ def test_locked_joints_are_held_at_their_value():
     pin.framesForwardKinematics(scene.model, pdata, sim.configuration())
     gripper = scene.grippers["ur3/gripper"].frame_id
     assert np.linalg.norm(pdata.oMf[gripper].translation - sim.gripper_pose("ur3/gripper").translation) < 1e-4
+
+
+def _geoms_collide(model: mujoco.MjModel, a: int, b: int) -> bool:
+    """MuJoCo's contact filter: type of one against the affinity of the other, either way."""
+    return bool(model.geom_contype[a] & model.geom_conaffinity[b] or model.geom_contype[b] & model.geom_conaffinity[a])
+
+
+def test_every_environment_contact_surface_has_a_support_whose_top_is_its_polygon(bundled):
+    scene, mj = bundled
+    surfaces = {n for n, s in scene.surfaces.items() if not s.on_object}
+    assert set(mj.supports) == surfaces
+    data = mujoco.MjData(mj.model)
+    mujoco.mj_forward(mj.model, data)
+    for name, geom in mj.supports.items():
+        s = scene.surfaces[name]
+        M = scene.model.frames[s.frame_id].placement
+        mesh = mj.model.geom_dataid[geom]
+        start = mj.model.mesh_vertadr[mesh]
+        local = mj.model.mesh_vert[start:start + mj.model.mesh_vertnum[mesh]]
+        world = local @ data.geom_xmat[geom].reshape(3, 3).T + data.geom_xpos[geom]
+        # heights along the polygon's normal, from its plane: the top face is the plane
+        heights = (world - M.act(s.centre)) @ (M.rotation @ s.normal)
+        assert heights.max() == pytest.approx(0.0, abs=1e-6) and heights.min() == pytest.approx(-SUPPORT_THICKNESS, abs=1e-6)
+        polygon = np.array([M.act(v) for v in s.vertices])
+        assert all(np.min(np.linalg.norm(world - p, axis=1)) < 1e-6 for p in polygon)  # its corners (float32 vertices)
+
+
+def test_supports_touch_objects_and_not_robots(bundled):
+    scene, mj = bundled
+    model = mj.model
+    def owned_by(names) -> list[int]:  # colliding geoms of bodies named '<owner>/...'
+        return [g for g in range(model.ngeom) if model.geom_contype[g] + model.geom_conaffinity[g]
+                and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]).split("/")[0] in names]
+
+    object_geoms, robot_geoms = owned_by(scene.objects), owned_by(scene.problem.robots)
+    assert object_geoms and robot_geoms
+    for support in mj.supports.values():
+        assert all(_geoms_collide(model, support, g) for g in object_geoms)
+        # the planner's collision model has no support: an arm between a polygon and the
+        # solid below it is free there, and must be free here
+        assert not any(_geoms_collide(model, support, g) for g in robot_geoms)
+        assert not mujoco.MjvOption().geomgroup[model.geom_group[support]]  # not in the images
+
+
+def test_a_support_prism_stands_behind_its_polygon_whatever_its_normal():
+    wall = ContactSurface("wall/face", "wall", False, 0, 0,
+                          np.array([[0, -0.1, 0], [0, 0.1, 0], [0, 0.1, 0.2], [0, -0.1, 0.2]], dtype=float), np.array([1.0, 0, 0]))
+    turned = pin.SE3(pin.utils.rotate("z", np.pi / 2), np.array([1.0, 0, 0]))  # the face now looks along +y
+    prism = support_prism(wall, turned, thickness=0.01)
+    assert prism.shape == (8, 3)
+    assert np.allclose(prism[:4], [turned.act(v) for v in wall.vertices])
+    assert np.allclose(prism[4:] - prism[:4], [0, -0.01, 0])

@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 
 from manipulation.errors import ManipError
+from manipulation.graph.checks import grasps_at
 from manipulation.scene.frames import LayoutEntry
 from manipulation.simulation import Simulator
 from manipulation.simulation.layout import configuration_map
@@ -124,6 +125,39 @@ def test_set_object_pose_perturbs_the_object():
     assert np.allclose(scene.object_pose(q, "box").homogeneous, pose.homogeneous)
     _hold(sim, 0.2)
     assert np.linalg.norm(sim.object_pose("box").translation - pose.translation) < 2e-3  # it rests there
+
+
+def test_objects_rest_where_the_problem_places_them(bundled):
+    # a contact surface is where objects rest; the solid below may stand lower (HPP's
+    # ground of ur3_spheres: 1 cm, the tables: 1 mm): the supports hold them at the polygon
+    scene, mj = bundled
+    held = {scene.handles[h].object for _, h in grasps_at(scene, scene.q_init)}
+    loose = [o for o in scene.objects if o not in held]
+    if not loose:
+        pytest.skip("every object is held at init")
+    sim = Simulator(mj)
+    sim.command(scene.q_init)
+    _hold(sim, 0.5)
+    for obj in loose:
+        placed, now = scene.object_pose(scene.q_init, obj), sim.object_pose(obj)
+        assert np.linalg.norm(now.translation - placed.translation) < 2e-4, obj
+        assert np.linalg.norm(pin.log3(placed.rotation.T @ now.rotation)) < 1e-3, obj
+
+
+def test_a_rolling_sphere_stops():
+    # rolling friction: without it, a sphere released with a spin rolls on for ever
+    # (at 1 cm/s: 32 mm in the second, and on)
+    scene, mj = compiled("ur3_spheres")
+    sim = Simulator(mj)
+    sim.command(scene.q_init)
+    _hold(sim, 0.2)
+    start = sim.object_pose("sphere0").translation
+    dof = mj.model.jnt_dofadr[mj.model.body_jntadr[mj.object_bodies["sphere0"]]]
+    radius = 0.02
+    sim.data.qvel[dof:dof + 6] = [0.01, 0, 0, 0, 0.01 / radius, 0]  # rolling along x
+    _hold(sim, 1.0)
+    assert np.linalg.norm(sim.object_pose("sphere0").translation - start) < 2e-3
+    assert np.linalg.norm(sim.data.qvel[dof:dof + 6]) < 1e-4
 
 
 def test_unknown_weld_is_a_clear_error():
