@@ -96,10 +96,12 @@ def _holder(scene, graph: ConstraintGraph, t: Transition) -> str | None:
 
 def _contact(scene, graph: ConstraintGraph, t: Transition, q: np.ndarray) -> tuple[str, str]:
     """The (object surface, support) pair that touch at ``q``, among those of the
-    placement of the intersec state the transition starts or ends at: the smallest
-    distance of the surface's centre to the support's plane, then to its centre."""
+    placement of the grasped object in the intersec state the transition starts or ends
+    at: the smallest distance of the surface's centre to the support's plane, then to its
+    centre. (The other objects lying there have placements too, and touch their supports.)"""
+    obj = scene.handles[t.grasp[1]].object
     constraints = graph.state(t.source).constraints + graph.state(t.target).constraints
-    placement = next((c for c in constraints if isinstance(c, Placement)), None)
+    placement = next((c for c in constraints if isinstance(c, Placement) and c.object == obj), None)
     if placement is None:
         raise ValueError(f"transition '{t.name}' has no placement to put on or lift from")
     data = scene.model.createData()
