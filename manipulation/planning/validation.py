@@ -190,6 +190,7 @@ class SegmentValidator:
         self.bound = MotionBound(scene.model, scene.geom)
         self.margins = np.zeros(len(scene.geom.collisionPairs))
         self.sampler = self.checker
+        self._views: dict[bytes, SegmentValidator] = {}  # shared with the views
         self.checks = 0
 
     def with_margin(self, margins: np.ndarray) -> "SegmentValidator":
@@ -201,11 +202,14 @@ class SegmentValidator:
             raise ValueError(f"margins must be {self.margins.size} non-negative distances, one per collision pair")
         if not (margins > 0).any():
             return self
-        view = copy.copy(self)
-        view.margins = margins
-        view.checker = _checker_with_margins(self.checker, margins)
-        view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, 0.0))
-        return view
+        key = margins.tobytes()
+        if key not in self._views:  # the transitions of one state share their margins
+            view = copy.copy(self)
+            view.margins = margins
+            view.checker = _checker_with_margins(self.checker, margins)
+            view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, 0.0))
+            self._views[key] = view
+        return self._views[key]
 
     def closest_pair(self, q: np.ndarray) -> tuple[str, float] | None:
         """The pair of geometries closest to its margin at ``q`` among those that violate it
@@ -330,7 +334,7 @@ class ContinuousValidator(SegmentValidator):
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
-        if view is not self:
+        if view is not self and view._margin is self._margin:  # a new view: its own distance results
             assert isinstance(view, ContinuousValidator)
             view._results = [view.checker.gdata.distanceResults[int(k)] for k in self._pairs]
             view._margin = view.margins[self._pairs]
