@@ -15,7 +15,6 @@ and seed where it occurs, and the median and max solve time.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import statistics
 from pathlib import Path
@@ -25,7 +24,7 @@ import pinocchio as pin
 
 from manipulation.errors import ManipError
 from manipulation.graph import compile_graph
-from manipulation.planning.clearance import pair_margins
+from manipulation.planning.clearance import pair_margins, with_security_margin
 from manipulation.planning.plan_file import Plan
 from manipulation.planning.planner import plan
 from manipulation.planning.validation import SegmentValidator, with_convex_hulls
@@ -33,15 +32,6 @@ from manipulation.scene import Scene, build_scene
 from manipulation.spec import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-
-
-def with_margin(scene: Scene, margin: float | None) -> Scene:
-    """``scene`` with ``planner.security_margin`` replaced (unchanged when ``None``)."""
-    if margin is None:
-        return scene
-    p = scene.problem
-    problem = p.model_copy(update={"planner": p.planner.model_copy(update={"security_margin": margin})})
-    return dataclasses.replace(scene, loaded=dataclasses.replace(scene.loaded, problem=problem))
 
 
 def _distances(checker, q: np.ndarray) -> np.ndarray:
@@ -83,7 +73,8 @@ def loop_clearance(scene: Scene, graph, result: Plan) -> tuple[float, str]:
 
 
 def measure(problem: str, planner: str, runs: int, timeout: float, margin: float | None) -> dict:
-    scene = with_margin(build_scene(load_problem(PROBLEMS / f"{problem}.yaml")), margin)
+    scene = build_scene(load_problem(PROBLEMS / f"{problem}.yaml"))
+    scene = scene if margin is None else with_security_margin(scene, margin)
     graph = compile_graph(scene)
     times, failures, closest = [], [], (np.inf, "", -1)
     for seed in range(1, runs + 1):

@@ -9,6 +9,7 @@ and the ratio of medians (ours / HPP's; below 1 is faster).
 
     python benchmarks/bench_planning.py [--runs 20] [--timeout 60] [--problems ur3_box_table ur3_spheres]
                                         [--planners sequence rrt] [--hpp-peer DIR] [--no-hpp]
+                                        [--security-margin M]
 
 Runs are in one process, seeds 1..runs; a run depends only on its seed.
 HPP: ``HPP_VENV`` (default ``~/.cache/manip-peers/hpp``) must hold the peer venv
@@ -26,6 +27,7 @@ import time
 from pathlib import Path
 
 from manipulation.errors import ManipError
+from manipulation.planning.clearance import with_security_margin
 from manipulation.planning.planner import plan
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
@@ -39,8 +41,9 @@ HPP_SCRIPTS = {
 HPP_PLANNER = {"sequence": "spf", "rrt": "mrrt"}
 
 
-def ours(problem: str, planner: str, runs: int, timeout: float) -> dict:
+def ours(problem: str, planner: str, runs: int, timeout: float, margin: float | None = None) -> dict:
     scene = build_scene(load_problem(PROBLEMS / f"{problem}.yaml"))
+    scene = scene if margin is None else with_security_margin(scene, margin)
     times, failures = [], []
     for seed in range(1, runs + 1):
         t0 = time.monotonic()
@@ -82,11 +85,12 @@ def main() -> None:
     ap.add_argument("--planners", nargs="+", default=["sequence", "rrt"])
     ap.add_argument("--hpp-peer", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "peers" / "hpp")
     ap.add_argument("--no-hpp", action="store_true")
+    ap.add_argument("--security-margin", type=float, default=None, help="planner.security_margin (m); the problem's when omitted")
     args = ap.parse_args()
     venv = Path(os.environ.get("HPP_VENV", Path.home() / ".cache" / "manip-peers" / "hpp"))
     for problem in args.problems:
         for planner in args.planners:
-            row = {"problem": problem, "planner": planner, **ours(problem, planner, args.runs, args.timeout)}
+            row = {"problem": problem, "planner": planner, **ours(problem, planner, args.runs, args.timeout, args.security_margin)}
             peer = None if args.no_hpp else hpp(problem, planner, args.runs, args.hpp_peer, venv)
             if peer is not None:
                 row["hpp"] = peer

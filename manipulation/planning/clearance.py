@@ -20,6 +20,8 @@ distance never changes along the leaf, so a margin would only refuse the leaf it
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from manipulation.graph import ConstraintGraph, Transition
@@ -87,3 +89,10 @@ def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: 
     joints = [go.parentJoint for go in scene.geom.geometryObjects]
     rigid = np.array([groups[joints[p.first]] == groups[joints[p.second]] for p in pairs], dtype=bool)
     return np.where(rigid, 0.0, float(margin))
+
+
+def with_security_margin(scene: Scene, margin: float) -> Scene:
+    """``scene`` with its problem's ``planner.security_margin`` replaced by ``margin``."""
+    p = scene.problem
+    problem = p.model_copy(update={"planner": p.planner.model_copy(update={"security_margin": float(margin)})})
+    return dataclasses.replace(scene, loaded=dataclasses.replace(scene.loaded, problem=problem))

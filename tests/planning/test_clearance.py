@@ -1,18 +1,10 @@
-import dataclasses
-
 import numpy as np
 
 from manipulation.graph import compile_graph
 from manipulation.planning.check import PlanChecker
-from manipulation.planning.clearance import is_free_motion, pair_margins
+from manipulation.planning.clearance import is_free_motion, pair_margins, with_security_margin
 from manipulation.planning.planner import plan
 from .conftest import scene_of
-
-
-def _with_margin(scene, margin: float):
-    p = scene.problem
-    problem = p.model_copy(update={"planner": p.planner.model_copy(update={"security_margin": margin})})
-    return dataclasses.replace(scene, loaded=dataclasses.replace(scene.loaded, problem=problem))
 
 
 def _pairs_between(scene, owner_a: str, owner_b: str) -> list[int]:
@@ -58,10 +50,10 @@ def test_pairs_rigid_on_the_leaf_keep_no_margin() -> None:
 def test_check_plan_names_the_pair_closer_than_the_margin() -> None:
     # seed 3 of ur3_spheres planned without a margin passes 2 mm from a sphere
     scene = scene_of("ur3_spheres")
-    result = plan(_with_margin(scene, 0.0), "sequence", 3, 60)
-    assert PlanChecker(_with_margin(scene, 0.0)).failures(result) == []
-    failures = PlanChecker(_with_margin(scene, 0.01)).failures(result)
+    result = plan(with_security_margin(scene, 0.0), "sequence", 3, 60)
+    assert PlanChecker(with_security_margin(scene, 0.0)).failures(result) == []
+    failures = PlanChecker(with_security_margin(scene, 0.01)).failures(result)
     assert len(failures) == 1 and "closer than the security margin (0.01 m)" in failures[0].what
     assert "sphere" in failures[0].what and " m apart" in failures[0].what
     # planned with it, the same seed keeps it
-    assert PlanChecker(_with_margin(scene, 0.01)).failures(plan(_with_margin(scene, 0.01), "sequence", 3, 60)) == []
+    assert PlanChecker(with_security_margin(scene, 0.01)).failures(plan(with_security_margin(scene, 0.01), "sequence", 3, 60)) == []
