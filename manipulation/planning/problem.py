@@ -71,8 +71,22 @@ class PlanningProblem:
         validator = ContinuousValidator(with_convex_hulls(scene), step)
         if not validator.is_free(q_start):
             validator = exact
-        return cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
-                   q_start, start_state, goal_state, q_goal)
+        pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
+                 q_start, start_state, goal_state, q_goal)
+        pp._refuse_start_within_margin()
+        return pp
+
+    def _refuse_start_within_margin(self) -> None:
+        """The first motion from the init is a transit or transfer: it must start
+        ``planner.security_margin`` clear, or no plan can leave the init."""
+        loop = next((t for t in self.graph.out_transitions(self.start_state) if t.is_loop), None)
+        short = self.validator_for(loop.name).closest_pair(self.q_start) if loop is not None else None
+        if short is not None:
+            pair, d = short
+            raise BadStartOrGoal(
+                f"the init configuration is closer than planner.security_margin ({self.settings.security_margin:g} m): "
+                f"{pair} are {d:.3g} m apart, and transit and transfer motions keep that margin. Move the bodies apart "
+                "in 'init', or lower planner.security_margin (0 turns it off).")
 
     @property
     def model(self) -> pin.Model:

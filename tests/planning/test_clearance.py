@@ -1,9 +1,11 @@
 import numpy as np
+import pytest
 
 from manipulation.graph import compile_graph
 from manipulation.planning.check import PlanChecker
 from manipulation.planning.clearance import is_free_motion, pair_margins, with_security_margin
 from manipulation.planning.planner import plan
+from manipulation.planning.problem import BadStartOrGoal, PlanningProblem
 from .conftest import scene_of
 
 
@@ -57,3 +59,11 @@ def test_check_plan_names_the_pair_closer_than_the_margin() -> None:
     assert "sphere" in failures[0].what and " m apart" in failures[0].what
     # planned with it, the same seed keeps it
     assert PlanChecker(with_security_margin(scene, 0.01)).failures(plan(with_security_margin(scene, 0.01), "sequence", 3, 60)) == []
+
+
+def test_an_init_closer_than_the_margin_is_refused_with_the_pair() -> None:
+    # the ur3's shoulder starts 8.7 cm above the table
+    scene = with_security_margin(scene_of("ur3_box_table"), 0.2)
+    with pytest.raises(BadStartOrGoal, match=r"closer than planner.security_margin \(0.2 m\): .* <-> .* m apart"):
+        PlanningProblem.of(scene, 0, 10.0)
+    PlanningProblem.of(with_security_margin(scene, 0.01), 0, 10.0)
