@@ -72,8 +72,8 @@ def test_perturbed_grasp_succeeds_with_vision_and_fails_open_loop() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_dual_arm_handover_completes(seed: int) -> None:
-    # planned without a security margin, seed 1 passed 0.5 mm from the left arm and the
-    # tracking error knocked the bar out
+    # without planner.security_margin a plan may pass within a millimetre of the other arm
+    # (seed 1 did, 0.5 mm, before the margin) and the tracking error knock the bar out
     report, _ = run("dual_arm_handover", seed, vision=False)
     assert_reached_goal(report)
     kinds = [s.kind for s in report.segments]
