@@ -38,6 +38,8 @@ rules:  # first match decides: each gripper holds the end on its own side only
   - {gripper: right/gripper, handle: bar/right_end, allow: true}
   - {allow: false}
 workspace: {lower: [-0.4, -0.6, -0.1], upper: [1.2, 0.6, 0.8]}
+# the right upper arm starts 7 mm from the wall: a margin below the default 1 cm
+planner: {security_margin: 0.005}
 # Both grippers on their handles (inverse kinematics to 1e-9), the bar 20 cm on either side
 # of the wall; the goal gives the joints too, since a held bar goes where the arms take it.
 init:

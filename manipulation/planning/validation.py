@@ -30,9 +30,10 @@ pair (coal's security margin on the collision request), and a segment is valid w
   more than :math:`\delta`, so any point of the segment is within :math:`\delta / 2` of
   a sample for each of the two bodies of a pair, and their distance differs from the
   sample's by at most :math:`\delta`: a sample is accepted when :math:`d_k \ge m_k +
-  \delta`, which keeps :math:`d_k - m_k \ge 0` between samples. With :math:`m_k > 0`
-  the sampled check is therefore a proof of a collision-free segment, not only a
-  resolution.
+  \delta`, which keeps :math:`d_k - m_k \ge 0` between samples (the start of a
+  segment is such a sample too, unless a distance certifies the stretch next to it).
+  With :math:`m_k > 0` the sampled check is therefore a proof of a collision-free
+  segment, not only a resolution.
 
 A pair with :math:`m_k = 0` is checked as before (:math:`d_k > 0` at the samples).
 """
@@ -391,15 +392,19 @@ class ContinuousValidator(SegmentValidator):
                     d = None  # the carried bounds are stale: measure again here
                     continue
                 # close to contact: a distance buys little motion, plain checks are cheaper
-                return self._discrete_rest(q0, q1, s, discrete), None
+                return self._discrete_rest(q0, q1, s, discrete, certified), None
             s += certified
             d, fresh = None, False
 
-    def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float) -> bool:
-        """Samples from ``s`` (whose distances were measured) to the end; with margins the
-        sample at ``s`` is checked too, its neighbourhood needs the margin plus the step."""
+    def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float, certified: float) -> bool:
+        """Samples from ``s`` (whose distances were measured, certifying ``[s, s +
+        certified]``) to the end, at most ``discrete`` apart. With margins a sample covers
+        the points within ``discrete / 2`` of it (module docstring), so the samples start
+        at ``s + min(2 certified, discrete)``, which covers the rest of the first stretch."""
+        first = 1
+        if self._margin.any():
+            s, first = s + min(2.0 * certified, discrete, 1.0 - s), 0
         n = max(1, int(np.ceil((1.0 - s) / discrete)))
-        first = 0 if self._margin.any() else 1
         for k in _bisection_order(n):
             if k >= first and not self._sample_free(pin.interpolate(self.model, q0, q1, s + (1.0 - s) * k / n)):
                 return False
