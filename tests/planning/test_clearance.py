@@ -50,7 +50,7 @@ def test_pairs_rigid_on_the_leaf_keep_no_margin() -> None:
 
 
 def test_check_plan_names_the_pair_closer_than_the_margin() -> None:
-    # seed 3 of ur3_spheres planned without a margin passes 2 mm from a sphere
+    # seed 3 of ur3_spheres planned without a margin carries a sphere 9.8 mm from the other
     scene = scene_of("ur3_spheres")
     result = plan(with_security_margin(scene, 0.0), "sequence", 3, 60)
     assert PlanChecker(with_security_margin(scene, 0.0)).failures(result) == []
