@@ -20,7 +20,6 @@ distance never changes along the leaf, so a margin would only refuse the leaf it
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 
@@ -93,6 +92,4 @@ def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: 
 
 def with_security_margin(scene: Scene, margin: float) -> Scene:
     """``scene`` with its problem's ``planner.security_margin`` replaced by ``margin``."""
-    p = scene.problem
-    problem = p.model_copy(update={"planner": p.planner.model_copy(update={"security_margin": float(margin)})})
-    return dataclasses.replace(scene, loaded=dataclasses.replace(scene.loaded, problem=problem))
+    return scene.with_planner_settings(security_margin=float(margin))

@@ -92,6 +92,14 @@ class ReducedLeaf:
         return np.array([q0, *inner, q1])
 
 
+def lifted_polyline(leaf: ReducedLeaf, xs: np.ndarray) -> np.ndarray:
+    """The lifted path through the reduced points ``xs`` (each straight move lifted)."""
+    out = [leaf.lift(xs[0])]
+    for a, b in zip(xs[:-1], xs[1:]):
+        out.extend(leaf.lifted_path(a, b)[1:])
+    return np.array(out)
+
+
 def _max_abs(v: np.ndarray) -> float:
     return float(np.max(np.abs(v))) if v.size else 0.0
 

@@ -12,12 +12,13 @@ The algorithm is OMPL's ``RRTConnect`` (same range, same growth and connection r
 two trees, from the start and from the goal, take turns; the growing tree extends its
 node nearest (Euclidean in the box) to a uniform sample by at most ``range``; the other
 tree then extends toward the new node greedily until it reaches it (a path) or is
-trapped. It is written here rather than called from OMPL because OMPL's random numbers
-come from one process-wide seed that only its first draw honours, and the installed
-python bindings cannot give a planner another state sampler (no state sampler
-allocator, no Python override of a state space's sampler): every sample here comes from
-the ``np.random.Generator`` it is given, so the same seed gives the same plan in any
-process, after any other plan. The nearest node is the first of the smallest distances,
+trapped. It is ``planner.leaf_planner: builtin``, the alternative to OMPL's own
+(``ompl_leaf.py``, the default): OMPL's random numbers come from one process-wide seed
+that only its first draw honours, and the installed python bindings cannot give a
+planner another state sampler (no state sampler allocator, no Python override of a
+state space's sampler), so with OMPL the same seed gives the same plan in a fresh
+process only. Every sample here comes from the ``np.random.Generator`` it is given, so
+the same seed gives the same plan in any process, after any other plan. The nearest node is the first of the smallest distances,
 so ties are broken the same way every time.
 
 A leaf with implicit constraints left (a closed chain: an object held by two grippers)
@@ -31,7 +32,7 @@ from enum import Enum
 
 import numpy as np
 
-from manipulation.planning.leaf import ReducedLeaf
+from manipulation.planning.leaf import ReducedLeaf, lifted_polyline
 from manipulation.planning.validation import SegmentValidator
 
 
@@ -75,13 +76,18 @@ class _Tree:
         return np.array(out[::-1])
 
 
+def lifted_motion_valid(leaf: ReducedLeaf, validator: SegmentValidator, x0: np.ndarray, x1: np.ndarray,
+                        rigid: frozenset[int]) -> bool:
+    """The lifted path of the straight move ``x0 -> x1`` in ``leaf`` valid after its start."""
+    return validator.is_valid_path(leaf.lifted_path(x0, x1), check_start=False, rigid=rigid)
+
+
 class _RRTConnect:
     def __init__(self, leaf: ReducedLeaf, validator: SegmentValidator, rigid: frozenset[int], range_: float) -> None:
         self.leaf, self.validator, self.rigid, self.range = leaf, validator, rigid, range_
 
     def motion_valid(self, x0: np.ndarray, x1: np.ndarray) -> bool:
-        """The lifted path of the straight move ``x0 -> x1`` valid after its start."""
-        return self.validator.is_valid_path(self.leaf.lifted_path(x0, x1), check_start=False, rigid=self.rigid)
+        return lifted_motion_valid(self.leaf, self.validator, x0, x1, self.rigid)
 
     def grow(self, tree: _Tree, target: np.ndarray) -> tuple[_Grown, int]:
         """Extend ``tree`` from its node nearest to ``target`` by at most the range."""
@@ -134,11 +140,3 @@ def plan_in_reduced_leaf(leaf: ReducedLeaf, q0: np.ndarray, q1: np.ndarray, vali
     path = lifted_polyline(leaf, xs)
     path[0], path[-1] = q0, q1  # exactly where the neighbouring segments meet
     return path
-
-
-def lifted_polyline(leaf: ReducedLeaf, xs: np.ndarray) -> np.ndarray:
-    """The lifted path through the reduced points ``xs`` (each straight move lifted)."""
-    out = [leaf.lift(xs[0])]
-    for a, b in zip(xs[:-1], xs[1:]):
-        out.extend(leaf.lifted_path(a, b)[1:])
-    return np.array(out)

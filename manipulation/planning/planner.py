@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable
 
 from manipulation.planning.diagnostics import Diagnostics
+from manipulation.planning.ompl_leaf import seed_ompl
 from manipulation.planning.plan_file import Plan, Segment, file_sha256
 from manipulation.planning.problem import PlanningProblem, Timeout
 from manipulation.planning.timing import limits_of, parameterize
@@ -20,6 +21,8 @@ def plan(scene: Scene, planner: str, seed: int, timeout: float,
     """Plan ``scene``'s problem; :class:`~manipulation.errors.PlanningFailed` (exit 3)
     when no plan is found within ``timeout`` seconds, with the diagnostic."""
     started = time.monotonic() if started is None else started
+    if scene.problem.planner.leaf_planner == "ompl":
+        seed_ompl(seed)
     pp = PlanningProblem.of(scene, seed, timeout)
     t0 = time.monotonic()  # the planner's time, as HPP's solve(): the graph and start are set up
     try:

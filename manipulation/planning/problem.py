@@ -1,6 +1,6 @@
 """What both planners share: the graph and its constraint sets, the validator, the start
 and goal (checked and named when wrong), the deadline, and motions inside one leaf
-(straight first, then RRTConnect, then shortcuts)."""
+(straight first, then RRTConnect: OMPL's or the built-in one, then shortcuts)."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaf import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.leaf_rrt import plan_in_reduced_leaf
+from manipulation.planning.ompl_leaf import plan_in_reduced_leaf_ompl
 from manipulation.planning.shortcut import shortcut
 from manipulation.planning.validation import ContinuousValidator, SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene
@@ -149,7 +150,11 @@ class PlanningProblem:
                 if plan_budget > 0:
                     self.check_time()
             return path
-        path = plan_in_reduced_leaf(motion.reduced, qa, qb, validator, self.rng, min(plan_budget, max(0.0, self.time_left())), rigid=rigid)
+        budget = min(plan_budget, max(0.0, self.time_left()))
+        if self.settings.leaf_planner == "ompl":
+            path = plan_in_reduced_leaf_ompl(motion.reduced, qa, qb, validator, budget, rigid=rigid)
+        else:
+            path = plan_in_reduced_leaf(motion.reduced, qa, qb, validator, self.rng, budget, rigid=rigid)
         if path is None:
             self.diagnostics.collision_failures[transition] += 1
             self.check_time()

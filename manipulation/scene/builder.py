@@ -9,6 +9,8 @@ URDF order, locked joints and finger joints removed), then one free-flyer per ob
 
 from __future__ import annotations
 
+import dataclasses
+
 import difflib
 import math
 from dataclasses import dataclass, field
@@ -65,6 +67,13 @@ class Scene:
     q_goal: np.ndarray  # goal object poses; robots at their goal joints if given, else as in init
     goal_robots: tuple[str, ...]  # robots whose goal configuration is given
     goal_objects: tuple[str, ...]  # objects whose goal pose is given
+
+    def with_planner_settings(self, **updates) -> "Scene":
+        """This scene with its problem's ``planner`` settings updated (e.g.
+        ``security_margin=0.0``); the models are shared, nothing is rebuilt."""
+        p = self.problem
+        problem = p.model_copy(update={"planner": p.planner.model_copy(update=updates)})
+        return dataclasses.replace(self, loaded=dataclasses.replace(self.loaded, problem=problem))
 
     @property
     def problem(self) -> m.Problem:

@@ -309,6 +309,10 @@ class PlannerSettings(Closed):
     security_margin: NonNegativeFloat = Field(
         default=0.01, description="least distance (m) kept between bodies that move relative to each other along transit and "
                                   "transfer motions (none on approach, grasp, lift and release moves); 0 turns it off")
+    leaf_planner: Literal["ompl", "builtin"] = Field(
+        default="ompl", description="RRTConnect inside a leaf: OMPL's (its random numbers are seeded once per process: "
+                                    "the same seed gives the same plan in a fresh process) or the built-in one (the same "
+                                    "algorithm drawing from the plan's own generator: the same plan in any process)")
     preplacement_distance: PositiveFloat = Field(default=0.05, description="height of the preplace waypoint above the surface (m)")
     default_clearance: PositiveFloat = Field(default=0.05, description="pregrasp distance of handles that give none (m)")
     max_velocity_scale: Annotated[float, Field(gt=0, le=1)] = Field(default=0.8, description="fraction of the joint velocity limits the plan may use (the rest is headroom for feedback)")

@@ -4,9 +4,11 @@ import pinocchio as pin
 import manipulation.planning.problem as problem_module
 from manipulation.planning.leaf import LeafMotion
 from manipulation.planning.leaf_rrt import plan_in_reduced_leaf
+from manipulation.planning.ompl_leaf import plan_in_reduced_leaf_ompl
 from manipulation.planning.planner import plan
 from manipulation.planning.problem import PlanningProblem
-from .conftest import scene_of
+
+from .conftest import dense_problems, scene_of
 
 
 def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> None:
@@ -17,7 +19,7 @@ def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> N
         return plan_in_reduced_leaf(*args, **kwargs)
 
     monkeypatch.setattr(problem_module, "plan_in_reduced_leaf", counted)
-    scene = scene_of("ur3_spheres")
+    scene = scene_of("ur3_spheres").with_planner_settings(leaf_planner="builtin")
     first = plan(scene, "sequence", 3, 60)
     assert calls  # seed 3 needs RRTConnect in a leaf (its straight transfer collides)
     plan(scene, "sequence", 1, 60)
@@ -25,6 +27,22 @@ def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> N
     assert len(first.segments) == len(again.segments)
     for a, b in zip(first.segments, again.segments):
         assert a.transition == b.transition and np.array_equal(a.waypoints, b.waypoints) and np.array_equal(a.times, b.times)
+
+
+def test_default_leaf_planner_is_ompl(monkeypatch) -> None:
+    """Without ``leaf_planner`` a leaf is planned by OMPL's RRTConnect, and its path is valid."""
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(args[0])
+        return plan_in_reduced_leaf_ompl(*args, **kwargs)
+
+    monkeypatch.setattr(problem_module, "plan_in_reduced_leaf_ompl", counted)
+    scene = scene_of("ur3_spheres")
+    assert scene.problem.planner.leaf_planner == "ompl"
+    result = plan(scene, "sequence", 3, 60)
+    assert calls
+    assert dense_problems(scene, result) == []
 
 
 def test_rrt_connect_path_is_valid_and_follows_its_generator() -> None:
