@@ -27,7 +27,6 @@ import time
 from pathlib import Path
 
 from manipulation.errors import ManipError
-from manipulation.planning.clearance import with_security_margin
 from manipulation.planning.planner import plan
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
@@ -41,9 +40,9 @@ HPP_SCRIPTS = {
 HPP_PLANNER = {"sequence": "spf", "rrt": "mrrt"}
 
 
-def ours(problem: str, planner: str, runs: int, timeout: float, margin: float | None = None) -> dict:
-    scene = build_scene(load_problem(PROBLEMS / f"{problem}.yaml"))
-    scene = scene if margin is None else with_security_margin(scene, margin)
+def ours(problem: str, planner: str, runs: int, timeout: float, settings: dict) -> dict:
+    """``settings``: planner settings replacing the problem's (e.g. ``security_margin``)."""
+    scene = build_scene(load_problem(PROBLEMS / f"{problem}.yaml")).with_planner_settings(**settings)
     times, failures = [], []
     for seed in range(1, runs + 1):
         t0 = time.monotonic()
@@ -81,16 +80,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--timeout", type=float, default=60.0)
-    ap.add_argument("--problems", nargs="+", default=["ur3_box_table", "ur3_spheres", "panda_box", "dual_arm_handover"])
+    ap.add_argument("--problems", nargs="+", default=["ur3_box_table", "ur3_spheres", "panda_box", "dual_arm_handover", "dual_arm_carry"])
     ap.add_argument("--planners", nargs="+", default=["sequence", "rrt"])
     ap.add_argument("--hpp-peer", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "peers" / "hpp")
     ap.add_argument("--no-hpp", action="store_true")
     ap.add_argument("--security-margin", type=float, default=None, help="planner.security_margin (m); the problem's when omitted")
+    ap.add_argument("--leaf-planner", choices=["ompl", "builtin"], default=None,
+                    help="planner.leaf_planner; the problem's (ompl) when omitted")
     args = ap.parse_args()
+    settings = {k: v for k, v in (("security_margin", args.security_margin), ("leaf_planner", args.leaf_planner)) if v is not None}
     venv = Path(os.environ.get("HPP_VENV", Path.home() / ".cache" / "manip-peers" / "hpp"))
     for problem in args.problems:
         for planner in args.planners:
-            row = {"problem": problem, "planner": planner, **ours(problem, planner, args.runs, args.timeout, args.security_margin)}
+            row = {"problem": problem, "planner": planner, **ours(problem, planner, args.runs, args.timeout, settings)}
             peer = None if args.no_hpp else hpp(problem, planner, args.runs, args.hpp_peer, venv)
             if peer is not None:
                 row["hpp"] = peer
