@@ -11,14 +11,20 @@ from manipulation.planning.problem import PlanningProblem
 from .conftest import dense_problems, scene_of
 
 
-def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> None:
+def _count_calls(monkeypatch, name: str, function) -> list:
+    """The leaves ``problem.<name>`` is called on from now on (it still runs ``function``)."""
     calls = []
 
     def counted(*args, **kwargs):
         calls.append(args[0])
-        return plan_in_reduced_leaf(*args, **kwargs)
+        return function(*args, **kwargs)
 
-    monkeypatch.setattr(problem_module, "plan_in_reduced_leaf", counted)
+    monkeypatch.setattr(problem_module, name, counted)
+    return calls
+
+
+def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> None:
+    calls = _count_calls(monkeypatch, "plan_in_reduced_leaf", plan_in_reduced_leaf)
     scene = scene_of("ur3_spheres").with_planner_settings(leaf_planner="builtin")
     first = plan(scene, "sequence", 3, 60)
     assert calls  # seed 3 needs RRTConnect in a leaf (its straight transfer collides)
@@ -31,13 +37,7 @@ def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> N
 
 def test_default_leaf_planner_is_ompl(monkeypatch) -> None:
     """Without ``leaf_planner`` a leaf is planned by OMPL's RRTConnect, and its path is valid."""
-    calls = []
-
-    def counted(*args, **kwargs):
-        calls.append(args[0])
-        return plan_in_reduced_leaf_ompl(*args, **kwargs)
-
-    monkeypatch.setattr(problem_module, "plan_in_reduced_leaf_ompl", counted)
+    calls = _count_calls(monkeypatch, "plan_in_reduced_leaf_ompl", plan_in_reduced_leaf_ompl)
     scene = scene_of("ur3_spheres")
     assert scene.problem.planner.leaf_planner == "ompl"
     result = plan(scene, "sequence", 3, 60)
