@@ -7,7 +7,6 @@ between waypoints."""
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -103,13 +102,11 @@ def test_same_seed_same_path() -> None:
     assert paths[0] is not None and np.array_equal(paths[0], paths[1])
 
 
-def test_the_time_budget_is_honoured(tmp_path: Path) -> None:
+def test_the_time_budget_is_honoured(problem_variant) -> None:
     # a wall 2 m high: the chain cannot get the bar over it
-    text = (PROBLEMS / f"{PROBLEM}.yaml").read_text()
-    tall = text.replace("size: [0.3, 0.04, 0.12]}\n    pose: {xyz: [0.4, 0.0, 0.06]}", "size: [0.3, 0.04, 2.0]}\n    pose: {xyz: [0.4, 0.0, 1.0]}")
-    assert tall != text
-    (tmp_path / "tall.yaml").write_text(tall)
-    pp = _problem(scene=build_scene(load_problem(tmp_path / "tall.yaml")))
+    tall = problem_variant(PROBLEM, ("size: [0.3, 0.04, 0.12]}\n    pose: {xyz: [0.4, 0.0, 0.06]}",
+                                     "size: [0.3, 0.04, 2.0]}\n    pose: {xyz: [0.4, 0.0, 1.0]}"))
+    pp = _problem(scene=build_scene(load_problem(tall)))
     planner = _planner(pp)
     t0 = time.monotonic()
     assert planner.plan(pp.q_start, pp.q_goal, 0.5) is None

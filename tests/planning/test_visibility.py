@@ -26,22 +26,15 @@ REQUIREMENT = "visibility: [{camera: wrist, marker: box/top, max_angle: 1.0, mar
 BALL = "  ball: {shape: {type: sphere, radius: 0.004}, pose: {xyz: [0.75, -0.1, 0.25]}}\n"
 
 
-def _panda_variant(tmp_path: Path, requirement: str, ball: bool = False) -> Path:
-    text = (PROBLEMS / "panda_box.yaml").read_text()
-    assert REQUIREMENT in text
-    text = text.replace(REQUIREMENT, requirement)
-    if ball:
-        text = text.replace("environment:\n", "environment:\n" + BALL)
-    path = tmp_path / "panda_variant.yaml"
-    path.write_text(text)
-    return path
+@pytest.fixture
+def panda_variant(problem_variant):
+    """panda_box with another ``planner.visibility`` and, with ``ball``, the ball."""
 
+    def make(requirement: str, ball: bool = False) -> Path:
+        edits = [(REQUIREMENT, requirement)] + ([("environment:\n", "environment:\n" + BALL)] if ball else [])
+        return problem_variant("panda_box", *edits)
 
-@pytest.fixture(scope="module")
-def plan_file(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("visibility") / "plan.json"
-    assert main(["plan", str(PROBLEMS / "panda_box.yaml"), "-o", str(out), "--quiet"]) == 0
-    return out
+    return make
 
 
 def test_panda_box_requires_the_wrist_camera_at_its_pregrasp_only() -> None:
@@ -76,9 +69,9 @@ def test_a_wrist_camera_constrains_its_own_arm_a_fixed_one_every_arm(tmp_path: P
     assert {s.split(" > ")[0] for s in by_camera["fixed"]} == {"left/gripper", "right/gripper"}
 
 
-def test_the_predicate_rejects_a_blind_waypoint_and_counts_it(plan_file: Path) -> None:
+def test_the_predicate_rejects_a_blind_waypoint_and_counts_it(panda_box_plan: Path) -> None:
     scene = scene_of("panda_box")
-    q = next(s for s in read_plan(plan_file).segments if s.to_state == PREGRASP).waypoints[-1]
+    q = next(s for s in read_plan(panda_box_plan).segments if s.to_state == PREGRASP).waypoints[-1]
     turned = q.copy()
     i = scene.objects["box"].idx_q
     turned[i + 3:i + 7] = [1.0, 0.0, 0.0, 0.0]  # the box upside down: its marker faces the table
@@ -93,32 +86,32 @@ def test_the_predicate_rejects_a_blind_waypoint_and_counts_it(plan_file: Path) -
 
 
 @pytest.mark.parametrize("planner", ["sequence", "rrt"])
-def test_the_planners_reject_every_occluded_pregrasp(tmp_path: Path, capsys, planner: str) -> None:
-    path = _panda_variant(tmp_path, "visibility: [{camera: scene, marker: box/top}]", ball=True)
+def test_the_planners_reject_every_occluded_pregrasp(tmp_path: Path, capsys, planner: str, panda_variant) -> None:
+    path = panda_variant("visibility: [{camera: scene, marker: box/top}]", ball=True)
     assert main(["plan", str(path), "-o", str(tmp_path / "plan.json"), "--quiet", "--planner", planner, "--timeout", "4"]) == 3
     err = capsys.readouterr().err
     assert "visibility rejected" in err and "occluded by 'ball/shape'" in err
 
 
-def test_without_the_requirement_the_ball_is_no_obstacle(tmp_path: Path) -> None:
-    path = _panda_variant(tmp_path, "visibility: []", ball=True)
+def test_without_the_requirement_the_ball_is_no_obstacle(tmp_path: Path, panda_variant) -> None:
+    path = panda_variant("visibility: []", ball=True)
     assert main(["plan", str(path), "-o", str(tmp_path / "plan.json"), "--quiet"]) == 0
 
 
-def test_a_preplace_requirement_is_checked_at_the_preplace(tmp_path: Path, capsys) -> None:
+def test_a_preplace_requirement_is_checked_at_the_preplace(tmp_path: Path, capsys, panda_variant) -> None:
     """Once grasped, the box's marker is under the hand: the wrist camera cannot see it."""
-    path = _panda_variant(tmp_path, REQUIREMENT.replace("[pregrasp]", "[pregrasp, preplace]"))
+    path = panda_variant(REQUIREMENT.replace("[pregrasp]", "[pregrasp, preplace]"))
     assert main(["plan", str(path), "-o", str(tmp_path / "plan.json"), "--quiet", "--timeout", "10"]) == 3
     err = capsys.readouterr().err
     assert f"'{PREPLACE}': camera 'wrist'" in err and f"'{PREGRASP}'" not in err
 
 
-def test_check_plan_recomputes_visibility(plan_file: Path, tmp_path: Path, capsys) -> None:
+def test_check_plan_recomputes_visibility(panda_box_plan: Path, tmp_path: Path, capsys) -> None:
     """check-plan passes the plan, and fails it once its pregrasp is made blind (the box
     turned over there; the edit breaks the segment's constraints too, the visibility
     failure is reported beside them)."""
-    assert main(["check-plan", str(plan_file)]) == 0
-    d = json.loads(plan_file.read_text())
+    assert main(["check-plan", str(panda_box_plan)]) == 0
+    d = json.loads(panda_box_plan.read_text())
     k = next(i for i, s in enumerate(d["segments"]) if s["to_state"] == PREGRASP)
     i = scene_of("panda_box").objects["box"].idx_q
     d["segments"][k]["waypoints"][-1][i + 3:i + 7] = [1.0, 0.0, 0.0, 0.0]

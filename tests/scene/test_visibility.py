@@ -11,16 +11,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from manipulation.cli import main
 from manipulation.errors import ProblemError
 from manipulation.planning.plan_file import Plan, read_plan
 from manipulation.scene import Scene, build_scene
 from manipulation.scene.visibility import VisibilityChecker, camera_matrix, marker_visibility, square_corners
 from manipulation.spec import load_problem
 
-from .conftest import PROBLEMS, bundled_scene
+from .conftest import bundled_scene
 
-PANDA = PROBLEMS / "panda_box.yaml"
 PREGRASP = "panda/hand > box/top | f_pregrasp"
 REQUIREMENT = "visibility: [{camera: wrist, marker: box/top, max_angle: 1.0, margin: 5, waypoints: [pregrasp]}]"
 # a 4 mm ball halfway between the fixed camera and the marker of the box at the start: on
@@ -31,26 +29,9 @@ BALL = """  ball:
 """
 
 
-def _variant(tmp_path: Path, *edits: tuple[str, str]) -> Path:
-    text = PANDA.read_text()
-    for old, new in edits:
-        assert old in text
-        text = text.replace(old, new)
-    path = tmp_path / "panda_box_variant.yaml"
-    path.write_text(text)
-    return path
-
-
 @pytest.fixture(scope="module")
-def plan_file(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("visibility") / "plan.json"
-    assert main(["plan", str(PANDA), "-o", str(out), "--quiet"]) == 0
-    return out
-
-
-@pytest.fixture(scope="module")
-def planned(plan_file: Path) -> Plan:
-    return read_plan(plan_file)
+def planned(panda_box_plan: Path) -> Plan:
+    return read_plan(panda_box_plan)
 
 
 def _pregrasp(plan: Plan) -> np.ndarray:
@@ -114,9 +95,9 @@ def test_a_marker_too_small_in_the_image_is_too_far() -> None:
     assert seen.reason == "too_far" and 15.0 < seen.side_px < 40.0 and seen.distance > 0.6
 
 
-def test_a_ball_between_camera_and_marker_occludes_it(tmp_path: Path) -> None:
+def test_a_ball_between_camera_and_marker_occludes_it(problem_variant) -> None:
     """The ball misses every ray to a corner: only the frustum to the whole square finds it."""
-    scene = build_scene(load_problem(_variant(tmp_path, ("environment:\n", "environment:\n" + BALL))))
+    scene = build_scene(load_problem(problem_variant("panda_box", ("environment:\n", "environment:\n" + BALL))))
     seen = marker_visibility(scene, scene.q_init, "scene", "box/top", max_angle=1.2)
     assert seen.reason == "occluded" and seen.occluder == "ball/shape"
     assert "hidden by 'ball/shape'" in str(seen)
@@ -159,9 +140,9 @@ def test_a_data_with_current_placements_answers_as_the_configuration(planned: Pl
 # ---------------------------------------------------------------- the setting
 @pytest.mark.parametrize("key, wrong, hint", [("camera", "wirst", "Did you mean 'wrist'?"),
                                               ("marker", "box/side", "Known markers: box/top")])
-def test_unknown_camera_or_marker_is_a_located_error(tmp_path: Path, key: str, wrong: str, hint: str) -> None:
+def test_unknown_camera_or_marker_is_a_located_error(problem_variant, key: str, wrong: str, hint: str) -> None:
     right = "wrist" if key == "camera" else "box/top"
-    path = _variant(tmp_path, (REQUIREMENT, REQUIREMENT.replace(f"{key}: {right}", f"{key}: {wrong}")))
+    path = problem_variant("panda_box", (REQUIREMENT, REQUIREMENT.replace(f"{key}: {right}", f"{key}: {wrong}")))
     with pytest.raises(ProblemError) as e:
         build_scene(load_problem(path))
     line = next(n for n, text in enumerate(path.read_text().splitlines(), 1) if text.lstrip().startswith("visibility:"))
