@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.clearance import pair_margins
+from manipulation.planning.clearance import MarginViews
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.plan_file import Plan
 from manipulation.planning.validation import SegmentValidator
@@ -53,7 +53,7 @@ class PlanChecker:
         self.graph = graph or compile_graph(scene)
         self.constraints = GraphConstraints.of(scene, self.graph)
         self.validator = SegmentValidator(scene, scene.problem.planner.collision_step)
-        self._margins: dict[str, SegmentValidator] = {}
+        self._with_margin = MarginViews(scene, self.graph, self.validator)
         self.tolerance = 2 * scene.problem.planner.error_threshold if tolerance is None else tolerance
         self.data = scene.model.createData()
 
@@ -126,13 +126,6 @@ class PlanChecker:
                 if f is not None:
                     return f
         return None
-
-    def _with_margin(self, transition: str) -> SegmentValidator:
-        """The validator keeping ``planner.security_margin`` along ``transition``."""
-        if transition not in self._margins:
-            margins = pair_margins(self.scene, self.graph, transition, self.scene.problem.planner.security_margin)
-            self._margins[transition] = self.validator.with_margin(margins)
-        return self._margins[transition]
 
     def _sample(self, k, transition, where, q, cs, held, reference) -> Failure | None:
         if not self.validator.is_free(q):

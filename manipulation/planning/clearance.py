@@ -20,10 +20,10 @@ distance never changes along the leaf, so a margin would only refuse the leaf it
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from manipulation.graph import ConstraintGraph, Transition
+from manipulation.planning.validation import SegmentValidator
 from manipulation.scene import Scene
 
 
@@ -88,6 +88,22 @@ def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: 
     joints = [go.parentJoint for go in scene.geom.geometryObjects]
     rigid = np.array([groups[joints[p.first]] == groups[joints[p.second]] for p in pairs], dtype=bool)
     return np.where(rigid, 0.0, float(margin))
+
+
+class MarginViews:
+    """Per transition, the view of ``validator`` that keeps ``planner.security_margin``
+    between the bodies that move relative to each other on it (:func:`pair_margins`;
+    ``validator`` itself where no pair keeps one), built once per transition."""
+
+    def __init__(self, scene: Scene, graph: ConstraintGraph, validator: SegmentValidator) -> None:
+        self.scene, self.graph, self.validator = scene, graph, validator
+        self._views: dict[str, SegmentValidator] = {}
+
+    def __call__(self, transition: str) -> SegmentValidator:
+        if transition not in self._views:
+            margins = pair_margins(self.scene, self.graph, transition, self.scene.problem.planner.security_margin)
+            self._views[transition] = self.validator.with_margin(margins)
+        return self._views[transition]
 
 
 def with_security_margin(scene: Scene, margin: float) -> Scene:

@@ -18,8 +18,8 @@ that only its first draw honours, and the installed python bindings cannot give 
 planner another state sampler (no state sampler allocator, no Python override of a
 state space's sampler), so with OMPL the same seed gives the same plan in a fresh
 process only. Every sample here comes from the ``np.random.Generator`` it is given, so
-the same seed gives the same plan in any process, after any other plan. The nearest node is the first of the smallest distances,
-so ties are broken the same way every time.
+the same seed gives the same plan in any process, after any other plan. The nearest
+node is the first of the smallest distances, so ties are broken the same way every time.
 
 A leaf with implicit constraints left (a closed chain: an object held by two grippers)
 is planned by ``closed_chain.py``.

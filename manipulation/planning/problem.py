@@ -12,7 +12,7 @@ import pinocchio as pin
 
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.clearance import pair_margins
+from manipulation.planning.clearance import MarginViews
 from manipulation.planning.closed_chain import plan_in_closed_chain_leaf
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaf import LeafMotion
@@ -52,7 +52,7 @@ class PlanningProblem:
     q_goal: np.ndarray
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
     _rigid: dict[str, frozenset[int]] = field(default_factory=dict)
-    _validators: dict[str, SegmentValidator] = field(default_factory=dict)
+    _margin_views: MarginViews | None = None
     _joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
 
     @classmethod
@@ -139,19 +139,16 @@ class PlanningProblem:
         straight = motion.straight(qa, qb)
         if straight is not None and validator.is_valid_path(straight, check_start=False, rigid=rigid):
             return straight
-        if plan_budget <= 0 or motion.reduced is None:
-            # a closed chain (implicit constraints left): the constrained RRTConnect, shortened
-            robots = self.scene.robot_slice()
-            path = None if plan_budget <= 0 else plan_in_closed_chain_leaf(
-                motion, qa, qb, validator, self.rng, min(plan_budget, max(0.0, self.time_left())),
-                np.arange(robots.start, robots.stop))
-            if path is None:
-                self.diagnostics.collision_failures[transition] += 1
-                if plan_budget > 0:
-                    self.check_time()
-            return path
+        if plan_budget <= 0:
+            self.diagnostics.collision_failures[transition] += 1
+            return None
         budget = min(plan_budget, max(0.0, self.time_left()))
-        if self.settings.leaf_planner == "ompl":
+        if motion.reduced is None:
+            # a closed chain (implicit constraints left): the constrained RRTConnect, which
+            # shortens its path itself (its chords refined on the leaf)
+            robots = self.scene.robot_slice()
+            path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, budget, np.arange(robots.start, robots.stop))
+        elif self.settings.leaf_planner == "ompl":
             path = plan_in_reduced_leaf_ompl(motion.reduced, qa, qb, validator, budget, rigid=rigid)
         else:
             path = plan_in_reduced_leaf(motion.reduced, qa, qb, validator, self.rng, budget, rigid=rigid)
@@ -159,16 +156,15 @@ class PlanningProblem:
             self.diagnostics.collision_failures[transition] += 1
             self.check_time()
             return None
-        return shortcut(path, motion, validator, self.rng, rigid=rigid)
+        return path if motion.reduced is None else shortcut(path, motion, validator, self.rng, rigid=rigid)
 
     def validator_for(self, transition: str) -> SegmentValidator:
         """The validator of paths along ``transition``: :attr:`validator` keeping
         ``planner.security_margin`` between the bodies that move relative to each other on
         a transit or transfer, the plain one elsewhere (``clearance.py``)."""
-        if transition not in self._validators:
-            margins = pair_margins(self.scene, self.graph, transition, self.settings.security_margin)
-            self._validators[transition] = self.validator.with_margin(margins)
-        return self._validators[transition]
+        if self._margin_views is None:
+            self._margin_views = MarginViews(self.scene, self.graph, self.validator)
+        return self._margin_views(transition)
 
     def rigid_pairs(self, transition: str) -> frozenset[int]:
         """Collision pairs of a held object and the link of the gripper holding it, along

@@ -209,9 +209,7 @@ class ManipulationRRT:
             met = met | {obj} if level_set else met - {obj}
         if segments is None:
             return None
-        node = self._node(segments[-1].waypoints[-1], segments[-1].to_state, i_near, tuple(segments))
-        node.met = met
-        return tree.add(node)
+        return tree.add(self._node(segments[-1].waypoints[-1], segments[-1].to_state, i_near, tuple(segments), met))
 
     def _near(self, tree: Tree, q_rand: np.ndarray) -> int:
         """The node to extend: now and then one that meets the other tree halfway (a
@@ -221,10 +219,11 @@ class ManipulationRRT:
             return tree.meeting[int(self.pp.rng.integers(len(tree.meeting)))]
         return tree.nearest(q_rand, self.weights)
 
-    def _node(self, q: np.ndarray, state: str, parent: int, segments: tuple[Segment, ...]) -> Node:
+    def _node(self, q: np.ndarray, state: str, parent: int, segments: tuple[Segment, ...],
+              met: frozenset[str] = frozenset()) -> Node:
         loop = next((t for t in self.graph.out_transitions(state) if t.is_loop), None)
         leaf = self.pp.constraints.path(loop.name, q).rhs_vector() if loop is not None else np.zeros(0)
-        return Node(q, state, parent, segments, leaf)
+        return Node(q, state, parent, segments, leaf, met)
 
     def _shoot(self) -> np.ndarray:
         """Robot joints uniform in their bounds, objects' positions uniform in the
