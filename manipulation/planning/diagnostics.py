@@ -38,13 +38,16 @@ class Diagnostics:
         if self.visibility_rejections:  # first: without them the waypoints would have been kept
             hints.append("the required cameras do not see their markers from the waypoints solved: move the camera, "
                          "relax planner.visibility (max_angle, margin, min_side) or clear the line of sight")
-        if worst_projection >= worst_collision:
+        if not names:
+            hints.append("the time ran out before any transition was tried: give a longer --timeout")
+        elif worst_projection >= worst_collision:
             hints.append("projections fail most: check that the handles can be reached by the grippers (joint limits, "
                          "robot base pose) and that goal placements lie on contact surfaces")
         else:
             hints.append("collisions reject most attempts: give the robot room (move obstacles or objects apart, "
                          "lower handle clearances or the preplacement distance)")
-        hints.append("a longer --timeout or another --seed may also find a plan")
+        if names:
+            hints.append("a longer --timeout or another --seed may also find a plan")
         deepest = f"deepest state reached: '{self.deepest_state}' after {self.deepest_depth} transitions. " if self.deepest_state else ""
         body = "\n".join(lines) if lines else "  (no transition was tried)"
         return f"{deepest}Transitions tried:\n{body}\n{self.visibility_report(limit)}What to try: " + "; ".join(hints) + "."

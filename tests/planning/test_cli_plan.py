@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from manipulation.cli import main
+from manipulation.planning.diagnostics import Diagnostics
 
 from .conftest import PROBLEMS
 
@@ -58,6 +59,13 @@ def test_timeout_gives_a_diagnostic(tmp_path: Path, capsys) -> None:
     err = capsys.readouterr().err
     assert "no plan within the timeout" in err and "What to try" in err
     assert not out.exists()
+
+
+def test_a_timeout_before_any_attempt_says_so() -> None:
+    """With nothing tried, no failure kind is blamed: the hint is the timeout."""
+    report = Diagnostics().report()
+    assert "(no transition was tried)" in report and "before any transition was tried" in report
+    assert "fail most" not in report and "reject most" not in report
 
 
 def test_interrupt_leaves_no_file(tmp_path: Path, monkeypatch) -> None:
