@@ -24,10 +24,10 @@ import pinocchio as pin
 
 from manipulation.errors import ManipError
 from manipulation.graph import compile_graph
-from manipulation.planning.clearance import pair_margins, with_security_margin
+from manipulation.planning.validation.clearance import pair_margins, with_security_margin
 from manipulation.planning.plan_file import Plan
 from manipulation.planning.planner import plan
-from manipulation.planning.validation import SegmentValidator, with_convex_hulls
+from manipulation.planning.validation.segment import SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene, build_scene
 from manipulation.spec import load_problem
 

@@ -77,7 +77,7 @@ def check_plan(
     problem: Path | None = typer.Option(None, "--problem", help="problem file (default: the one the plan names)"),
 ) -> None:
     """Re-validate a plan against its problem, sampling every segment densely."""
-    from manipulation.planning.check import PlanChecker
+    from manipulation.planning.validation.check import PlanChecker
 
     p = read_plan(plan_file)
     path = problem or Path(p.problem)

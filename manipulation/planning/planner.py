@@ -7,7 +7,7 @@ import time
 from collections.abc import Callable
 
 from manipulation.planning.diagnostics import Diagnostics
-from manipulation.planning.ompl_leaf import seed_ompl
+from manipulation.planning.leaves.ompl import seed_ompl
 from manipulation.planning.plan_file import Plan, Segment, file_sha256
 from manipulation.planning.problem import PlanningProblem, Timeout
 from manipulation.planning.timing import limits_of, parameterize
@@ -27,11 +27,11 @@ def plan(scene: Scene, planner: str, seed: int, timeout: float,
     t0 = time.monotonic()  # the planner's time, as HPP's solve(): the graph and start are set up
     try:
         if planner == "sequence":
-            from manipulation.planning.sequence import plan_sequence
+            from manipulation.planning.planners.sequence import plan_sequence
 
             segments = plan_sequence(pp, progress)
         elif planner == "rrt":
-            from manipulation.planning.rrt import plan_rrt
+            from manipulation.planning.planners.rrt import plan_rrt
 
             segments = plan_rrt(pp, progress)
         else:

@@ -12,15 +12,15 @@ import pinocchio as pin
 
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.clearance import MarginViews
-from manipulation.planning.closed_chain import plan_in_closed_chain_leaf
+from manipulation.planning.validation.clearance import MarginViews
+from manipulation.planning.leaves.closed_chain import plan_in_closed_chain_leaf
 from manipulation.planning.diagnostics import Diagnostics
-from manipulation.planning.leaf import LeafMotion
+from manipulation.planning.leaves.base import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
-from manipulation.planning.leaf_rrt import plan_in_reduced_leaf
-from manipulation.planning.ompl_leaf import plan_in_reduced_leaf_ompl
-from manipulation.planning.shortcut import shortcut
-from manipulation.planning.validation import ContinuousValidator, SegmentValidator, with_convex_hulls
+from manipulation.planning.leaves.builtin import plan_in_reduced_leaf
+from manipulation.planning.leaves.ompl import plan_in_reduced_leaf_ompl
+from manipulation.planning.leaves.shortcut import shortcut
+from manipulation.planning.validation.segment import ContinuousValidator, SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene
 
 STATE_TOLERANCE = 1e-3

@@ -44,7 +44,7 @@ import pinocchio as pin
 from manipulation.graph import Transition
 from manipulation.planning.plan_file import Segment
 from manipulation.planning.problem import PlanningProblem
-from manipulation.planning.sequence import SequenceSolver, Step
+from manipulation.planning.planners.sequence import SequenceSolver, Step
 
 MAX_STEP = 1.0  # rad: q_rand is brought at most this far from q_near (robot joints)
 LEVEL_SET_PROBABILITY = 0.5
@@ -242,7 +242,7 @@ class ManipulationRRT:
         return out[int(self.pp.rng.choice(len(out), p=w / w.sum()))]
 
     def _extend_loop(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray) -> list[Segment] | None:
-        from manipulation.planning.leaf import LeafMotion
+        from manipulation.planning.leaves.base import LeafMotion
 
         pp = self.pp
         cs = pp.constraints.path(e.name, q_near)
@@ -388,8 +388,8 @@ def plan_rrt(pp: PlanningProblem, progress=None) -> list[Segment]:
 
 def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]:
     """Consecutive segments along one loop (one leaf) joined and shortened."""
-    from manipulation.planning.leaf import LeafMotion
-    from manipulation.planning.shortcut import shortcut
+    from manipulation.planning.leaves.base import LeafMotion
+    from manipulation.planning.leaves.shortcut import shortcut
 
     out: list[Segment] = []
     for s in segments:

@@ -43,9 +43,9 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.constraints import ConstraintSet, ProgressiveProjector
-from manipulation.planning.leaf import LeafMotion
-from manipulation.planning.shortcut import shortcut
-from manipulation.planning.validation import SegmentValidator
+from manipulation.planning.leaves.base import LeafMotion
+from manipulation.planning.leaves.shortcut import shortcut
+from manipulation.planning.validation.segment import SegmentValidator
 
 RANGE = 0.5
 """Largest joint distance (rad) one extension moves toward a sample (OMPL's range)."""

@@ -13,11 +13,11 @@ from manipulation.cli import main
 from manipulation.graph import compile_graph
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.plan_file import read_plan
-from manipulation.planning.visibility import WaypointVisibility
+from manipulation.planning.validation.visibility import WaypointVisibility
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
-from .conftest import PROBLEMS, scene_of
+from ..conftest import PROBLEMS, scene_of
 
 PREGRASP = "panda/hand > box/top | f_pregrasp"
 PREPLACE = "panda/hand > box/top | f_preplace"

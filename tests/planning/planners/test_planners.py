@@ -3,10 +3,10 @@ checker (scene geometry only) and by ``manip check-plan``'s."""
 
 import pytest
 
-from manipulation.planning.check import PlanChecker
+from manipulation.planning.validation.check import PlanChecker
 from manipulation.planning.planner import plan
 
-from .conftest import dense_problems, scene_of
+from ..conftest import dense_problems, scene_of
 
 FAST = [("ur3_box_table", "sequence"), ("ur3_box_table", "rrt"), ("panda_box", "sequence"), ("ur3_spheres", "sequence"),
         ("dual_arm_carry", "sequence"), ("dual_arm_carry", "rrt")]

@@ -11,16 +11,16 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from manipulation.planning.check import PlanChecker
-from manipulation.planning.closed_chain import ClosedChainRRT, shortened
-from manipulation.planning.leaf import LeafMotion
+from manipulation.planning.validation.check import PlanChecker
+from manipulation.planning.leaves.closed_chain import ClosedChainRRT, shortened
+from manipulation.planning.leaves.base import LeafMotion
 from manipulation.planning.plan_file import Plan, Segment, file_sha256
 from manipulation.planning.planner import time_segment
 from manipulation.planning.problem import PlanningProblem
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
-from .conftest import PROBLEMS, dense_problems, scene_of
+from ..conftest import PROBLEMS, dense_problems, scene_of
 
 PROBLEM = "dual_arm_carry"
 WALL_TOP = 0.12

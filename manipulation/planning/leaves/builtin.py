@@ -1,7 +1,7 @@
 """Planning inside one explicit leaf with RRTConnect (Kuffner and LaValle, 2000), driven
 by the planning problem's random generator.
 
-An explicit leaf (:class:`~manipulation.planning.leaf.ReducedLeaf`) is planned in the box
+An explicit leaf (:class:`~manipulation.planning.leaves.base.ReducedLeaf`) is planned in the box
 of its free robot joints; the objects are placed by the explicit constraints, a held one
 following its gripper in the collision model. A motion between two points of the box is
 the lifted path of the straight move (see ``leaf.py``), each of its straight pieces
@@ -32,8 +32,8 @@ from enum import Enum
 
 import numpy as np
 
-from manipulation.planning.leaf import ReducedLeaf, lifted_polyline
-from manipulation.planning.validation import SegmentValidator
+from manipulation.planning.leaves.base import ReducedLeaf, lifted_polyline
+from manipulation.planning.validation.segment import SegmentValidator
 
 
 class _Grown(Enum):

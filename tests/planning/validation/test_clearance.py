@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from manipulation.graph import compile_graph
-from manipulation.planning.check import PlanChecker
-from manipulation.planning.clearance import is_free_motion, pair_margins, with_security_margin
+from manipulation.planning.validation.check import PlanChecker
+from manipulation.planning.validation.clearance import is_free_motion, pair_margins, with_security_margin
 from manipulation.planning.planner import plan
 from manipulation.planning.problem import BadStartOrGoal, PlanningProblem
-from .conftest import scene_of
+from ..conftest import scene_of
 
 
 def _pairs_between(scene, owner_a: str, owner_b: str) -> list[int]:

@@ -24,11 +24,11 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.clearance import MarginViews
+from manipulation.planning.validation.clearance import MarginViews
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.plan_file import Plan
-from manipulation.planning.validation import SegmentValidator
-from manipulation.planning.visibility import WaypointVisibility
+from manipulation.planning.validation.segment import SegmentValidator
+from manipulation.planning.validation.visibility import WaypointVisibility
 from manipulation.scene import Scene
 
 POSE_TOLERANCE = 1e-3  # m / rad: how still a still object is, how rigid a grasp is

@@ -1,7 +1,7 @@
 """Planning inside one explicit leaf with OMPL's RRTConnect (``planner.leaf_planner:
 ompl``, the default).
 
-An explicit leaf (:class:`~manipulation.planning.leaf.ReducedLeaf`) is planned in the box
+An explicit leaf (:class:`~manipulation.planning.leaves.base.ReducedLeaf`) is planned in the box
 of its free robot joints (a ``RealVectorStateSpace`` with the joint bounds); the objects
 are placed by the explicit constraints, a held one following its gripper in the
 collision model. OMPL's motions are checked by our own motion validator, in the
@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from manipulation.planning.leaf import ReducedLeaf, lifted_polyline
-from manipulation.planning.leaf_rrt import lifted_motion_valid
-from manipulation.planning.validation import SegmentValidator
+from manipulation.planning.leaves.base import ReducedLeaf, lifted_polyline
+from manipulation.planning.leaves.builtin import lifted_motion_valid
+from manipulation.planning.validation.segment import SegmentValidator
 
 _seeded: int | None = None
 

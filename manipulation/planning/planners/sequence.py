@@ -31,7 +31,7 @@ import pinocchio as pin
 from manipulation.graph import Grasp, Placement, Transition
 from manipulation.planning.plan_file import Segment
 from manipulation.planning.problem import PlanningProblem
-from manipulation.planning.visibility import WaypointVisibility
+from manipulation.planning.validation.visibility import WaypointVisibility
 
 PICK_ATTEMPTS = 25
 RELEASE_ATTEMPTS = 8

@@ -2,13 +2,13 @@ import numpy as np
 import pinocchio as pin
 
 import manipulation.planning.problem as problem_module
-from manipulation.planning.leaf import LeafMotion
-from manipulation.planning.leaf_rrt import plan_in_reduced_leaf
-from manipulation.planning.ompl_leaf import plan_in_reduced_leaf_ompl
+from manipulation.planning.leaves.base import LeafMotion
+from manipulation.planning.leaves.builtin import plan_in_reduced_leaf
+from manipulation.planning.leaves.ompl import plan_in_reduced_leaf_ompl
 from manipulation.planning.planner import plan
 from manipulation.planning.problem import PlanningProblem
 
-from .conftest import dense_problems, scene_of
+from ..conftest import dense_problems, scene_of
 
 
 def _count_calls(monkeypatch, name: str, function) -> list:

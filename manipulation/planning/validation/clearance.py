@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from manipulation.graph import ConstraintGraph, Transition
-from manipulation.planning.validation import SegmentValidator
+from manipulation.planning.validation.segment import SegmentValidator
 from manipulation.scene import Scene
 
 

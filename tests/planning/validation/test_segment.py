@@ -1,8 +1,8 @@
 import numpy as np
 import pinocchio as pin
 
-from manipulation.planning.validation import MotionBound, SegmentValidator
-from .conftest import scene_of
+from manipulation.planning.validation.segment import MotionBound, SegmentValidator
+from ..conftest import scene_of
 
 
 def _corners(go) -> np.ndarray:
@@ -71,7 +71,7 @@ def test_segment_through_the_table_is_rejected(box_table) -> None:
 
 def test_continuous_validation_never_accepts_a_colliding_segment(box_table) -> None:
     """Against a 1 mm sampling of the same (convex hull) geometry."""
-    from manipulation.planning.validation import ContinuousValidator, with_convex_hulls
+    from manipulation.planning.validation.segment import ContinuousValidator, with_convex_hulls
 
     hulls = with_convex_hulls(box_table)
     continuous, fine = ContinuousValidator(hulls, 0.005), SegmentValidator(hulls, 0.001)
@@ -104,7 +104,7 @@ def test_a_view_with_margins_never_accepts_a_segment_closer_than_its_margin(box_
     """Both validators, against a fine sampling of the distances of the same geometry: an
     accepted segment keeps every margin pair at least the margin apart everywhere, and
     segments that are collision-free but come closer than the margin are refused."""
-    from manipulation.planning.validation import ContinuousValidator, with_convex_hulls
+    from manipulation.planning.validation.segment import ContinuousValidator, with_convex_hulls
 
     hulls = with_convex_hulls(box_table)
     margin = 0.02

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from manipulation.planning.leaf import LeafMotion
-from manipulation.planning.validation import SegmentValidator
+from manipulation.planning.leaves.base import LeafMotion
+from manipulation.planning.validation.segment import SegmentValidator
 
 
 def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
