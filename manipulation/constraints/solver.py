@@ -18,6 +18,8 @@ that step (its column dropped and the step recomputed).
 
 from __future__ import annotations
 
+import re
+import warnings
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -71,7 +73,8 @@ class SolverResult:
     residual: float
     iterations: int
     status: str
-    """``"converged"``, ``"max_iterations"`` or ``"stalled"`` (no descent at any damping)."""
+    """``"converged"``, ``"max_iterations"``, ``"stalled"`` (no descent at any damping) or
+    ``"non_finite"`` (the constraints are not finite at the start)."""
 
 
 class NewtonProblem(Protocol):
@@ -96,15 +99,39 @@ try:  # the gufunc behind np.linalg.solve, without its ~7 us of Python checks
     def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         return _umath_linalg.solve1(A, b)
 
+    # Without np.linalg.solve's error state (7 us a call, 14 us for np.errstate), a singular
+    # or non-finite matrix gives NaN and a RuntimeWarning instead of an exception. The
+    # callers check the step for NaN; the warning, raised from this module only, is noise.
+    warnings.filterwarnings("ignore", category=RuntimeWarning, module=re.escape(__name__))
+
     _solve(np.eye(2), np.ones(2))
 except Exception:  # pragma: no cover - another numpy layout
-    _solve = np.linalg.solve
+
+    def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        try:
+            return np.linalg.solve(A, b)
+        except np.linalg.LinAlgError:
+            return np.full(b.shape, np.nan)
 
 _EYE = [np.eye(n) for n in range(64)]
 
 
 def _eye(n: int) -> np.ndarray:
     return _EYE[n] if n < len(_EYE) else np.eye(n)
+
+
+_RELATIVE_DAMPING_FLOOR = 1e-12
+
+
+def _damped(M: np.ndarray, lam: float) -> np.ndarray:
+    """``M + lam I`` for a normal matrix ``M``, with ``lam`` at least 1e-12 of ``M``'s mean
+    diagonal. An absolute floor is lost in rounding when ``M``'s entries are large: a level
+    that is nearly satisfied (``lam`` = mu ||e||^2 about 0) with redundant rows, as two
+    objects' placements on one surface give, then made an exactly singular matrix and a
+    NaN step."""
+    k = M.shape[0]
+    M.flat[:: k + 1] += lam + _RELATIVE_DAMPING_FLOOR * (M.trace() / k)
+    return M
 
 
 def hierarchical_step(
@@ -126,8 +153,8 @@ def hierarchical_step(
             # (the damping keeps the matrix positive definite: no singular case)
             m = A.shape[0]
             if m <= n:
-                return A.T @ _solve(A @ A.T + lam * _eye(m), r)
-            return _solve(A.T @ A + lam * _eye(n), A.T @ r)
+                return A.T @ _solve(_damped(A @ A.T, lam), r)
+            return _solve(_damped(A.T @ A, lam), A.T @ r)
         U, s, Vt = np.linalg.svd(A, full_matrices=False)
         step = Vt.T @ ((s / (s * s + lam)) * (U.T @ r))
         delta = step if delta is None else delta + step
@@ -138,7 +165,18 @@ def hierarchical_step(
     return np.zeros(n) if delta is None else delta
 
 
+def _finite_step(levels: list[tuple[np.ndarray, np.ndarray]], damping: list[float], n: int) -> np.ndarray | None:
+    """:func:`hierarchical_step`, or ``None`` where it is not finite (a non-finite
+    Jacobian, or a system that the damping did not make regular)."""
+    try:
+        delta = hierarchical_step(levels, damping, n)
+    except np.linalg.LinAlgError:  # the SVD of a non-finite matrix
+        return None
+    return delta if np.isfinite(delta).all() else None
+
+
 def _level_norms2(levels) -> list[float]:
+    # a non-finite error compares as "not better" in the line search (NaN < x is False)
     return [float(e @ e) for e, _ in levels]
 
 
@@ -190,6 +228,8 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
     q = problem.start(q0)
     levels = problem.levels(q, jacobian=True)
     norms = _level_norms2(levels)
+    if not np.isfinite(sum(norms)):
+        return SolverResult(False, q, float("inf"), 0, "non_finite")
     share = threshold2 / max(1, len(norms))
     mu = max(settings.damping, settings.initial_damping)
     slow = 0
@@ -211,16 +251,24 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
         # each level damped by its own error: a level converges quadratically whatever
         # the (possibly infeasible) levels below it
         lam = [mu * n + 1e-12 for n in norms]
-        delta = hierarchical_step(levels, lam, n_free)
-        frozen = problem.saturated(q, delta)
+        delta = _finite_step(levels, lam, n_free)
+        frozen = None if delta is None else problem.saturated(q, delta)
         if frozen is not None:
             masked = []
             for e, J in levels:
                 J = J.copy()
                 J[:, frozen] = 0.0
                 masked.append((e, J))
-            delta = hierarchical_step(masked, lam, n_free)
-            delta[frozen] = 0.0
+            delta = _finite_step(masked, lam, n_free)
+            if delta is not None:
+                delta[frozen] = 0.0
+        if delta is None:
+            # a singular system or a non-finite Jacobian: a failed step, as a rejected line search
+            mu *= 10.0
+            slow += 1
+            if (settings.stall_iterations and slow >= settings.stall_iterations) or mu > settings.max_damping:
+                return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
+            continue
         if settings.max_step is not None:
             # a trust region: big Gauss-Newton steps from far away jump into the bounds
             big = float(np.abs(delta).max())
