@@ -5,6 +5,7 @@ and goal (checked and named when wrong), the deadline, and motions inside one le
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,6 +39,40 @@ class Timeout(Exception):
     """The deadline passed (turned into :class:`PlanningFailed` with the diagnostic)."""
 
 
+@dataclass(frozen=True)
+class _Setup:
+    """What a plan needs that depends on the scene only: the graph, its constraint sets
+    (every shape built), the exact and the convex-hull validators. Built once per scene
+    and shared by its plans, as HPP builds its graph once for many ``solve()`` calls:
+    0.1-0.35 s per plan on the bundled problems, several times the solve itself on the
+    small ones. Sharing is safe: planners copy constraint sets before setting their
+    right-hand sides, and validators keep no state between queries but counters."""
+
+    graph: ConstraintGraph
+    constraints: GraphConstraints
+    exact: SegmentValidator
+    hulls: SegmentValidator
+
+    @classmethod
+    def of(cls, scene: Scene, graph: ConstraintGraph) -> "_Setup":
+        gc = GraphConstraints.of(scene, graph)
+        gc.warm_up()
+        step = scene.problem.planner.collision_step
+        return cls(graph, gc, SegmentValidator(scene, step), ContinuousValidator(with_convex_hulls(scene), step))
+
+
+_SETUPS: dict[int, _Setup] = {}
+
+
+def _setup_of(scene: Scene) -> _Setup:
+    """The scene's :class:`_Setup`, built on its first plan (dropped with the scene)."""
+    key = id(scene)
+    if key not in _SETUPS:
+        _SETUPS[key] = _Setup.of(scene, compile_graph(scene))
+        weakref.finalize(scene, _SETUPS.pop, key, None)
+    return _SETUPS[key]
+
+
 @dataclass
 class PlanningProblem:
     scene: Scene
@@ -57,11 +92,8 @@ class PlanningProblem:
 
     @classmethod
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
-        graph = graph or compile_graph(scene)
-        gc = GraphConstraints.of(scene, graph)
-        gc.warm_up()
-        step = scene.problem.planner.collision_step
-        exact = SegmentValidator(scene, step)
+        setup = _setup_of(scene) if graph is None else _Setup.of(scene, graph)
+        graph, gc, exact = setup.graph, setup.constraints, setup.exact
         _refuse_collisions(scene, exact)
         start_state, q_start = _state_of(scene, graph, gc, scene.q_init, "init", compare=None)
         compare = _goal_slots(scene)
@@ -69,9 +101,7 @@ class PlanningProblem:
         if not exact.is_free(q_start):
             raise BadStartOrGoal(_collision_message(exact, q_start, "init"))
         # plan with convex hulls unless they make the start collide (a concave part in use)
-        validator = ContinuousValidator(with_convex_hulls(scene), step)
-        if not validator.is_free(q_start):
-            validator = exact
+        validator = setup.hulls if setup.hulls.is_free(q_start) else exact
         pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
                  q_start, start_state, goal_state, q_goal)
         pp._refuse_start_within_margin()
