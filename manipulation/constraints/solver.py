@@ -120,25 +120,24 @@ def _eye(n: int) -> np.ndarray:
     return _EYE[n] if n < len(_EYE) else np.eye(n)
 
 
-_RELATIVE_DAMPING_FLOOR = 1e-12
+RELATIVE_DAMPING_FLOOR = 1e-12
+"""Where a damped step is not finite, it is computed again with the damping at least this
+fraction of the normal matrix's mean diagonal (see :func:`_finite_step`)."""
 
 
-def _damped(M: np.ndarray, lam: float) -> np.ndarray:
-    """``M + lam I`` for a normal matrix ``M``, with ``lam`` at least 1e-12 of ``M``'s mean
-    diagonal. An absolute floor is lost in rounding when ``M``'s entries are large: a level
-    that is nearly satisfied (``lam`` = mu ||e||^2 about 0) with redundant rows, as two
-    objects' placements on one surface give, then made an exactly singular matrix and a
-    NaN step."""
+def _damped(M: np.ndarray, lam: float, floor: float) -> np.ndarray:
+    """``M + lam' I`` for a normal matrix ``M``, ``lam' = lam + floor * mean(diag M)``."""
     k = M.shape[0]
-    M.flat[:: k + 1] += lam + _RELATIVE_DAMPING_FLOOR * (M.trace() / k)
+    M.flat[:: k + 1] += lam + floor * (M.diagonal().sum() / k) if floor else lam
     return M
 
 
 def hierarchical_step(
-    levels: list[tuple[np.ndarray, np.ndarray]], damping: float | list[float], n: int
+    levels: list[tuple[np.ndarray, np.ndarray]], damping: float | list[float], n: int, floor: float = 0.0
 ) -> np.ndarray:
     """The damped prioritized Gauss-Newton step of size ``n`` (see module docstring);
-    ``damping``: one damping for all levels or one per level."""
+    ``damping``: one damping for all levels or one per level; ``floor``: see
+    :func:`_damped`."""
     delta = None
     N = None
     last = len(levels) - 1
@@ -153,8 +152,8 @@ def hierarchical_step(
             # (the damping keeps the matrix positive definite: no singular case)
             m = A.shape[0]
             if m <= n:
-                return A.T @ _solve(_damped(A @ A.T, lam), r)
-            return _solve(_damped(A.T @ A, lam), A.T @ r)
+                return A.T @ _solve(_damped(A @ A.T, lam, floor), r)
+            return _solve(_damped(A.T @ A, lam, floor), A.T @ r)
         U, s, Vt = np.linalg.svd(A, full_matrices=False)
         step = Vt.T @ ((s / (s * s + lam)) * (U.T @ r))
         delta = step if delta is None else delta + step
@@ -167,12 +166,19 @@ def hierarchical_step(
 
 def _finite_step(levels: list[tuple[np.ndarray, np.ndarray]], damping: list[float], n: int) -> np.ndarray | None:
     """:func:`hierarchical_step`, or ``None`` where it is not finite (a non-finite
-    Jacobian, or a system that the damping did not make regular)."""
-    try:
-        delta = hierarchical_step(levels, damping, n)
-    except np.linalg.LinAlgError:  # the SVD of a non-finite matrix
-        return None
-    return delta if np.isfinite(delta).all() else None
+    Jacobian). A level that is nearly satisfied (damping mu ||e||^2 about 0) with redundant
+    rows, as two objects' placements on one surface give, makes an exactly singular normal
+    matrix when its entries are large (an absolute 1e-12 is lost in rounding): that step
+    is computed again with a damping relative to the matrix (:data:`RELATIVE_DAMPING_FLOOR`),
+    so that the usual step pays nothing for the rare one."""
+    for floor in (0.0, RELATIVE_DAMPING_FLOOR):
+        try:
+            delta = hierarchical_step(levels, damping, n, floor)
+        except np.linalg.LinAlgError:  # the SVD of a non-finite matrix
+            return None
+        if np.isfinite(delta).all():
+            return delta
+    return None
 
 
 def _level_norms2(levels) -> list[float]:

@@ -9,7 +9,7 @@ import warnings
 
 import numpy as np
 
-from manipulation.constraints.solver import SolverSettings, hierarchical_step, solve
+from manipulation.constraints.solver import SolverSettings, _finite_step, hierarchical_step, solve
 
 
 class _Quadratic:
@@ -80,7 +80,10 @@ def test_the_single_level_solve_of_a_singular_system_prints_no_warning():
 
 def test_a_nearly_satisfied_level_with_redundant_rows_gets_a_finite_step():
     # two equal rows with large entries: an absolute damping of 1e-12 vanishes in rounding
-    A = np.array([[100.0, 0.0, 0.0], [100.0, 0.0, 0.0]])
-    step = hierarchical_step([(np.array([1e-3, 1e-3]), A)], 1e-12, 3)
-    assert np.isfinite(step).all()
+    A = np.array([[1000.0, 0.0, 0.0], [1000.0, 0.0, 0.0]])  # normal matrix 1e6: half an ulp > 1e-12
+    levels = [(np.array([1e-3, 1e-3]), A)]
+    with np.errstate(invalid="ignore"):  # pytest resets the solver module's warning filter
+        assert not np.isfinite(hierarchical_step(levels, 1e-12, 3)).all()
+        step = _finite_step(levels, [1e-12], 3)
+    assert step is not None
     assert np.allclose(A @ step, [-1e-3, -1e-3], atol=1e-9)
