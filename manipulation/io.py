@@ -1,5 +1,9 @@
 """Writing artifacts atomically: a reader never sees a half-written file, and an error or
-Ctrl-C leaves whatever was there before."""
+Ctrl-C leaves whatever was there before.
+
+Small files are written whole (:func:`write_atomic`); a file written as it goes (a video,
+an MCAP log) is written into :class:`AtomicFile`'s temporary beside the target and moved
+into place only when complete."""
 
 from __future__ import annotations
 
@@ -9,21 +13,61 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from manipulation.errors import ManipError
+
+
+class OutputError(ManipError):
+    """An output file cannot be written (no permission, not a folder, disk full)."""
+
+    exit_code = 2
+
+
+def _unwritable(path: Path, e: OSError) -> OutputError:
+    blocking = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+    why = f"'{blocking}' is a file, not a folder" if blocking is not None else (e.strerror or str(e))
+    return OutputError(f"{path}: cannot write it ({why}). Give a path in a folder you can write to.")
+
+
+class AtomicFile:
+    """A temporary file beside ``path`` (``.tmp``) that :meth:`commit` moves onto ``path``
+    and :meth:`discard` removes. An :class:`OutputError` names ``path`` when it cannot be
+    written."""
+
+    def __init__(self, path: str | Path, suffix: str = "") -> None:
+        self.path = Path(path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=suffix, dir=self.path.parent)
+        except OSError as e:
+            raise _unwritable(self.path, e) from None
+        os.close(fd)
+        self.tmp = Path(tmp)
+
+    def commit(self) -> None:
+        try:
+            # mkstemp creates the file private; give it the mode an ordinary open() would
+            os.chmod(self.tmp, 0o666 & ~_umask())
+            os.replace(self.tmp, self.path)
+        except OSError as e:
+            self.discard()
+            raise _unwritable(self.path, e) from None
+
+    def discard(self) -> None:
+        self.tmp.unlink(missing_ok=True)
+
 
 def write_atomic(path: str | Path, data: str | bytes) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    out = AtomicFile(path)
     try:
-        with os.fdopen(fd, mode) as f:
+        with open(out.tmp, "wb" if isinstance(data, bytes) else "w") as f:
             f.write(data)
-        # mkstemp creates the file private; give it the mode an ordinary open() would
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
+    except OSError as e:
+        out.discard()
+        raise _unwritable(out.path, e) from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        out.discard()
         raise
+    out.commit()
 
 
 def write_json_atomic(path: str | Path, obj: Any) -> None:

@@ -50,7 +50,8 @@ def execute(
     perturb_range: str | None = typer.Option(None, "--perturb-range", help="SHIFT,TURN: move every object at random within it (with --seed)"),
     seed: int = typer.Option(0, "--seed", help="seed of the random perturbation of --perturb-range"),
     plot: Path | None = typer.Option(None, "--plot", help="PNG of the task errors over time"),
-    video: Path | None = typer.Option(None, "--video", help="MP4 from an offscreen camera"),
+    video: Path | None = typer.Option(None, "--video", help="MP4 (H.264) from an offscreen camera"),
+    mcap: Path | None = typer.Option(None, "--mcap", help="MCAP recording for Foxglove: joint states, transforms, images, detections, errors"),
     realtime: bool = typer.Option(False, "--realtime", help="pace the simulation to the wall clock"),
     dump_stacks: Path | None = typer.Option(None, "--dump-stacks", help="write the synthesized task stacks (JSON) and go on"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar, no summary line"),
@@ -77,29 +78,40 @@ def execute(
     from manipulation.simulation import build_mujoco_model
 
     mj = build_mujoco_model(scene)
-    recorder = None
-    if video is not None:
-        from manipulation.execution.video import VideoRecorder
-
-        recorder = VideoRecorder(video, scene, mj.model)
-    total = sum(float(s.times[-1]) for s in plan.segments)
-    update, bar = _progress(total, quiet)
     use_vision = scene.problem.execution.vision if vision is None else vision == "on"
     if vision == "on" and not (scene.cameras and scene.markers) and not quiet:
         typer.echo(f"note: {path.name} declares no {'camera' if not scene.cameras else 'marker'}: executing without vision.", err=True)
-    options = ExecutionOptions(vision=use_vision, perturbations=tuple(perturbations), realtime=realtime,
-                               progress=update, on_step=recorder)
+    total = sum(float(s.times[-1]) for s in plan.segments)
+    recorders: list = []
+    log = None
+    update, bar = _progress(total, quiet)
     try:
+        if video is not None:
+            from manipulation.execution.video import VideoRecorder
+
+            recorders.append(VideoRecorder(video, scene, mj.model))
+        if mcap is not None:
+            from manipulation.execution.executor import vision_active
+            from manipulation.execution.mcap import RunRecorder
+
+            log = RunRecorder(mcap, scene, mj, render_cameras=not vision_active(scene, use_vision))
+            recorders.append(log)
+        options = ExecutionOptions(vision=use_vision, perturbations=tuple(perturbations), realtime=realtime,
+                                   progress=update, on_step=_each_step(recorders),
+                                   on_image=log.on_image if log is not None else None,
+                                   on_trace=log.on_trace if log is not None else None)
         report, trace = run(scene, plan, roles, options, str(plan_file), mj)
     except BaseException:
-        if recorder is not None:
-            recorder.close(keep=False)
+        for r in recorders:
+            r.close(keep=False)
         raise
     finally:
         if bar is not None:
             bar.close()
-    if recorder is not None:
-        recorder.close()
+    if log is not None:
+        log.finish(report)
+    for r in recorders:
+        r.close()
     if output is not None:
         write_json_atomic(output, report.to_dict())
     if plot is not None:
@@ -114,6 +126,18 @@ def execute(
                    f" (vision {'on' if report.vision else 'off'}); final error {errors or '-'}", err=True)
     if not report.success:
         raise failure_error(report)
+
+
+def _each_step(recorders: list):
+    """One ``on_step`` calling every recorder (``None`` for none)."""
+    if not recorders:
+        return None
+
+    def step(sim, t: float) -> None:
+        for r in recorders:
+            r(sim, t)
+
+    return step
 
 
 @bench_app.command("execute")

@@ -59,6 +59,8 @@ class ExecutionOptions:
     record_every: int = 5  # control steps between two samples of the error traces
     progress: Callable[[float], None] | None = None  # simulated time so far
     on_step: Callable[[object, float], None] | None = None  # (simulator, time): video frames
+    on_image: Callable[[str, float, np.ndarray, dict], None] | None = None  # (camera, time, image, observations)
+    on_trace: Callable[[float, dict], None] | None = None  # (time, the errors sampled then, by name)
 
 
 @dataclass
@@ -71,6 +73,11 @@ class Trace:
     transition_orientation: list[float] = field(default_factory=list)  # rad
     posture: list[float] = field(default_factory=list)  # rad
     boundaries: list[float] = field(default_factory=list)
+
+
+def vision_active(scene, requested: bool) -> bool:
+    """Whether an execution with vision ``requested`` sees: the scene needs a camera and a marker."""
+    return requested and bool(scene.cameras) and bool(scene.markers)
 
 
 class _Stop(Exception):
@@ -104,8 +111,10 @@ class Executor:
         self.controller = Controller.for_scene(scene)
         self.dt = 1.0 / self.settings.rate
         self.substeps = max(1, int(round(self.dt / sim.timestep)))
-        self.vision = options.vision and bool(scene.cameras) and bool(scene.markers)
+        self.vision = vision_active(scene, options.vision)
         self.perception = Perception.of(scene, sim) if self.vision else None
+        if self.perception is not None:
+            self.perception.on_image = options.on_image
         self.blender = MeasurementBlender(0.1)
         self.belief: dict[str, pin.SE3] = {}
         self.grips: dict[str, _Grip] = {}
@@ -364,6 +373,11 @@ class Executor:
         summary = task_error_summary(out.errors[task.name], task.rows) if task is not None else {}
         tr.transition_position.append(summary.get("position", float("nan")))
         tr.transition_orientation.append(summary.get("orientation", float("nan")))
+        if self.options.on_trace is not None:
+            self.options.on_trace(self.t, {
+                "segment": role.index, "transition": role.transition, "kind": role.kind,
+                "transition_position": tr.transition_position[-1], "transition_orientation": tr.transition_orientation[-1],
+                "posture": tr.posture[-1], "tasks": {name: float(np.linalg.norm(e)) for name, e in out.errors.items()}})
 
     def _transition_task(self):
         """The running stack's transition task, if it has one."""

@@ -11,6 +11,7 @@ running transition task needs, not to an object lying out of view meanwhile."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,6 +54,8 @@ class Perception:
     estimates: dict[str, pin.SE3] = field(default_factory=dict)  # object -> last filtered pose (vision or hold)
     sources: dict[str, str] = field(default_factory=dict)  # object -> where its estimate comes from: vision, hold, model
     stats: PerceptionStats = field(default_factory=PerceptionStats)
+    # (camera, time, image, observations) of every image rendered: a recording of the run
+    on_image: Callable[[str, float, np.ndarray, dict], None] | None = None
 
     @classmethod
     def of(cls, scene, sim) -> "Perception":
@@ -106,6 +109,8 @@ class Perception:
             self.stats.frames += 1
             self.stats.render_s += t1 - t0
             self.stats.detect_s += time.perf_counter() - t1
+            if self.on_image is not None:
+                self.on_image(f.name, t, image, observations)
             for name, obs in observations.items():
                 if obs.distance < best.get(name, np.inf):
                     seen[name], best[name] = obs.world_marker, obs.distance
