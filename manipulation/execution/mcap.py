@@ -59,7 +59,6 @@ class RunRecorder:
         self.period = 1.0 / rate
         self.samples = 0
         self.images = 0
-        self._next = 0.0
         self._segment = -1
         model = mj.model
         hinge_slide = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
@@ -75,7 +74,7 @@ class RunRecorder:
         self._data = scene.model.createData()
         self._camera_frame = {c: f for f, c in cameras.items()}
         self._calibration = {c.name: self._calibration_of(c.name) for c in scene.cameras.values()}
-        self._feeds = {c.name: [1.0 / c.rate, 0.0] for c in scene.cameras.values()} if render_cameras else {}
+        self._feeds = {c.name: [1.0 / c.rate, 0] for c in scene.cameras.values()} if render_cameras else {}
         self.log = McapLog(path)
         self.log.log("/scene", scene_update(scene), 0.0)
 
@@ -88,14 +87,15 @@ class RunRecorder:
 
     # ------------------------------------------------------------------ state
     def __call__(self, sim, t: float) -> None:
-        if t + 1e-9 >= self._next:
-            self._next += self.period
+        # sample n is the first step at or after n periods (counted, not summed: no drift)
+        if t + 1e-9 >= self.samples * self.period:
             self.log.log("/joint_states", joint_states(t, self._joint_names, sim.data.qpos[self._qpos], sim.data.qvel[self._qvel]), t)
             self.log.log("/tf", frame_transforms(t, self._poses(sim)), t)
             self.samples += 1
         for camera, feed in self._feeds.items():
-            if t + 1e-9 >= feed[1]:
-                feed[1] += feed[0]
+            period, rendered = feed
+            if t + 1e-9 >= rendered * period:
+                feed[1] += 1
                 self.on_image(camera, t, sim.render(camera), {})
 
     def _poses(self, sim) -> dict[str, pin.SE3]:
