@@ -60,13 +60,14 @@ def test_execute_writes_report_plot_and_stacks(box_plan: Path, tmp_path: Path) -
     assert len(dumped["stacks"]) == len(doc["segments"])
     assert [lv["name"] for lv in dumped["stacks"][1]["levels"]] == ["hard_limits", "transition", "posture"]
     assert plot.read_bytes()[:4] == b"\x89PNG"
-    import cv2
+    import av
 
-    capture = cv2.VideoCapture(str(video))
-    frames = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
-    assert frames >= 30 * doc["simulated_s"] * 0.95  # one frame per 1/30 s of simulated time
-    ok, first = capture.read()
-    assert ok and first.std() > 5  # not a blank image
+    with av.open(str(video)) as container:
+        stream = container.streams.video[0]
+        assert (stream.codec_context.name, stream.codec_context.pix_fmt) == ("h264", "yuv420p")
+        frames = [f.to_ndarray(format="rgb24") for f in container.decode(video=0)]
+    assert len(frames) >= 30 * doc["simulated_s"] * 0.95  # one frame per 1/30 s of simulated time
+    assert frames[0].std() > 5  # not a blank image
 
 
 @pytest.mark.slow
