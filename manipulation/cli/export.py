@@ -9,10 +9,11 @@ import typer
 
 from manipulation.cli import app
 from manipulation.errors import ManipError
+from manipulation.planning.export import MCAP_RATE
 
 
 class NothingToExport(ManipError):
-    """``manip export`` was given no output."""
+    """``manip export`` was given no output, or a plan without motion."""
 
     exit_code = 2
 
@@ -23,7 +24,7 @@ def export(
     mcap: Path | None = typer.Option(None, "--mcap", help="MCAP for Foxglove: joint states, transforms, geometry, segments"),
     joint_trajectory: Path | None = typer.Option(None, "--joint-trajectory", help="JSON: a ROS JointTrajectory per robot"),
     problem: Path | None = typer.Option(None, "--problem", help="problem file (default: the one the plan names)"),
-    rate: float = typer.Option(50.0, "--rate", min=1.0, max=10000.0, help="samples per second of the MCAP"),
+    rate: float = typer.Option(MCAP_RATE, "--rate", min=1.0, max=10000.0, help="samples per second of the MCAP"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no summary line"),
 ) -> None:
     """Export a plan for other tools: --mcap (Foxglove) and/or --joint-trajectory (ROS-style JSON)."""
@@ -34,6 +35,8 @@ def export(
     if mcap is None and joint_trajectory is None:
         raise NothingToExport(f"{plan_file}: nothing to export. Give --mcap FILE.mcap and/or --joint-trajectory FILE.json.")
     plan, scene, _ = load_plan_for(plan_file, problem)
+    if not plan.segments:
+        raise NothingToExport(f"{plan_file}: the plan has no segment, there is no motion to export. Re-plan with 'manip plan'.")
     written = []
     if joint_trajectory is not None:
         doc = joint_trajectories(scene, plan, str(plan_file))

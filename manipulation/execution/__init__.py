@@ -1,6 +1,7 @@
 """Execution of a plan in MuJoCo: what each segment does (``segments``), its task stack
 (``stacks``, ``references``), what the cameras see (``perception``), the control loop
-(``executor``), model errors on purpose (``perturbation``) and the report (``report``)."""
+(``executor``), model errors on purpose (``perturbation``), the report (``report``) and
+the recordings of a run (``video``, ``mcap``)."""
 
 from manipulation.execution.executor import ExecutionOptions, Executor, Trace, execute, failure_error
 from manipulation.execution.perturbation import Perturbation, parse_perturbation, parse_range, random_perturbation

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from manipulation.planning.plan_file import Plan
+from manipulation.planning.plan_file import Plan, PlanFileError
 
 TRAJECTORY_FORMAT = "manip-joint-trajectory/1"
 MCAP_RATE = 50.0  # Hz: samples of a plan's MCAP
@@ -58,6 +58,8 @@ class Timeline:
 def plan_timeline(model: pin.Model, plan: Plan) -> Timeline:
     """The plan's segments one after the other; a knot at the time of the one before it
     (a segment's first, which is the previous one's last) is dropped."""
+    if not plan.segments:
+        raise PlanFileError("the plan has no segment: there is no motion to export. Re-plan with 'manip plan'.")
     times, configs, segment, rest, spans = [], [], [], [], []
     offset = 0.0
     for k, seg in enumerate(plan.segments):

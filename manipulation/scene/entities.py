@@ -29,13 +29,14 @@ def frame_poses(scene, data: pin.Data, q: np.ndarray, frames: dict[str, int]) ->
     return {name: data.oMf[i].copy() for name, i in frames.items()}
 
 
-def _body_of_geometry(model: pin.Model, geometry) -> int:
+def _body_of_geometry(model: pin.Model, geometry) -> int | None:
     """The body frame a geometry hangs on: its parent frame if that is a body, else the
-    body frame of its joint."""
+    body frame of its joint (``None``: none, the geometry is drawn in the world)."""
     parent = geometry.parentFrame
     if parent < len(model.frames) and model.frames[parent].type == pin.FrameType.BODY:
         return parent
-    return next(i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY and f.parentJoint == geometry.parentJoint)
+    return next((i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY and f.parentJoint == geometry.parentJoint),
+                None)
 
 
 def _primitive(shape, pose, color):
@@ -67,19 +68,21 @@ def scene_update(scene):
     body's frame (``frame_locked``: they follow the frame's transforms), kept forever."""
     from foxglove.messages import Color, SceneEntity, SceneUpdate
 
-    from manipulation.foxglove_log import pose_message, timestamp
+    from manipulation.foxglove_log import WORLD, pose_message, timestamp
 
     model, geom = scene.model, scene.geom
     data, gdata = model.createData(), geom.createData()
     pin.framesForwardKinematics(model, data, scene.q_init)
     pin.updateGeometryPlacements(model, data, geom, gdata)
-    shapes: dict[int, dict[str, list]] = {}
+    shapes: dict[str, dict[str, list]] = {}  # frame -> primitive kind -> primitives
     for k, g in enumerate(geom.geometryObjects):
         body = _body_of_geometry(model, g)
         color = Color(**dict(zip("rgba", COLORS.get(scene.owner_kind.get(scene.geometry_owner[k]), COLORS["robot"]))))
-        drawn = _primitive(g.geometry, pose_message(data.oMf[body].actInv(gdata.oMg[k])), color)
+        placement = gdata.oMg[k] if body is None else data.oMf[body].actInv(gdata.oMg[k])
+        drawn = _primitive(g.geometry, pose_message(placement), color)
         if drawn is not None:
-            shapes.setdefault(body, {}).setdefault(drawn[0], []).append(drawn[1])
+            frame = WORLD if body is None else model.frames[body].name
+            shapes.setdefault(frame, {}).setdefault(drawn[0], []).append(drawn[1])
     stamp = timestamp(0.0)
-    return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=model.frames[b].name, id=model.frames[b].name,
-                                             frame_locked=True, **prims) for b, prims in shapes.items()])
+    return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=frame, id=frame, frame_locked=True, **prims)
+                                 for frame, prims in shapes.items()])

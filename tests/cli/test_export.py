@@ -36,6 +36,16 @@ def test_bad_input_exits_2_naming_it(panda_box_plan: Path, tmp_path: Path, capsy
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
+def test_a_plan_without_motion_exits_2(panda_box_plan: Path, tmp_path: Path, capsys) -> None:
+    doc = json.loads(panda_box_plan.read_text())
+    doc["segments"] = []
+    plan = tmp_path / "empty.json"
+    plan.write_text(json.dumps(doc))
+    assert main(["export", str(plan), "--mcap", str(tmp_path / "x.mcap")]) == 2
+    assert "no segment" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["empty.json"]
+
+
 def test_execute_refuses_an_unwritable_recording_before_running(panda_box_plan: Path, tmp_path: Path, capsys) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("")
