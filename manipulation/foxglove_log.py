@@ -79,7 +79,7 @@ class McapLog:
     the finished file onto ``path`` (``keep``) or removes it. As a context manager it
     keeps the file only when the block ends without an exception (Ctrl-C included)."""
 
-    def __init__(self, path: str | Path, profile: str = "manip") -> None:
+    def __init__(self, path: str | Path, profile: str = "") -> None:
         from mcap.writer import Writer
 
         self._file = AtomicFile(path, suffix=".mcap")

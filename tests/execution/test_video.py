@@ -3,8 +3,11 @@ simulated time, even sides, and no file at all when the run is abandoned."""
 
 from __future__ import annotations
 
+import shutil
+
 import av
 import numpy as np
+import pytest
 
 from manipulation.execution.video import VideoRecorder, even_size
 from manipulation.simulation import Simulator, build_mujoco_model
@@ -50,3 +53,35 @@ def test_an_abandoned_video_leaves_no_file(tmp_path) -> None:
 
 def test_even_size() -> None:
     assert even_size((641, 480)) == (640, 480) and even_size((1, 1)) == (2, 2)
+
+
+# plays the video in a page and reports what the browser made of it
+PLAY = """async (src) => {
+  const v = document.createElement('video'); v.muted = true; document.body.appendChild(v);
+  const loaded = new Promise((done) => { v.onloadeddata = () => done(true); v.onerror = () => done(false); });
+  v.src = src;
+  if (!(await loaded)) return {error: v.error ? v.error.code : -1};
+  await v.play(); await new Promise((done) => setTimeout(done, 300));
+  return {width: v.videoWidth, height: v.videoHeight, duration: v.duration, time: v.currentTime};
+}"""
+
+
+@pytest.mark.slow
+def test_chromium_plays_the_video(tmp_path) -> None:
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        pytest.skip("no Chromium on this machine (Debian's 'chromium' package)")
+    playwright = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    frames = _record(tmp_path / "run.mp4", 0.99, fps=25)
+    with playwright.sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
+        try:
+            page = chromium.new_page()
+            page.goto(tmp_path.as_uri() + "/")
+            played = page.evaluate(PLAY, (tmp_path / "run.mp4").as_uri())
+        finally:
+            chromium.close()
+    assert "error" not in played, f"Chromium refused the video (MediaError {played.get('error')})"
+    assert (played["width"], played["height"]) == (640, 480)
+    assert played["duration"] == pytest.approx(frames / 25, abs=0.05)
+    assert played["time"] > 0  # it played
