@@ -81,37 +81,22 @@ def execute(
     use_vision = scene.problem.execution.vision if vision is None else vision == "on"
     if vision == "on" and not (scene.cameras and scene.markers) and not quiet:
         typer.echo(f"note: {path.name} declares no {'camera' if not scene.cameras else 'marker'}: executing without vision.", err=True)
+    from manipulation.execution.recording import Recordings
+
+    recordings = Recordings(scene, mj, video, mcap, use_vision)
     total = sum(float(s.times[-1]) for s in plan.segments)
-    recorders: list = []
-    log = None
     update, bar = _progress(total, quiet)
+    options = ExecutionOptions(vision=use_vision, perturbations=tuple(perturbations), realtime=realtime,
+                               progress=update, **recordings.options())
     try:
-        if video is not None:
-            from manipulation.execution.video import VideoRecorder
-
-            recorders.append(VideoRecorder(video, scene, mj.model))
-        if mcap is not None:
-            from manipulation.execution.executor import vision_active
-            from manipulation.execution.mcap import RunRecorder
-
-            log = RunRecorder(mcap, scene, mj, render_cameras=not vision_active(scene, use_vision))
-            recorders.append(log)
-        options = ExecutionOptions(vision=use_vision, perturbations=tuple(perturbations), realtime=realtime,
-                                   progress=update, on_step=_each_step(recorders),
-                                   on_image=log.on_image if log is not None else None,
-                                   on_trace=log.on_trace if log is not None else None)
         report, trace = run(scene, plan, roles, options, str(plan_file), mj)
     except BaseException:
-        for r in recorders:
-            r.close(keep=False)
+        recordings.close(keep=False)
         raise
     finally:
         if bar is not None:
             bar.close()
-    if log is not None:
-        log.finish(report)
-    for r in recorders:
-        r.close()
+    recordings.close(report)
     if output is not None:
         write_json_atomic(output, report.to_dict())
     if plot is not None:
@@ -126,18 +111,6 @@ def execute(
                    f" (vision {'on' if report.vision else 'off'}); final error {errors or '-'}", err=True)
     if not report.success:
         raise failure_error(report)
-
-
-def _each_step(recorders: list):
-    """One ``on_step`` calling every recorder (``None`` for none)."""
-    if not recorders:
-        return None
-
-    def step(sim, t: float) -> None:
-        for r in recorders:
-            r(sim, t)
-
-    return step
 
 
 @bench_app.command("execute")
