@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from manipulation.planning.export import joint_trajectories, knot_velocities, plan_timeline, write_plan_mcap
-from manipulation.planning.plan_file import read_plan
+from manipulation.planning.plan_file import Plan, Segment, read_plan
 from tests.mcap_files import channels, messages
 from tests.planning.conftest import scene_of
 
@@ -48,6 +48,28 @@ def test_joint_trajectory_follows_the_plan_at_its_knots(panda) -> None:
         assert points[i]["velocities"] == [0.0] * 7
     assert max(max(abs(v) for v in p["velocities"]) for p in points) > 0.05
     assert [s["transition"] for s in doc["segments"]] == [s.transition for s in plan.segments]
+
+
+def test_each_robot_gets_its_own_joints(tmp_path) -> None:
+    scene = scene_of("dual_arm_handover")
+    q0 = scene.q_init.copy()
+    q1, q2 = q0.copy(), q0.copy()
+    q1[0] += 0.3  # the left arm turns, then the right one
+    q2[:] = q1
+    q2[6] -= 0.2
+    mid = pin.interpolate(scene.model, q0, q1, 0.5)
+    plan = Plan("p.yaml", "0" * 64, 0, "sequence", 0.0, 0.0, tuple(scene.variable_names()),
+                (Segment("a", "s0", "s1", np.array([q0, mid, q1]), np.array([0.0, 0.5, 1.0])),
+                 Segment("b", "s1", "s2", np.array([q1, q2]), np.array([0.0, 0.8]))))
+    doc = joint_trajectories(scene, plan)
+    left, right = doc["trajectories"]["left"], doc["trajectories"]["right"]
+    assert left["joint_names"] == right["joint_names"] == [j.split("/")[1] for j in scene.robots["left"]]
+    assert [_seconds(p["time_from_start"]) for p in left["points"]] == [0.0, 0.5, 1.0, 1.8]
+    assert [p["positions"][0] for p in left["points"]] == pytest.approx([q0[0], mid[0], q1[0], q1[0]])
+    assert [p["positions"][0] for p in right["points"]] == pytest.approx([q0[6], q0[6], q0[6], q2[6]])
+    assert left["points"][1]["velocities"][0] == pytest.approx(0.3)  # the parabola through 0, 0.15, 0.3
+    assert left["points"][2]["velocities"] == [0.0] * 6  # the end of a segment: at rest
+    assert [s["start"] for s in doc["segments"]] == [0.0, 1.0] and doc["segments"][1]["end"] == 1.8
 
 
 def test_knot_velocities_are_exact_on_a_parabola() -> None:
