@@ -51,7 +51,7 @@ def execute(
     seed: int = typer.Option(0, "--seed", help="seed of the random perturbation of --perturb-range"),
     plot: Path | None = typer.Option(None, "--plot", help="PNG of the task errors over time"),
     video: Path | None = typer.Option(None, "--video", help="MP4 (H.264) from an offscreen camera"),
-    mcap: Path | None = typer.Option(None, "--mcap", help="MCAP recording for Foxglove: joint states, transforms, images, detections, errors"),
+    mcap: Path | None = typer.Option(None, "--mcap", help="MCAP for Foxglove: joint states, transforms, images, detections, errors"),
     realtime: bool = typer.Option(False, "--realtime", help="pace the simulation to the wall clock"),
     dump_stacks: Path | None = typer.Option(None, "--dump-stacks", help="write the synthesized task stacks (JSON) and go on"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar, no summary line"),

@@ -76,7 +76,11 @@ class RunRecorder:
         self._calibration = {c.name: self._calibration_of(c.name) for c in scene.cameras.values()}
         self._feeds = {c.name: [1.0 / c.rate, 0] for c in scene.cameras.values()} if render_cameras else {}
         self.log = McapLog(path)
-        self.log.log("/scene", scene_update(scene), 0.0)
+        try:
+            self.log.log("/scene", scene_update(scene), 0.0)
+        except BaseException:
+            self.log.close(keep=False)
+            raise
 
     def _calibration_of(self, camera: str) -> dict:
         from manipulation.vision import Intrinsics
@@ -118,7 +122,8 @@ class RunRecorder:
         if not ok:
             return
         stamp = timestamp(t)
-        self.log.log(f"/cameras/{camera}/image", CompressedImage(timestamp=stamp, frame_id=frame, data=jpeg.tobytes(), format="jpeg"), t)
+        image_message = CompressedImage(timestamp=stamp, frame_id=frame, data=jpeg.tobytes(), format="jpeg")
+        self.log.log(f"/cameras/{camera}/image", image_message, t)
         c = self._calibration[camera]
         self.log.log(f"/cameras/{camera}/calibration",
                      CameraCalibration(timestamp=stamp, frame_id=frame, width=c["width"], height=c["height"],
