@@ -9,8 +9,9 @@ from pathlib import Path
 
 import typer
 
+from manipulation import api
 from manipulation.cli import app
-from manipulation.io import write_atomic, write_json_atomic
+from manipulation.io import write_atomic
 
 bench_app = typer.Typer(help="Measure what a stage does over many runs (JSON lines on stdout).", no_args_is_help=True)
 app.add_typer(bench_app, name="bench")
@@ -58,62 +59,32 @@ def execute(
     """Execute a plan in MuJoCo with one task stack per segment; exit 4 if it fails."""
     import numpy as np
 
-    from manipulation.control import stacks_to_json
-    from manipulation.execution import ExecutionOptions, classify, execute as run, failure_error, parse_perturbation, parse_range, random_perturbation
-    from manipulation.execution.plan_input import load_plan_for
-    from manipulation.execution.stacks import planned_stacks
-    from manipulation.graph import compile_graph
-
     _vision_flag(vision)
-    plan, scene, path = load_plan_for(plan_file, problem)
-    roles = classify(compile_graph(scene), scene, plan)
-    perturbations = [parse_perturbation(p, scene.objects) for p in perturb]
-    if perturb_range is not None:
-        shift, turn = parse_range(perturb_range)
-        rng = np.random.default_rng(seed)
-        perturbations += [random_perturbation(o, shift, turn, rng) for o in scene.objects]
+    run = api.load_plan(plan_file, problem)
+    scene = run.problem.scene
+    perturbations = run.perturbations(perturb, perturb_range, seed)
     if dump_stacks is not None:
-        write_atomic(dump_stacks, stacks_to_json(planned_stacks(scene, plan, roles), plan.problem_sha256) + "\n")
-    from manipulation.simulation import build_mujoco_model
-
-    mj = build_mujoco_model(scene)
-    recorder = None
-    if video is not None:
-        from manipulation.execution.video import VideoRecorder
-
-        recorder = VideoRecorder(video, scene, mj.model)
-    total = sum(float(s.times[-1]) for s in plan.segments)
-    update, bar = _progress(total, quiet)
-    use_vision = scene.problem.execution.vision if vision is None else vision == "on"
+        write_atomic(dump_stacks, run.stacks_json())
+    use_vision = None if vision is None else vision == "on"
     if vision == "on" and not (scene.cameras and scene.markers) and not quiet:
-        typer.echo(f"note: {path.name} declares no {'camera' if not scene.cameras else 'marker'}: executing without vision.", err=True)
-    options = ExecutionOptions(vision=use_vision, perturbations=tuple(perturbations), realtime=realtime,
-                               progress=update, on_step=recorder)
+        typer.echo(f"note: {run.problem.path.name} declares no {'camera' if not scene.cameras else 'marker'}: "
+                   "executing without vision.", err=True)
+    update, bar = _progress(run.duration, quiet)
     try:
-        report, trace = run(scene, plan, roles, options, str(plan_file), mj)
-    except BaseException:
-        if recorder is not None:
-            recorder.close(keep=False)
-        raise
+        report = run.execute(use_vision, perturb=perturbations, video=video, realtime=realtime, progress=update)
     finally:
         if bar is not None:
             bar.close()
-    if recorder is not None:
-        recorder.close()
     if output is not None:
-        write_json_atomic(output, report.to_dict())
+        report.save(output)
     if plot is not None:
-        from manipulation.execution.plot import plot_trace
-
-        plot_trace(trace, plot, f"{path.name}: {'success' if report.success else 'failed'}")
+        report.plot(plot)
     if not quiet:
-        errors = ", ".join(f"{k} {1000 * v.position_error:.1f} mm / {np.degrees(v.angle_error):.2f} deg"
-                           for k, v in report.objects.items())
-        typer.echo(f"{plan_file}: {'success' if report.success else 'FAILED'}; {len(report.segments)} segments, "
-                   f"{report.simulated_s:.1f} s simulated in {report.wall_s:.1f} s"
-                   f" (vision {'on' if report.vision else 'off'}); final error {errors or '-'}", err=True)
-    if not report.success:
-        raise failure_error(report)
+        errors = ", ".join(f"{k} {1000 * p:.1f} mm / {np.degrees(a):.2f} deg" for k, (p, a) in report.final_errors().items())
+        typer.echo(f"{plan_file}: {'success' if report.success else 'FAILED'}; {len(report.record.segments)} segments, "
+                   f"{report.record.simulated_s:.1f} s simulated in {report.record.wall_s:.1f} s"
+                   f" (vision {'on' if report.record.vision else 'off'}); final error {errors or '-'}", err=True)
+    report.raise_for_failure()
 
 
 @bench_app.command("execute")

@@ -2,21 +2,14 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 
+from manipulation import api
 from manipulation.cli import app
-from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.graph.checks import Finding, check_graph, grasps_at
-from manipulation.graph.export import render, to_dot, to_json
-from manipulation.io import write_atomic
-from manipulation.scene import build_scene
-from manipulation.scene.builder import Scene
-from manipulation.spec import load_problem
+from manipulation.errors import ManipError
 
-FORMAT_OF_SUFFIX = {".dot": "dot", ".gv": "dot", ".json": "json", ".svg": "svg", ".png": "png"}
 EXIT_CHECK_ERRORS = 2  # as a problem error: the problem file must change
 EXIT_STRICT_WARNINGS = 1
 
@@ -34,19 +27,20 @@ def graph_command(
 ) -> None:
     """Compile the constraint graph (states, waypoints, transitions) and check it; print a summary or export it."""
     fmt = _format(dot, as_json, svg, png, output)
-    scene = build_scene(load_problem(file))
-    graph = compile_graph(scene)
-    findings = check_graph(graph, scene)
+    graph = api.load(file).graph()
     if fmt is None:
-        typer.echo(summary(graph, scene, findings, str(file)))
+        typer.echo(summary(graph, str(file)))
     else:
-        for f in findings:
+        for f in graph.findings:
             if f.level != "info":
                 typer.echo(f.line(), err=True)
-        _write(_export(graph, fmt, main_only), output)
-    if any(f.level == "error" for f in findings):
+        if output is not None:
+            graph.save(output, fmt, main_only)  # type: ignore[arg-type]
+        else:
+            _echo(graph.export(fmt, main_only))  # type: ignore[arg-type]
+    if graph.errors:
         raise typer.Exit(EXIT_CHECK_ERRORS)
-    if strict and any(f.level == "warning" for f in findings):
+    if strict and graph.warnings:
         raise typer.Exit(EXIT_STRICT_WARNINGS)
 
 
@@ -55,35 +49,26 @@ def _format(dot: bool, as_json: bool, svg: bool, png: bool, output: Path | None)
     if len(chosen) > 1:
         raise typer.BadParameter(f"give one output format, not {' and '.join('--' + c for c in chosen)}.")
     if not chosen and output is not None:
-        if output.suffix.lower() not in FORMAT_OF_SUFFIX:
-            raise typer.BadParameter(f"cannot tell the format of '{output}' from its suffix: give --dot, --json, --svg "
-                                   f"or --png, or name it *.dot, *.json, *.svg or *.png.")
-        return FORMAT_OF_SUFFIX[output.suffix.lower()]
+        try:
+            return api.graph_format_of(output)
+        except ManipError as e:
+            raise typer.BadParameter(str(e)) from None
     if chosen == ["png"] and output is None:
         raise typer.BadParameter("--png writes binary data: give the file to write with -o FILE.")
     return chosen[0] if chosen else None
 
 
-def _export(graph: ConstraintGraph, fmt: str, main_only: bool) -> str | bytes:
-    if fmt == "json":
-        return json.dumps(to_json(graph), indent=1) + "\n"
-    text = to_dot(graph, sub_transitions=not main_only)
-    return text if fmt == "dot" else render(text, fmt)  # type: ignore[arg-type]
-
-
-def _write(data: str | bytes, output: Path | None) -> None:
-    if output is not None:
-        write_atomic(output, data)
-    elif isinstance(data, bytes):
+def _echo(data: str | bytes) -> None:
+    if isinstance(data, bytes):
         typer.echo(data.decode(), nl=False)
     else:
         typer.echo(data, nl=False)
 
 
-def summary(graph: ConstraintGraph, scene: Scene, findings: tuple[Finding, ...], source: str) -> str:
+def summary(compiled: api.Graph, source: str) -> str:
     """What ``manip graph FILE`` prints: main states, the transitions a planner selects, the checks."""
-    init = graph.state_with_grasps(grasps_at(scene, scene.q_init))
-    goal = graph.state_with_grasps(grasps_at(scene, scene.q_goal))
+    graph, findings = compiled.graph, compiled.findings
+    init, goal = compiled.state_at("init"), compiled.state_at("goal")
     out = [f"constraint graph of {source}",
            f"  init state: {init.name if init else '(none)'}; goal state: {goal.name if goal else '(none)'}", "",
            f"main states ({len(graph.main_states)}; {len(graph.waypoint_states)} waypoint states in --json/--dot):"]

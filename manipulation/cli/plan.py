@@ -8,18 +8,9 @@ from pathlib import Path
 
 import typer
 
+from manipulation import api
 from manipulation.cli import app
-from manipulation.errors import ManipError
 from manipulation.planning.diagnostics import Diagnostics
-from manipulation.planning.plan_file import file_sha256, read_plan, write_plan
-from manipulation.scene import build_scene
-from manipulation.spec import load_problem
-
-
-class PlanInvalid(ManipError):
-    """A plan file fails its re-validation."""
-
-    exit_code = 1
 
 
 def _progress_bar(quiet: bool):
@@ -47,28 +38,21 @@ def plan(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
 ) -> None:
     """Plan a manipulation path on the constraint graph and write it as a plan file."""
-    from manipulation.planning.planner import PLANNERS, plan as run_planner
-
     started = time.monotonic()
-    loaded = load_problem(file)
-    settings = loaded.problem.planner
-    planner = planner or settings.planner
-    if planner not in PLANNERS:
-        raise typer.BadParameter(f"'{planner}' is not a planner; use one of {', '.join(PLANNERS)}", param_hint="--planner")
-    scene = build_scene(loaded)
+    problem = api.load(file)
     update, bar = _progress_bar(quiet)
     try:
-        result = run_planner(scene, planner, settings.seed if seed is None else seed,
-                             settings.timeout if timeout is None else timeout, update, started)
+        result = problem.plan(planner, seed, timeout, progress=update, started=started)
+    except api.InvalidArgument as e:
+        raise typer.BadParameter(str(e), param_hint="--planner") from None
     finally:
         if bar is not None:
             bar.close()
-    write_plan(output, result)
-    n = sum(len(s.waypoints) for s in result.segments)
-    duration = sum(float(s.times[-1]) for s in result.segments)
+    result.save(output)
     if not quiet:
-        typer.echo(f"{output}: {len(result.segments)} segments, {n} waypoints, {duration:.1f} s of motion; "
-                   f"planned in {result.solve_s:.2f} s ({planner}, seed {result.seed})", err=True)
+        typer.echo(f"{output}: {len(result.segments)} segments, {result.waypoints} waypoints, {result.duration:.1f} s of "
+                   f"motion; planned in {result.record.solve_s:.2f} s ({result.record.planner}, seed {result.record.seed})",
+                   err=True)
 
 
 @app.command("check-plan")
@@ -77,15 +61,9 @@ def check_plan(
     problem: Path | None = typer.Option(None, "--problem", help="problem file (default: the one the plan names)"),
 ) -> None:
     """Re-validate a plan against its problem, sampling every segment densely."""
-    from manipulation.planning.validation.check import PlanChecker
-
-    p = read_plan(plan_file)
-    path = problem or Path(p.problem)
-    scene = build_scene(load_problem(path))
-    if file_sha256(path) != p.problem_sha256:
-        typer.echo(f"warning: {path} changed since the plan was made (sha256 differs); checking against its current content.", err=True)
-    failures = PlanChecker(scene).failures(p)
-    if failures:
-        raise PlanInvalid(f"{plan_file}: invalid plan: " + "; ".join(str(f) for f in failures)
-                          + ". Re-plan with 'manip plan'.")
-    typer.echo(f"{plan_file}: valid ({len(p.segments)} segments checked against {path})")
+    result = api.load_plan(plan_file, problem).check()
+    if result.problem_changed:
+        typer.echo(f"warning: {result.problem} changed since the plan was made (sha256 differs); checking against its "
+                   "current content.", err=True)
+    result.raise_for_failures()
+    typer.echo(f"{plan_file}: valid ({result.segments} segments checked against {result.problem})")

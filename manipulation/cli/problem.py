@@ -7,11 +7,9 @@ from pathlib import Path
 
 import typer
 
+from manipulation import api
 from manipulation.cli import app
 from manipulation.errors import ProblemError
-from manipulation.scene import build_scene
-from manipulation.scene.summary import scene_summary
-from manipulation.spec import load_problem
 from manipulation.spec.schema import problem_json_schema_text
 
 FILE = typer.Argument(..., help="problem file (YAML)", show_default=False)
@@ -23,7 +21,7 @@ def validate(files: list[Path] = typer.Argument(..., help="problem files (YAML)"
     failed = 0
     for path in files:
         try:
-            summary = scene_summary(build_scene(load_problem(path)))
+            summary = api.load(path).summary()
         except ProblemError as e:
             typer.echo(f"error: {e}", err=True)
             failed += 1
@@ -44,7 +42,7 @@ def validate(files: list[Path] = typer.Argument(..., help="problem files (YAML)"
 @app.command()
 def info(file: Path = FILE, as_json: bool = typer.Option(False, "--json", help="machine-readable output")) -> None:
     """What the compiler understood: robots, objects, grippers, handles, surfaces, layout, collisions."""
-    summary = scene_summary(build_scene(load_problem(file)))
+    summary = api.load(file).summary()
     if as_json:
         typer.echo(json.dumps(summary, indent=1))
         return

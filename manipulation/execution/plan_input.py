@@ -29,10 +29,17 @@ def problem_path(plan: Plan, plan_path: Path, problem: Path | None = None) -> Pa
 def load_plan_for(plan_path: Path, problem: Path | None = None):
     """``(plan, scene, problem path)``; :class:`PlanProblemMismatch` when the plan does
     not belong to the problem, a ``PlanFileError`` when the plan cannot be read."""
+    plan = read_plan(plan_path)
+    scene, path = scene_for(plan, plan_path, problem)
+    return plan, scene, path
+
+
+def scene_for(plan: Plan, plan_path: Path, problem: Path | None = None):
+    """``(scene, problem path)`` of the problem ``plan`` was made for (read from
+    ``plan_path``); :class:`PlanProblemMismatch` when the plan does not belong to it."""
     from manipulation.scene import build_scene
     from manipulation.spec import load_problem
 
-    plan = read_plan(plan_path)
     path = problem_path(plan, plan_path, problem)
     if not path.exists():
         raise PlanProblemMismatch(f"{plan_path}: the plan was made for '{plan.problem}', which does not exist here. "
@@ -47,4 +54,4 @@ def load_plan_for(plan_path: Path, problem: Path | None = None):
     if names != tuple(plan.layout):
         raise PlanProblemMismatch(f"{plan_path}: the plan's configuration layout ({len(plan.layout)} variables) is not "
                                   f"the one of '{path}' ({len(names)}). Re-plan with 'manip plan {path}'.")
-    return plan, scene, path
+    return scene, path
