@@ -24,7 +24,8 @@ from pathlib import Path
 
 from manipulation.simulation import Simulator, build_mujoco_model  # first: sets MUJOCO_GL
 from manipulation.execution import ExecutionOptions, classify, execute, parse_range
-from manipulation.execution.bench import draw_trials, run_trials, summarize
+from manipulation.execution.bench import draw_trials, summarize, trial_lines
+from manipulation.parallel import Workers
 from manipulation.graph import compile_graph
 from manipulation.planning.planner import plan as run_planner
 from manipulation.scene import build_scene
@@ -90,7 +91,10 @@ def main() -> None:
     if args.trials > 0:
         shift, turn = parse_range(args.perturb_range)
         trials = draw_trials(scene.objects, args.trials, shift, turn, args.seed, (True, False))
-        lines = run_trials(scene, plan, roles, trials, args.jobs, lambda line: emit({"bench": "trial", **line}))
+        lines = []
+        for line in trial_lines(scene, plan, roles, trials, Workers(args.jobs)):
+            emit({"bench": "trial", **line})
+            lines.append(line)
         emit({"bench": "robustness", "problem": args.problem, "perturb_range": args.perturb_range, **summarize(lines)})
 
 

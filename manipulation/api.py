@@ -30,7 +30,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
-from manipulation.errors import ExecutionFailed, ManipError
+from manipulation.errors import ExecutionFailed, InvalidArgument, ManipError
 
 if TYPE_CHECKING:
     from manipulation.execution import ExecutionReport, Perturbation, SegmentRole, Trace
@@ -44,12 +44,6 @@ if TYPE_CHECKING:
 
 GraphFormat = Literal["dot", "json", "svg", "png"]
 FORMAT_OF_SUFFIX: dict[str, GraphFormat] = {".dot": "dot", ".gv": "dot", ".json": "json", ".svg": "svg", ".png": "png"}
-
-
-class InvalidArgument(ManipError):
-    """An argument names something that does not exist (a planner, a format)."""
-
-    exit_code = 2
 
 
 class PlanInvalid(ManipError):
@@ -135,13 +129,11 @@ class Problem:
         :class:`~manipulation.errors.PlanningFailed` (exit 3) with the diagnostic when no
         plan is found in time, a ``ProblemError`` for a start or goal in collision or in
         no state, :class:`InvalidArgument` for an unknown planner."""
-        from manipulation.planning.planner import PLANNERS, plan as run_planner
+        from manipulation.planning.planner import check_planner, plan as run_planner
 
         started = time.monotonic() if started is None else started
         settings = self.scene.problem.planner
-        planner = planner or settings.planner
-        if planner not in PLANNERS:
-            raise InvalidArgument(f"'{planner}' is not a planner; use one of {', '.join(PLANNERS)}.")
+        planner = check_planner(planner or settings.planner)
         record = run_planner(self.scene, planner, settings.seed if seed is None else seed,
                              settings.timeout if timeout is None else timeout, progress, started)
         return Plan(record, problem=self)

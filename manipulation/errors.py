@@ -28,5 +28,13 @@ class ExecutionFailed(ManipError):
     exit_code = 4
 
 
+class InvalidArgument(ManipError):
+    """An argument names something that does not exist (a planner, a format, a seed range)."""
+
+    exit_code = 2
+
+
 class Interrupted(ManipError):
+    """Ctrl-C stopped a batch: the runs done so far were printed, the workers stopped."""
+
     exit_code = 130

@@ -1,9 +1,7 @@
-"""``manip execute`` (run a plan in MuJoCo, write the report) and ``manip bench execute``
-(success rates under random perturbations, with vision on and off)."""
+"""``manip execute``: run a plan in MuJoCo, write the report."""
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -13,13 +11,10 @@ from manipulation import api
 from manipulation.cli import app
 from manipulation.io import write_atomic
 
-bench_app = typer.Typer(help="Measure what a stage does over many runs (JSON lines on stdout).", no_args_is_help=True)
-app.add_typer(bench_app, name="bench")
-
 VISION_CHOICES = ("on", "off", "both")
 
 
-def _vision_flag(value: str | None, allow_both: bool = False) -> str | None:
+def vision_flag(value: str | None, allow_both: bool = False) -> str | None:
     allowed = VISION_CHOICES if allow_both else VISION_CHOICES[:2]
     if value is not None and value not in allowed:
         raise typer.BadParameter(f"'{value}' is not one of {', '.join(allowed)}", param_hint="--vision")
@@ -59,7 +54,7 @@ def execute(
     """Execute a plan in MuJoCo with one task stack per segment; exit 4 if it fails."""
     import numpy as np
 
-    _vision_flag(vision)
+    vision_flag(vision)
     run = api.load_plan(plan_file, problem)
     scene = run.problem.scene
     perturbations = run.perturbations(perturb, perturb_range, seed)
@@ -85,36 +80,3 @@ def execute(
                    f"{report.record.simulated_s:.1f} s simulated in {report.record.wall_s:.1f} s"
                    f" (vision {'on' if report.record.vision else 'off'}); final error {errors or '-'}", err=True)
     report.raise_for_failure()
-
-
-@bench_app.command("execute")
-def bench_execute(
-    file: Path = typer.Argument(..., help="problem file (YAML)", show_default=False),
-    trials: int = typer.Option(20, "--trials", min=1, help="perturbation draws"),
-    perturb_range: str = typer.Option("0.03,15deg", "--perturb-range", help="SHIFT,TURN: largest shift (m) and turn of the objects"),
-    vision: str = typer.Option("both", "--vision", help="on, off or both (the same draws)"),
-    seed: int = typer.Option(0, "--seed", help="seed of the plan and of the draws (trial k uses seed + k)"),
-    jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="trials run in parallel processes"),
-) -> None:
-    """Plan once, execute N perturbed trials; one JSON line per trial, then a summary line."""
-    from manipulation.execution import classify, parse_range
-    from manipulation.execution.bench import draw_trials, run_trials, summarize
-    from manipulation.graph import compile_graph
-    from manipulation.planning.planner import plan as run_planner
-    from manipulation.scene import build_scene
-    from manipulation.spec import load_problem
-
-    _vision_flag(vision, allow_both=True)
-    shift, turn = parse_range(perturb_range)
-    scene = build_scene(load_problem(file))
-    settings = scene.problem.planner
-    plan = run_planner(scene, settings.planner, seed, settings.timeout)
-    roles = classify(compile_graph(scene), scene, plan)
-    modes = {"on": (True,), "off": (False,), "both": (True, False)}[vision]
-    draws = draw_trials(scene.objects, trials, shift, turn, seed, modes)
-
-    def emit(line: dict) -> None:
-        typer.echo(json.dumps(line))
-
-    lines = run_trials(scene, plan, roles, draws, jobs, emit)
-    typer.echo(json.dumps({**summarize(lines), "problem": str(file), "perturb_range": perturb_range, "seed": seed}))

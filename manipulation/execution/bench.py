@@ -5,8 +5,9 @@ trial)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from manipulation.execution.executor import ExecutionOptions, execute
 from manipulation.execution.perturbation import Perturbation, random_perturbation
 from manipulation.execution.segments import classify
 from manipulation.graph import compile_graph
+from manipulation.parallel import Workers, run_each
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
@@ -78,42 +80,51 @@ def summarize(lines: list[dict]) -> dict:
     return out
 
 
-_CONTEXT: tuple | None = None  # (scene, plan, roles, mj) of a worker process
+@dataclass(frozen=True)
+class TrialTask:
+    """What a worker needs for one trial: the problem file (absolute: a Ray worker runs
+    elsewhere), the plan and the trial."""
+
+    problem: str
+    plan: object
+    trial: Trial
 
 
-def _start_worker(problem_path: str, plan) -> None:
-    """Build the scene in the worker: a process started afresh shares no GL or solver
-    state with its parent (a forked one would inherit a rendering context and hang)."""
-    global _CONTEXT
-    from manipulation.simulation import build_mujoco_model
-
-    scene = build_scene(load_problem(problem_path))
-    _CONTEXT = (scene, plan, classify(compile_graph(scene), scene, plan), build_mujoco_model(scene))
+_CONTEXTS: dict[str, tuple] = {}  # problem path -> (scene, roles, mj) of this process
 
 
-def _worker(trial: Trial) -> dict:
-    scene, plan, roles, mj = _CONTEXT
-    return run_trial(scene, plan, roles, trial, mj)
+def _context(problem: str, plan) -> tuple:
+    """The scene, segment roles and MuJoCo model, built in the worker: a fresh process
+    shares no GL or solver state with its parent (a forked one would inherit a rendering
+    context and hang)."""
+    if problem not in _CONTEXTS:
+        from manipulation.simulation import build_mujoco_model
+
+        scene = build_scene(load_problem(problem))
+        _CONTEXTS[problem] = (scene, classify(compile_graph(scene), scene, plan), build_mujoco_model(scene))
+    return _CONTEXTS[problem]
 
 
-def run_trials(scene, plan, roles, trials: list[Trial], jobs: int = 1,
-               on_line: Callable[[dict], None] | None = None) -> list[dict]:
-    """Every trial's line, in order; ``jobs`` > 1 runs them in that many fresh processes."""
-    lines = []
-    if jobs <= 1:
+def trial_line(task: TrialTask) -> dict:
+    """:func:`run_trial` in a worker."""
+    scene, roles, mj = _context(task.problem, task.plan)
+    return run_trial(scene, task.plan, roles, task.trial, mj)
+
+
+def worker_died(task: TrialTask, why: str) -> dict:
+    """The line of a trial whose worker ended without one: a failure of its own kind."""
+    return {"trial": task.trial.index, "vision": task.trial.vision, "perturb": [p.text() for p in task.trial.perturbations],
+            "success": False, "failure": {"segment": None, "reason": "worker_died", "message": why}, "objects": {},
+            "simulated_s": 0.0, "wall_s": 0.0}
+
+
+def trial_lines(scene, plan, roles, trials: list[Trial], workers: Workers = Workers()) -> Iterator[dict]:
+    """Every trial's line, in order: in this process with one local job, else each trial in
+    a fresh process (``workers``: local processes or a Ray cluster)."""
+    if workers.ray is None and workers.jobs <= 1:
         from manipulation.simulation import build_mujoco_model
 
         mj = build_mujoco_model(scene)
-        for trial in trials:
-            lines.append(run_trial(scene, plan, roles, trial, mj))
-            if on_line:
-                on_line(lines[-1])
-        return lines
-    import multiprocessing as mp
-
-    with mp.get_context("spawn").Pool(jobs, _start_worker, (str(scene.loaded.path), plan)) as pool:
-        for line in pool.imap(_worker, trials):
-            lines.append(line)
-            if on_line:
-                on_line(line)
-    return lines
+        return (run_trial(scene, plan, roles, trial, mj) for trial in trials)
+    path = str(Path(scene.loaded.path).resolve())
+    return run_each(trial_line, [TrialTask(path, plan, t) for t in trials], workers, worker_died)

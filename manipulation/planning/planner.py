@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from manipulation.errors import InvalidArgument
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaves.ompl import seed_ompl
 from manipulation.planning.plan_file import Plan, Segment, file_sha256
@@ -14,6 +15,13 @@ from manipulation.planning.timing import limits_of, parameterize
 from manipulation.scene import Scene
 
 PLANNERS = ("sequence", "rrt")
+
+
+def check_planner(name: str) -> str:
+    """``name`` when it is a planner; :class:`~manipulation.errors.InvalidArgument` otherwise."""
+    if name not in PLANNERS:
+        raise InvalidArgument(f"'{name}' is not a planner; use one of {', '.join(PLANNERS)}.")
+    return name
 
 
 def plan(scene: Scene, planner: str, seed: int, timeout: float,
