@@ -437,11 +437,14 @@ class Report:
         return {k: (v.position_error, v.angle_error) for k, v in self.record.objects.items()}
 
 
-def bench_plan(files: Sequence[str | Path], seeds: Sequence[int], planners: Sequence[str], *,
+def bench_plan(files: Sequence[str | Path], seeds: Sequence[int], planners: Sequence[str] | None = None, *,
                timeout: float | None = None, jobs: int = 1, ray: str | None = None) -> Iterator[dict[str, Any]]:
     """Plan every (problem, seed, planner), each in a fresh process (``manip bench plan``):
-    an iterator of one dict per run, in that order (see
-    :func:`manipulation.planning.bench.bench_plan`)."""
+    an iterator of one dict per run (problem, planner, seed, success, time, segments,
+    error), in that order, computed as it is consumed. ``planners`` default to each
+    problem's own; ``jobs`` local processes at a time, or the Ray cluster at ``ray``
+    (``"auto"``, an address, or the session this process started with ``ray.init``).
+    Results are the same whatever runs them: every plan has a process of its own."""
     from manipulation.planning.bench import bench_plan as run
 
     return run([Path(f) for f in files], seeds, planners, timeout, jobs, ray)

@@ -66,7 +66,7 @@ def _printed(lines: Iterable[dict], total: int) -> list[dict]:
 def bench_plan(
     files: list[Path] = typer.Argument(..., help="problem files (YAML)", show_default=False),
     seeds: str = typer.Option("1-10", "--seeds", help="seeds: 7, 1-100, 1,5,9 or 1-10,20"),
-    planners: list[str] = typer.Option(["sequence"], "--planners", help="sequence and/or rrt: --planners sequence rrt"),
+    planners: list[str] = typer.Option([], "--planners", help="sequence and/or rrt: --planners sequence rrt (default: each problem's planner.planner)"),
     timeout: float | None = typer.Option(None, "--timeout", help="seconds per plan (default: each problem's planner.timeout)"),
     jobs: int = typer.Option(1, "--jobs", "-j", min=1, help=JOBS_HELP),
     ray: str | None = typer.Option(None, "--ray", metavar="ADDRESS", help=RAY_HELP),
@@ -76,8 +76,8 @@ def bench_plan(
     from manipulation.planning.bench import parse_seeds, summary_rows, summary_table
 
     seed_list = parse_seeds(seeds)
-    lines = api.bench_plan(files, seed_list, planners, timeout=timeout, jobs=jobs, ray=ray)
-    done = _printed(lines, len(files) * len(planners) * len(seed_list))
+    lines = api.bench_plan(files, seed_list, planners or None, timeout=timeout, jobs=jobs, ray=ray)
+    done = _printed(lines, len(files) * max(len(planners), 1) * len(seed_list))
     typer.echo(summary_table(summary_rows(done)), err=True)
 
 

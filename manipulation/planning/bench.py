@@ -44,10 +44,12 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
-def runs_of(files: Sequence[Path], seeds: Sequence[int], planners: Sequence[str], timeout: float | None) -> list[PlanRun]:
-    """Every (problem, planner, seed), problem by problem, planner by planner."""
+def runs_of(files: Sequence[Path], seeds: Sequence[int], planners: Sequence[Sequence[str]],
+            timeout: float | None) -> list[PlanRun]:
+    """Every (problem, planner, seed), problem by problem, planner by planner;
+    ``planners[k]`` are the planners of ``files[k]``."""
     return [PlanRun(str(f), str(Path(f).resolve()), planner, seed, timeout)
-            for f in files for planner in planners for seed in seeds]
+            for f, names in zip(files, planners) for planner in names for seed in seeds]
 
 
 def plan_once(run: PlanRun) -> dict[str, Any]:
@@ -82,24 +84,27 @@ def worker_died(run: PlanRun, why: str) -> dict[str, Any]:
             "segments": None, "error": {"type": "WorkerDied", "message": why}}
 
 
-def bench_plan(files: Sequence[Path], seeds: Sequence[int], planners: Sequence[str], timeout: float | None = None,
-               jobs: int = 1, ray: str | None = None) -> Iterator[dict[str, Any]]:
+def bench_plan(files: Sequence[Path], seeds: Sequence[int], planners: Sequence[str] | None = None,
+               timeout: float | None = None, jobs: int = 1, ray: str | None = None) -> Iterator[dict[str, Any]]:
     """One line per (problem, planner, seed), in that order, planned on ``jobs`` local
-    processes or on the Ray cluster at ``ray``. Every problem is loaded here first, so a
-    file that is wrong stops the batch before it starts (``ProblemError``, located)."""
+    processes or on the Ray cluster at ``ray``; ``planners`` default to each problem's
+    ``planner.planner``. Every problem is loaded here first, so a file that is wrong stops
+    the batch before it starts (``ProblemError``, located)."""
     from manipulation.planning.planner import check_planner
     from manipulation.scene import build_scene
     from manipulation.spec import load_problem
 
-    for planner in planners:
+    for planner in planners or ():
         check_planner(planner)
     if not seeds:
         raise InvalidArgument("no seed to plan with: give --seeds, e.g. --seeds 1-20.")
     if timeout is not None and timeout <= 0:
         raise InvalidArgument(f"--timeout {timeout:g}: give a positive number of seconds.")
+    per_file = []
     for f in files:
-        build_scene(load_problem(f))
-    return run_each(plan_once, runs_of(files, seeds, planners, timeout), Workers(jobs, ray), worker_died)
+        settings = build_scene(load_problem(f)).problem.planner
+        per_file.append(tuple(planners) if planners else (settings.planner,))
+    return run_each(plan_once, runs_of(files, seeds, per_file, timeout), Workers(jobs, ray), worker_died)
 
 
 def summary_rows(lines: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
