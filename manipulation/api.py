@@ -89,6 +89,8 @@ class Problem:
     """A problem file compiled into its scene: robots, objects, grippers, handles,
     contact surfaces and the collision model (``scene``), and its settings."""
 
+    scene: Scene
+
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
 
@@ -142,6 +144,10 @@ class Problem:
 class Graph:
     """A compiled constraint graph (``graph``: states, waypoint states, transitions) and
     what the checks found (``findings``: info, warnings and errors)."""
+
+    graph: ConstraintGraph
+    findings: tuple[Finding, ...]
+    problem: Problem
 
     def __init__(self, graph: ConstraintGraph, findings: tuple[Finding, ...], problem: Problem) -> None:
         self.graph = graph
@@ -236,10 +242,13 @@ class Plan:
     """A plan: one segment per transition taken, each a time-parameterized path of full
     configurations (``record``, the plan file's content)."""
 
+    record: PlanRecord
+    path: Path | None  # the file it was read from or last saved to
+
     def __init__(self, record: PlanRecord, problem: Problem | None = None, path: Path | None = None,
                  problem_file: Path | None = None) -> None:
         self.record = record
-        self.path = path  # the file it was read from or last saved to
+        self.path = path
         self._problem = problem
         self._problem_file = problem_file
 
@@ -387,6 +396,10 @@ def _every(recorders: Sequence[StepRecorder]) -> Callable[[Any, float], None]:
 class Report:
     """What an execution did (``record``: per segment tracking errors and contacts, the
     final object errors, the failure if any) and its task errors over time (``trace``)."""
+
+    record: ExecutionReport
+    trace: Trace
+    plan: Plan
 
     def __init__(self, record: ExecutionReport, trace: Trace, plan: Plan) -> None:
         self.record = record
