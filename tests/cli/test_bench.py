@@ -46,19 +46,35 @@ def test_jobs_2_prints_a_line_per_run_then_the_table_on_stderr(two_jobs) -> None
     assert table[1].split()[:4] == [BOX, "sequence", "2", "100%"] and table[2].split()[1] == "rrt"
 
 
-@pytest.mark.slow
-def test_a_local_ray_cluster_gives_the_same_plans(two_jobs, capsys) -> None:
+@pytest.fixture(scope="module")
+def local_ray():
+    """A Ray cluster of 2 CPUs started by this process, as a user's ``ray start --head``."""
     ray = pytest.importorskip("ray", reason="Ray is not installed: pip install -e \".[cluster]\"")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        code = main(["bench", "plan", BOX, "--seeds", "1-2", "--planners", "rrt", "--ray", "auto"])
-    finally:
-        ray.shutdown()
+    yield ray
+    ray.shutdown()
+
+
+@pytest.mark.slow
+def test_a_local_ray_cluster_gives_the_same_plans(two_jobs, local_ray, capsys) -> None:
+    code = main(["bench", "plan", BOX, "--seeds", "1-2", "--planners", "rrt", "--ray", "auto"])
     out = capsys.readouterr()
     assert code == 0
     local = [x for x in two_jobs[1] if x["planner"] == "rrt"]
     assert without_time(lines_of(out.out)) == without_time(local)  # a process per plan: OMPL seeded alike
     assert "100%" in out.err
+
+
+@pytest.mark.slow
+def test_bench_execute_on_2_processes_and_on_ray_agree(local_ray, capsys) -> None:
+    args = ["bench", "execute", BOX, "--trials", "2", "--vision", "off", "--perturb-range", "0.001,0.5deg", "--seed", "1"]
+    runs = []
+    for where in (["--jobs", "2"], ["--ray", "auto"]):
+        assert main([*args, *where]) == 0
+        *trials, summary = lines_of(capsys.readouterr().out)
+        assert [x["trial"] for x in trials] == [0, 1] and summary["vision_off"]["success_rate"] == 1.0
+        runs.append([{k: v for k, v in x.items() if k != "wall_s"} for x in trials])
+    assert runs[0] == runs[1]
 
 
 def test_a_plan_that_fails_is_a_line_with_its_error(capsys) -> None:
