@@ -133,17 +133,34 @@ def _import_ray() -> Any:
     return ray
 
 
+CONNECT_TIMEOUT_S = 5.0
+START_HINT = ("Start one with 'ray start --head' on this machine and 'ray start --address HEAD:6379' on the others, "
+              "then give --ray auto or the head's address.")
+
+
 def _connect(ray: Any, address: str) -> bool:
     """Join the cluster at ``address`` unless this process already has; True when it joined."""
     if ray.is_initialized():
         return False
+    _check_reachable(address)
     try:
         ray.init(address=address, log_to_driver=False)
     except (ConnectionError, ValueError, RuntimeError) as e:
-        raise RayUnreachable(f"no Ray cluster at '{address}' ({e}). Start one with 'ray start --head' on this machine "
-                             "and 'ray start --address HEAD:6379' on the others, then give --ray auto or the "
-                             "head's address.") from None
+        raise RayUnreachable(f"no Ray cluster at '{address}' ({e}). {START_HINT}") from None
     return True
+
+
+def _check_reachable(address: str) -> None:
+    """A ``HOST:PORT`` that does not answer fails in seconds (Ray itself retries for minutes)."""
+    import socket
+
+    host, sep, port = address.rpartition(":")
+    if not sep or "://" in address or not port.isdigit():
+        return  # "auto", or a client URL Ray resolves itself
+    try:
+        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as e:
+        raise RayUnreachable(f"no Ray cluster answers at '{address}' ({e.strerror or e}). {START_HINT}") from None
 
 
 def _on_ray(task: Callable[[T], R], items: Sequence[T], address: str, died: Callable[[T, str], R]) -> Iterator[R]:

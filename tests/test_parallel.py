@@ -67,3 +67,11 @@ def test_ray_missing_is_a_clear_error(monkeypatch) -> None:
     monkeypatch.setitem(__import__("sys").modules, "ray", None)  # import ray fails
     with pytest.raises(RayMissing, match=r"\.\[cluster\]"):
         next(run_each(pid_and_square, [1], Workers(ray="auto"), died))
+
+
+def test_a_ray_address_that_does_not_answer_fails_fast() -> None:
+    pytest.importorskip("ray", reason="Ray is not installed: pip install -e \".[cluster]\"")
+    from manipulation.parallel import RayUnreachable
+
+    with pytest.raises(RayUnreachable, match="no Ray cluster answers at '127.0.0.1:1'.*ray start --head"):
+        next(run_each(pid_and_square, [1], Workers(ray="127.0.0.1:1"), died))

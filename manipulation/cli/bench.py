@@ -58,7 +58,7 @@ def _printed(lines: Iterable[dict], total: int) -> list[dict]:
             out.append(line)
     except KeyboardInterrupt:
         raise Interrupted(f"interrupted after {len(out)} of {total} runs (their lines are above); "
-                          "the workers were stopped.") from None
+                          "the workers were stopped, no run is left running.") from None
     return out
 
 
@@ -71,8 +71,9 @@ def bench_plan(
     jobs: int = typer.Option(1, "--jobs", "-j", min=1, help=JOBS_HELP),
     ray: str | None = typer.Option(None, "--ray", metavar="ADDRESS", help=RAY_HELP),
 ) -> None:
-    """Plan every (problem, seed, planner); one JSON line per run on stdout (problem, planner, seed, success,
-    time, segments, error), then a table per problem and planner on stderr (success rate, median and max time)."""
+    """Plan every (problem, seed, planner), each in a fresh process; one JSON line per run on stdout (problem,
+    planner, seed, success, time, segments, error), then a table per problem and planner on stderr (success rate,
+    median and max time of the successful runs)."""
     from manipulation.planning.bench import parse_seeds, summary_rows, summary_table
 
     seed_list = parse_seeds(seeds)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from manipulation.errors import ManipError
-from manipulation.planning.plan_file import Plan, file_sha256, read_plan
+from manipulation.planning.plan_file import Plan, file_sha256
 
 
 class PlanProblemMismatch(ManipError):
@@ -24,14 +24,6 @@ def problem_path(plan: Plan, plan_path: Path, problem: Path | None = None) -> Pa
         return named
     beside = plan_path.parent / named
     return beside if beside.exists() else named
-
-
-def load_plan_for(plan_path: Path, problem: Path | None = None):
-    """``(plan, scene, problem path)``; :class:`PlanProblemMismatch` when the plan does
-    not belong to the problem, a ``PlanFileError`` when the plan cannot be read."""
-    plan = read_plan(plan_path)
-    scene, path = scene_for(plan, plan_path, problem)
-    return plan, scene, path
 
 
 def scene_for(plan: Plan, plan_path: Path, problem: Path | None = None):
