@@ -271,7 +271,7 @@ class Plan:
 
     @property
     def label(self) -> str:
-        """How messages name the plan: its file, or where it would be saved."""
+        """How messages name the plan: its file, or "the plan" before it is saved."""
         return str(self.path) if self.path is not None else "the plan"
 
     def save(self, path: str | Path) -> Path:
