@@ -80,6 +80,7 @@ def test_bench_execute_on_2_processes_and_on_ray_agree(local_ray, capsys) -> Non
 def test_a_plan_that_fails_is_a_line_with_its_error(capsys) -> None:
     assert main(["bench", "plan", BOX, "--seeds", "3", "--timeout", "0.001"]) == 0
     (line,) = lines_of(capsys.readouterr().out)
+    assert line["planner"] == "sequence"  # the problem's planner.planner
     assert line["success"] is False and line["segments"] is None
     assert line["error"]["type"] == "PlanningFailed" and "timeout" in line["error"]["message"]
 
