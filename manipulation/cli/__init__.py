@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "manipulation.cli.graph",
     "manipulation.cli.execute",
     "manipulation.cli.export",
+    "manipulation.cli.bench",
 ]
 
 _debug = False

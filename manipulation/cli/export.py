@@ -28,13 +28,14 @@ def export(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no summary line"),
 ) -> None:
     """Export a plan for other tools: --mcap (Foxglove) and/or --joint-trajectory (ROS-style JSON)."""
-    from manipulation.execution.plan_input import load_plan_for
+    from manipulation import api
     from manipulation.io import write_json_atomic
     from manipulation.planning.export import joint_trajectories, write_plan_mcap
 
     if mcap is None and joint_trajectory is None:
         raise NothingToExport(f"{plan_file}: nothing to export. Give --mcap FILE.mcap and/or --joint-trajectory FILE.json.")
-    plan, scene, _ = load_plan_for(plan_file, problem)
+    run = api.load_plan(plan_file, problem)
+    plan, scene = run.record, run.problem.scene
     if not plan.segments:
         raise NothingToExport(f"{plan_file}: the plan has no segment, there is no motion to export. Re-plan with 'manip plan'.")
     written = []
