@@ -45,6 +45,7 @@ from manipulation.scene.builder import se3  # noqa: E402
 from manipulation.scene.frames import ContactSurface, FingerHold  # noqa: E402
 from manipulation.spec import models as m  # noqa: E402
 from manipulation.spec.resources import resolve_uri  # noqa: E402
+from manipulation.simulation.meshes import mujoco_mesh  # noqa: E402
 from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name  # noqa: E402
 from manipulation.simulation.urdf import urdf_spec  # noqa: E402
 from manipulation.vision.markers import marker_plate  # noqa: E402
@@ -143,9 +144,7 @@ def _add_shape(body, shape: m.Shape, loaded, where: tuple, spec: mujoco.MjSpec, 
     elif isinstance(shape, m.Sphere):
         g.type, g.size = mujoco.mjtGeom.mjGEOM_SPHERE, [shape.radius, 0, 0]
     else:
-        path = resolve_uri(shape.file, loaded.directory, loaded.where(*where))
-        if path.suffix.lower() not in (".stl", ".obj", ".msh"):
-            raise ProblemError(f"{loaded.where(*where)}: MuJoCo cannot read the mesh '{shape.file}' (it reads STL, OBJ, MSH). Convert it to STL.")
+        path = mujoco_mesh(resolve_uri(shape.file, loaded.directory, loaded.where(*where)), loaded.where(*where))
         mesh = spec.add_mesh(name=f"{name}_mesh", file=str(path))
         mesh.scale = shape.scale
         g.type, g.meshname = mujoco.mjtGeom.mjGEOM_MESH, mesh.name

@@ -4,8 +4,8 @@ MuJoCo reads URDF natively but does not resolve ``package://`` URIs and, by defa
 fuses links attached by fixed joints into their parents, which deletes the tool frames
 (``tool0``, ``panda_hand``) that grippers and cameras are attached to. Here the URDF is
 rewritten before MuJoCo parses it: every mesh filename becomes an absolute path, the
-``<visual>`` elements go (collision meshes are what the simulation needs; visual DAE
-files have no MuJoCo decoder), and a ``<mujoco><compiler fusestatic="false"/>`` element
+``<visual>`` elements go (collision meshes are what the simulation needs), a collision mesh
+in a format MuJoCo cannot decode is replaced by its STL conversion (``meshes.py``), and a ``<mujoco><compiler fusestatic="false"/>`` element
 keeps one MuJoCo body per link, so body frames equal pinocchio's link frames.
 """
 
@@ -17,19 +17,11 @@ from pathlib import Path
 import mujoco
 
 from manipulation.errors import ProblemError
+from manipulation.simulation.meshes import mujoco_mesh
 from manipulation.spec.resources import resolve_uri
 
-MESH_FORMATS = (".stl", ".obj", ".msh")  # what MuJoCo decodes without plugins
-
-
 def _resolved_mesh(uri: str, urdf: Path, where: str) -> str:
-    path = resolve_uri(uri, urdf.parent, where)
-    if path.suffix.lower() not in MESH_FORMATS:
-        raise ProblemError(
-            f"{where}: the URDF '{urdf.name}' uses the collision mesh '{uri}', whose format MuJoCo cannot read "
-            f"(it reads {', '.join(MESH_FORMATS)}). Convert it (e.g. `assimp export mesh.dae mesh.stl`) and point the URDF's <collision> at the result."
-        )
-    return str(path)
+    return str(mujoco_mesh(resolve_uri(uri, urdf.parent, where), f"{where}: the URDF '{urdf.name}'"))
 
 
 def prepared_urdf(urdf: Path, where: str) -> str:

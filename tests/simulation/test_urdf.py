@@ -30,12 +30,14 @@ def test_fixed_links_survive():
     assert {"tool0", "ee_link", "wrist_3_link"} <= names
 
 
-def test_a_collision_mesh_mujoco_cannot_read_is_a_located_error(tmp_path):
+def test_a_collision_mesh_mujoco_cannot_read_is_replaced_by_its_stl(tmp_path, monkeypatch):
+    monkeypatch.setenv("MANIP_CACHE_DIR", str(tmp_path / "cache"))
     urdf = tmp_path / "thing.urdf"
     urdf.write_text(f"""<robot name="thing"><link name="base">
       <collision><geometry><mesh filename="{DAE}"/></geometry></collision></link></robot>""")
-    with pytest.raises(ProblemError, match=r"robots.thing.*base.dae.*Convert it"):
-        prepared_urdf(urdf, "robots.thing")
+    (mesh,) = ET.fromstring(prepared_urdf(urdf, "robots.thing")).iter("mesh")
+    converted = Path(mesh.get("filename"))
+    assert converted.suffix == ".stl" and converted.is_relative_to(tmp_path / "cache")
 
 
 def test_a_missing_mesh_is_a_located_error(tmp_path):
