@@ -4,7 +4,10 @@ and a table per problem and planner.
 
 A run's ``time`` is the wall time of the planner call in its worker (building the
 planning problem, planning, shortcuts, timing), the same for a success and for a failure
-(then close to the timeout); loading the problem and starting the process are left out."""
+(then close to the timeout); loading the problem and starting the process are left out.
+A success's ``solve_s`` is the planner alone, from the projected start to the last segment
+(what ``benchmarks/bench_planning.py`` and HPP's ``solve()`` time): in a fresh process
+``time`` also holds the one-off set-up of the graph's constraints and validators."""
 
 from __future__ import annotations
 
@@ -72,7 +75,8 @@ def plan_once(run: PlanRun) -> dict[str, Any]:
     except Exception as e:  # a bug: the batch goes on and the line says what it was
         return {**line, "success": False, "time": _since(started), "segments": None,
                 "error": {"type": type(e).__name__, "message": f"internal error: {e}. This is a bug of manip."}}
-    return {**line, "success": True, "time": _since(started), "segments": len(record.segments), "error": None}
+    return {**line, "success": True, "time": _since(started), "solve_s": round(record.solve_s, 4),
+            "segments": len(record.segments), "error": None}
 
 
 def _since(started: float) -> float:
@@ -116,18 +120,24 @@ def summary_rows(lines: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     rows = []
     for (problem, planner), runs in groups.items():
         times = [x["time"] for x in runs if x["success"]]
+        solves = [x["solve_s"] for x in runs if x["success"] and x.get("solve_s") is not None]
         rows.append({"problem": problem, "planner": planner, "runs": len(runs),
                      "success_rate": len(times) / len(runs),
                      "median_s": statistics.median(times) if times else None,
-                     "max_s": max(times) if times else None})
+                     "max_s": max(times) if times else None,
+                     "solve_median_s": statistics.median(solves) if solves else None})
     return rows
+
+
+def _seconds(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
 
 
 def summary_table(rows: Sequence[dict[str, Any]]) -> str:
     """The rows as an aligned text table."""
-    head = ("problem", "planner", "runs", "success", "median s", "max s")
+    head = ("problem", "planner", "runs", "success", "median s", "max s", "solve median s")
     body = [(r["problem"], r["planner"], str(r["runs"]), f"{100 * r['success_rate']:.0f}%",
-             "-" if r["median_s"] is None else f"{r['median_s']:.2f}", "-" if r["max_s"] is None else f"{r['max_s']:.2f}")
+             _seconds(r["median_s"]), _seconds(r["max_s"]), _seconds(r.get("solve_median_s"), 3))
             for r in rows]
     widths = [max(len(c[i]) for c in (head, *body)) for i in range(len(head))]
 

@@ -16,6 +16,7 @@ from manipulation.planning.bench import parse_seeds, summary_rows, summary_table
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 BOX = str(PROBLEMS / "ur3_box_table.yaml")
 FIELDS = {"problem", "planner", "seed", "success", "time", "segments", "error"}
+SUCCESS_FIELDS = FIELDS | {"solve_s"}  # the planner alone, as benchmarks/bench_planning.py times it
 
 
 def lines_of(out: str) -> list[dict]:
@@ -23,7 +24,7 @@ def lines_of(out: str) -> list[dict]:
 
 
 def without_time(lines: list[dict]) -> list[dict]:
-    return [{k: v for k, v in x.items() if k != "time"} for x in lines]
+    return [{k: v for k, v in x.items() if k not in ("time", "solve_s")} for x in lines]
 
 
 @pytest.fixture(scope="module")
@@ -39,10 +40,11 @@ def test_jobs_2_prints_a_line_per_run_then_the_table_on_stderr(two_jobs) -> None
     code, lines, err = two_jobs
     assert code == 0
     assert [(x["planner"], x["seed"]) for x in lines] == [("sequence", 1), ("sequence", 2), ("rrt", 1), ("rrt", 2)]
-    assert all(set(x) == FIELDS and x["problem"] == BOX for x in lines)
+    assert all(set(x) == SUCCESS_FIELDS and x["problem"] == BOX for x in lines)
     assert all(x["success"] and x["segments"] >= 3 and x["error"] is None and x["time"] > 0 for x in lines)
+    assert all(0 < x["solve_s"] < x["time"] for x in lines)
     table = err.strip().splitlines()
-    assert table[0].split() == ["problem", "planner", "runs", "success", "median", "s", "max", "s"]
+    assert table[0].split() == ["problem", "planner", "runs", "success", "median", "s", "max", "s", "solve", "median", "s"]
     assert table[1].split()[:4] == [BOX, "sequence", "2", "100%"] and table[2].split()[1] == "rrt"
 
 
@@ -119,7 +121,8 @@ def test_ctrl_c_exits_130_saying_how_far_it_got(monkeypatch, capsys) -> None:
 
 def test_seeds_and_table() -> None:
     assert parse_seeds("1-3,7,2") == [1, 2, 3, 7]
-    rows = summary_rows([{"problem": "p", "planner": "rrt", "success": s, "time": t}
+    rows = summary_rows([{"problem": "p", "planner": "rrt", "success": s, "time": t, "solve_s": t / 10}
                          for s, t in ((True, 1.0), (True, 3.0), (False, 9.0), (True, 2.0))])
-    assert rows == [{"problem": "p", "planner": "rrt", "runs": 4, "success_rate": 0.75, "median_s": 2.0, "max_s": 3.0}]
-    assert summary_table(rows).splitlines()[1].split() == ["p", "rrt", "4", "75%", "2.00", "3.00"]
+    assert rows == [{"problem": "p", "planner": "rrt", "runs": 4, "success_rate": 0.75, "median_s": 2.0, "max_s": 3.0,
+                     "solve_median_s": 0.2}]
+    assert summary_table(rows).splitlines()[1].split() == ["p", "rrt", "4", "75%", "2.00", "3.00", "0.200"]
