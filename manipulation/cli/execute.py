@@ -101,7 +101,7 @@ def execute(
     if recorder is not None:
         recorder.close()
     if output is not None:
-        write_json_atomic(output, report.to_dict())
+        write_json_atomic(output, {**report.to_dict(), "trace": trace.to_dict()})
     if plot is not None:
         from manipulation.execution.plot import plot_trace
 

@@ -57,6 +57,7 @@ class ExecutionOptions:
     realtime: bool = False
     max_extra_time: float = 2.0  # s past a segment's planned end
     record_every: int = 5  # control steps between two samples of the error traces
+    trajectory_every: int = 20  # control steps between two samples of the simulated configuration
     progress: Callable[[float], None] | None = None  # simulated time so far
     on_step: Callable[[object, float], None] | None = None  # (simulator, time): video frames
 
@@ -71,6 +72,18 @@ class Trace:
     transition_orientation: list[float] = field(default_factory=list)  # rad
     posture: list[float] = field(default_factory=list)  # rad
     boundaries: list[float] = field(default_factory=list)
+    q_t: list[float] = field(default_factory=list)  # s, times of the samples of ``q``
+    q: list[list[float]] = field(default_factory=list)  # simulated composite configurations (layout order)
+
+    def to_dict(self) -> dict:
+        """The report's ``trace``: error samples (nan written as null) and the simulated
+        trajectory, sampled more sparsely."""
+        def finite(values: list[float]) -> list[float | None]:
+            return [v if np.isfinite(v) else None for v in values]
+
+        return {"t": self.t, "segment": self.segment, "transition_position": finite(self.transition_position),
+                "transition_orientation": finite(self.transition_orientation), "posture": self.posture,
+                "boundaries": self.boundaries, "q_t": self.q_t, "q": self.q}
 
 
 class _Stop(Exception):
@@ -287,7 +300,7 @@ class Executor:
             out = self.controller.step(q, self.t)
             posture = out.errors["posture"]
             record.add_tracking(float(np.linalg.norm(posture)))
-            self._trace(role, out, steps)
+            self._trace(role, out, steps, q_sim)
             self._note_command(out.qdot, at_switch=steps < 3)
             if out.complete:
                 break
@@ -353,10 +366,13 @@ class Executor:
             if ahead > 0:
                 time.sleep(ahead)
 
-    def _trace(self, role: SegmentRole, out, steps: int) -> None:
+    def _trace(self, role: SegmentRole, out, steps: int, q_sim: np.ndarray) -> None:
+        tr = self.trace
+        if steps % self.options.trajectory_every == 0:
+            tr.q_t.append(self.t)
+            tr.q.append([float(x) for x in q_sim])
         if steps % self.options.record_every:
             return
-        tr = self.trace
         tr.t.append(self.t)
         tr.segment.append(role.index)
         tr.posture.append(float(np.linalg.norm(out.errors["posture"])))
