@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "manipulation.cli.plan",
     "manipulation.cli.graph",
     "manipulation.cli.execute",
+    "manipulation.cli.view",
 ]
 
 _debug = False

@@ -19,6 +19,7 @@ from manipulation.viewer.sources import ViewInput
 from manipulation.viewer.timeline import PlanTimeline, RunTimeline
 
 FPS = 30.0
+LOG_FLOOR = 1e-4
 SPEEDS = ("0.25", "0.5", "1", "2", "4")
 NO_IMAGES = ("The report stores no camera images: `manip execute` keeps the marker detections' outcome "
              "per segment (`vision` in each segment), not the frames. Shown: the simulated run (solid), "
@@ -67,6 +68,13 @@ def segment_texts(view: ViewInput) -> tuple[SegmentText, ...]:
         containing = transitions[s.transition].containing if s.transition in transitions else "(not in the graph)"
         out.append(SegmentText(k, len(segs), s.transition, s.from_state, s.to_state, containing))
     return tuple(out)
+
+
+def _log_plottable(values: np.ndarray) -> np.ndarray:
+    """Errors on a log scale: an exact zero drawn at :data:`LOG_FLOOR` (a log axis has no
+    zero); nan (no such task then) stays a gap."""
+    v = np.asarray(values, dtype=float)
+    return np.where(np.isnan(v), np.nan, np.maximum(v, LOG_FLOOR))
 
 
 def _graph_note(view: ViewInput) -> tuple[str | None, str]:
@@ -148,11 +156,13 @@ class Viewer:
     def _add_error_plot(self, gui, e) -> None:
         import viser.uplot as up
 
+        # in mm, deg and mrad: uPlot's log axis labels values below 0.01 as 0
         series = (up.Series(label="t (s)"),
-                  up.Series(label="position (m)", stroke="#d35400", width=1.5),
-                  up.Series(label="orientation (rad)", stroke="#2471a3", width=1.5),
-                  up.Series(label="posture (rad)", stroke="#7d7d7d", width=1.0))
-        data = tuple(np.asarray(a, dtype=float) for a in (e.t, e.transition_position, e.transition_orientation, e.posture))
+                  up.Series(label="position (mm)", stroke="#d35400", width=1.5),
+                  up.Series(label="orientation (deg)", stroke="#2471a3", width=1.5),
+                  up.Series(label="posture (mrad)", stroke="#7d7d7d", width=1.0))
+        data = (np.asarray(e.t, dtype=float), _log_plottable(1000.0 * e.transition_position),
+                _log_plottable(np.degrees(e.transition_orientation)), _log_plottable(1000.0 * e.posture))
         gui.add_uplot(data, series, title="task errors", scales={"x": {"time": False}, "y": {"distr": 3}}, aspect=1.4)
 
     def _frame_camera(self) -> None:

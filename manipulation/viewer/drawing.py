@@ -54,6 +54,7 @@ class SceneDrawing:
         self.data = scene.model.createData()
         self.gdata = pin.GeometryData(scene.geom)
         self.meshes = scene_meshes(scene)
+        self._light()
         self.main = _Layer("")
         self.ghost = _Layer("/ghost") if ghost else None
         self.posed: list[tuple[int, object, str]] = []  # (pinocchio frame id, node posed at it, group)
@@ -65,6 +66,15 @@ class SceneDrawing:
         self._add_cameras()
 
     # ------------------------------------------------------------ building
+    def _light(self) -> None:
+        # lights rather than viser's default image-based lighting: its HDR image loads
+        # asynchronously (seconds in a software-rendered browser, the scene drawn pale
+        # meanwhile), lights draw the same from the first frame, live and recorded
+        scene = self.server.scene
+        scene.configure_environment_map(None)
+        scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255), ground_color=(90, 90, 100), intensity=1.6)
+        scene.add_light_directional("/lights/sun", intensity=1.4, position=(1.0, -1.0, 3.0))
+
     def _add_meshes(self, layer: _Layer, opacity: float | None) -> None:
         for b in self.meshes:
             if layer is self.ghost and b.kind not in MOVING_KINDS:
