@@ -172,7 +172,7 @@ class Viewer:
         centre = np.median(pts, axis=0)
         radius = max(float(np.percentile(np.linalg.norm(pts - centre, axis=1), 90)), 0.3)
         self.server.initial_camera.look_at = tuple(centre)
-        self.server.initial_camera.position = tuple(centre + 1.7 * radius * np.array([1.0, -1.0, 0.8]))
+        self.server.initial_camera.position = tuple(centre + 1.4 * radius * np.array([1.0, -1.0, 0.8]))
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
 
     # ------------------------------------------------------------ time

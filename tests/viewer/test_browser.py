@@ -4,7 +4,7 @@ screenshots that the robot is drawn, moves the timeline and sees the state text 
 then Ctrl-C stops the server.
 
 Run as a script, it writes the screenshot of ``docs/viewer.png``:
-``python tests/viewer/test_browser.py PLAN_OR_REPORT OUT.png``."""
+``python tests/viewer/test_browser.py PLAN_OR_REPORT OUT.png TIME``."""
 
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ import pytest
 CHROMIUM = Path("/usr/bin/chromium")
 ROOT = Path(__file__).resolve().parents[2]
 VIEWPORT = {"width": 1100, "height": 700}
+DOCS_VIEWPORT = {"width": 1500, "height": 860}
 URL_LINE = re.compile(r"at (http://\S+)")
 START_TIMEOUT_S = 60
 SCENE_CLIP = {"x": 0, "y": 160, "width": 680, "height": 540}  # left of the control panel, below the notices
@@ -88,8 +89,8 @@ def _scene_when(page, done, timeout_s: float = 15.0) -> bytes:
     return last
 
 
-def _open(browser, url: str):
-    page = browser.new_page(viewport=VIEWPORT)
+def _open(browser, url: str, viewport: dict = VIEWPORT):
+    page = browser.new_page(viewport=viewport)
     page.goto(url)
     page.get_by_text(re.compile(r"segment 1 of \d+")).wait_for(timeout=30_000)
     page.locator("canvas").first.wait_for(timeout=30_000)
@@ -142,20 +143,19 @@ def test_the_robot_is_drawn_and_the_timeline_moves_the_state(browser, ur3_plan: 
         assert "stopped" in out
 
 
-def screenshot(file: Path, out: Path) -> None:
-    """Write the viewer's page for ``file``, a third of the way through, to ``out``."""
+def screenshot(file: Path, out: Path, at: float) -> None:
+    """Write the viewer's page for ``file`` at time ``at`` to ``out``."""
     from playwright.sync_api import sync_playwright
 
     with served(file) as (proc, url), sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM))
-        page = _open(b, url)
-        close = page.get_by_role("button", name=re.compile("close", re.I))
-        if close.count():
-            close.first.click()  # the software-rendering notice of a headless browser
-        slider = page.get_by_role("slider").first
-        slider.focus()
-        for _ in range(3):
-            page.keyboard.press("PageUp")
+        page = _open(b, url, DOCS_VIEWPORT)
+        for close in page.locator(".mantine-Notification-closeButton").all():
+            close.click()  # the software-rendering notice of a headless browser
+        time_input = page.locator(".mantine-NumberInput-input").first
+        time_input.fill(f"{at:g}")
+        time_input.press("Enter")
+        page.get_by_text(re.compile(rf"t = {at:.2f} of")).wait_for(timeout=10_000)
         _scene_when(page, lambda shot: True)
         page.screenshot(path=str(out))
         b.close()
@@ -164,4 +164,4 @@ def screenshot(file: Path, out: Path) -> None:
 
 
 if __name__ == "__main__":
-    screenshot(Path(sys.argv[1]), Path(sys.argv[2]))
+    screenshot(Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3]))
