@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from manipulation.graph.export import GraphvizMissing
+from manipulation.viewer.camera_images import IMAGE_WIDTH, CameraImages
 from manipulation.viewer.drawing import GROUPS, SceneDrawing
 from manipulation.viewer.graph_svg import graph_svg, highlighted
 from manipulation.viewer.sources import ViewInput
@@ -21,9 +22,11 @@ from manipulation.viewer.timeline import PlanTimeline, RunTimeline
 FPS = 30.0
 LOG_FLOOR = 1e-4
 SPEEDS = ("0.25", "0.5", "1", "2", "4")
-NO_IMAGES = ("The report stores no camera images: `manip execute` keeps the marker detections' outcome "
-             "per segment (`vision` in each segment), not the frames. Shown: the simulated run (solid), "
-             "the plan as it was scheduled (blue ghost) and the task errors.")
+NO_IMAGES = ("The report stores no camera images (each segment keeps whether vision saw the object, not "
+             "the frames). Shown: the simulated run (solid), the plan as it was scheduled (blue ghost), the "
+             "task errors, and under *camera images* the cameras re-rendered at the simulated configuration.")
+RENDERED = ("Rendered by MuJoCo at the configuration shown ({which}), fingers open: neither plans nor "
+            "reports store images.")
 
 
 def timeline_of(view: ViewInput) -> PlanTimeline | RunTimeline | None:
@@ -89,7 +92,7 @@ def _graph_note(view: ViewInput) -> tuple[str | None, str]:
 class Viewer:
     """One viewer page on ``server`` for ``view``; :meth:`show` moves it to time t."""
 
-    def __init__(self, server, view: ViewInput) -> None:
+    def __init__(self, server, view: ViewInput, camera_images: bool = True) -> None:
         self.server = server
         self.view = view
         self.timeline = timeline_of(view)
@@ -112,6 +115,7 @@ class Viewer:
             self.graph_panel = gui.add_html(self.svg and highlighted(self.svg, None, None) or "")
             if graph_note:
                 gui.add_markdown(graph_note)
+        self.cameras = self._add_cameras(gui) if camera_images and view.scene.cameras else None
         with gui.add_folder("show", expand_by_default=False):
             for group in GROUPS:
                 box = gui.add_checkbox(group, True)
@@ -151,7 +155,29 @@ class Viewer:
             self.error_text = gui.add_markdown("")
             if report.errors is not None and len(report.errors.t) > 1:
                 self._add_error_plot(gui, report.errors)
-            gui.add_markdown(NO_IMAGES)
+            gui.add_markdown(NO_IMAGES if self.view.scene.cameras else "The problem declares no camera.")
+
+    def _add_cameras(self, gui) -> CameraImages:
+        which = {"problem": "init", "plan": "planned", "report": "simulated"}[self.view.kind]
+        with gui.add_folder("camera images", expand_by_default=False):
+            note = gui.add_markdown(RENDERED.format(which=which))
+            images = {}
+            for name, c in self.view.scene.cameras.items():
+                w, h = c.resolution
+                blank = np.full((max(1, h * IMAGE_WIDTH // w), IMAGE_WIDTH, 3), 255, dtype=np.uint8)
+                images[name] = gui.add_image(blank, label=name, format="jpeg")
+
+        def show_images(rendered: dict[str, np.ndarray]) -> None:
+            for name, image in rendered.items():
+                images[name].image = image
+            self.images_rendered += 1
+
+        def say(message: str) -> None:
+            note.content = message
+
+        self.images_rendered = 0
+        self.camera_handles = images
+        return CameraImages(self.view.scene, show_images, say)
 
     def _add_error_plot(self, gui, e) -> None:
         import viser.uplot as up
@@ -185,6 +211,8 @@ class Viewer:
         """Draw the scene at time ``t`` and update the texts and the graph."""
         q, ghost = self._frame(t)
         self.drawing.pose(q, ghost, first=first)
+        if self.cameras is not None:
+            self.cameras.request(q)
         if self.timeline is None:
             self.status.content = "" if self.view.plan is None else "the plan has no segment: start and goal coincide"
             return
@@ -225,3 +253,5 @@ class Viewer:
 
     def close(self) -> None:
         self._stop.set()
+        if self.cameras is not None:
+            self.cameras.close()

@@ -34,7 +34,7 @@ def _label_position(viewer: Viewer) -> np.ndarray:
 def export_html(server, view: ViewInput, path: str | Path, fps: float = EXPORT_FPS) -> int:
     """Write the page to ``path`` (atomically); returns the number of frames recorded.
     ``server`` is a ``viser.ViserServer`` that nobody else draws on."""
-    viewer = Viewer(server, view)
+    viewer = Viewer(server, view, camera_images=False)  # the control panel is not recorded
     try:
         serializer = server.get_scene_serializer()
         if viewer.timeline is None:

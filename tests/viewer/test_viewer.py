@@ -9,6 +9,7 @@ import io
 import json
 import re
 import socket
+import time
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ import pytest
 
 from manipulation.cli import main
 from manipulation.viewer.app import Viewer
+from manipulation.viewer.camera_images import IMAGE_WIDTH
 from manipulation.viewer.sources import open_view_input
 from manipulation.viewer.timeline import RunTimeline
 
@@ -125,3 +127,31 @@ def test_a_report_shows_the_run_beside_the_plan(server, ur3_plan: Path, tmp_path
     old = Viewer(server, open_view_input(report))
     assert old.drawing.ghost is None and old.timeline.frame_at(t)[1] is None
     old.close()
+
+
+@pytest.mark.slow
+def test_the_cameras_are_rendered_at_the_configuration_shown(server, panda_box_plan: Path, monkeypatch) -> None:
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    viewer = Viewer(server, open_view_input(panda_box_plan))
+
+    def rendered(n: int) -> dict:
+        deadline = time.monotonic() + 60
+        while viewer.images_rendered < n and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert viewer.images_rendered >= n, "no camera image was rendered"
+        return {name: handle.image.copy() for name, handle in viewer.camera_handles.items()}
+
+    images = rendered(1)
+    assert set(images) == set(viewer.view.scene.cameras)
+    for name, image in images.items():
+        w, h = viewer.view.scene.cameras[name].resolution
+        assert image.shape[1] <= IMAGE_WIDTH and abs(image.shape[0] / image.shape[1] - h / w) < 0.02
+        assert image.std() > 5  # a picture, not a blank
+    viewer.slider.value = viewer.timeline.duration  # the box is at its goal, the arm back home
+    later = rendered(viewer.images_rendered + 1)
+    assert any(changed(images[n], later[n]) for n in images)
+    viewer.close()
+
+
+def changed(a: np.ndarray, b: np.ndarray) -> bool:
+    return float(np.mean(np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > 30)) > 0.01
