@@ -155,3 +155,26 @@ def test_the_cameras_are_rendered_at_the_configuration_shown(server, panda_box_p
 
 def changed(a: np.ndarray, b: np.ndarray) -> bool:
     return float(np.mean(np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > 30)) > 0.01
+
+
+def _fake_report(tmp_path: Path, plan: Path, sha: str, q: list[list[float]]) -> Path:
+    """A report of a run of ``plan`` as far as the viewer reads one."""
+    doc = {"format": "manip-execution-report/1", "plan": str(plan), "problem": "p.yaml", "problem_sha256": sha,
+           "success": True, "vision": False, "simulated_s": 1.0,
+           "segments": [{"index": 0, "transition": "t", "kind": "transit", "start": 0.0, "planned_start": 0.0,
+                         "planned_end": 1.0}],
+           "trace": {"t": [0.0], "segment": [0], "transition_position": [None], "transition_orientation": [None],
+                     "posture": [0.0], "q_t": [0.0] * len(q), "q": q}}
+    path = tmp_path / "report.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_reports_that_do_not_fit_their_plan_exit_2(ur3_plan: Path, tmp_path: Path, capsys) -> None:
+    sha = json.loads(ur3_plan.read_text())["problem_sha256"]
+    assert main(["view", str(_fake_report(tmp_path, ur3_plan, "0" * 64, []))]) == 2
+    assert "another problem" in capsys.readouterr().err
+    assert main(["view", str(_fake_report(tmp_path, ur3_plan, sha, [[0.0, 1.0]]))]) == 2
+    assert "have 2 values" in capsys.readouterr().err
+    assert main(["view", str(_fake_report(tmp_path, tmp_path / "gone.json", sha, []))]) == 2
+    assert "--plan PLAN" in capsys.readouterr().err
