@@ -143,6 +143,26 @@ def test_the_robot_is_drawn_and_the_timeline_moves_the_state(browser, ur3_plan: 
         assert "stopped" in out
 
 
+@pytest.mark.slow
+def test_the_exported_page_plays_from_disk(browser, ur3_plan: Path, tmp_path: Path) -> None:
+    from manipulation.cli import main
+
+    page_file = tmp_path / "plan.html"
+    assert main(["view", str(ur3_plan), "--export", str(page_file), "--port", str(_free_port())]) == 0
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(page_file.as_uri())
+    clock = page.locator(".mantine-NumberInput-input").first  # the playback bar's time
+    clock.wait_for(timeout=30_000)
+    first_time, first = float(clock.input_value()), _scene_shot(page)
+    # it plays by itself (in a loop): the time moves, and the scene with it
+    deadline = time.monotonic() + 30.0
+    while changed_fraction(first, _scene_shot(page)) <= 0.002:
+        assert time.monotonic() < deadline, "the exported page does not play"
+        time.sleep(0.3)
+    assert float(clock.input_value()) != first_time
+    page.close()
+
+
 def screenshot(file: Path, out: Path, at: float) -> None:
     """Write the viewer's page for ``file`` at time ``at`` to ``out``."""
     from playwright.sync_api import sync_playwright
