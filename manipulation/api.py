@@ -425,8 +425,9 @@ class Report:
         return self.record.success
 
     def to_dict(self) -> dict[str, Any]:
-        """The report file's content (``manip-execution-report/1``)."""
-        return self.record.to_dict()
+        """The report file's content (``manip-execution-report/1``), with the run's
+        trace (the simulated configurations and task errors ``manip view`` draws)."""
+        return {**self.record.to_dict(), "trace": self.trace.to_dict()}
 
     def save(self, path: str | Path) -> Path:
         """Write the report file atomically (``manip execute -o``)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -70,8 +71,21 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     out.commit()
 
 
+_NUMBER = r"(?:-?(?:\d[\d.eE+-]*|Infinity)|NaN|null)"
+_NUMBER_ARRAY = re.compile(rf"\[(?:\s*{_NUMBER}\s*,)*\s*{_NUMBER}\s*\]")
+
+
+def json_text(obj: Any) -> str:
+    """``obj`` as indented JSON with every array of numbers on one line (a trajectory
+    would take a line per number). Only arrays that indentation broke over lines are
+    joined: a JSON string holds no raw newline, so no string is touched."""
+    text = json.dumps(obj, indent=1)
+    return _NUMBER_ARRAY.sub(lambda m: ", ".join(x.strip() for x in m.group(0)[1:-1].split(",")).join("[]")
+                             if "\n" in m.group(0) else m.group(0), text) + "\n"
+
+
 def write_json_atomic(path: str | Path, obj: Any) -> None:
-    write_atomic(path, json.dumps(obj, indent=1) + "\n")
+    write_atomic(path, json_text(obj))
 
 
 def _umask() -> int:

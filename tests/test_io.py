@@ -1,3 +1,4 @@
+import json
 import os
 import stat
 from pathlib import Path
@@ -24,3 +25,13 @@ def test_failed_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> No
         write_atomic(path, 12)  # type: ignore[arg-type]
     assert path.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.json"]
+
+
+def test_json_text_keeps_arrays_of_numbers_on_one_line_and_strings_intact():
+    from manipulation.io import json_text
+
+    doc = {"q": [[0.5, -1e-05, None], [2, 3, 4]], "note": "a [1,\n2] b", "names": ["x", "y"], "empty": []}
+    text = json_text(doc)
+    assert json.loads(text) == doc
+    assert '[0.5, -1e-05, null]' in text and '"a [1,\\n2] b"' in text
+    assert len(text.splitlines()) == 12  # braces, 4 keys, the 2 rows of q and the 2 names

@@ -30,6 +30,7 @@ COMMAND_MODULES = [
     "manipulation.cli.execute",
     "manipulation.cli.export",
     "manipulation.cli.bench",
+    "manipulation.cli.view",
 ]
 
 _debug = False
