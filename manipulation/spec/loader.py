@@ -14,6 +14,7 @@ from pydantic import BaseModel, ValidationError
 
 from manipulation.errors import ProblemError
 from manipulation.spec.models import Problem
+from manipulation.spec.source import position_of_char, read_problem_text
 
 Loc = tuple[str | int, ...]
 
@@ -24,21 +25,83 @@ class Mark:
     column: int  # 1-based
 
 
+MAX_NESTING = 64
+"""Deepest nesting of mappings and lists in a problem file (the bundled ones nest 7 deep)."""
+
+MAX_VALUES = 100_000
+"""Most values (scalars, mappings and lists) a problem file may expand to, each alias
+counting as a copy of what its anchor holds: a few kilobytes of aliases of aliases (a
+"billion laughs") would otherwise expand to gigabytes."""
+
+
+class _Refused(yaml.MarkedYAMLError):
+    """Well-formed YAML that a problem file may not hold (too deep, too large, recursive)."""
+
+    def __init__(self, problem: str, mark: yaml.Mark) -> None:
+        super().__init__(problem=problem, problem_mark=mark)
+
+
 class _PositionLoader(yaml.SafeLoader):
     """A SafeLoader that records where each mapping key and value starts, and refuses
     duplicate keys (PyYAML would silently keep the last one). Marks are keyed by the id
-    of the constructed container, which lives as long as the document."""
+    of the constructed container, which lives as long as the document.
+
+    Composition is bounded: nesting deeper than :data:`MAX_NESTING`, a document that
+    expands to more than :data:`MAX_VALUES` values, and an alias inside the collection
+    its anchor names (a recursive document) are refused at their position."""
 
     def __init__(self, stream: str) -> None:
         super().__init__(stream)
         self.key_value_marks: dict[int, dict[Any, tuple[Mark, Mark]]] = {}
         self.item_marks: dict[int, list[Mark]] = {}
+        self._depth = 0
+        self._expanded: dict[int, tuple[int, int]] = {}  # id(node) -> (values, levels) it expands to, once composed
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            target = self.anchors.get(event.anchor)
+            if target is not None and id(target) not in self._expanded:
+                raise _Refused(f"alias '*{event.anchor}' is inside the collection its anchor '&{event.anchor}' names, "
+                               "so the document would contain itself; refer to another anchor or write the value out", event.start_mark)
+            return super().compose_node(parent, index)
+        start = self.peek_event().start_mark
+        self._depth += 1
+        if self._depth > MAX_NESTING:
+            raise _Refused(f"mappings and lists nest more than {MAX_NESTING} levels deep here; "
+                           "a problem file needs far fewer: look for unclosed or repeated brackets", start)
+        try:
+            node = super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+        children = [self._expanded[id(child)] for child in _children(node)]
+        size = 1 + sum(n for n, _ in children)
+        height = 1 + max((h for _, h in children), default=0)
+        if size > MAX_VALUES:
+            raise _Refused(f"this value expands to more than {MAX_VALUES} values (each alias '*name' counts as a copy "
+                           "of what its anchor holds); a problem file needs far fewer: look for aliases of aliases", start)
+        if height > MAX_NESTING:  # through aliases: the nesting of what they repeat adds up
+            raise _Refused(f"through its aliases, this value nests more than {MAX_NESTING} levels deep; "
+                           "a problem file needs far fewer: look for aliases of aliases", start)
+        self._expanded[id(node)] = (size, height)
+        return node
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.SequenceNode):
+        return node.value
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
 
 
 def _construct_mapping(loader: _PositionLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
     loader.flatten_mapping(node)
     mapping: dict = {}
     for key_node, value_node in node.value:
+        if not isinstance(key_node, yaml.ScalarNode):
+            kind = "list" if isinstance(key_node, yaml.SequenceNode) else "mapping"
+            raise _Refused(f"a key is a {kind}: keys are names; write 'name: value'", key_node.start_mark)
         key = loader.construct_object(key_node, deep=True)
         marks = loader.key_value_marks.setdefault(id(mapping), {})
         if key in mapping:
@@ -97,9 +160,16 @@ def _collect_marks(loader: _PositionLoader, node: Any, loc: Loc, out: dict[Loc, 
 
 def parse_yaml(text: str, path: Path) -> tuple[Any, SourceMap, SourceMap]:
     """Parse YAML text; returns the document and its value and key source maps."""
-    loader = _PositionLoader(text)
+    try:
+        loader = _PositionLoader(text)
+    except yaml.reader.ReaderError as e:  # a character YAML forbids; read_problem_text refuses them first
+        line, column = position_of_char(text, e.position)
+        raise ProblemError(f"{path}:{line}:{column}: {e.reason}: character U+{e.character:04X} is not allowed in YAML. Remove it.") from None
     try:
         doc = loader.get_single_data()
+    except _Refused as e:
+        m = e.problem_mark
+        raise ProblemError(f"{path}:{m.line + 1}:{m.column + 1}: {e.problem}.") from None
     except yaml.MarkedYAMLError as e:
         m = e.problem_mark or e.context_mark
         where = f"{path}:{m.line + 1}:{m.column + 1}" if m else str(path)
@@ -257,13 +327,7 @@ class LoadedProblem:
 def load_problem(path: str | Path) -> LoadedProblem:
     """Read and validate a problem file. Raises :class:`ProblemError` with a located message."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ProblemError(f"{path}: no such file. Check the path; bundled problems are in problems/.") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as e:
-        raise ProblemError(f"{path}: cannot read the problem file ({e.__class__.__name__}: {e}).") from None
-    return parse_problem(text, path)
+    return parse_problem(read_problem_text(path), path)
 
 
 def parse_problem(text: str, path: Path) -> LoadedProblem:
