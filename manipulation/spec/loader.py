@@ -106,12 +106,8 @@ def _construct_mapping(loader: _PositionLoader, node: yaml.MappingNode, deep: bo
         marks = loader.key_value_marks.setdefault(id(mapping), {})
         if key in mapping:
             first = marks[key][0]
-            raise yaml.constructor.ConstructorError(
-                None, None,
-                f"duplicate key '{key}'" + (f" (first at line {first.line})" if first else "")
-                + ": names must be unique; rename one of them",
-                key_node.start_mark,
-            )
+            raise _Refused(f"duplicate key '{key}'" + (f" (first at line {first.line})" if first else "")
+                           + ": names must be unique; rename one of them", key_node.start_mark)
         mapping[key] = loader.construct_object(value_node, deep=deep)
         marks[key] = (
             Mark(key_node.start_mark.line + 1, key_node.start_mark.column + 1),
@@ -253,13 +249,38 @@ def _describe(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _clean_loc(loc: Loc) -> Loc:
-    """Drop pydantic's union-member tags (``'box'``, ``'list[float]'``...) that are not document keys."""
-    return tuple(p for p in loc if not (isinstance(p, str) and ("[" in p or p in {"function-after", "tagged-union"})))
+def _clean_loc(loc: Loc, doc: Any) -> Loc:
+    """Drop pydantic's union-member tags (``'list[float]'``..., and the ``type`` value that
+    selected a shape: ``shape.box.size``) that are not document keys."""
+    out: list[str | int] = []
+    node = doc
+    for p in loc:
+        if isinstance(p, str) and ("[" in p or p in {"function-after", "tagged-union"}):
+            continue
+        if isinstance(node, dict) and p not in node and node.get("type") == p:
+            continue
+        out.append(p)
+        node = _child(node, p)
+    return tuple(out)
+
+
+_ABSENT = object()
+
+
+def _child(node: Any, part: str | int) -> Any:
+    """``node[part]``, or ``_ABSENT`` when the document has no such value."""
+    if isinstance(node, dict) and part in node:
+        return node[part]
+    if isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+        return node[part]
+    return _ABSENT
 
 
 def _message_for(err: dict, doc: Any, values: SourceMap, keys: SourceMap, path: Path) -> tuple[Mark | None, str]:
-    loc = _clean_loc(tuple(err["loc"]))
+    loc = _clean_loc(tuple(err["loc"]), doc)
+    if err["type"] == "missing" and loc and isinstance(loc[-1], int):  # a short tuple (xyz, size...)
+        return values.mark(loc[:-1]), (f"{_format_loc(loc[:-1])}: too few values: item {loc[-1]} (counting from 0) is missing "
+                                        f"(found {_describe(err.get('input'))}).")
     loc = _existing_prefix(doc, loc) if err["type"] != "missing" else loc
     key = _format_loc(loc)
     if err["type"] == "extra_forbidden":
@@ -282,14 +303,11 @@ def _existing_prefix(doc: Any, loc: Loc) -> Loc:
     node = doc
     out: list[str | int] = []
     for part in loc:
-        if isinstance(node, dict) and part in node:
-            node = node[part]
-        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
-            node = node[part]
-        else:
-            out.append(part)
-            return tuple(out) if isinstance(node, dict) else tuple(out[:-1])
+        child = _child(node, part)
         out.append(part)
+        if child is _ABSENT:
+            return tuple(out) if isinstance(node, dict) else tuple(out[:-1])
+        node = child
     return tuple(out)
 
 

@@ -26,9 +26,10 @@ NonNegativeFloat = Annotated[float, Field(ge=0)]
 
 
 class Closed(BaseModel):
-    """Base of every model: unknown keys are errors, values are not coerced silently."""
+    """Base of every model: unknown keys are errors, values are not coerced silently, and
+    every number is finite (YAML's ``.nan`` and ``.inf`` are refused where they are written)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Pose(Closed):
@@ -43,20 +44,14 @@ class Pose(Closed):
     def _one_rotation(self) -> "Pose":
         if self.rpy is not None and self.quat is not None:
             raise ValueError("give either 'rpy' or 'quat', not both")
-        if self.quat is not None:
-            norm = math.sqrt(sum(c * c for c in self.quat))
-            if norm < 1e-9:
-                raise ValueError(f"quaternion {list(self.quat)} has zero norm; write [0, 0, 0, 1] for no rotation")
-            if any(not math.isfinite(c) for c in self.quat):
-                raise ValueError("quaternion has a non-finite component")
-        if any(not math.isfinite(c) for c in self.xyz):
-            raise ValueError("xyz has a non-finite component")
+        if self.quat is not None and math.hypot(*self.quat) < 1e-9:
+            raise ValueError(f"quaternion {list(self.quat)} has zero norm; write [0, 0, 0, 1] for no rotation")
         return self
 
     def quaternion(self) -> tuple[float, float, float, float]:
         """The rotation as a unit quaternion (x, y, z, w)."""
         if self.quat is not None:
-            n = math.sqrt(sum(c * c for c in self.quat))
+            n = math.hypot(*self.quat)  # no overflow to inf for huge components
             return tuple(c / n for c in self.quat)  # type: ignore[return-value]
         r, p, y = self.rpy or (0.0, 0.0, 0.0)
         cr, sr = math.cos(r / 2), math.sin(r / 2)
@@ -156,16 +151,28 @@ class ContactSurface(Closed):
     polygon: list[Vec3] | None = Field(default=None, min_length=3, description="vertices in the body frame (m)")
 
 
+MARKER_DICTIONARY_SIZES = {
+    "DICT_4X4_50": 50, "DICT_4X4_100": 100, "DICT_5X5_50": 50, "DICT_5X5_100": 100, "DICT_6X6_50": 50,
+    "DICT_APRILTAG_16h5": 30, "DICT_APRILTAG_25h9": 35, "DICT_APRILTAG_36h11": 587,
+}
+"""How many markers each OpenCV dictionary holds (ids are 0 .. size - 1)."""
+
+
 class Marker(Closed):
     """A fiducial marker printed on an object (or environment body) face."""
 
-    dictionary: Literal[
-        "DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_50", "DICT_5X5_100", "DICT_6X6_50",
-        "DICT_APRILTAG_16h5", "DICT_APRILTAG_25h9", "DICT_APRILTAG_36h11",
-    ] = "DICT_4X4_50"
-    id: Annotated[int, Field(ge=0)]
+    dictionary: Literal[tuple(MARKER_DICTIONARY_SIZES)] = "DICT_4X4_50"  # type: ignore[valid-type]
+    id: Annotated[int, Field(ge=0)] = Field(description="index in the dictionary, below its size")
     size: PositiveFloat = Field(description="side length of the black square (m)")
     pose: Pose = Field(description="marker frame in the body frame: z out of the face, x right, y up")
+
+    @model_validator(mode="after")
+    def _in_dictionary(self) -> "Marker":
+        count = MARKER_DICTIONARY_SIZES[self.dictionary]
+        if self.id >= count:
+            raise ValueError(f"marker id {self.id} is not in {self.dictionary}, which holds ids 0 to {count - 1}; "
+                             "pick an id below that or a larger dictionary")
+        return self
 
 
 class Robot(Closed):
@@ -225,7 +232,8 @@ class Camera(Closed):
 
     parent: str | None = Field(default=None, description="'<robot>/<link>' for an eye-in-hand camera; omitted: fixed in the world")
     pose: Pose = Field(description="camera frame in the parent (or world) frame")
-    resolution: tuple[Annotated[int, Field(gt=0)], Annotated[int, Field(gt=0)]] = (640, 480)
+    resolution: tuple[Annotated[int, Field(gt=0, le=8192)], Annotated[int, Field(gt=0, le=8192)]] = Field(
+        default=(640, 480), description="width and height (pixels), at most 8192 each")
     fovy: Annotated[float, Field(gt=0, lt=math.pi)] = Field(default=0.785398, description="vertical field of view (rad)")
     rate: PositiveFloat = Field(default=30.0, description="frames per second")
 
