@@ -11,7 +11,7 @@ import typer
 from manipulation.cli import app
 from manipulation.errors import ManipError
 from manipulation.planning.diagnostics import Diagnostics
-from manipulation.planning.plan_file import file_sha256, read_plan, write_plan
+from manipulation.planning.plan_file import check_plan_fits, file_sha256, read_plan, write_plan
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
@@ -77,14 +77,18 @@ def check_plan(
     problem: Path | None = typer.Option(None, "--problem", help="problem file (default: the one the plan names)"),
 ) -> None:
     """Re-validate a plan against its problem, sampling every segment densely."""
+    from manipulation.execution.plan_input import problem_path
+    from manipulation.graph import compile_graph
     from manipulation.planning.validation.check import PlanChecker
 
     p = read_plan(plan_file)
-    path = problem or Path(p.problem)
+    path = problem_path(p, plan_file, problem)
     scene = build_scene(load_problem(path))
     if file_sha256(path) != p.problem_sha256:
         typer.echo(f"warning: {path} changed since the plan was made (sha256 differs); checking against its current content.", err=True)
-    failures = PlanChecker(scene).failures(p)
+    graph = compile_graph(scene)
+    check_plan_fits(p, plan_file, scene.variable_names(), graph)
+    failures = PlanChecker(scene, graph).failures(p)
     if failures:
         raise PlanInvalid(f"{plan_file}: invalid plan: " + "; ".join(str(f) for f in failures)
                           + ". Re-plan with 'manip plan'.")

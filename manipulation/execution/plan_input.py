@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from manipulation.errors import ManipError
-from manipulation.planning.plan_file import Plan, file_sha256, read_plan
+from manipulation.planning.plan_file import Plan, check_plan_fits, file_sha256, read_plan
 
 
 class PlanProblemMismatch(ManipError):
@@ -28,7 +28,9 @@ def problem_path(plan: Plan, plan_path: Path, problem: Path | None = None) -> Pa
 
 def load_plan_for(plan_path: Path, problem: Path | None = None):
     """``(plan, scene, problem path)``; :class:`PlanProblemMismatch` when the plan does
-    not belong to the problem, a ``PlanFileError`` when the plan cannot be read."""
+    not belong to the problem, a ``PlanFileError`` when the plan cannot be read or does
+    not fit the problem's layout and constraint graph."""
+    from manipulation.graph import compile_graph
     from manipulation.scene import build_scene
     from manipulation.spec import load_problem
 
@@ -43,8 +45,5 @@ def load_plan_for(plan_path: Path, problem: Path | None = None):
             f"{plan_path} was made for a problem file with SHA-256 {plan.problem_sha256[:12]}..., and '{path}' has "
             f"{digest[:12]}...: it is another problem, or this one changed since. Re-plan with 'manip plan {path}'.")
     scene = build_scene(load_problem(path))
-    names = tuple(scene.variable_names())
-    if names != tuple(plan.layout):
-        raise PlanProblemMismatch(f"{plan_path}: the plan's configuration layout ({len(plan.layout)} variables) is not "
-                                  f"the one of '{path}' ({len(names)}). Re-plan with 'manip plan {path}'.")
+    check_plan_fits(plan, plan_path, scene.variable_names(), compile_graph(scene))
     return plan, scene, path

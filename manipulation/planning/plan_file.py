@@ -16,13 +16,16 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from manipulation.errors import ManipError
 from manipulation.io import write_atomic
+
+if TYPE_CHECKING:
+    from manipulation.graph import ConstraintGraph
 
 FORMAT = "manip-plan/1"
 
@@ -34,27 +37,31 @@ class PlanFileError(ManipError):
 
 
 class SegmentModel(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     transition: str
     from_state: str
     to_state: str
     waypoints: list[list[float]] = Field(min_length=1, description="full composite configurations (layout order)")
-    times: list[float] = Field(description="seconds from the segment's start, one per waypoint, increasing")
+    times: list[float] = Field(description="seconds from the segment's start (0), one per waypoint, increasing")
 
     @model_validator(mode="after")
     def _consistent(self) -> "SegmentModel":
         if len(self.times) != len(self.waypoints):
-            raise ValueError(f"segment '{self.transition}': {len(self.times)} times for {len(self.waypoints)} waypoints")
-        if any(b < a for a, b in zip(self.times, self.times[1:])):
-            raise ValueError(f"segment '{self.transition}': times decrease")
+            raise ValueError(f"'times' has {len(self.times)} values for {len(self.waypoints)} waypoints")
+        if self.times[0] != 0:
+            raise ValueError(f"times[0] is {self.times[0]!r}: a segment starts at time 0")
+        late = next((k for k in range(1, len(self.times)) if not self.times[k] > self.times[k - 1]), None)
+        if late is not None:
+            raise ValueError(f"times[{late}] = {self.times[late]!r} is not after times[{late - 1}] = {self.times[late - 1]!r}: "
+                             "times increase along a segment")
         return self
 
 
 class PlanModel(BaseModel):
     """What a plan file holds (see the module docstring)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     format: Literal["manip-plan/1"]
     problem: str = Field(description="path of the problem file, as given to 'manip plan'")
@@ -69,10 +76,10 @@ class PlanModel(BaseModel):
     @model_validator(mode="after")
     def _sizes(self) -> "PlanModel":
         n = len(self.layout)
-        for s in self.segments:
+        for i, s in enumerate(self.segments):
             for k, q in enumerate(s.waypoints):
                 if len(q) != n:
-                    raise ValueError(f"segment '{s.transition}', waypoint {k}: {len(q)} values, the layout has {n}")
+                    raise ValueError(f"segment {i} ('{s.transition}'), waypoints[{k}]: {len(q)} values, and the layout has {n}")
         return self
 
 
@@ -159,6 +166,45 @@ def write_plan(path: str | Path, plan: Plan) -> None:
     write_atomic(path, plan_to_text(plan))
 
 
+def _error_text(err: dict, raw: object) -> str:
+    """The first validation error, naming the segment (index and transition) and the field."""
+    loc = list(err["loc"])
+    msg = err["msg"].removeprefix("Value error, ")
+    if len(loc) >= 2 and loc[0] == "segments" and isinstance(loc[1], int):
+        segment = raw["segments"][loc[1]] if isinstance(raw, dict) else None  # type: ignore[index]
+        name = segment.get("transition") if isinstance(segment, dict) else None
+        field = "".join(f"[{x}]" if isinstance(x, int) else f".{x}" for x in loc[2:]).lstrip(".")
+        head = f"segment {loc[1]}" + (f" ('{name}')" if isinstance(name, str) else "")
+        return f"{head}{', ' + field if field else ''}: {msg}"
+    where = ".".join(str(x) for x in loc)
+    return f"{where}: {msg}" if where else msg
+
+
+def check_plan_fits(plan: Plan, plan_path: str | Path, names: list[str], graph: "ConstraintGraph") -> None:
+    """:class:`PlanFileError` unless ``plan`` has the problem's layout (``names``) and
+    every segment is a transition of ``graph`` between the states it names: what a
+    hand-edited or foreign plan gets wrong, refused before anything is sampled."""
+    if list(plan.layout) != list(names):
+        k = next((k for k, (a, b) in enumerate(zip(plan.layout, names)) if a != b), min(len(plan.layout), len(names)))
+        ours, theirs = (f"'{x[k]}'" if k < len(x) else "nothing" for x in (plan.layout, names))
+        raise PlanFileError(
+            f"{plan_path}: the plan's layout ({len(plan.layout)} variables) is not the problem's ({len(names)}): layout[{k}] "
+            f"is {ours} in the plan and {theirs} in the problem; it was planned for another problem. Re-plan with 'manip plan'.")
+    if not plan.segments:
+        raise PlanFileError(f"{plan_path}: the plan has no segment. Re-plan with 'manip plan'.")
+    transitions = {t.name: t for t in graph.transitions}
+    for k, seg in enumerate(plan.segments):
+        t = transitions.get(seg.transition)
+        if t is None:
+            raise PlanFileError(f"{plan_path}: segment {k}: transition '{seg.transition}' is not in the problem's constraint graph "
+                                "('manip graph' lists them). Re-plan with 'manip plan'.")
+        for field, state in (("from_state", t.source), ("to_state", t.target)):
+            if getattr(seg, field) != state:
+                raise PlanFileError(f"{plan_path}: segment {k} ('{seg.transition}'): {field} is '{getattr(seg, field)}', and the "
+                                    f"transition goes {'from' if field == 'from_state' else 'to'} '{state}'. "
+                                    "Re-plan with 'manip plan'.")
+
+
 def read_plan(path: str | Path) -> Plan:
     """Read a plan file back; :class:`PlanFileError` naming what is wrong otherwise."""
     path = Path(path)
@@ -168,14 +214,17 @@ def read_plan(path: str | Path) -> Plan:
         raise PlanFileError(f"{path}: no such plan file. Write one with 'manip plan PROBLEM -o {path.name}'.") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise PlanFileError(f"{path}: not a JSON plan file ({e}). Plan files are written by 'manip plan'.") from None
+    except RecursionError:
+        raise PlanFileError(f"{path}: not a plan file: its JSON nests thousands of levels deep. Plan files are written by 'manip plan'.") from None
+    except OSError as e:
+        raise PlanFileError(f"{path}: cannot read the plan file ({e.__class__.__name__}: {e.strerror or e}).") from None
     if isinstance(raw, dict) and raw.get("format") not in (None, FORMAT):
         raise PlanFileError(f"{path}: plan format '{raw.get('format')}' is not supported (this version reads '{FORMAT}'). Re-plan with this version of manip.")
     try:
         m = PlanModel.model_validate(raw)
     except ValidationError as e:
-        first = e.errors()[0]
-        loc = ".".join(str(x) for x in first["loc"])
-        raise PlanFileError(f"{path}: invalid plan file at '{loc}': {first['msg']}. Plan files are written by 'manip plan'; re-plan rather than edit one.") from None
+        raise PlanFileError(f"{path}: invalid plan file: {_error_text(e.errors()[0], raw)}. Plan files are written by "
+                            "'manip plan'; re-plan rather than edit one.") from None
     return Plan(
         m.problem, m.problem_sha256, m.seed, m.planner, m.solve_s, m.total_s, tuple(m.layout),
         tuple(Segment(s.transition, s.from_state, s.to_state, np.array(s.waypoints, dtype=float), np.array(s.times, dtype=float)) for s in m.segments),

@@ -32,7 +32,7 @@ from manipulation.scene.frames import (
 )
 from manipulation.spec import LoadedProblem
 from manipulation.spec import models as m
-from manipulation.spec.resources import package_dirs, resolve_uri
+from manipulation.spec.resources import allowed_root, package_dirs, resolve_uri, urdf_mesh_files
 from manipulation.spec.srdf import Srdf, SrdfPose, parse_srdf
 
 QUATERNION_BOUND = 1.0001  # as HPP: quaternion components of free-flyers bounded by [-1, 1]
@@ -114,6 +114,7 @@ def _prefix_names(model: pin.Model, geom: pin.GeometryModel, prefix: str) -> Non
 def _load_urdf(loaded: LoadedProblem, uri: str, where: tuple, root_joint: pin.JointModel | None = None):
     """The kinematic model and the collision geometry of a URDF."""
     path = resolve_uri(uri, loaded.directory, loaded.where(*where))
+    urdf_mesh_files(path, allowed_root(uri, loaded.directory), loaded.where(*where))
     try:
         model = pin.buildModelFromUrdf(str(path)) if root_joint is None else pin.buildModelFromUrdf(str(path), root_joint)
         geom = pin.buildGeomFromUrdf(model, str(path), pin.COLLISION, package_dirs=package_dirs())

@@ -44,7 +44,7 @@ from manipulation.scene import Scene  # noqa: E402
 from manipulation.scene.builder import se3  # noqa: E402
 from manipulation.scene.frames import ContactSurface, FingerHold  # noqa: E402
 from manipulation.spec import models as m  # noqa: E402
-from manipulation.spec.resources import resolve_uri  # noqa: E402
+from manipulation.spec.resources import allowed_root, resolve_uri  # noqa: E402
 from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name  # noqa: E402
 from manipulation.simulation.urdf import urdf_spec  # noqa: E402
 from manipulation.vision.markers import marker_plate  # noqa: E402
@@ -173,7 +173,8 @@ def _new_spec(scene: Scene, offscreen: tuple[int, int]) -> mujoco.MjSpec:
 
 
 def _urdf_body(loaded, uri: str, where: tuple, name: str, frame, prefix: str):
-    child = urdf_spec(resolve_uri(uri, loaded.directory, loaded.where(*where)), loaded.where(*where))
+    child = urdf_spec(resolve_uri(uri, loaded.directory, loaded.where(*where)), loaded.where(*where),
+                      allowed_root(uri, loaded.directory))
     root = child.worldbody.first_body()
     if root is None:
         raise ProblemError(f"{loaded.where(*where)}: the URDF '{uri}' of '{name}' has no link.")

@@ -22,8 +22,8 @@ from manipulation.spec.resources import resolve_uri
 MESH_FORMATS = (".stl", ".obj", ".msh")  # what MuJoCo decodes without plugins
 
 
-def _resolved_mesh(uri: str, urdf: Path, where: str) -> str:
-    path = resolve_uri(uri, urdf.parent, where)
+def _resolved_mesh(uri: str, urdf: Path, where: str, root: Path) -> str:
+    path = resolve_uri(uri, urdf.parent, where, root, kind="mesh")
     if path.suffix.lower() not in MESH_FORMATS:
         raise ProblemError(
             f"{where}: the URDF '{urdf.name}' uses the collision mesh '{uri}', whose format MuJoCo cannot read "
@@ -32,8 +32,9 @@ def _resolved_mesh(uri: str, urdf: Path, where: str) -> str:
     return str(path)
 
 
-def prepared_urdf(urdf: Path, where: str) -> str:
-    """The URDF text MuJoCo should parse: absolute mesh paths, no visuals, fixed links kept."""
+def prepared_urdf(urdf: Path, where: str, within: Path | None = None) -> str:
+    """The URDF text MuJoCo should parse: absolute mesh paths, no visuals, fixed links kept.
+    Mesh paths must lie in ``within`` (default: the URDF's folder) or in their package."""
     try:
         root = ET.fromstring(urdf.read_text())
     except (ET.ParseError, UnicodeDecodeError) as e:
@@ -43,7 +44,7 @@ def prepared_urdf(urdf: Path, where: str) -> str:
             link.remove(visual)
     for mesh in root.iter("mesh"):
         if "filename" in mesh.attrib:
-            mesh.set("filename", _resolved_mesh(mesh.get("filename", ""), urdf, where))
+            mesh.set("filename", _resolved_mesh(mesh.get("filename", ""), urdf, where, within or urdf.parent))
     for old in root.findall("mujoco"):
         root.remove(old)
     extension = ET.SubElement(root, "mujoco")
@@ -51,9 +52,9 @@ def prepared_urdf(urdf: Path, where: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def urdf_spec(urdf: Path, where: str) -> mujoco.MjSpec:
+def urdf_spec(urdf: Path, where: str, within: Path | None = None) -> mujoco.MjSpec:
     """A MuJoCo spec of a URDF, one body per link (the root link is the first body)."""
     try:
-        return mujoco.MjSpec.from_string(prepared_urdf(urdf, where))
+        return mujoco.MjSpec.from_string(prepared_urdf(urdf, where, within))
     except ValueError as e:
         raise ProblemError(f"{where}: MuJoCo cannot read the URDF '{urdf}' ({str(e).splitlines()[0]}).") from None
