@@ -46,7 +46,7 @@ def read_problem_text(path: Path, limit: int | None = None) -> str:
         total = f"the file has {size} bytes" if size > limit else "the file goes on"
         raise ProblemError(
             f"{path}:{line}:{column}: the problem file is too large: {total}, and a problem file may have at most "
-            f"{limit} bytes ({limit / (1 << 20):g} MiB). Keep meshes and models in their own files and name them with "
+            f"{limit} bytes{f' ({limit >> 20} MiB)' if limit % (1 << 20) == 0 else ''}. Keep meshes and models in their own files and name them with "
             f"'file:' or 'urdf:'; check that this is the problem file you meant.")
     try:
         text = data.decode("utf-8")
