@@ -311,13 +311,52 @@ def _existing_prefix(doc: Any, loc: Loc) -> Loc:
     return tuple(out)
 
 
+def _union_prefix(err: dict, doc: Any) -> Loc | None:
+    """Where a union member's type mismatch happened (the value's location), if ``err`` is
+    one: its location ends in the member's tag, which is no key of the document."""
+    if not (err["type"].endswith("_type") or err["type"] == "literal_error"):
+        return None
+    loc, node = tuple(err["loc"]), doc
+    for i, part in enumerate(loc):
+        child = _child(node, part)
+        if child is _ABSENT:
+            return loc[:i] if i == len(loc) - 1 else None
+        node = child
+    return None
+
+
+def relevant_errors(errors: list[dict], doc: Any) -> list[dict]:
+    """Pydantic reports a value that fits no member of a union once per member. Keep the
+    errors of the member the value was meant for (one with errors inside it), or, when it
+    fits none, one error that lists what each member expects."""
+    prefixes = [_union_prefix(err, doc) for err in errors]
+    out: list[dict] = []
+    merged: dict[Loc, dict] = {}
+    for err, prefix in zip(errors, prefixes):
+        if prefix is None:
+            out.append(err)
+            continue
+        inside = any(q is None and tuple(other["loc"])[:len(prefix)] == prefix and len(other["loc"]) > len(prefix)
+                     for other, q in zip(errors, prefixes))
+        if inside:
+            continue
+        if prefix in merged:
+            if err["msg"] not in merged[prefix]["msg"]:
+                merged[prefix]["msg"] += " or " + err["msg"].removeprefix("Input should be ")
+            continue
+        merged[prefix] = {**err, "loc": prefix}
+        out.append(merged[prefix])
+    return out
+
+
 def validation_message(e: ValidationError, doc: Any, values: SourceMap, keys: SourceMap, path: Path) -> str:
     lines = []
-    for err in e.errors()[:8]:
+    errors = relevant_errors(e.errors(), doc)
+    for err in errors[:8]:
         mark, text = _message_for(err, doc, values, keys, path)
         where = f"{path}:{mark.line}:{mark.column}" if mark else str(path)
         lines.append(f"{where}: {text}")
-    more = len(e.errors()) - 8
+    more = len(errors) - 8
     if more > 0:
         lines.append(f"... and {more} more error(s).")
     return "\n".join(lines)

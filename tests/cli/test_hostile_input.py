@@ -144,6 +144,8 @@ FUZZER_FOUND = {
                           ["cameras.", "resolution[0]", "8192"]),
     "short xyz": ("ur3_box_table", "goal:\n  objects: {box: {xyz: [0.3, 0.1, 0.02]}}", "goal:\n  objects: {box: {xyz: [0.3, 0.1]}}",
                   ["goal.objects.box.xyz: too few values"]),
+    "value of no member of a union": ("ur3_box_table", "ur3: [0.5235987755982988, -1.5707963267948966, 1.5707963267948966, 0, 0, 0]",
+                                      "ur3: 5", ["init.robots.ur3: Input should be a valid list or a valid dictionary or a valid string"]),
     "shape tag in the key": ("panda_box", "size: [0.05, 0.05, 0.05]", "size: [0.05, 0.05, -0.05]",
                              ["objects.box.shape.size[2]", "greater than 0"]),
 }
@@ -162,6 +164,13 @@ def test_what_the_fuzzer_found_is_refused_at_its_position(case: str, tmp_path: P
     assert out.startswith(f"error: {path}:{line}:"), out
     for fragment in fragments:
         assert fragment in out, out
+
+
+def test_an_error_inside_a_union_member_hides_the_other_members(tmp_path: Path, capsys) -> None:
+    path = _variant(tmp_path, "panda_box", "hold: {joints:", "hold: {jints:")
+    code, out = validate(path, capsys)
+    assert code == 2 and "unknown key 'jints'" in out and "Did you mean 'joints'?" in out, out
+    assert "'weld'" not in out and len(out.strip().splitlines()) == 2, out
 
 
 def test_a_huge_quaternion_is_normalised_not_zeroed(tmp_path: Path, capsys) -> None:
