@@ -410,10 +410,22 @@ def _add_surfaces(b: _Builder) -> dict[str, ContactSurface]:
         for sname, (link, poly) in polygons.items():
             where = b.loaded.where("objects" if on_object else "environment", bname, "contact_surfaces", sname)
             vertices, normal = checked_polygon(poly, f"{where}: contact surface '{bname}/{sname}'")
+            _check_outward(body, vertices, normal, f"{where}: contact surface '{bname}/{sname}'")
             frame_name = f"{bname}/{link}" if link and b.model.existFrame(f"{bname}/{link}") else base_link
             fid = b.model.getFrameId(frame_name)
             out[f"{bname}/{sname}"] = ContactSurface(f"{bname}/{sname}", bname, on_object, fid, b.model.frames[fid].parentJoint, vertices, normal)
     return out
+
+
+def _check_outward(body: m.Body, vertices: np.ndarray, normal: np.ndarray, where: str) -> None:
+    """A surface of a primitive shape (convex, centred on its frame) faces away from the
+    centre: ``centroid . normal >= 0``. Clockwise vertices flip the normal into the shape."""
+    if not isinstance(body.shape, (m.Box, m.Cylinder, m.Sphere)):
+        return  # a mesh or URDF body may be concave: its surfaces may face its origin
+    if vertices.mean(axis=0) @ normal < -1e-9:
+        raise ProblemError(
+            f"{where}: the polygon's normal {np.round(normal, 3).tolist()} points into the {body.shape.type}: its vertices are "
+            "clockwise seen from outside. List them counter-clockwise seen from the side the surface faces (reverse the list).")
 
 
 def _body_frame_name(model: pin.Model, body: str) -> str:
