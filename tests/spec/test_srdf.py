@@ -93,6 +93,19 @@ def test_attribute_positions(tmp_path: Path) -> None:
     ("<handle name='h'><mask>true true true</mask><link name='l'/></handle>", "needs 6 booleans"),
     ("<contact name='c'><link name='l'/><point>0 0 0 1 0</point><shape>1 0</shape></contact>", "multiple of 3"),
     ("<gripper name='g'>", "not valid XML"),
+    # hand-written values that once escaped as ValueError, IndexError or a pydantic error
+    ("<gripper name='g' clearance='wide'><link name='l'/></gripper>", "clearance: expected numbers"),
+    ("<handle name='h' clearance='nan'><link name='l'/></handle>", "each must be finite"),
+    ("<handle name='h'><position xyz='0 0' rpy='0 0 0'/><link name='l'/></handle>", "xyz: expected 3 numbers"),
+    ("<handle name='h'><position wxyz='1 0 0'/><link name='l'/></handle>", "wxyz: expected 4 numbers"),
+    ("<handle name='h'><position wxyz='0 0 0 0'/><link name='l'/></handle>", "zero quaternion"),
+    ("<handle name='h'><position>0 0 0 0 0 0 0</position><link name='l'/></handle>", "zero quaternion"),
+    ("<contact name='c'><link name='l'/><point>0 0 0 1 0 0 0 1 0</point><shape>3 0 1 5</shape></contact>", "indices of <point>"),
+    ("<contact name='c'><link name='l'/><point>0 0 0 1 0 0 0 1 0</point><shape>4 0 1 2</shape></contact>", "indices of <point>"),
+    ("<contact name='c'><link name='l'/><point>0 0 0 1 0 0 0 1 0</point><shape>3 0 1 -1</shape></contact>", "indices of <point>"),
+    ("<contact name='c'><link name='l'/><point>0 0 0 1 0 0 0 1 0</point><shape>1e400 0</shape></contact>", "each must be finite"),
+    ("<group_state name='home' group='arm'><joint name='j' value='up'/></group_state>", "joint 'j': expected numbers"),
+    ("<group_state name='home' group='arm'><joint name='j' value=''/></group_state>", "the value is empty"),
 ])
 def test_malformed_tags_are_located_errors(tmp_path: Path, body: str, message: str) -> None:
     path = write(tmp_path, body)
