@@ -211,6 +211,17 @@ def test_a_model_file_outside_the_problem_folder_or_its_package_is_refused(uri: 
         assert "Copy the file next to the problem file" in out
 
 
+def test_a_mesh_shape_outside_the_problem_folder_is_refused(tmp_path: Path, capsys) -> None:
+    (tmp_path / "outside.stl").write_bytes(resolve_uri(
+        "package://example-robot-data/robots/ur_description/meshes/ur3/collision/base.stl", tmp_path).read_bytes())
+    (tmp_path / "problem").mkdir()
+    path = _variant(tmp_path / "problem", "panda_box", "shape: {type: box, size: [0.05, 0.05, 0.05]}",
+                    "shape: {type: mesh, file: ../outside.stl}")
+    code, out = validate(path, capsys)
+    assert code == 2 and out.startswith(f"error: {path}:21:") and "'../outside.stl' resolves to" in out, out
+    assert "Copy the file next to the problem file" in out
+
+
 @pytest.mark.parametrize("mesh", ["../../outside/base.stl", "/etc/hostname",
                                   "package://example-robot-data/../../../base.stl"])
 def test_a_urdf_whose_mesh_escapes_is_refused(mesh: str, tmp_path: Path, capsys) -> None:

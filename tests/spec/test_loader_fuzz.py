@@ -217,8 +217,14 @@ def _parse_or_locate(text: str, case_file: Path) -> None:
         try:
             parse_problem(text, case_file)
         except ProblemError as e:
-            first = str(e).splitlines()[0]
-            assert first.startswith(f"{case_file}:") and LOCATED.search(first), str(e)
+            assert_located(str(e), case_file)
+
+
+def assert_located(message: str, path: Path) -> None:
+    """Every line of ``message`` starts with ``path:line:column: `` (but a closing
+    '... and N more error(s).')."""
+    for line in message.strip().splitlines():
+        assert line.startswith("... and ") or (line.startswith(f"{path}:") and LOCATED.match(line, len(str(path)))), message
 
 
 @pytest.mark.parametrize("name", BUNDLED)
@@ -242,5 +248,5 @@ def _validate_or_locate(text: str, case_file: Path) -> None:
     assert code in (0, 2), output
     assert "Traceback" not in output and "internal error" not in output, output
     if code == 2:
-        first = output.splitlines()[0]
-        assert first.startswith(f"error: {case_file}:") and LOCATED.search(first), output
+        assert output.startswith("error: "), output
+        assert_located(output.removeprefix("error: "), case_file)
