@@ -87,7 +87,7 @@ def check_plan(
     if file_sha256(path) != p.problem_sha256:
         typer.echo(f"warning: {path} changed since the plan was made (sha256 differs); checking against its current content.", err=True)
     graph = compile_graph(scene)
-    check_plan_fits(p, plan_file, scene.variable_names(), graph)
+    check_plan_fits(p, plan_file, scene, graph, joint_limits=False)  # the checker reports them (exit 1)
     failures = PlanChecker(scene, graph).failures(p)
     if failures:
         raise PlanInvalid(f"{plan_file}: invalid plan: " + "; ".join(str(f) for f in failures)

@@ -45,5 +45,5 @@ def load_plan_for(plan_path: Path, problem: Path | None = None):
             f"{plan_path} was made for a problem file with SHA-256 {plan.problem_sha256[:12]}..., and '{path}' has "
             f"{digest[:12]}...: it is another problem, or this one changed since. Re-plan with 'manip plan {path}'.")
     scene = build_scene(load_problem(path))
-    check_plan_fits(plan, plan_path, scene.variable_names(), compile_graph(scene))
+    check_plan_fits(plan, plan_path, scene, compile_graph(scene))
     return plan, scene, path

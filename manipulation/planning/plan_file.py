@@ -26,6 +26,7 @@ from manipulation.io import write_atomic
 
 if TYPE_CHECKING:
     from manipulation.graph import ConstraintGraph
+    from manipulation.scene import Scene
 
 FORMAT = "manip-plan/1"
 
@@ -180,11 +181,15 @@ def _error_text(err: dict, raw: object) -> str:
     return f"{where}: {msg}" if where else msg
 
 
-def check_plan_fits(plan: Plan, plan_path: str | Path, names: list[str], graph: "ConstraintGraph") -> None:
-    """:class:`PlanFileError` unless ``plan`` has the problem's layout (``names``) and
-    every segment is a transition of ``graph`` between the states it names: what a
-    hand-edited or foreign plan gets wrong, refused before anything is sampled."""
-    if list(plan.layout) != list(names):
+def check_plan_fits(plan: Plan, plan_path: str | Path, scene: "Scene", graph: "ConstraintGraph",
+                    joint_limits: bool = True) -> None:
+    """:class:`PlanFileError` unless ``plan`` has the scene's layout, every segment is a
+    transition of ``graph`` between the states it names, and every waypoint is a
+    configuration (unit quaternions; robot joints within their limits unless
+    ``joint_limits`` is false): what a hand-edited or foreign plan gets wrong, refused
+    before anything is sampled."""
+    names = scene.variable_names()
+    if list(plan.layout) != names:
         k = next((k for k, (a, b) in enumerate(zip(plan.layout, names)) if a != b), min(len(plan.layout), len(names)))
         ours, theirs = (f"'{x[k]}'" if k < len(x) else "nothing" for x in (plan.layout, names))
         raise PlanFileError(
@@ -203,6 +208,40 @@ def check_plan_fits(plan: Plan, plan_path: str | Path, names: list[str], graph: 
                 raise PlanFileError(f"{plan_path}: segment {k} ('{seg.transition}'): {field} is '{getattr(seg, field)}', and the "
                                     f"transition goes {'from' if field == 'from_state' else 'to'} '{state}'. "
                                     "Re-plan with 'manip plan'.")
+        for i, q in enumerate(seg.waypoints):
+            problem = not_unit(scene, q) or (outside_limits(scene, q) if joint_limits else None)
+            if problem is not None:
+                raise PlanFileError(f"{plan_path}: segment {k} ('{seg.transition}'), waypoints[{i}]: {problem}. "
+                                    "Re-plan with 'manip plan'.")
+
+
+LIMIT_TOLERANCE = 1e-6  # the planners clamp to the limits; what is further out was edited
+NORM_TOLERANCE = 1e-6
+
+
+def not_unit(scene: "Scene", q: np.ndarray) -> str | None:
+    """Which quaternion (or continuous joint's cos, sin) of ``q`` is not of norm 1, if one is."""
+    names = scene.variable_names()
+    for joint in scene.model.joints[1:]:
+        if joint.nq == joint.nv:
+            continue
+        unit = slice(joint.idx_q + 3, joint.idx_q + 7) if joint.nq == 7 else slice(joint.idx_q, joint.idx_q + joint.nq)
+        norm = float(np.linalg.norm(q[unit]))
+        if abs(norm - 1) > NORM_TOLERANCE:
+            return f"{', '.join(names[unit])} have norm {norm:.6g}, and they are a unit quaternion (or cos, sin)"
+    return None
+
+
+def outside_limits(scene: "Scene", q: np.ndarray) -> str | None:
+    """Which robot joint of ``q`` is outside its limits, if one is."""
+    model, robot = scene.model, scene.robot_slice()
+    lo, hi = model.lowerPositionLimit[robot], model.upperPositionLimit[robot]
+    out = np.flatnonzero((q[robot] < lo - LIMIT_TOLERANCE) | (q[robot] > hi + LIMIT_TOLERANCE))
+    if not len(out):
+        return None
+    i = int(out[0]) + robot.start
+    return (f"{scene.variable_names()[i]} = {float(q[i])!r} is outside its limits "
+            f"[{model.lowerPositionLimit[i]:g}, {model.upperPositionLimit[i]:g}]")
 
 
 def read_plan(path: str | Path) -> Plan:

@@ -266,6 +266,10 @@ def _edit(d: dict, name: str) -> None:
         seg[0]["times"][0] = -1.0
     elif name == "times of another length":
         seg[0]["times"].pop()
+    elif name.startswith("joint outside its limits"):
+        seg[0]["waypoints"][5][0] = 100.0
+    elif name == "zero quaternion":
+        seg[0]["waypoints"][5][-4:] = [0.0, 0.0, 0.0, 0.0]
     elif name == "layout renamed":
         d["layout"][3] = "panda/joint_x"
     elif name == "no segment":
@@ -282,13 +286,18 @@ PLAN_EDITS = {
     "times decreasing": "segment 4 ('panda/hand < box/top | 0-0_43'): times[5]",
     "times not from 0": "segment 0 ('panda/hand > box/top | f_01'): times[0] is -1.0",
     "times of another length": "'times' has 47 values for 48 waypoints",
+    "joint outside its limits (execute)": "segment 0 ('panda/hand > box/top | f_01'), waypoints[5]: panda/panda_joint1 = 100.0 is outside its limits",
+    "zero quaternion": "segment 0 ('panda/hand > box/top | f_01'), waypoints[5]: box/qx, box/qy, box/qz, box/qw have norm 0",
     "layout renamed": "layout[3] is 'panda/joint_x' in the plan and 'panda/panda_joint4' in the problem",
     "no segment": "the plan has no segment",
 }
 
 
-@pytest.mark.parametrize("command", ["check-plan", "execute"])
-@pytest.mark.parametrize("edit", sorted(PLAN_EDITS))
+# check-plan reports a joint past its limits as an invalid plan (exit 1), below
+PLAN_CASES = [(e, c) for e in sorted(PLAN_EDITS) for c in ("check-plan", "execute") if c == "execute" or "(execute)" not in e]
+
+
+@pytest.mark.parametrize("edit, command", PLAN_CASES)
 def test_a_plan_edited_by_hand_is_refused_naming_the_segment_and_field(edit: str, command: str, panda_box_plan: Path,
                                                                       tmp_path: Path, capsys) -> None:
     d = json.loads(panda_box_plan.read_text())
@@ -300,6 +309,19 @@ def test_a_plan_edited_by_hand_is_refused_naming_the_segment_and_field(edit: str
     assert code == 2, out
     assert out.startswith(f"error: {plan}: ") and PLAN_EDITS[edit] in out, out
     assert "internal error" not in out and "Traceback" not in out
+
+
+def test_check_plan_finds_a_joint_outside_its_limits(panda_box_plan: Path, tmp_path: Path, capsys) -> None:
+    """A plan whose waypoint leaves the joint limits is a valid file of an invalid plan:
+    check-plan reports it (exit 1) at the waypoint; execute refuses it (exit 2, above)."""
+    d = json.loads(panda_box_plan.read_text())
+    d["problem"] = str(PROBLEMS / "panda_box.yaml")
+    _edit(d, "joint outside its limits")
+    plan = tmp_path / "plan.json"
+    plan.write_text(json.dumps(d))
+    code, out = run_cli(["check-plan", str(plan)], capsys)
+    assert code == 1, out
+    assert "segment 0 ('panda/hand > box/top | f_01') at waypoint 5.000: panda/panda_joint1 = 100.0 is outside its limits" in out, out
 
 
 def test_a_plan_of_a_changed_problem_is_refused_by_execute(panda_box_plan: Path, tmp_path: Path, capsys) -> None:

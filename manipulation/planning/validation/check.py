@@ -26,7 +26,7 @@ import pinocchio as pin
 from manipulation.graph import ConstraintGraph, compile_graph
 from manipulation.planning.validation.clearance import MarginViews
 from manipulation.planning.numerical import GraphConstraints
-from manipulation.planning.plan_file import Plan
+from manipulation.planning.plan_file import Plan, outside_limits
 from manipulation.planning.validation.segment import SegmentValidator
 from manipulation.planning.validation.visibility import WaypointVisibility
 from manipulation.scene import Scene
@@ -79,6 +79,9 @@ class PlanChecker:
         if pin.distance(scene.model, q0, scene.q_init) > START_TOLERANCE:
             out.append(Failure(-1, "", 0, f"the first configuration is {pin.distance(scene.model, q0, scene.q_init):.3g} away from the init"))
         for k, seg in enumerate(plan.segments):
+            beyond = next(((i, m) for i, q in enumerate(seg.waypoints) if (m := outside_limits(scene, q))), None)
+            if beyond is not None:
+                out.append(Failure(k, seg.transition, beyond[0], beyond[1]))
             if not self.graph.has_state(seg.from_state) or not self.graph.has_state(seg.to_state):
                 out.append(Failure(k, seg.transition, 0, "names a state the graph does not have"))
                 continue
