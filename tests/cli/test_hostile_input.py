@@ -235,6 +235,17 @@ def test_a_urdf_whose_mesh_escapes_is_refused(mesh: str, tmp_path: Path, capsys)
     assert out.startswith(f"error: {path}:5:") and "in URDF 'ur3.urdf'" in out and f"mesh '{mesh}'" in out, out
 
 
+def test_a_urdf_entity_bomb_is_refused(tmp_path: Path, capsys) -> None:
+    entities = "".join(f'<!ENTITY {c} "' + f"&{p};" * 10 + '">' for c, p in zip("bcdefghij", "abcdefghi"))
+    path = _with_robot_urdf(tmp_path, "r.urdf")
+    (path.parent / "r.urdf").write_text(f'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "lol">{entities}]>'
+                                        '<robot name="r"><link name="l">&j;</link></robot>')
+    started = time.monotonic()
+    code, out = validate(path, capsys)
+    assert code == 2 and out.startswith(f"error: {path}:5:") and "cannot parse URDF" in out, out
+    assert time.monotonic() - started < 5
+
+
 def test_a_urdf_in_the_problem_folder_with_meshes_beside_it_is_accepted(tmp_path: Path, capsys) -> None:
     """The refusal does not catch what is allowed: a robot copied into the problem's folder
     whose meshes stay package:// URIs validates."""
