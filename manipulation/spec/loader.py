@@ -26,12 +26,14 @@ class Mark:
 
 
 MAX_NESTING = 64
-"""Deepest nesting of mappings and lists in a problem file (the bundled ones nest 7 deep)."""
+"""Deepest nesting of values in a problem file, the scalar at the bottom counted (the
+bundled problems nest 8 deep)."""
 
-MAX_VALUES = 100_000
+MAX_VALUES = 20_000
 """Most values (scalars, mappings and lists) a problem file may expand to, each alias
-counting as a copy of what its anchor holds: a few kilobytes of aliases of aliases (a
-"billion laughs") would otherwise expand to gigabytes."""
+counting as a copy of what its anchor holds: a few hundred bytes of aliases of aliases (a
+"billion laughs") would otherwise expand to gigabytes, and the YAML scanner reads some
+30 000 values a second. The bundled problems hold 300 at most."""
 
 
 class _Refused(yaml.MarkedYAMLError):
@@ -56,35 +58,42 @@ class _PositionLoader(yaml.SafeLoader):
         self.item_marks: dict[int, list[Mark]] = {}
         self._depth = 0
         self._expanded: dict[int, tuple[int, int]] = {}  # id(node) -> (values, levels) it expands to, once composed
+        self._values = 0  # values of the expanded document so far
 
     def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
-        if self.check_event(yaml.AliasEvent):
-            event = self.peek_event()
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent):
             target = self.anchors.get(event.anchor)
             if target is not None and id(target) not in self._expanded:
                 raise _Refused(f"alias '*{event.anchor}' is inside the collection its anchor '&{event.anchor}' names, "
                                "so the document would contain itself; refer to another anchor or write the value out", event.start_mark)
+            self._count(self._expanded[id(target)][0] if target is not None else 1, event.start_mark)
             return super().compose_node(parent, index)
-        start = self.peek_event().start_mark
+        self._count(1, event.start_mark)
         self._depth += 1
         if self._depth > MAX_NESTING:
             raise _Refused(f"mappings and lists nest more than {MAX_NESTING} levels deep here; "
-                           "a problem file needs far fewer: look for unclosed or repeated brackets", start)
+                           "a problem file needs far fewer: look for unclosed or repeated brackets", event.start_mark)
         try:
             node = super().compose_node(parent, index)
         finally:
             self._depth -= 1
         children = [self._expanded[id(child)] for child in _children(node)]
-        size = 1 + sum(n for n, _ in children)
         height = 1 + max((h for _, h in children), default=0)
-        if size > MAX_VALUES:
-            raise _Refused(f"this value expands to more than {MAX_VALUES} values (each alias '*name' counts as a copy "
-                           "of what its anchor holds); a problem file needs far fewer: look for aliases of aliases", start)
         if height > MAX_NESTING:  # through aliases: the nesting of what they repeat adds up
             raise _Refused(f"through its aliases, this value nests more than {MAX_NESTING} levels deep; "
-                           "a problem file needs far fewer: look for aliases of aliases", start)
-        self._expanded[id(node)] = (size, height)
+                           "a problem file needs far fewer: look for aliases of aliases", event.start_mark)
+        self._expanded[id(node)] = (1 + sum(n for n, _ in children), height)
         return node
+
+    def _count(self, values: int, mark: yaml.Mark) -> None:
+        """Count ``values`` more values of the expanded document; refuse past :data:`MAX_VALUES`
+        as soon as it is crossed, before the rest is even scanned."""
+        self._values += values
+        if self._values > MAX_VALUES:
+            raise _Refused(f"the document expands to more than {MAX_VALUES} values here (each alias '*name' counts as a "
+                           "copy of what its anchor holds); a problem file needs far fewer: look for aliases of aliases "
+                           "or a list that goes on", mark)
 
 
 def _children(node: yaml.Node) -> list[yaml.Node]:
@@ -330,15 +339,15 @@ def relevant_errors(errors: list[dict], doc: Any) -> list[dict]:
     errors of the member the value was meant for (one with errors inside it), or, when it
     fits none, one error that lists what each member expects."""
     prefixes = [_union_prefix(err, doc) for err in errors]
+    # the locations that hold an error of another kind further in
+    enclosing = {tuple(err["loc"])[:k] for err, q in zip(errors, prefixes) if q is None for k in range(len(err["loc"]))}
     out: list[dict] = []
     merged: dict[Loc, dict] = {}
     for err, prefix in zip(errors, prefixes):
         if prefix is None:
             out.append(err)
             continue
-        inside = any(q is None and tuple(other["loc"])[:len(prefix)] == prefix and len(other["loc"]) > len(prefix)
-                     for other, q in zip(errors, prefixes))
-        if inside:
+        if prefix in enclosing:
             continue
         if prefix in merged:
             if err["msg"] not in merged[prefix]["msg"]:

@@ -39,7 +39,7 @@ def validate(path: Path, capsys) -> tuple[int, str]:
 
 HOSTILE_FILES = {
     # name: (bytes of the file, where the message must point, fragment of the message)
-    "alias bomb": (BILLION_LAUGHS.encode(), "6:4", "expands to more than"),
+    "alias bomb": (BILLION_LAUGHS.encode(), "5:11", "expands to more than"),
     "deep brackets": (b"robots: " + b"[" * 5000 + b"]" * 5000 + b"\n", f"1:{9 + MAX_NESTING - 1}", "nest more than"),
     "deep mappings": (b"robots: " + b"{a: " * 3000 + b"1" + b"}" * 3000 + b"\n", None, "nest more than"),
     "aliases nesting deep": ((b"a0: &a0 " + b"[" * 60 + b"1" + b"]" * 60 + b"\n"
@@ -51,6 +51,8 @@ HOSTILE_FILES = {
     "utf-16": ("robots: {}\n".encode("utf-16"), "1:1", "not valid UTF-8"),
     "list as key": (b"robots:\n  [a, b]: 1\n", "2:3", "a key is a list"),
     "duplicate key": (b"robots: {}\nrobots: {}\n", "2:1", "duplicate key 'robots'"),
+    "a list that goes on": (b"robots:\n  ur3:\n    urdf: [" + b"0, " * 30_000 + b"0]\n", "3:59991",  # item 19993, the 20001st value
+                            "expands to more than 20000 values"),
 }
 
 
