@@ -150,7 +150,8 @@ def mutate(draw, doc: Any, kinds: list[str]) -> Any:
         parent[key] = draw(numbers)
     elif kind == "quaternion":
         parent[key] = {**parent[key], "quat": draw(quaternions)}
-        parent[key].pop("rpy", None) if draw(st.booleans()) else None
+        if draw(st.booleans()):  # else both rotations are given
+            parent[key].pop("rpy", None)
     elif kind == "polygon":
         parent[key] = polygon_variant(parent[key], draw(st.sampled_from(POLYGON_EDITS)), draw)
     elif kind == "alias":  # the same object at two places: the dumper writes an anchor and an alias
