@@ -300,7 +300,7 @@ class Plan:
 
         Unlike :attr:`problem`, a problem file changed since the plan was made is
         checked against its current content (``problem_changed`` says so)."""
-        from manipulation.planning.plan_file import file_sha256
+        from manipulation.planning.plan_file import check_plan_fits, file_sha256
         from manipulation.planning.validation.check import PlanChecker
 
         if self._problem is not None:
@@ -310,6 +310,8 @@ class Plan:
 
             problem = load(problem_path(self.record, Path(self.label), self._problem_file))
         changed = file_sha256(problem.path) != self.record.problem_sha256
+        # a hand-edited plan is refused (exit 2) before sampling; joint limits are the checker's (exit 1)
+        check_plan_fits(self.record, self.label, problem.scene, problem.graph().graph, joint_limits=False)
         failures = PlanChecker(problem.scene, problem.graph().graph).failures(self.record)
         return PlanCheck(self.label, problem.path, len(self.segments), tuple(failures), changed)
 

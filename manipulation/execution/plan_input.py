@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from manipulation.errors import ManipError
-from manipulation.planning.plan_file import Plan, file_sha256
+from manipulation.planning.plan_file import Plan, check_plan_fits, file_sha256
 
 
 class PlanProblemMismatch(ManipError):
@@ -42,8 +42,7 @@ def scene_for(plan: Plan, plan_path: Path, problem: Path | None = None):
             f"{plan_path} was made for a problem file with SHA-256 {plan.problem_sha256[:12]}..., and '{path}' has "
             f"{digest[:12]}...: it is another problem, or this one changed since. Re-plan with 'manip plan {path}'.")
     scene = build_scene(load_problem(path))
-    names = tuple(scene.variable_names())
-    if names != tuple(plan.layout):
-        raise PlanProblemMismatch(f"{plan_path}: the plan's configuration layout ({len(plan.layout)} variables) is not "
-                                  f"the one of '{path}' ({len(names)}). Re-plan with 'manip plan {path}'.")
+    from manipulation.graph import compile_graph
+
+    check_plan_fits(plan, plan_path, scene, compile_graph(scene))
     return scene, path

@@ -32,7 +32,7 @@ from manipulation.scene.frames import (
 )
 from manipulation.spec import LoadedProblem
 from manipulation.spec import models as m
-from manipulation.spec.resources import package_dirs, resolve_uri
+from manipulation.spec.resources import allowed_root, package_dirs, resolve_uri, urdf_mesh_files
 from manipulation.spec.srdf import Srdf, SrdfPose, parse_srdf
 
 QUATERNION_BOUND = 1.0001  # as HPP: quaternion components of free-flyers bounded by [-1, 1]
@@ -114,6 +114,7 @@ def _prefix_names(model: pin.Model, geom: pin.GeometryModel, prefix: str) -> Non
 def _load_urdf(loaded: LoadedProblem, uri: str, where: tuple, root_joint: pin.JointModel | None = None):
     """The kinematic model and the collision geometry of a URDF."""
     path = resolve_uri(uri, loaded.directory, loaded.where(*where))
+    urdf_mesh_files(path, allowed_root(uri, loaded.directory), loaded.where(*where))
     try:
         model = pin.buildModelFromUrdf(str(path)) if root_joint is None else pin.buildModelFromUrdf(str(path), root_joint)
         geom = pin.buildGeomFromUrdf(model, str(path), pin.COLLISION, package_dirs=package_dirs())
@@ -409,10 +410,22 @@ def _add_surfaces(b: _Builder) -> dict[str, ContactSurface]:
         for sname, (link, poly) in polygons.items():
             where = b.loaded.where("objects" if on_object else "environment", bname, "contact_surfaces", sname)
             vertices, normal = checked_polygon(poly, f"{where}: contact surface '{bname}/{sname}'")
+            _check_outward(body, vertices, normal, f"{where}: contact surface '{bname}/{sname}'")
             frame_name = f"{bname}/{link}" if link and b.model.existFrame(f"{bname}/{link}") else base_link
             fid = b.model.getFrameId(frame_name)
             out[f"{bname}/{sname}"] = ContactSurface(f"{bname}/{sname}", bname, on_object, fid, b.model.frames[fid].parentJoint, vertices, normal)
     return out
+
+
+def _check_outward(body: m.Body, vertices: np.ndarray, normal: np.ndarray, where: str) -> None:
+    """A surface of a primitive shape (convex, centred on its frame) faces away from the
+    centre: ``centroid . normal >= 0``. Clockwise vertices flip the normal into the shape."""
+    if not isinstance(body.shape, (m.Box, m.Cylinder, m.Sphere)):
+        return  # a mesh or URDF body may be concave: its surfaces may face its origin
+    if vertices.mean(axis=0) @ normal < -1e-9:
+        raise ProblemError(
+            f"{where}: the polygon's normal {np.round(normal, 3).tolist()} points into the {body.shape.type}: its vertices are "
+            "clockwise seen from outside. List them counter-clockwise seen from the side the surface faces (reverse the list).")
 
 
 def _body_frame_name(model: pin.Model, body: str) -> str:
