@@ -117,7 +117,11 @@ def browser():
 def test_the_robot_is_drawn_and_the_timeline_moves_the_state(browser, ur3_plan: Path) -> None:
     with served(ur3_plan) as (proc, url):
         page = _open(browser, url)
-        drawn = _scene_when(page, lambda shot: True)
+        # the meshes stream in after the page is up: on a loaded machine two equal shots
+        # of a half-drawn (or empty) scene came before the robot. Wait for the scene to
+        # differ from its first shot (at most the timeout, if it was whole already).
+        first = _scene_shot(page)
+        drawn = _scene_when(page, lambda shot: changed_fraction(shot, first) > 0.02, timeout_s=20.0)
         page.get_by_text("show", exact=True).click()
         robots = page.locator("label", has_text="robots").first
         robots.click()  # hide the robot: the empty table is left
@@ -155,7 +159,7 @@ def test_the_exported_page_plays_from_disk(browser, ur3_plan: Path, tmp_path: Pa
     clock.wait_for(timeout=30_000)
     first_time, first = float(clock.input_value()), _scene_shot(page)
     # it plays by itself (in a loop): the time moves, and the scene with it
-    deadline = time.monotonic() + 30.0
+    deadline = time.monotonic() + 60.0  # a loaded machine renders the first frames slowly
     while changed_fraction(first, _scene_shot(page)) <= 0.002:
         assert time.monotonic() < deadline, "the exported page does not play"
         time.sleep(0.3)
