@@ -55,6 +55,7 @@ ENVIRONMENT_CONTACT = (2, 1)
 SUPPORT_CONTACT = (0, 2)  # objects (affinity 3) touch it; robots (type 1, affinity 2) do not
 SUPPORT_THICKNESS = 0.005  # m behind each environment contact polygon
 SUPPORT_GROUP = 3  # a geom group the renderers leave out: the supports are not in the images
+MARKER_GROUP = 1  # marker plates: drawn by the default visual options
 # sliding, torsional and rolling friction (condim 6): without rolling friction a released
 # sphere keeps the spin it left the gripper with and rolls on for ever (ur3_spheres:
 # 0.2 mm/s, 3 mm and 9 degrees off by its next grasp); 0.1 mm of rolling friction still lets
@@ -333,7 +334,7 @@ def _add_markers(spec: mujoco.MjSpec, scene: Scene) -> None:
             plate = _body_of(spec, owner).add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[half, half, PLATE_THICKNESS / 2])
             _place(plate, se3(mk.pose))
             plate.material, plate.contype, plate.conaffinity, plate.density = mat.name, 0, 0, 0.0
-            plate.group = 1
+            plate.group = MARKER_GROUP
 
 
 def _add_sites(spec: mujoco.MjSpec, scene: Scene) -> None:

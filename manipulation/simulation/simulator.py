@@ -19,7 +19,11 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from manipulation.errors import ProblemError  # noqa: E402
-from manipulation.simulation.mjcf import OPENCV_TO_MUJOCO_CAMERA, MujocoScene  # noqa: E402
+from manipulation.simulation.mjcf import MARKER_GROUP, OPENCV_TO_MUJOCO_CAMERA, MujocoScene  # noqa: E402
+
+
+HOLD_REACH = 0.03  # m: closed fingers this close to a handle hold what it belongs to
+HIDDEN_GROUP = 5  # a geom group MuJoCo's default visual options do not draw
 
 
 def _pose(pos: np.ndarray, mat: np.ndarray) -> pin.SE3:
@@ -74,6 +78,8 @@ class Simulator:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = self.mj.qpos_init if q is None else self.mj.layout.qpos(q, self.mj.qpos_init)
         self.data.eq_active[:] = self.model.eq_active0  # welds are built inactive
+        for marker in self.mj.marker_geoms:  # an occlusion of an earlier run on the same model ends
+            self.set_marker_visible(marker, True)
         mujoco.mj_forward(self.model, self.data)
         self.data.ctrl[self._pos_act] = self.data.qpos[self._servo_qadr]
         self.data.ctrl[self._vel_act] = 0.0
@@ -152,6 +158,27 @@ class Simulator:
         f = self._fingers(gripper)
         self.data.ctrl[list(f.actuators)] = f.open
 
+    def grippers_holding(self, obj: str) -> list[str]:
+        """Grippers that hold ``obj`` in the simulation: a weld on one of its handles
+        turned on, or fingers commanded closed within :data:`HOLD_REACH` of one of them."""
+        out = []
+        handles = [h for h in self.mj.handle_sites if self._owner_of(h) == obj]
+        for (g, h), eq in self.mj.welds.items():
+            if h in handles and self.data.eq_active[eq] and g not in out:
+                out.append(g)
+        for g, f in self.mj.fingers.items():
+            closed = np.allclose(self.data.ctrl[list(f.actuators)], f.closed)
+            near = any(np.linalg.norm(self.gripper_pose(g).translation - self.handle_pose(h).translation) < HOLD_REACH
+                       for h in handles)
+            if closed and near:
+                out.append(g)
+        return out
+
+    def _owner_of(self, handle: str) -> str:
+        body = self.model.site_bodyid[self.mj.handle_sites[handle]]
+        owner = next((o for o, b in self.mj.object_bodies.items() if b == body), None)
+        return owner if owner is not None else handle.split("/", 1)[0]
+
     def _fingers(self, gripper: str):
         try:
             return self.mj.fingers[gripper]
@@ -183,6 +210,12 @@ class Simulator:
         self.data.qpos[adr_q + 3:adr_q + 7] = _wxyz(pose.rotation)
         self.data.qvel[adr_v:adr_v + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
+
+    def set_marker_visible(self, marker: str, visible: bool) -> None:
+        """Draw ``marker``'s plate in camera images, or not (an occlusion): a hidden plate
+        is moved to a geom group the renderer does not draw."""
+        geom = self.mj.marker_geoms[marker]
+        self.model.geom_group[geom] = MARKER_GROUP if visible else HIDDEN_GROUP
 
     # -------------------------------------------------------------- cameras
     def camera_pose(self, camera: str) -> pin.SE3:
