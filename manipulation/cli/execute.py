@@ -49,6 +49,10 @@ def execute(
     perturb: list[str] = typer.Option([], "--perturb", help="OBJECT:dx,dy,dyaw: move the real object before running (repeatable)"),
     perturb_range: str | None = typer.Option(None, "--perturb-range", help="SHIFT,TURN: move every object at random within it (with --seed)"),
     seed: int = typer.Option(0, "--seed", help="seed of the random perturbation of --perturb-range"),
+    disturb: list[str] = typer.Option([], "--disturb", help="OBJECT:push:dx,dy,dyaw@t=T, OBJECT:drop@segment=K, "
+                                      "OBJECT:occlude@t=T1..T2: change the world during the run (repeatable)"),
+    recover: bool | None = typer.Option(None, "--recover/--no-recover", help="monitor the segments, re-localize and "
+                                        "replan when the world leaves the plan (default: the problem's execution.recover)"),
     plot: Path | None = typer.Option(None, "--plot", help="PNG of the task errors over time"),
     video: Path | None = typer.Option(None, "--video", help="MP4 from an offscreen camera"),
     realtime: bool = typer.Option(False, "--realtime", help="pace the simulation to the wall clock"),
@@ -72,6 +76,9 @@ def execute(
         shift, turn = parse_range(perturb_range)
         rng = np.random.default_rng(seed)
         perturbations += [random_perturbation(o, shift, turn, rng) for o in scene.objects]
+    from manipulation.execution.disturbance import parse_disturbance
+
+    disturbances = tuple(parse_disturbance(d, scene.objects) for d in disturb)
     if dump_stacks is not None:
         write_atomic(dump_stacks, stacks_to_json(planned_stacks(scene, plan, roles), plan.problem_sha256) + "\n")
     from manipulation.simulation import build_mujoco_model
@@ -88,7 +95,7 @@ def execute(
     if vision == "on" and not (scene.cameras and scene.markers) and not quiet:
         typer.echo(f"note: {path.name} declares no {'camera' if not scene.cameras else 'marker'}: executing without vision.", err=True)
     options = ExecutionOptions(vision=use_vision, perturbations=tuple(perturbations), realtime=realtime,
-                               progress=update, on_step=recorder)
+                               progress=update, on_step=recorder, disturbances=disturbances, recover=recover)
     try:
         report, trace = run(scene, plan, roles, options, str(plan_file), mj)
     except BaseException:
@@ -112,6 +119,10 @@ def execute(
         typer.echo(f"{plan_file}: {'success' if report.success else 'FAILED'}; {len(report.segments)} segments, "
                    f"{report.simulated_s:.1f} s simulated in {report.wall_s:.1f} s"
                    f" (vision {'on' if report.vision else 'off'}); final error {errors or '-'}", err=True)
+        for r in report.recoveries:
+            typer.echo(f"  recovery at t = {r['t']:.2f} s ({r['cause']}): {r['outcome']}"
+                       + (f" from '{r['state']}'" if r["state"] else "")
+                       + (f", planned in {r['planning_s']:.2f} s" if r["planning_s"] is not None else ""), err=True)
     if not report.success:
         raise failure_error(report)
 

@@ -35,12 +35,15 @@ import pinocchio as pin
 from manipulation.control import Controller, JointTrajectory
 from manipulation.control.measurement import MeasurementBlender
 from manipulation.errors import ExecutionFailed
+from manipulation.execution.disturbance import Disturbance, DisturbanceSchedule
+from manipulation.execution.monitors import Alarm
 from manipulation.execution.perception import Perception
 from manipulation.execution.perturbation import Perturbation
 from manipulation.execution.report import ExecutionReport, Failure, ObjectResult, SegmentRecord, pose_error, task_error_summary
 from manipulation.execution.segments import SegmentRole
 from manipulation.execution.stacks import segment_stack
 from manipulation.graph.checks import grasps_at
+from manipulation.planning.plan_file import Segment
 from manipulation.vision import MarkerLost
 
 WELD_REACH = (0.01, 0.1)  # m, rad: a weld closes only on a handle this close to the gripper
@@ -59,6 +62,8 @@ class ExecutionOptions:
     record_every: int = 5  # control steps between two samples of the error traces
     progress: Callable[[float], None] | None = None  # simulated time so far
     on_step: Callable[[object, float], None] | None = None  # (simulator, time): video frames
+    disturbances: tuple[Disturbance, ...] = ()  # changes of the world during the run (disturbance.py)
+    recover: bool | None = None  # monitor, re-localize and replan (recovery.py); None: the problem's execution.recover
 
 
 @dataclass
@@ -71,12 +76,21 @@ class Trace:
     transition_orientation: list[float] = field(default_factory=list)  # rad
     posture: list[float] = field(default_factory=list)  # rad
     boundaries: list[float] = field(default_factory=list)
+    recoveries: list[float] = field(default_factory=list)  # times of the alarms that started a recovery
 
 
 class _Stop(Exception):
     def __init__(self, failure: Failure) -> None:
         super().__init__(failure.message)
         self.failure = failure
+
+
+class _Alarmed(Exception):
+    """A monitor saw the world leave the plan (recovery on)."""
+
+    def __init__(self, alarm: Alarm) -> None:
+        super().__init__(alarm.message)
+        self.alarm = alarm
 
 
 @dataclass
@@ -86,6 +100,7 @@ class _Grip:
     offset: pin.SE3  # object in gripper, as the executor believes it
     truth: pin.SE3 | None = None  # object in gripper in the simulator, once the fingers settled
     segment: int = 0  # the segment that closed the gripper
+    fingers: np.ndarray | None = None  # finger joint positions once settled on the object (finger grippers)
 
 
 class Executor:
@@ -116,6 +131,15 @@ class Executor:
         self._nq_robot = self.controller.nq_robot
         self._nv = self.controller.nv
         self._last_qdot: np.ndarray | None = None
+        self._previous: SegmentRole | None = None  # the segment run before the current one
+        self._segment = 0  # index of the segment running (disturbances at a segment)
+        self.schedule = DisturbanceSchedule(tuple(options.disturbances), sim, scene)
+        recover = self.execution.recover if options.recover is None else options.recover
+        self.recovery = None
+        if recover:
+            from manipulation.execution.recovery import Recovery
+
+            self.recovery = Recovery(self)
 
     # ------------------------------------------------------------------ setup
     def _start(self) -> None:
@@ -230,12 +254,23 @@ class Executor:
     def run(self) -> ExecutionReport:
         wall = self._wall_start = time.perf_counter()
         self._start()
+        from manipulation.execution.recovery import RecoveryStop
+
+        queue = list(zip(self.roles, self.plan.segments))
         try:
-            for role, seg in zip(self.roles, self.plan.segments):
-                self._run_segment(role, seg)
+            while queue:
+                role, seg = queue.pop(0)
+                try:
+                    self._run_segment(role, seg)
+                except _Alarmed as alarmed:
+                    queue = self.recovery.recover(alarmed.alarm, role, seg)
+                    self._previous = None
             self._hold(self.execution.settle_time)
-        except _Stop as stop:
+        except (_Stop, RecoveryStop) as stop:
             self.report.failure = stop.failure
+        self.report.disturbances = [{"t": t, "what": text} for t, text in self.schedule.applied]
+        if self.recovery is not None:
+            self.report.recoveries = [r.to_dict() for r in self.recovery.records]
         self.report.simulated_s = self.t
         self.report.wall_s = time.perf_counter() - wall
         self._judge()
@@ -253,7 +288,7 @@ class Executor:
 
     def _run_segment(self, role: SegmentRole, seg) -> None:
         dwell = 0.0
-        previous = self.roles[role.index - 1] if role.index > 0 else None
+        previous, self._previous, self._segment = self._previous, role, role.index
         if role.action == "release":
             self._open(role)
             dwell = self._settle_time(role.gripper)
@@ -269,6 +304,7 @@ class Executor:
                     self.perception.start_tracking(obj)
         q_sim = self.sim.configuration()
         q, _ = self._composite(q_sim, tracked)
+        monitor = self.recovery.monitor(seg, tracked) if self.recovery is not None else None
         stack = segment_stack(self.scene, role, trajectory, q)
         self.controller.set_stack(stack, self.t)
         record = SegmentRecord(role.index, role.transition, role.kind, self.t, t0, trajectory.end)
@@ -283,7 +319,14 @@ class Executor:
             try:
                 q, _ = self._composite(q_sim, tracked)
             except MarkerLost as e:
+                if monitor is not None:
+                    raise _Alarmed(Alarm("marker_lost", tracked[0] if tracked else None, None,
+                                         str(e).split(" and execution.marker_lost")[0])) from None
                 self._fail(role, None, "marker_lost", str(e).rstrip("."))
+            if monitor is not None:
+                alarm = self._watch(monitor, tracked)
+                if alarm is not None:
+                    raise _Alarmed(alarm)
             out = self.controller.step(q, self.t)
             posture = out.errors["posture"]
             record.add_tracking(float(np.linalg.norm(posture)))
@@ -310,6 +353,8 @@ class Executor:
         for g, grip in self.grips.items():
             if grip.truth is None:
                 grip.truth = self.sim.gripper_pose(g).actInv(self.sim.object_pose(grip.obj))
+                if g in self.sim.mj.fingers:
+                    grip.fingers = self.sim.finger_positions(g)
 
     def _note_command(self, qdot: np.ndarray, at_switch: bool) -> None:
         jump = 0.0 if self._last_qdot is None else float(np.max(np.abs(qdot - self._last_qdot)))
@@ -335,6 +380,7 @@ class Executor:
             self._advance(out.qdot)
 
     def _advance(self, qdot: np.ndarray) -> None:
+        self.schedule.step(self.t, self._segment)
         v = np.zeros(self.scene.nv)
         v[: self._nv] = qdot
         self.q_ref = pin.integrate(self.scene.model, self.q_ref, v * self.dt)
@@ -352,6 +398,64 @@ class Executor:
             ahead = self.t - (time.perf_counter() - self._wall_start)
             if ahead > 0:
                 time.sleep(ahead)
+
+    # ------------------------------------------------------------------ recovery hooks
+    def _watch(self, monitor, tracked: tuple[str, ...]) -> Alarm | None:
+        """The monitor's verdict on this step's measurements (recovery.py)."""
+        if self.perception is not None:
+            alarm = monitor.check_vision(self.perception.estimates, self.perception.sources)
+            if alarm is not None:
+                return alarm
+        settled = {g: (grip.handle, grip.obj, grip.fingers) for g, grip in self.grips.items() if grip.truth is not None}
+        return monitor.check_grasps(self.sim, settled)
+
+    def hold_still(self, duration: float) -> None:
+        """Stop where the joints are and stay there ``duration`` seconds (0: just stop)."""
+        q = self.sim.configuration()
+        self.q_ref[: self._nq_robot] = q[: self._nq_robot]
+        self._note_command(np.zeros(self._nv), at_switch=True)
+        end = self.t + duration
+        while self.t < end - 1e-9:
+            self._advance(np.zeros(self._nv))
+
+    def observe(self, objects: tuple[str, ...]) -> None:
+        """Let the cameras look at ``objects`` this step (raises MarkerLost as the filter says)."""
+        self._composite(self.sim.configuration(), objects)
+
+    def let_go(self, gripper: str) -> None:
+        """The grasp of ``gripper`` is lost: open it and believe it holds nothing."""
+        self.grips.pop(gripper, None)
+        self.sim.release(gripper)
+        self.blender.reset()
+
+    def retreat(self, role: SegmentRole, target: np.ndarray) -> None:
+        """Back out along a joint-space line to the robot joints of ``target`` (a transit
+        segment of its own in the report)."""
+        from manipulation.planning.planner import time_segment
+
+        q_now = self.sim.configuration()
+        q_to = q_now.copy()
+        q_to[: self._nq_robot] = target[: self._nq_robot]
+        seg = time_segment(self.scene, Segment(role.transition, "", "", np.array([q_now, q_to]), np.zeros(2)))
+        back = SegmentRole(len(self.report.segments), role.transition, "transit")
+        self._previous = None
+        self._run_segment(back, seg)
+
+    def measured_configuration(self) -> np.ndarray:
+        """The joints as read, each object where the executor believes it (seen, held or left)."""
+        q = self.sim.configuration()
+        pin.framesForwardKinematics(self.scene.model, self.data, q)
+        for o, info in self.scene.objects.items():
+            q[info.idx_q:info.idx_q + 7] = pin.SE3ToXYZQUAT(self._model_pose(o))
+        return q
+
+    def adopt(self, q: np.ndarray) -> None:
+        """Believe the objects not held are where the re-localized ``q`` puts them."""
+        held = {grip.obj for grip in self.grips.values()}
+        for o in self.scene.objects:
+            if o not in held:
+                self.belief[o] = self.scene.object_pose(q, o)
+        self.blender.reset()
 
     def _trace(self, role: SegmentRole, out, steps: int) -> None:
         if steps % self.options.record_every:

@@ -53,7 +53,8 @@ class Failure:
     segment: int
     transition: str
     task: str | None
-    reason: str  # 'dropped', 'grasp_missed', 'limit', 'timeout', 'marker_lost'
+    reason: str  # 'dropped', 'grasp_missed', 'limit', 'timeout', 'marker_lost'; with recovery 'unreachable',
+    # 'not_seen', 'planning_failed', 'recovery_exhausted'
     message: str
 
 
@@ -101,6 +102,8 @@ class ExecutionReport:
     max_command_jump: float = 0.0  # rad/s, largest change of the command between two steps
     boundary_command_jump: float = 0.0  # the same, at segment boundaries only
     perception: dict = field(default_factory=dict)
+    disturbances: list[dict] = field(default_factory=list)  # what happened to the world: time and what
+    recoveries: list[dict] = field(default_factory=list)  # recovery.RecoveryRecord of each recovery
 
     @property
     def success(self) -> bool:
@@ -126,5 +129,7 @@ class ExecutionReport:
             "max_command_jump": self.max_command_jump,
             "boundary_command_jump": self.boundary_command_jump,
             "perception": self.perception,
+            "disturbances": self.disturbances,
+            "recoveries": self.recoveries,
             "segments": [s.to_dict() for s in self.segments],
         }

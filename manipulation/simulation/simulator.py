@@ -174,6 +174,12 @@ class Simulator:
                 out.append(g)
         return out
 
+    def finger_positions(self, gripper: str) -> np.ndarray:
+        """The joint positions of ``gripper``'s fingers, as their encoders read them."""
+        f = self._fingers(gripper)
+        joints = self.model.actuator_trnid[list(f.actuators), 0]
+        return self.data.qpos[self.model.jnt_qposadr[joints]].copy()
+
     def _owner_of(self, handle: str) -> str:
         body = self.model.site_bodyid[self.mj.handle_sites[handle]]
         owner = next((o for o, b in self.mj.object_bodies.items() if b == body), None)

@@ -330,12 +330,22 @@ class ControllerSettings(Closed):
     tolerance_orientation: PositiveFloat = 0.03
 
 
+class RecoverySettings(Closed):
+    max_attempts: Annotated[int, Field(ge=1)] = Field(default=3, description="recoveries allowed in one run")
+    planning_time: PositiveFloat = Field(default=10.0, description="time budget of each replanning (s)")
+    observe_time: PositiveFloat = Field(default=3.0, description="how long the robot waits, still, for the cameras to "
+                                                                   "see the objects before re-localizing (s)")
+
+
 class ExecutionSettings(Closed):
     timestep: PositiveFloat = 0.002
     vision: bool = True
     marker_lost: Literal["hold", "model", "stop"] = Field(default="hold", description="what to do when a marker is not seen")
     hold_time: NonNegativeFloat = Field(default=0.5, description="how long the last estimate is kept when lost (s)")
     settle_time: NonNegativeFloat = 0.3
+    recover: bool = Field(default=False, description="when a monitor sees the world leave the plan: re-localize on the "
+                                                     "constraint graph, replan from there and go on (docs/recovery.md)")
+    recovery: RecoverySettings = RecoverySettings()
 
 
 class Problem(Closed):

@@ -1,0 +1,99 @@
+"""What tells the executor that the world is no longer the one its segment was planned
+for. Each segment gets a :class:`SegmentMonitor`, fed every control step with what the
+robot measures (never the simulator's ground truth):
+
+* **off plan**: a tracked object (one the segment's transition task needs, not held)
+  is seen farther than :data:`TUBE` from where the plan put it. The transition task
+  takes in the error found at the segment's start and fades it out, so a servo absorbs
+  a model error; past the tube the planned arm motion itself no longer suits (panda_box
+  fails at 20 cm / 90 deg on joint limits and a blocked grasp, succeeds 10/10 at
+  10 cm / 45 deg): 5 cm and 30 deg keep half that margin.
+* **moved**: a tracked object's estimate jumps by more than :data:`JUMP` between two
+  frames. Nothing in the plan moves an object nobody holds; the vision filter takes
+  such a jump only once ``confirm_frames`` frames agree on it, so it is a real motion,
+  not an outlier. 2 cm and 15 deg are the filter's outlier gate.
+* **grasp lost**: a finger gripper's fingers move more than :data:`FINGER_SLIP` from where
+  they settled on the object (they close on air, or were opened), or a weld gripper's
+  weld (its vacuum or magnet) reads off. A 1 mm squeeze is what holds panda_box's cube;
+  5 mm is five times that and far below an open hand's travel.
+* **marker lost**: the filter raised :class:`~manipulation.vision.MarkerLost` (hidden
+  longer than ``execution.hold_time``): the monitor turns it into an alarm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+TUBE = (0.05, math.radians(30.0))  # m, rad: a tracked object this far from its planned pose is off plan
+JUMP = (0.02, math.radians(15.0))  # m, rad: an estimate that jumps this much between frames moved
+FINGER_SLIP = 0.005  # m (or rad) a finger joint may move from where it settled on the object
+
+
+@dataclass(frozen=True)
+class Alarm:
+    """Why a segment stopped: ``cause`` one of off_plan, moved, grasp_lost, marker_lost."""
+
+    cause: str
+    obj: str | None
+    gripper: str | None
+    message: str
+
+
+def _distance(A: pin.SE3, B: pin.SE3) -> tuple[float, float]:
+    return (float(np.linalg.norm(A.translation - B.translation)),
+            float(np.linalg.norm(pin.log3(A.rotation.T @ B.rotation))))
+
+
+def _outside(d: tuple[float, float], bound: tuple[float, float]) -> bool:
+    return d[0] > bound[0] or d[1] > bound[1]
+
+
+def _describe(d: tuple[float, float]) -> str:
+    return f"{1000 * d[0]:.0f} mm and {math.degrees(d[1]):.0f} deg"
+
+
+@dataclass
+class SegmentMonitor:
+    """The monitor of one segment; ``planned``: where the plan puts each tracked object
+    during the segment."""
+
+    planned: dict[str, pin.SE3]
+    _last: dict[str, pin.SE3] = field(default_factory=dict)
+
+    def check_vision(self, estimates: dict[str, pin.SE3], sources: dict[str, str]) -> Alarm | None:
+        """Off plan or moved, from this step's filtered estimates of the tracked objects."""
+        for obj, planned in self.planned.items():
+            if sources.get(obj) != "vision" or obj not in estimates:
+                continue
+            seen = estimates[obj]
+            last = self._last.get(obj)
+            self._last[obj] = seen
+            if last is not None and _outside(_distance(last, seen), JUMP):
+                return Alarm("moved", obj, None, f"object '{obj}' moved by {_describe(_distance(last, seen))} between two "
+                             f"frames while nothing held it (more than {_describe(JUMP)})")
+            d = _distance(planned, seen)
+            if _outside(d, TUBE):
+                return Alarm("off_plan", obj, None, f"object '{obj}' is seen {_describe(d)} from where the plan puts it "
+                             f"(the segment absorbs {_describe(TUBE)})")
+        return None
+
+    @staticmethod
+    def check_grasps(sim, held: dict[str, tuple[str, str, np.ndarray | None]]) -> Alarm | None:
+        """Grasp lost, from the finger joints and the weld switches. ``held``: gripper ->
+        (handle, object, finger positions once settled on it: None before, and for a weld)."""
+        for g, (h, obj, settled) in held.items():
+            if g not in sim.mj.fingers:
+                if not sim.weld_active(g, h):
+                    return Alarm("grasp_lost", obj, g, f"the weld of '{g}' on '{h}' reads off: '{obj}' is no longer held")
+                continue
+            if settled is None:
+                continue
+            slip = float(np.max(np.abs(sim.finger_positions(g) - settled)))
+            if slip > FINGER_SLIP:
+                return Alarm("grasp_lost", obj, g, f"the fingers of '{g}' moved {1000 * slip:.0f} mm from where they "
+                             f"closed on '{obj}' (more than {1000 * FINGER_SLIP:.0f} mm): it is no longer held")
+        return None

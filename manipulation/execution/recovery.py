@@ -1,0 +1,189 @@
+"""Recovery: when a segment's monitor raises an alarm (``monitors.py``), find where the
+world stands in the constraint graph, plan again from there and go on.
+
+1. **Stop.** The robot holds still where it is; if it was in contact with an object it
+   does not hold (a grasp segment, its fingers around the handle) it first backs out
+   to the segment's pregrasp along a joint-space line. A gripper whose grasp was lost
+   is opened: what it holds now is nothing.
+2. **Look.** The cameras watch every object not held, with fresh filters, until each
+   has been seen in :data:`OBSERVE_FRAMES` frames or ``execution.recovery.observe_time``
+   has passed. An object whose pose is in doubt (the alarm's, a dropped one) and that no
+   camera sees cannot be re-localized: the run stops.
+3. **Re-localize** (``manipulation.planning.relocalize``): the measured joints, the seen
+   poses and the held objects where their grasps put them, projected on the closest
+   state of the graph. None within tolerance: the goal can no longer be reached, and
+   the run stops (exit 4) saying why.
+4. **Replan** from that configuration to the problem's goal with the plan's planner and
+   ``execution.recovery.planning_time`` as its timeout; the robot keeps holding still
+   in the simulation for as long as planning took.
+5. **Continue** with the new plan's segments, each with its own stack.
+
+At most ``execution.recovery.max_attempts`` recoveries per run; each is in the report
+(time, cause, state, planning time, outcome, time added).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from manipulation.errors import ManipError
+from manipulation.execution.monitors import Alarm, SegmentMonitor
+from manipulation.execution.report import Failure
+from manipulation.execution.segments import SegmentRole, classify
+from manipulation.planning.numerical import GraphConstraints
+from manipulation.planning.plan_file import Segment
+from manipulation.planning.relocalize import NotLocalized, relocalize
+from manipulation.vision import MarkerLost
+
+OBSERVE_FRAMES = 3  # camera frames of an object before its filtered pose is trusted (the filter's confirm_frames)
+RETREAT = {"grasp": 0}  # segment kind -> the waypoint it backs out to: in contact with what it does not hold
+
+
+@dataclass
+class RecoveryRecord:
+    t: float  # s, simulated time of the alarm
+    segment: int
+    cause: str
+    message: str
+    state: str | None = None  # the state re-localized
+    planning_s: float | None = None  # wall time of the replanning
+    outcome: str = "failed"  # 'replanned', 'unreachable', 'not_seen', 'planning_failed'
+    added_s: float = 0.0  # simulated time spent stopping, looking and planning
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+class RecoveryStop(Exception):
+    """Recovery is not possible: the run stops with ``failure``."""
+
+    def __init__(self, failure: Failure) -> None:
+        super().__init__(failure.message)
+        self.failure = failure
+
+
+class Recovery:
+    """The recovery of one :class:`~manipulation.execution.executor.Executor` run (it
+    drives the executor's simulator, perception and beliefs)."""
+
+    def __init__(self, executor) -> None:
+        self.ex = executor
+        self.settings = executor.execution.recovery
+        self._graph = None
+        self._constraints: GraphConstraints | None = None
+        self.records: list[RecoveryRecord] = []
+
+    # ------------------------------------------------------------------ monitors
+    def monitor(self, seg, tracked: tuple[str, ...]) -> SegmentMonitor:
+        """The monitor of a segment: the tracked objects' poses as planned at its start."""
+        q0 = np.asarray(seg.waypoints[0], dtype=float)
+        return SegmentMonitor({o: self.ex.scene.object_pose(q0, o) for o in tracked})
+
+    # ------------------------------------------------------------------ recovery
+    def recover(self, alarm: Alarm, role: SegmentRole, seg) -> list[tuple[SegmentRole, Segment]]:
+        """The segments to run next, from where the world is; :class:`RecoveryStop` when
+        the run cannot go on."""
+        ex = self.ex
+        record = RecoveryRecord(ex.t, role.index, alarm.cause, alarm.message)
+        self.records.append(record)
+        ex.trace.recoveries.append(ex.t)
+        start = ex.t
+        if len(self.records) > self.settings.max_attempts:
+            record.outcome = "exhausted"
+            self._stop(role, "recovery_exhausted", f"{alarm.message}, and the {self.settings.max_attempts} recoveries "
+                       "execution.recovery.max_attempts allows are spent")
+        doubtful = {alarm.obj} if alarm.obj is not None else set()
+        if alarm.cause == "grasp_lost":
+            ex.let_go(alarm.gripper)
+        ex.hold_still(0.0)
+        if role.kind in RETREAT and role.action == "grasp":
+            ex.retreat(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float))
+        unseen = self._look(doubtful)
+        if unseen:
+            record.outcome, record.added_s = "not_seen", ex.t - start
+            self._stop(role, "not_seen", f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} "
+                       f"within {self.settings.observe_time:g} s (execution.recovery.observe_time), so where it is is "
+                       "unknown. Give the scene a camera that sees the workspace, or raise observe_time")
+        q = ex.measured_configuration()
+        try:
+            located = relocalize(ex.scene, self.graph, self.constraints, q,
+                                 frozenset(g for g in ex.scene.grippers if g not in ex.grips))
+        except NotLocalized as e:
+            record.outcome, record.added_s = "unreachable", ex.t - start
+            self._stop(role, "unreachable", f"{alarm.message}; {str(e).rstrip('.')}")
+        record.state = located.state
+        plan, planning_s, error = self._replan(located.q, len(self.records))
+        record.planning_s = planning_s
+        ex.hold_still(planning_s)  # the robot waits, still, for the planner
+        record.added_s = ex.t - start
+        if plan is None:
+            record.outcome = "planning_failed"
+            self._stop(role, "planning_failed", f"{alarm.message}; re-localized in '{located.state}', but {error}")
+        record.outcome = "replanned"
+        ex.adopt(located.q)
+        offset = len(ex.report.segments)
+        roles = classify(self.graph, ex.scene, plan)
+        return [(dataclasses.replace(r, index=offset + k), s) for k, (r, s) in enumerate(zip(roles, plan.segments))]
+
+    @property
+    def graph(self):
+        if self._graph is None:
+            from manipulation.graph import compile_graph
+
+            self._graph = compile_graph(self.ex.scene)
+        return self._graph
+
+    @property
+    def constraints(self) -> GraphConstraints:
+        if self._constraints is None:
+            self._constraints = GraphConstraints.of(self.ex.scene, self.graph)
+        return self._constraints
+
+    def _look(self, doubtful: set[str]) -> list[str]:
+        """Watch every object not held with fresh filters (module docstring, 2.); the
+        doubtful ones no camera saw."""
+        ex = self.ex
+        held = {grip.obj for grip in ex.grips.values()}
+        watched = tuple(o for o in ex.scene.objects if o not in held and ex.perception is not None
+                        and ex.perception.can_see(o))
+        for o in watched:
+            ex.perception.start_tracking(o)
+        frames = {o: 0 for o in watched}
+        end = ex.t + self.settings.observe_time
+        while watched and ex.t < end and min(frames.values()) < OBSERVE_FRAMES:
+            before = ex.perception.stats.frames
+            try:
+                ex.observe(watched)
+            except MarkerLost:
+                for o in watched:
+                    if ex.perception.sources.get(o) != "vision":
+                        ex.perception.start_tracking(o)
+            if ex.perception.stats.frames > before:
+                for o in watched:
+                    frames[o] += ex.perception.sources.get(o) == "vision"
+            ex.hold_still(ex.dt)
+        seen = {o for o, n in frames.items() if n >= OBSERVE_FRAMES}
+        for o in seen:
+            ex.belief[o] = ex.perception.estimates[o]
+        return sorted(o for o in doubtful if o not in seen and o not in held)
+
+    def _replan(self, q: np.ndarray, attempt: int):
+        """(plan or None, planning wall time, why it failed)."""
+        from manipulation.planning.planner import plan as run_planner
+
+        scene = dataclasses.replace(self.ex.scene, q_init=q)
+        t0 = time.perf_counter()
+        try:
+            plan = run_planner(scene, self.ex.plan.planner, self.ex.plan.seed + attempt, self.settings.planning_time)
+        except ManipError as e:
+            return None, time.perf_counter() - t0, f"replanning failed: {str(e).rstrip('.')}"
+        return plan, time.perf_counter() - t0, ""
+
+    def _stop(self, role: SegmentRole, reason: str, message: str) -> None:
+        raise RecoveryStop(Failure(role.index, role.transition, None, reason,
+                                   f"segment {role.index} ('{role.transition}', {role.kind}): {message}."))
+
