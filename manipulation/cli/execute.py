@@ -135,10 +135,15 @@ def bench_execute(
     vision: str = typer.Option("both", "--vision", help="on, off or both (the same draws)"),
     seed: int = typer.Option(0, "--seed", help="seed of the plan and of the draws (trial k uses seed + k)"),
     jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="trials run in parallel processes"),
+    disturb_range: list[str] = typer.Option([], "--disturb-range", help="push:SHIFT,TURN@KIND, drop@KIND, occlude:SECONDS@KIND: "
+                                            "a disturbance drawn at random in the plan's first KIND segment (repeatable)"),
+    recover: bool = typer.Option(False, "--recover", help="also run every draw with vision and recovery"),
 ) -> None:
-    """Plan once, execute N perturbed trials; one JSON line per trial, then a summary line."""
+    """Plan once, execute N perturbed (and disturbed) trials in each mode; one JSON line
+    per trial, then a summary line."""
     from manipulation.execution import classify, parse_range
     from manipulation.execution.bench import draw_trials, run_trials, summarize
+    from manipulation.execution.disturbance import parse_disturbance_range, segment_windows
     from manipulation.graph import compile_graph
     from manipulation.planning.planner import plan as run_planner
     from manipulation.scene import build_scene
@@ -146,15 +151,17 @@ def bench_execute(
 
     _vision_flag(vision, allow_both=True)
     shift, turn = parse_range(perturb_range)
+    ranges = tuple(parse_disturbance_range(r) for r in disturb_range)
     scene = build_scene(load_problem(file))
     settings = scene.problem.planner
     plan = run_planner(scene, settings.planner, seed, settings.timeout)
     roles = classify(compile_graph(scene), scene, plan)
-    modes = {"on": (True,), "off": (False,), "both": (True, False)}[vision]
-    draws = draw_trials(scene.objects, trials, shift, turn, seed, modes)
+    modes = {"on": ("vision",), "off": ("open_loop",), "both": ("vision", "open_loop")}[vision] + (("recovery",) if recover else ())
+    draws = draw_trials(scene.objects, trials, shift, turn, seed, modes, ranges, segment_windows(scene, roles, plan))
 
     def emit(line: dict) -> None:
         typer.echo(json.dumps(line))
 
     lines = run_trials(scene, plan, roles, draws, jobs, emit)
-    typer.echo(json.dumps({**summarize(lines), "problem": str(file), "perturb_range": perturb_range, "seed": seed}))
+    typer.echo(json.dumps({**summarize(lines), "problem": str(file), "perturb_range": perturb_range,
+                           "disturb_range": list(disturb_range), "seed": seed}))

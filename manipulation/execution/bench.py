@@ -1,6 +1,7 @@
 """Robustness measured: one plan, many executions with the real objects moved at random
-within a range (the same draw with vision on and off, so the two rates compare trial by
-trial)."""
+within a range and the world disturbed at random during the run (``--disturb-range``),
+the same draw in every mode, so that the rates compare trial by trial. The modes: open
+loop (vision off), vision, and vision with recovery (``recovery.py``)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from manipulation.execution.disturbance import Disturbance, DisturbanceRange, random_disturbance, segment_windows
 from manipulation.execution.executor import ExecutionOptions, execute
 from manipulation.execution.perturbation import Perturbation, random_perturbation
 from manipulation.execution.segments import classify
@@ -18,31 +20,53 @@ from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
 
+MODES = {"open_loop": (False, False), "vision": (True, False), "recovery": (True, True)}  # mode -> (vision, recover)
+
+
 @dataclass(frozen=True)
 class Trial:
     index: int
     vision: bool
     perturbations: tuple[Perturbation, ...]
+    disturbances: tuple[Disturbance, ...] = ()
+    recover: bool = False
+
+    @property
+    def mode(self) -> str:
+        return next(m for m, flags in MODES.items() if flags == (self.vision, self.recover))
 
 
 def draw_trials(objects: Iterable[str], trials: int, shift: float, turn: float, seed: int,
-                modes: tuple[bool, ...]) -> list[Trial]:
-    """Trial k perturbs every object with the generator seeded ``seed + k``, once per mode."""
+                modes: tuple[bool, ...] | tuple[str, ...], disturb: tuple[DisturbanceRange, ...] = (),
+                windows: list | None = None) -> list[Trial]:
+    """Trial k perturbs every object with the generator seeded ``seed + k``, then draws
+    each of ``disturb`` for every object within the plan's segment ``windows``
+    (:func:`~manipulation.execution.disturbance.segment_windows`), once per mode:
+    ``modes`` names them (:data:`MODES`), or gives the vision flags (no recovery)."""
+    objects = list(objects)
+    flags = [MODES[m] if isinstance(m, str) else (m, False) for m in modes]
     out = []
     for k in range(trials):
         rng = np.random.default_rng(seed + k)
         draw = tuple(random_perturbation(o, shift, turn, rng) for o in objects)
-        out.extend(Trial(k, vision, draw) for vision in modes)
+        events = tuple(random_disturbance(o, r, windows, rng) for r in disturb for o in objects)
+        out.extend(Trial(k, vision, draw, events, recover) for vision, recover in flags)
     return out
 
 
 def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
-    """One JSON line: the trial, its success, failure reason and final object errors."""
-    report, _ = execute(scene, plan, roles, ExecutionOptions(vision=trial.vision, perturbations=trial.perturbations), mj=mj)
+    """One JSON line: the trial, its success, failure reason, final object errors and recoveries."""
+    options = ExecutionOptions(vision=trial.vision, perturbations=trial.perturbations, disturbances=trial.disturbances,
+                               recover=trial.recover)
+    report, _ = execute(scene, plan, roles, options, mj=mj)
     return {
         "trial": trial.index,
+        "mode": trial.mode,
         "vision": trial.vision,
         "perturb": [p.text() for p in trial.perturbations],
+        "disturb": [d.text() for d in trial.disturbances],
+        "recoveries": [{"cause": r["cause"], "outcome": r["outcome"], "added_s": r["added_s"], "planning_s": r["planning_s"]}
+                       for r in report.recoveries],
         "success": report.success,
         "failure": None if report.failure is None else {"segment": report.failure.segment, "reason": report.failure.reason},
         "objects": {k: {"position_error": v.position_error, "angle_error": v.angle_error} for k, v in report.objects.items()},
@@ -51,11 +75,15 @@ def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
     }
 
 
+SUMMARY_KEYS = {"vision": "vision_on", "open_loop": "vision_off", "recovery": "recovery"}
+
+
 def summarize(lines: list[dict]) -> dict:
-    """Success rate and final errors (median, worst over the objects) per vision mode."""
+    """Success rate, final errors (median, worst over the objects) and recoveries per mode
+    (keys ``vision_on``, ``vision_off``, ``recovery``)."""
     out: dict = {"summary": True, "trials": len({x["trial"] for x in lines})}
-    for vision in (True, False):
-        rows = [x for x in lines if x["vision"] is vision]
+    for mode, key in SUMMARY_KEYS.items():
+        rows = [x for x in lines if x.get("mode", "vision" if x["vision"] else "open_loop") == mode]
         if not rows:
             continue
         pos = [e["position_error"] for x in rows for e in x["objects"].values()]
@@ -65,7 +93,9 @@ def summarize(lines: list[dict]) -> dict:
             if not x["success"]:
                 r = x["failure"]["reason"] if x["failure"] else "off_goal"
                 reasons[r] = reasons.get(r, 0) + 1
-        out["vision_on" if vision else "vision_off"] = {
+        recoveries = [r for x in rows for r in x.get("recoveries", [])]
+        added = [r["added_s"] for r in recoveries if r["outcome"] == "replanned"]
+        out[key] = {
             "success_rate": sum(x["success"] for x in rows) / len(rows),
             "runs": len(rows),
             "position_error_median": float(np.median(pos)) if pos else None,
@@ -74,6 +104,9 @@ def summarize(lines: list[dict]) -> dict:
             "angle_error_max_deg": math.degrees(float(np.max(ang))) if ang else None,
             "failures": reasons,
             "realtime_factor": sum(x["simulated_s"] for x in rows) / max(sum(x["wall_s"] for x in rows), 1e-9),
+            "recoveries": len(recoveries),
+            "recovered_runs": sum(bool(x.get("recoveries")) and x["success"] for x in rows),
+            "added_s_median": float(np.median(added)) if added else None,
         }
     return out
 

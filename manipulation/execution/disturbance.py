@@ -163,9 +163,12 @@ def parse_disturbance_range(text: str) -> DisturbanceRange:
         raise BadDisturbance(f"--disturb-range '{text}' cannot be read: {RANGE_USAGE}.") from None
 
 
-def segment_windows(roles, plan, settle_time: float, finger_grippers) -> list[tuple[str, float, float]]:
+def segment_windows(scene, roles, plan) -> list[tuple[str, float, float]]:
     """(kind, planned start, planned end) of every segment on the plan's own timeline,
-    with a finger gripper's settling before the motion that follows it closes or opens."""
+    with a finger gripper's settling (``execution.settle_time``) before the motion that
+    follows its closing or opening."""
+    finger_grippers = {g for g, frame in scene.grippers.items() if frame.hold != "weld"}
+    settle_time = scene.problem.execution.settle_time
     out, t = [], 0.0
     previous = None
     for role, seg in zip(roles, plan.segments):

@@ -7,8 +7,10 @@ world stands in the constraint graph, plan again from there and go on.
    is opened: what it holds now is nothing.
 2. **Look.** The cameras watch every object not held, with fresh filters, until each
    has been seen in :data:`OBSERVE_FRAMES` frames or ``execution.recovery.observe_time``
-   has passed. An object whose pose is in doubt (the alarm's, a dropped one) and that no
-   camera sees cannot be re-localized: the run stops.
+   has passed. If an object whose pose is in doubt (the alarm's, a dropped one) was not
+   seen (the arm above it hides it), the robot goes back along a joint-space line to
+   where the run started, from where the cameras saw the scene, and looks again. One
+   still unseen cannot be re-localized: the run stops.
 3. **Re-localize** (``manipulation.planning.relocalize``): the measured joints, the seen
    poses and the held objects where their grasps put them, projected on the closest
    state of the graph. None within tolerance: the goal can no longer be reached, and
@@ -40,6 +42,7 @@ from manipulation.planning.relocalize import NotLocalized, relocalize
 from manipulation.vision import MarkerLost
 
 OBSERVE_FRAMES = 3  # camera frames of an object before its filtered pose is trusted (the filter's confirm_frames)
+HOME_REACHED = 0.01  # rad: the robot is already where the run started
 RETREAT = {"grasp": 0}  # segment kind -> the waypoint it backs out to: in contact with what it does not hold
 
 
@@ -103,6 +106,10 @@ class Recovery:
         if role.kind in RETREAT and role.action == "grasp":
             ex.retreat(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float))
         unseen = self._look(doubtful)
+        home = np.asarray(ex.plan.segments[0].waypoints[0], dtype=float)
+        if unseen and np.max(np.abs(ex.sim.configuration()[: len(home)] - home)[ex.scene.robot_slice()]) > HOME_REACHED:
+            ex.retreat(role, home)
+            unseen = self._look(doubtful)
         if unseen:
             record.outcome, record.added_s = "not_seen", ex.t - start
             self._stop(role, "not_seen", f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} "

@@ -1,0 +1,58 @@
+"""Recovery end to end on panda_box: each kind of disturbance, applied in the simulator
+during the run, is detected by its monitor, re-localized on the graph and replanned,
+and the box still reaches its goal; without recovery the same disturbance fails."""
+
+from __future__ import annotations
+
+import pytest
+
+from manipulation.execution import ExecutionOptions, classify, execute
+from manipulation.execution.disturbance import parse_disturbance
+from tests.execution.conftest import graph_of, plan_of, scene_of
+
+
+def run(disturbance: str, recover: bool = True):
+    scene, plan = scene_of("panda_box"), plan_of("panda_box")
+    options = ExecutionOptions(vision=True, recover=recover, disturbances=(parse_disturbance(disturbance, scene.objects),))
+    report, trace = execute(scene, plan, classify(graph_of("panda_box"), scene, plan), options)
+    return report, trace
+
+
+def assert_recovered(report, trace, cause: str) -> None:
+    assert report.success, report.failure
+    assert [r["cause"] for r in report.recoveries] == [cause]
+    record = report.recoveries[0]
+    assert record["outcome"] == "replanned" and record["state"] == "free"
+    assert record["planning_s"] > 0 and record["added_s"] >= record["planning_s"] - 0.01
+    assert trace.recoveries == [record["t"]]
+    assert len(report.disturbances) >= 1
+
+
+@pytest.mark.slow
+def test_a_push_during_the_approach_is_seen_and_replanned() -> None:
+    report, trace = run("box:push:0.08,0.05,30deg@t=1.5")
+    assert_recovered(report, trace, "moved")
+    assert report.recoveries[0]["t"] - 1.5 < 0.3  # a few camera frames after the push
+
+
+@pytest.mark.slow
+def test_a_drop_during_the_transfer_is_felt_and_the_box_grasped_again() -> None:
+    report, trace = run("box:drop@segment=4")
+    assert_recovered(report, trace, "grasp_lost")
+    kinds = [s.kind for s in report.segments]
+    assert kinds.count("grasp") == 2  # grasped again where it fell
+
+
+@pytest.mark.slow
+def test_a_marker_hidden_longer_than_the_hold_time_is_waited_for() -> None:
+    report, trace = run("box:occlude@t=1.0..3.0")
+    assert_recovered(report, trace, "marker_lost")
+    assert report.recoveries[0]["t"] == pytest.approx(1.5, abs=0.05)  # hold_time (0.5 s) after it was hidden
+    # the robot waited, still, until it saw the marker again
+    assert report.recoveries[0]["t"] + report.recoveries[0]["added_s"] > 3.0
+
+
+@pytest.mark.slow
+def test_without_recovery_the_hidden_marker_stops_the_run() -> None:
+    report, _ = run("box:occlude@t=1.0..3.0", recover=False)
+    assert not report.success and report.failure.reason == "marker_lost"
