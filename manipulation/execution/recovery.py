@@ -114,7 +114,8 @@ class Recovery:
             record.outcome, record.added_s = "not_seen", ex.t - start
             self._stop(role, "not_seen", f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} "
                        f"within {self.settings.observe_time:g} s (execution.recovery.observe_time), so where it is is "
-                       "unknown. Give the scene a camera that sees the workspace, or raise observe_time")
+                       "unknown (fallen out of the cameras' view?) and the goal can no longer be reached from what the "
+                       "robot knows. Give the scene a camera that sees the workspace, or raise observe_time")
         q = ex.measured_configuration()
         try:
             located = relocalize(ex.scene, self.graph, self.constraints, q,

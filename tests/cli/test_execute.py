@@ -96,3 +96,31 @@ def test_a_plan_whose_problem_is_gone_asks_for_it(box_plan: Path, tmp_path: Path
     plan.write_text(json.dumps(doc))
     assert main(["execute", str(plan), "-q"]) == 2
     assert "--problem" in capsys.readouterr().err
+
+
+def test_a_bad_disturbance_exits_2(box_plan: Path, capsys) -> None:
+    assert main(["execute", str(box_plan), "--disturb", "box:drop@soon", "-q"]) == 2
+    assert "--disturb 'box:drop@soon'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_drop_no_camera_sees_stops_with_exit_4(box_plan: Path, tmp_path: Path, capsys) -> None:
+    report = tmp_path / "report.json"
+    code = main(["execute", str(box_plan), "--disturb", "box:drop@segment=4", "--recover", "-o", str(report), "-q"])
+    assert code == 4
+    err = capsys.readouterr().err
+    assert "no longer held" in err and "no camera saw 'box'" in err
+    doc = json.loads(report.read_text())
+    assert doc["failure"]["reason"] == "not_seen" and [r["outcome"] for r in doc["recoveries"]] == ["not_seen"]
+
+
+@pytest.mark.slow
+def test_a_box_pushed_off_the_table_is_unreachable_exit_4(tmp_path: Path, capsys) -> None:
+    plan = tmp_path / "panda.json"
+    assert main(["plan", str(PROBLEMS / "panda_box.yaml"), "-o", str(plan), "--seed", "1", "-q"]) == 0
+    report = tmp_path / "report.json"
+    code = main(["execute", str(plan), "--disturb", "box:push:0,-0.4,0deg@t=0.5", "--recover", "-o", str(report), "-q"])
+    assert code == 4
+    err = capsys.readouterr().err
+    assert "can no longer be reached" in err
+    assert json.loads(report.read_text())["failure"]["reason"] in ("unreachable", "not_seen")
