@@ -12,7 +12,8 @@ from manipulation.io import write_atomic
 
 def plot_trace(trace, path: str | Path, title: str = "") -> None:
     """Transition task position and orientation errors and the posture error, with the
-    segment boundaries as vertical lines; written atomically."""
+    segment boundaries as vertical lines and each recovery's alarm as a red one; written
+    atomically."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -28,7 +29,11 @@ def plot_trace(trace, path: str | Path, title: str = "") -> None:
         ax.set_ylabel(label, fontsize=8)
         for b in trace.boundaries:
             ax.axvline(b, color="0.7", lw=0.5)
+        for k, r in enumerate(getattr(trace, "recoveries", ())):
+            ax.axvline(r, color="tab:red", lw=1.2, ls="--", label="recovery" if k == 0 else None)
         ax.grid(True, which="both", alpha=0.3)
+    if getattr(trace, "recoveries", None):
+        axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("simulated time (s)")
     if title:
         axes[0].set_title(title, fontsize=9)
