@@ -77,6 +77,7 @@ class Trace:
     posture: list[float] = field(default_factory=list)  # rad
     boundaries: list[float] = field(default_factory=list)
     recoveries: list[float] = field(default_factory=list)  # times of the alarms that started a recovery
+    resumed: list[float] = field(default_factory=list)  # times the replanned motion started, one per recovery that did
 
 
 class _Stop(Exception):

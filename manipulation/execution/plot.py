@@ -29,10 +29,12 @@ def plot_trace(trace, path: str | Path, title: str = "") -> None:
         ax.set_ylabel(label, fontsize=8)
         for b in trace.boundaries:
             ax.axvline(b, color="0.7", lw=0.5)
-        for k, r in enumerate(getattr(trace, "recoveries", ())):
-            ax.axvline(r, color="tab:red", lw=1.2, ls="--", label="recovery" if k == 0 else None)
+        for k, r in enumerate(trace.recoveries):
+            ax.axvline(r, color="tab:red", lw=1.2, ls="--", label="alarm" if k == 0 else None)
+        for k, (a, b) in enumerate(zip(trace.recoveries, trace.resumed)):
+            ax.axvspan(a, b, color="tab:red", alpha=0.08, label="stop, look, replan" if k == 0 else None)
         ax.grid(True, which="both", alpha=0.3)
-    if getattr(trace, "recoveries", None):
+    if trace.recoveries:
         axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("simulated time (s)")
     if title:

@@ -132,6 +132,7 @@ class Recovery:
             record.outcome = "planning_failed"
             self._stop(role, "planning_failed", f"{alarm.message}; re-localized in '{located.state}', but {error}")
         record.outcome = "replanned"
+        ex.trace.resumed.append(ex.t)
         ex.adopt(located.q)
         offset = len(ex.report.segments)
         roles = classify(self.graph, ex.scene, plan)
