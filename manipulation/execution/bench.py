@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from manipulation.execution.disturbance import Disturbance, DisturbanceRange, random_disturbance, segment_windows
+from manipulation.execution.disturbance import Disturbance, DisturbanceRange, random_disturbance
 from manipulation.execution.executor import ExecutionOptions, execute
 from manipulation.execution.perturbation import Perturbation, random_perturbation
 from manipulation.execution.segments import classify
