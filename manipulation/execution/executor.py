@@ -368,6 +368,9 @@ class Executor:
         late = [t for t in stack.tasks() if not out.converged[t.name]]
         task = late[0] if late else None
         detail = ", ".join(f"'{t.name}' error {np.linalg.norm(out.errors[t.name]):.4f}" for t in late)
+        if self.recovery is not None:  # the planned motion no longer suits the world: plan another
+            raise _Alarmed(Alarm("timeout", role.obj, None, f"segment not complete {self.options.max_extra_time:g} s after "
+                                 f"its planned end ({detail or 'no task late'})"))
         self._fail(role, task.name if task else None, "timeout",
                    f"not complete {self.options.max_extra_time:g} s after its planned end ({detail or 'no task late'}); "
                    "something blocks the motion or the world is too far from the plan")
@@ -440,7 +443,10 @@ class Executor:
         seg = time_segment(self.scene, Segment(role.transition, "", "", np.array([q_now, q_to]), np.zeros(2)))
         back = SegmentRole(len(self.report.segments), role.transition, "transit")
         self._previous = None
-        self._run_segment(back, seg)
+        try:
+            self._run_segment(back, seg)
+        except _Alarmed as alarmed:  # a second alarm while recovering from the first: no recovery of a recovery
+            self._fail(back, None, alarmed.alarm.cause, f"while backing out: {alarmed.alarm.message}")
 
     def measured_configuration(self) -> np.ndarray:
         """The joints as read, each object where the executor believes it (seen, held or left)."""

@@ -18,6 +18,9 @@ robot measures (never the simulator's ground truth):
   5 mm is five times that and far below an open hand's travel.
 * **marker lost**: the filter raised :class:`~manipulation.vision.MarkerLost` (hidden
   longer than ``execution.hold_time``): the monitor turns it into an alarm.
+
+A segment still not complete ``max_extra_time`` after its planned end (something blocks
+it) is an alarm too (``timeout``), raised by the executor.
 """
 
 from __future__ import annotations
@@ -35,7 +38,8 @@ FINGER_SLIP = 0.005  # m (or rad) a finger joint may move from where it settled 
 
 @dataclass(frozen=True)
 class Alarm:
-    """Why a segment stopped: ``cause`` one of off_plan, moved, grasp_lost, marker_lost."""
+    """Why a segment stopped: ``cause`` one of off_plan, moved, grasp_lost, marker_lost,
+    timeout (the executor's: a segment late by ``max_extra_time``)."""
 
     cause: str
     obj: str | None
