@@ -39,6 +39,7 @@ from manipulation.execution.disturbance import Disturbance, DisturbanceSchedule
 from manipulation.execution.monitors import Alarm
 from manipulation.execution.perception import Perception
 from manipulation.execution.perturbation import Perturbation
+from manipulation.execution.recovery import Recovery, RecoveryStop
 from manipulation.execution.report import ExecutionReport, Failure, ObjectResult, SegmentRecord, pose_error, task_error_summary
 from manipulation.execution.segments import SegmentRole
 from manipulation.execution.stacks import segment_stack
@@ -136,11 +137,7 @@ class Executor:
         self._segment = 0  # index of the segment running (disturbances at a segment)
         self.schedule = DisturbanceSchedule(tuple(options.disturbances), sim, scene)
         recover = self.execution.recover if options.recover is None else options.recover
-        self.recovery = None
-        if recover:
-            from manipulation.execution.recovery import Recovery
-
-            self.recovery = Recovery(self)
+        self.recovery = Recovery(self) if recover else None
 
     # ------------------------------------------------------------------ setup
     def _start(self) -> None:
@@ -255,8 +252,6 @@ class Executor:
     def run(self) -> ExecutionReport:
         wall = self._wall_start = time.perf_counter()
         self._start()
-        from manipulation.execution.recovery import RecoveryStop
-
         queue = list(zip(self.roles, self.plan.segments))
         try:
             while queue:
