@@ -21,6 +21,12 @@ closes then, and opens at the start of its release segment, each followed by
 plan's first configuration (a plan that starts in a grasp state) holds it from the
 start. Ground truth is used only to judge (an object dropped, a grasp missed, the final
 errors), never to control.
+
+Disturbances (``disturbance.py``) change the simulated world as their time comes. With
+recovery on (``recovery.py``), each segment has a monitor (``monitors.py``) fed with the
+same measurements as the controller; its alarm (or a hidden marker, or a segment late
+past ``max_extra_time``) ends the segment, and the recovery gives the segments to run
+next, planned from where the world is.
 """
 
 from __future__ import annotations
