@@ -124,3 +124,17 @@ def test_a_box_pushed_off_the_table_is_unreachable_exit_4(tmp_path: Path, capsys
     err = capsys.readouterr().err
     assert "can no longer be reached" in err
     assert json.loads(report.read_text())["failure"]["reason"] in ("unreachable", "not_seen")
+
+
+@pytest.mark.slow
+def test_bench_execute_runs_the_same_disturbed_draws_with_and_without_recovery(capsys) -> None:
+    code = main(["bench", "execute", BOX, "--trials", "1", "--vision", "off", "--recover", "--perturb-range", "0,0deg",
+                 "--disturb-range", "drop@transfer", "--seed", "1"])
+    assert code == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    trials, summary = lines[:-1], lines[-1]
+    assert [x["mode"] for x in trials] == ["open_loop", "recovery"]
+    assert trials[0]["disturb"] == trials[1]["disturb"] and trials[0]["disturb"][0].startswith("box:drop@t=")
+    # no camera sees where the dropped box fell: open loop drops it, recovery stops saying so
+    assert trials[0]["failure"]["reason"] == "dropped" and trials[1]["failure"]["reason"] == "not_seen"
+    assert summary["recovery"]["recoveries"] == 1 and summary["vision_off"]["success_rate"] == 0.0
