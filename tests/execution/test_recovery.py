@@ -6,8 +6,12 @@ from __future__ import annotations
 
 import pytest
 
-from manipulation.execution import ExecutionOptions, classify, execute
+from manipulation.errors import ProblemError
+from manipulation.execution import ExecutionOptions, Executor, classify, execute
 from manipulation.execution.disturbance import parse_disturbance
+from manipulation.scene import build_scene
+from manipulation.simulation import Simulator, build_mujoco_model
+from manipulation.spec import load_problem
 from tests.execution.conftest import graph_of, plan_of, scene_of
 
 
@@ -56,3 +60,21 @@ def test_a_marker_hidden_longer_than_the_hold_time_is_waited_for() -> None:
 def test_without_recovery_the_hidden_marker_stops_the_run() -> None:
     report, _ = run("box:occlude@t=1.0..3.0", recover=False)
     assert not report.success and report.failure.reason == "marker_lost"
+
+
+def test_the_problem_turns_recovery_on_and_the_option_overrides_it(problem_variant) -> None:
+    path = problem_variant("ur3_box_table", ("workspace:", "execution: {recover: true, recovery: {max_attempts: 2}}\nworkspace:"))
+    scene = build_scene(load_problem(path))
+    plan = plan_of("ur3_box_table")
+    roles = classify(graph_of("ur3_box_table"), scene, plan)
+    with Simulator(build_mujoco_model(scene)) as sim:
+        on = Executor(scene, plan, roles, sim, ExecutionOptions(vision=False))
+        assert on.recovery is not None and on.recovery.settings.max_attempts == 2
+        assert Executor(scene, plan, roles, sim, ExecutionOptions(vision=False, recover=False)).recovery is None
+
+
+def test_a_bad_recovery_setting_is_located(problem_variant) -> None:
+    path = problem_variant("ur3_box_table", ("workspace:", "execution: {recovery: {max_attempts: 0}}\nworkspace:"))
+    with pytest.raises(ProblemError, match="max_attempts") as e:
+        load_problem(path)
+    assert f"{path.name}:" in str(e.value)
