@@ -94,49 +94,56 @@ class Recovery:
         record = RecoveryRecord(ex.t, role.index, alarm.cause, alarm.message)
         self.records.append(record)
         ex.trace.recoveries.append(ex.t)
-        start = ex.t
         if len(self.records) > self.settings.max_attempts:
-            record.outcome = "exhausted"
-            self._stop(role, "recovery_exhausted", f"{alarm.message}, and the {self.settings.max_attempts} recoveries "
-                       "execution.recovery.max_attempts allows are spent")
-        doubtful = {alarm.obj} if alarm.obj is not None else set()
-        if alarm.cause == "grasp_lost":
-            ex.let_go(alarm.gripper)
-        ex.hold_still(0.0)
-        if role.kind in RETREAT and role.action == "grasp":
-            ex.retreat(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float))
-        unseen = self._look(doubtful)
-        home = np.asarray(ex.plan.segments[0].waypoints[0], dtype=float)
-        if unseen and np.max(np.abs(ex.sim.configuration()[: len(home)] - home)[ex.scene.robot_slice()]) > HOME_REACHED:
-            ex.retreat(role, home)
-            unseen = self._look(doubtful)
-        if unseen:
-            record.outcome, record.added_s = "not_seen", ex.t - start
-            self._stop(role, "not_seen", f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} "
-                       f"within {self.settings.observe_time:g} s (execution.recovery.observe_time), so where it is is "
-                       "unknown (fallen out of the cameras' view?) and the goal can no longer be reached from what the "
-                       "robot knows. Give the scene a camera that sees the workspace, or raise observe_time")
-        q = ex.measured_configuration()
+            self._give_up(record, role, "exhausted", "recovery_exhausted",
+                          f"{alarm.message}, and the {self.settings.max_attempts} recoveries execution.recovery.max_attempts "
+                          "allows are spent")
+        self._stop_and_look(alarm, role, seg, record)
         try:
-            located = relocalize(ex.scene, self.graph, self.constraints, q,
+            located = relocalize(ex.scene, self.graph, self.constraints, ex.measured_configuration(),
                                  frozenset(g for g in ex.scene.grippers if g not in ex.grips))
         except NotLocalized as e:
-            record.outcome, record.added_s = "unreachable", ex.t - start
-            self._stop(role, "unreachable", f"{alarm.message}; {str(e).rstrip('.')}")
+            self._give_up(record, role, "unreachable", "unreachable", f"{alarm.message}; {str(e).rstrip('.')}")
         record.state = located.state
-        plan, planning_s, error = self._replan(located.q, len(self.records))
-        record.planning_s = planning_s
-        ex.hold_still(planning_s)  # the robot waits, still, for the planner
-        record.added_s = ex.t - start
+        plan, record.planning_s, error = self._replan(located.q, len(self.records))
+        ex.hold_still(record.planning_s)  # the robot waits, still, for the planner
         if plan is None:
-            record.outcome = "planning_failed"
-            self._stop(role, "planning_failed", f"{alarm.message}; re-localized in '{located.state}', but {error}")
-        record.outcome = "replanned"
+            self._give_up(record, role, "planning_failed", "planning_failed",
+                          f"{alarm.message}; re-localized in '{located.state}', but {error}")
+        record.outcome, record.added_s = "replanned", ex.t - record.t
         ex.trace.resumed.append(ex.t)
         ex.adopt(located.q)
         offset = len(ex.report.segments)
         roles = classify(self.graph, ex.scene, plan)
         return [(dataclasses.replace(r, index=offset + k), s) for k, (r, s) in enumerate(zip(roles, plan.segments))]
+
+    def _stop_and_look(self, alarm: Alarm, role: SegmentRole, seg, record: RecoveryRecord) -> None:
+        """Steps 1 and 2 of the module docstring: stop (or back out), then look until the
+        objects in doubt are seen, from where the run started if need be."""
+        ex = self.ex
+        if alarm.cause == "grasp_lost":
+            ex.let_go(alarm.gripper)
+        ex.hold_still(0.0)
+        if role.kind in RETREAT and role.action == "grasp":
+            ex.retreat(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float))
+        doubtful = {alarm.obj} if alarm.obj is not None else set()
+        unseen = self._look(doubtful)
+        home = np.asarray(ex.plan.segments[0].waypoints[0], dtype=float)
+        robot = ex.scene.robot_slice()
+        if unseen and np.max(np.abs(ex.sim.configuration()[robot] - home[robot]), initial=0.0) > HOME_REACHED:
+            ex.retreat(role, home)
+            unseen = self._look(doubtful)
+        if unseen:
+            self._give_up(record, role, "not_seen", "not_seen",
+                          f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} within "
+                          f"{self.settings.observe_time:g} s (execution.recovery.observe_time), so where it is is unknown "
+                          "(fallen out of the cameras' view?) and the goal can no longer be reached from what the robot "
+                          "knows. Give the scene a camera that sees the workspace, or raise observe_time")
+
+    def _give_up(self, record: RecoveryRecord, role: SegmentRole, outcome: str, reason: str, message: str) -> None:
+        record.outcome, record.added_s = outcome, self.ex.t - record.t
+        raise RecoveryStop(Failure(role.index, role.transition, None, reason,
+                                   f"segment {role.index} ('{role.transition}', {role.kind}): {message}."))
 
     @property
     def graph(self):
@@ -191,8 +198,3 @@ class Recovery:
         except ManipError as e:
             return None, time.perf_counter() - t0, f"replanning failed: {str(e).rstrip('.')}"
         return plan, time.perf_counter() - t0, ""
-
-    def _stop(self, role: SegmentRole, reason: str, message: str) -> None:
-        raise RecoveryStop(Failure(role.index, role.transition, None, reason,
-                                   f"segment {role.index} ('{role.transition}', {role.kind}): {message}."))
-
