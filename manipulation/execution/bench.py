@@ -38,15 +38,16 @@ class Trial:
 
 def draw_trials(objects: Iterable[str], trials: int, shift: float, turn: float, seed: int,
                 modes: tuple[bool, ...] | tuple[str, ...], disturb: tuple[DisturbanceRange, ...] = (),
-                windows: list | None = None) -> list[Trial]:
+                windows: list | None = None, first: int = 0) -> list[Trial]:
     """Trial k perturbs every object with the generator seeded ``seed + k``, then draws
     each of ``disturb`` for every object within the plan's segment ``windows``
     (:func:`~manipulation.execution.disturbance.segment_windows`), once per mode:
-    ``modes`` names them (:data:`MODES`), or gives the vision flags (no recovery)."""
+    ``modes`` names them (:data:`MODES`), or gives the vision flags (no recovery).
+    ``first``: the index of the first trial (more trials of the same series)."""
     objects = list(objects)
     flags = [MODES[m] if isinstance(m, str) else (m, False) for m in modes]
     out = []
-    for k in range(trials):
+    for k in range(first, first + trials):
         rng = np.random.default_rng(seed + k)
         draw = tuple(random_perturbation(o, shift, turn, rng) for o in objects)
         events = tuple(random_disturbance(o, r, windows, rng) for r in disturb for o in objects)
