@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from manipulation.execution.report import pose_error
+
 TUBE = (0.05, math.radians(30.0))  # m, rad: a tracked object this far from its planned pose is off plan
 JUMP = (0.02, math.radians(15.0))  # m, rad: an estimate that jumps this much between frames moved
 FINGER_SLIP = 0.005  # m (or rad) a finger joint may move from where it settled on the object
@@ -47,12 +49,8 @@ class Alarm:
     message: str
 
 
-def _distance(A: pin.SE3, B: pin.SE3) -> tuple[float, float]:
-    return (float(np.linalg.norm(A.translation - B.translation)),
-            float(np.linalg.norm(pin.log3(A.rotation.T @ B.rotation))))
-
-
-def _outside(d: tuple[float, float], bound: tuple[float, float]) -> bool:
+def outside(d: tuple[float, float], bound: tuple[float, float]) -> bool:
+    """Whether a (distance, angle) pair is past ``bound`` in either."""
     return d[0] > bound[0] or d[1] > bound[1]
 
 
@@ -76,11 +74,11 @@ class SegmentMonitor:
             seen = estimates[obj]
             last = self._last.get(obj)
             self._last[obj] = seen
-            if last is not None and _outside(_distance(last, seen), JUMP):
-                return Alarm("moved", obj, None, f"object '{obj}' moved by {_describe(_distance(last, seen))} between two "
+            if last is not None and outside(pose_error(last, seen), JUMP):
+                return Alarm("moved", obj, None, f"object '{obj}' moved by {_describe(pose_error(last, seen))} between two "
                              f"frames while nothing held it (more than {_describe(JUMP)})")
-            d = _distance(planned, seen)
-            if _outside(d, TUBE):
+            d = pose_error(planned, seen)
+            if outside(d, TUBE):
                 return Alarm("off_plan", obj, None, f"object '{obj}' is seen {_describe(d)} from where the plan puts it "
                              f"(the segment absorbs {_describe(TUBE)})")
         return None

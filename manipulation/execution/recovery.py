@@ -6,8 +6,9 @@ world stands in the constraint graph, plan again from there and go on.
    to the segment's pregrasp along a joint-space line. A gripper whose grasp was lost
    is opened: what it holds now is nothing.
 2. **Look.** The cameras watch every object not held, with fresh filters, until each
-   has been seen in :data:`OBSERVE_FRAMES` frames or ``execution.recovery.observe_time``
-   has passed. If an object whose pose is in doubt (the alarm's, a dropped one) was not
+   has been seen at rest (:data:`OBSERVE_FRAMES` frames in a row within :data:`REST` of
+   the previous one: a dropped box bounces and rolls first) or
+   ``execution.recovery.observe_time`` has passed. If an object whose pose is in doubt (the alarm's, a dropped one) was not
    seen (the arm above it hides it), the robot goes back along a joint-space line to
    where the run started, from where the cameras saw the scene, and looks again. One
    still unseen cannot be re-localized: the run stops.
@@ -33,15 +34,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from manipulation.errors import ManipError
-from manipulation.execution.monitors import Alarm, SegmentMonitor
-from manipulation.execution.report import Failure
+from manipulation.execution.monitors import Alarm, SegmentMonitor, outside
+from manipulation.execution.report import Failure, pose_error
 from manipulation.execution.segments import SegmentRole, classify
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.plan_file import Segment
 from manipulation.planning.relocalize import NotLocalized, relocalize
 from manipulation.vision import MarkerLost
 
-OBSERVE_FRAMES = 3  # camera frames of an object before its filtered pose is trusted (the filter's confirm_frames)
+OBSERVE_FRAMES = 3  # camera frames that see an object at rest before its filtered pose is trusted
+REST = (0.002, np.radians(2.0))  # m, rad between two frames' estimates of an object at rest (a dropped box bounces)
 HOME_REACHED = 0.01  # rad: the robot is already where the run started
 RETREAT = {"grasp": 0}  # segment kind -> the waypoint it backs out to: in contact with what it does not hold
 
@@ -160,17 +162,18 @@ class Recovery:
         return self._constraints
 
     def _look(self, doubtful: set[str]) -> list[str]:
-        """Watch every object not held with fresh filters (module docstring, 2.); the
-        doubtful ones no camera saw."""
+        """Watch every object not held with fresh filters (module docstring, 2.) until each
+        is seen at rest; the doubtful ones not seen so."""
         ex = self.ex
         held = {grip.obj for grip in ex.grips.values()}
         watched = tuple(o for o in ex.scene.objects if o not in held and ex.perception is not None
                         and ex.perception.can_see(o))
         for o in watched:
             ex.perception.start_tracking(o)
-        frames = {o: 0 for o in watched}
+        still = {o: 0 for o in watched}  # consecutive frames that saw it where the previous one did
+        last: dict = {}
         end = ex.t + self.settings.observe_time
-        while watched and ex.t < end and min(frames.values()) < OBSERVE_FRAMES:
+        while watched and ex.t < end and min(still.values()) < OBSERVE_FRAMES:
             before = ex.perception.stats.frames
             try:
                 ex.observe(watched)
@@ -180,9 +183,12 @@ class Recovery:
                         ex.perception.start_tracking(o)
             if ex.perception.stats.frames > before:
                 for o in watched:
-                    frames[o] += ex.perception.sources.get(o) == "vision"
+                    if ex.perception.sources.get(o) == "vision":
+                        seen = ex.perception.estimates[o]
+                        at_rest = o in last and not outside(pose_error(seen, last[o]), REST)
+                        still[o], last[o] = (still[o] + 1 if at_rest else 0), seen
             ex.hold_still(ex.dt)
-        seen = {o for o, n in frames.items() if n >= OBSERVE_FRAMES}
+        seen = {o for o, n in still.items() if n >= OBSERVE_FRAMES}
         for o in seen:
             ex.belief[o] = ex.perception.estimates[o]
         return sorted(o for o in doubtful if o not in seen and o not in held)
