@@ -2,7 +2,8 @@
 """Recovery measured: the four scenarios of docs/recovery.md on one problem, each trial
 run open loop, with vision, and with vision and recovery on the same draws.
 
-usage: python benchmarks/bench_recovery.py PROBLEM.yaml [--trials 5] [--first 0] [--seed 1] [--jobs 2] [-o OUT.jsonl]
+usage: python benchmarks/bench_recovery.py PROBLEM.yaml [--trials 5] [--first 0] [--modes open_loop,vision,recovery]
+                                          [--seed 1] [--jobs 2] [-o OUT.jsonl]
        python benchmarks/bench_recovery.py --table OUT.jsonl...
 The first form prints one JSON line per trial (with its "scenario") and writes them to
 OUT.jsonl; the second prints the markdown table of docs/recovery.md from such files.
@@ -26,7 +27,7 @@ SCENARIOS = {  # name -> (--perturb-range, --disturb-range)
 MODES = ("open_loop", "vision", "recovery")
 
 
-def run(problem: str, trials: int, first: int, seed: int, jobs: int, out: Path | None) -> None:
+def run(problem: str, trials: int, first: int, seed: int, jobs: int, out: Path | None, modes: tuple[str, ...] = MODES) -> None:
     from manipulation.simulation import build_mujoco_model  # noqa: F401  (first: sets MUJOCO_GL)
     from manipulation.execution import classify, parse_range
     from manipulation.execution.bench import draw_trials, run_trials
@@ -43,7 +44,7 @@ def run(problem: str, trials: int, first: int, seed: int, jobs: int, out: Path |
     lines = []
     for name, (perturb, disturb) in SCENARIOS.items():
         shift, turn = parse_range(perturb)
-        draws = draw_trials(scene.objects, trials, shift, turn, seed, MODES,
+        draws = draw_trials(scene.objects, trials, shift, turn, seed, modes,
                             tuple(parse_disturbance_range(d) for d in disturb), windows, first)
 
         def emit(line: dict, name: str = name) -> None:
@@ -96,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("problem", nargs="?")
     p.add_argument("--trials", type=int, default=5)
     p.add_argument("--first", type=int, default=0, help="index of the first trial (trial k draws with seed + k)")
+    p.add_argument("--modes", default=",".join(MODES), help="comma-separated among " + ", ".join(MODES))
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("-o", "--output", type=Path)
@@ -104,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.table:
         print(table(args.table))
     elif args.problem:
-        run(args.problem, args.trials, args.first, args.seed, args.jobs, args.output)
+        run(args.problem, args.trials, args.first, args.seed, args.jobs, args.output, tuple(args.modes.split(",")))
     else:
         p.error("give a problem file, or --table with result files")
     return 0
