@@ -28,8 +28,8 @@ environment:
     contact_surfaces:
       top: {polygon: [[-0.1, -0.3, 0.011], [0.25, -0.3, 0.011], [0.25, 0.3, 0.011], [-0.1, 0.3, 0.011]]}
 cameras:
-  scene:  # looks at the table centre (0.3, 0, 0) from 0.67 m, 42 deg below the horizontal
-    pose: {xyz: [0.8, 0, 0.45], rpy: [-2.3036114285814033, 0, 1.5707963267948966]}
+  scene:  # looks at (0.3, 0, 0) from 0.5 m, 45 deg below the horizontal (from 0.67 m the marker is too small)
+    pose: {xyz: [0.65, 0, 0.35], rpy: [-2.356194490192345, 0, 1.5707963267948966]}
     resolution: [640, 480]
     fovy: 0.8
 workspace: {lower: [-1, -1, -0.1], upper: [1, 1, 1]}

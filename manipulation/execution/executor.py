@@ -304,9 +304,8 @@ class Executor:
             for obj in tracked:
                 if obj not in self.perception.estimates:
                     self.perception.start_tracking(obj)
-        q_sim = self.sim.configuration()
-        q, _ = self._composite(q_sim, tracked)
         monitor = self.recovery.monitor(seg, tracked) if self.recovery is not None else None
+        q = self._sense(role, self.sim.configuration(), tracked, monitor)
         stack = segment_stack(self.scene, role, trajectory, q)
         self.controller.set_stack(stack, self.t)
         record = SegmentRecord(role.index, role.transition, role.kind, self.t, t0, trajectory.end)
@@ -318,13 +317,7 @@ class Executor:
             if self.t >= t0:
                 self._note_holds()
             self._check(role, q_sim)
-            try:
-                q, _ = self._composite(q_sim, tracked)
-            except MarkerLost as e:
-                if monitor is not None:
-                    raise _Alarmed(Alarm("marker_lost", tracked[0] if tracked else None, None,
-                                         str(e).split(" and execution.marker_lost")[0])) from None
-                self._fail(role, None, "marker_lost", str(e).rstrip("."))
+            q = self._sense(role, q_sim, tracked, monitor)
             if monitor is not None:
                 alarm = self._watch(monitor, tracked)
                 if alarm is not None:
@@ -349,6 +342,17 @@ class Executor:
             self._close(role, q)
         for obj in tracked:  # what was seen stays believed
             self.belief[obj] = self.scene.object_pose(q, obj)
+
+    def _sense(self, role: SegmentRole, q_sim: np.ndarray, tracked: tuple[str, ...], monitor) -> np.ndarray:
+        """The composite configuration the tasks see; a marker lost as the policy says
+        stops the run, or (recovery on) raises the alarm."""
+        try:
+            return self._composite(q_sim, tracked)[0]
+        except MarkerLost as e:
+            if monitor is not None:
+                raise _Alarmed(Alarm("marker_lost", tracked[0] if tracked else None, None,
+                                     str(e).split(" and execution.marker_lost")[0])) from None
+            self._fail(role, None, "marker_lost", str(e).rstrip("."))
 
     def _note_holds(self) -> None:
         """Once the fingers have closed, what holding looks like in the simulator."""
@@ -463,6 +467,8 @@ class Executor:
         for o in self.scene.objects:
             if o not in held:
                 self.belief[o] = self.scene.object_pose(q, o)
+                if self.perception is not None:  # seen before planning: the new segments look afresh
+                    self.perception.start_tracking(o)
         self.blender.reset()
 
     def _trace(self, role: SegmentRole, out, steps: int) -> None:

@@ -43,7 +43,7 @@ from manipulation.planning.relocalize import NotLocalized, relocalize
 from manipulation.vision import MarkerLost
 
 OBSERVE_FRAMES = 3  # camera frames that see an object at rest before its filtered pose is trusted
-REST = (0.002, np.radians(2.0))  # m, rad between two frames' estimates of an object at rest (a dropped box bounces)
+REST = (0.003, np.radians(5.0))  # m, rad between two frames' estimates of an object at rest: a bouncing box moves more, a marker seen from afar jitters less
 HOME_REACHED = 0.01  # rad: the robot is already where the run started
 RETREAT = {"grasp": 0}  # segment kind -> the waypoint it backs out to: in contact with what it does not hold
 
