@@ -28,8 +28,8 @@ environment:
     contact_surfaces:
       top: {polygon: [[-0.1, -0.3, 0.011], [0.25, -0.3, 0.011], [0.25, 0.3, 0.011], [-0.1, 0.3, 0.011]]}
 cameras:
-  scene:  # looks at (0.3, 0, 0) from 0.5 m, 45 deg below the horizontal (from 0.67 m the marker is too small)
-    pose: {xyz: [0.65, 0, 0.35], rpy: [-2.356194490192345, 0, 1.5707963267948966]}
+  scene:  # looks at (0.28, 0, 0) from 0.73 m, 38 deg below the horizontal (the optical axis is the pose's z)
+    pose: {xyz: [0.8, 0, 0.45], rpy: [-2.2842, 0, 1.5707963267948966]}
     resolution: [640, 480]
     fovy: 0.8
 workspace: {lower: [-1, -1, -0.1], upper: [1, 1, 1]}
