@@ -28,7 +28,7 @@ environment:
     contact_surfaces:
       top: {polygon: [[-0.1, -0.3, 0.011], [0.25, -0.3, 0.011], [0.25, 0.3, 0.011], [-0.1, 0.3, 0.011]]}
 cameras:
-  scene:  # looks at (0.28, 0, 0) from 0.73 m, 38 deg below the horizontal (the optical axis is the pose's z)
+  scene:  # looks at (0.28, 0, 0) from 0.69 m, 41 deg below the horizontal
     pose: {xyz: [0.8, 0, 0.45], rpy: [-2.2842, 0, 1.5707963267948966]}
     resolution: [640, 480]
     fovy: 0.8
