@@ -1,5 +1,6 @@
-"""``manip execute`` (run a plan in MuJoCo, write the report) and ``manip bench execute``
-(success rates under random perturbations, with vision on and off)."""
+"""``manip execute`` (run a plan in MuJoCo, write the report; with disturbances and
+recovery) and ``manip bench execute`` (success rates under random perturbations and
+disturbances, with vision on and off, and with recovery)."""
 
 from __future__ import annotations
 
