@@ -16,9 +16,9 @@ world stands in the constraint graph, plan again from there and go on.
    poses and the held objects where their grasps put them, projected on the closest
    state of the graph. None within tolerance: the goal can no longer be reached, and
    the run stops (exit 4) saying why.
-4. **Replan** from that configuration to the problem's goal with the plan's planner and
-   ``execution.recovery.planning_time`` as its timeout; the robot keeps holding still
-   in the simulation for as long as planning took.
+4. **Replan** from that configuration to the problem's goal with the plan's planner,
+   up to :data:`PLAN_TRIES` seeds within ``execution.recovery.planning_time`` in all;
+   the robot keeps holding still in the simulation for as long as planning took.
 5. **Continue** with the new plan's segments, each with its own stack.
 
 At most ``execution.recovery.max_attempts`` recoveries per run; each is in the report
@@ -44,6 +44,7 @@ from manipulation.vision import MarkerLost
 
 OBSERVE_FRAMES = 3  # camera frames that see an object at rest before its filtered pose is trusted
 REST = (0.003, np.radians(5.0))  # m, rad between two frames' estimates of an object at rest: a bouncing box moves more, a marker seen from afar jitters less
+PLAN_TRIES = 3  # seeds a replanning may try within its time budget
 HOME_REACHED = 0.01  # rad: the robot is already where the run started
 RETREAT = {"grasp": 0}  # segment kind -> the waypoint it backs out to: in contact with what it does not hold
 
@@ -194,13 +195,21 @@ class Recovery:
         return sorted(o for o in doubtful if o not in seen and o not in held)
 
     def _replan(self, q: np.ndarray, attempt: int):
-        """(plan or None, planning wall time, why it failed)."""
+        """(plan or None, planning wall time, why it failed): up to :data:`PLAN_TRIES`
+        seeds within one ``planning_time`` budget (a sequence planner that fails fast
+        from an unusual start often succeeds with another seed)."""
         from manipulation.planning.planner import plan as run_planner
 
         scene = dataclasses.replace(self.ex.scene, q_init=q)
         t0 = time.perf_counter()
-        try:
-            plan = run_planner(scene, self.ex.plan.planner, self.ex.plan.seed + attempt, self.settings.planning_time)
-        except ManipError as e:
-            return None, time.perf_counter() - t0, f"replanning failed: {str(e).rstrip('.')}"
-        return plan, time.perf_counter() - t0, ""
+        error = ""
+        for k in range(PLAN_TRIES):
+            left = self.settings.planning_time - (time.perf_counter() - t0)
+            if left <= 0:
+                break
+            try:
+                seed = self.ex.plan.seed + PLAN_TRIES * attempt + k
+                return run_planner(scene, self.ex.plan.planner, seed, left), time.perf_counter() - t0, ""
+            except ManipError as e:
+                error = f"replanning failed ({k + 1} seeds in {time.perf_counter() - t0:.1f} s): {str(e).rstrip('.')}"
+        return None, time.perf_counter() - t0, error
