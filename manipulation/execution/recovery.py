@@ -208,7 +208,7 @@ class Recovery:
             if left <= 0:
                 break
             try:
-                seed = self.ex.plan.seed + PLAN_TRIES * attempt + k
+                seed = self.ex.plan.seed + attempt + k * (self.settings.max_attempts + 1)  # unique per (attempt, try)
                 return run_planner(scene, self.ex.plan.planner, seed, left), time.perf_counter() - t0, ""
             except ManipError as e:
                 error = f"replanning failed ({k + 1} seeds in {time.perf_counter() - t0:.1f} s): {str(e).rstrip('.')}"
