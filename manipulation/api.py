@@ -350,6 +350,7 @@ class Plan:
 
     def execute(self, vision: bool | None = None, *, perturb: Sequence[str | Perturbation] = (),
                 perturb_range: str | tuple[float, float] | None = None, seed: int = 0,
+                disturb: Sequence[str] = (), recover: bool | None = None,
                 video: str | Path | None = None, mcap: str | Path | None = None, realtime: bool = False,
                 progress: Callable[[float], None] | None = None,
                 recorders: Sequence[StepRecorder] = ()) -> Report:
@@ -357,7 +358,11 @@ class Plan:
 
         ``vision`` (default: the problem's ``execution.vision``) closes the loop through
         the cameras and markers; ``perturb``, ``perturb_range`` and ``seed`` move the real
-        objects first (:meth:`perturbations`); ``video`` writes an H.264 MP4 from an
+        objects first (:meth:`perturbations`); ``disturb`` changes the world during the
+        run (``"box:push:0.08,0.05,30deg@t=3"``, ``"box:drop@segment=5"``,
+        ``"box:occlude@t=2..6"``) and ``recover`` (default: the problem's
+        ``execution.recover``) watches every segment and re-localizes, replans and goes
+        on when the world leaves the plan (``docs/recovery.md``); ``video`` writes an H.264 MP4 from an
         offscreen camera, ``mcap`` a recording Foxglove opens (``docs/export.md``); both are
         opened before the run (an unwritable path is refused first) and kept only when it
         ends; ``progress`` is called with the simulated time; every recorder sees each
@@ -370,6 +375,9 @@ class Plan:
 
         scene = self.problem.scene
         perturbations = self.perturbations(perturb, perturb_range, seed)
+        from manipulation.execution.disturbance import parse_disturbance
+
+        disturbances = tuple(parse_disturbance(d, scene.objects) for d in disturb)
         mj = build_mujoco_model(scene)
         use_vision = scene.problem.execution.vision if vision is None else vision
         recordings = Recordings(scene, mj, _path_or_none(video), _path_or_none(mcap), use_vision)
@@ -379,7 +387,7 @@ class Plan:
             steps = extra + ([hooks["on_step"]] if hooks["on_step"] is not None else [])
             hooks["on_step"] = _every(steps)
         options = ExecutionOptions(vision=use_vision, perturbations=perturbations, realtime=realtime,
-                                   progress=progress, **hooks)
+                                   progress=progress, disturbances=disturbances, recover=recover, **hooks)
         try:
             report, trace = run(scene, self.record, self.roles, options, self.label, mj)
         except BaseException:

@@ -91,17 +91,25 @@ def bench_execute(
     seed: int = typer.Option(0, "--seed", help="seed of the plan and of the draws (trial k uses seed + k)"),
     jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="trials at a time, each in a fresh local process (1: all in this one)"),
     ray: str | None = typer.Option(None, "--ray", metavar="ADDRESS", help=RAY_HELP),
+    disturb_range: list[str] = typer.Option([], "--disturb-range", help="push:SHIFT,TURN@KIND, drop@KIND, occlude:SECONDS@KIND: "
+                                            "a disturbance drawn at random in the plan's first KIND segment (repeatable)"),
+    recover: bool = typer.Option(False, "--recover", help="also run every draw with vision and recovery"),
 ) -> None:
-    """Plan once, execute N perturbed trials; one JSON line per trial, then a summary line."""
+    """Plan once, execute N perturbed (and disturbed) trials in each mode; one JSON line
+    per trial, then a summary line."""
     from manipulation.execution import parse_range
     from manipulation.execution.bench import draw_trials, summarize, trial_lines
+    from manipulation.execution.disturbance import parse_disturbance_range, segment_windows
 
     vision_flag(vision, allow_both=True)
     shift, turn = parse_range(perturb_range)
+    ranges = tuple(parse_disturbance_range(r) for r in disturb_range)
     problem = api.load(file)
     plan = problem.plan(seed=seed)
-    modes = {"on": (True,), "off": (False,), "both": (True, False)}[vision]
-    draws = draw_trials(problem.scene.objects, trials, shift, turn, seed, modes)
+    modes = {"on": ("vision",), "off": ("open_loop",), "both": ("vision", "open_loop")}[vision] + (("recovery",) if recover else ())
+    windows = segment_windows(problem.scene, plan.roles, plan.record)
+    draws = draw_trials(problem.scene.objects, trials, shift, turn, seed, modes, ranges, windows)
     done = _printed(trial_lines(problem.scene, plan.record, plan.roles, draws, Workers(jobs, ray)), len(draws))
-    typer.echo(json.dumps({**summarize(done), "problem": str(file), "perturb_range": perturb_range, "seed": seed}))
+    typer.echo(json.dumps({**summarize(done), "problem": str(file), "perturb_range": perturb_range,
+                           "disturb_range": list(disturb_range), "seed": seed}))
 

@@ -1,4 +1,4 @@
-"""``manip execute``: run a plan in MuJoCo, write the report."""
+"""``manip execute``: run a plan in MuJoCo (with disturbances and recovery), write the report."""
 
 from __future__ import annotations
 
@@ -45,6 +45,10 @@ def execute(
     perturb: list[str] = typer.Option([], "--perturb", help="OBJECT:dx,dy,dyaw: move the real object before running (repeatable)"),
     perturb_range: str | None = typer.Option(None, "--perturb-range", help="SHIFT,TURN: move every object at random within it (with --seed)"),
     seed: int = typer.Option(0, "--seed", help="seed of the random perturbation of --perturb-range"),
+    disturb: list[str] = typer.Option([], "--disturb", help="OBJECT:push:dx,dy,dyaw@t=T, OBJECT:drop@segment=K, "
+                                      "OBJECT:occlude@t=T1..T2: change the world during the run (repeatable)"),
+    recover: bool | None = typer.Option(None, "--recover/--no-recover", help="monitor the segments, re-localize and "
+                                        "replan when the world leaves the plan (default: the problem's execution.recover)"),
     plot: Path | None = typer.Option(None, "--plot", help="PNG of the task errors over time"),
     video: Path | None = typer.Option(None, "--video", help="MP4 (H.264) from an offscreen camera"),
     mcap: Path | None = typer.Option(None, "--mcap", help="MCAP for Foxglove: joint states, transforms, images, detections, errors"),
@@ -67,8 +71,8 @@ def execute(
                    "executing without vision.", err=True)
     update, bar = _progress(run.duration, quiet)
     try:
-        report = run.execute(use_vision, perturb=perturbations, video=video, mcap=mcap, realtime=realtime,
-                             progress=update)
+        report = run.execute(use_vision, perturb=perturbations, disturb=disturb, recover=recover, video=video, mcap=mcap,
+                             realtime=realtime, progress=update)
     finally:
         if bar is not None:
             bar.close()
@@ -81,4 +85,8 @@ def execute(
         typer.echo(f"{plan_file}: {'success' if report.success else 'FAILED'}; {len(report.record.segments)} segments, "
                    f"{report.record.simulated_s:.1f} s simulated in {report.record.wall_s:.1f} s"
                    f" (vision {'on' if report.record.vision else 'off'}); final error {errors or '-'}", err=True)
+        for r in report.record.recoveries:
+            typer.echo(f"  recovery at t = {r['t']:.2f} s ({r['cause']}): {r['outcome']}"
+                       + (f" from '{r['state']}'" if r["state"] else "")
+                       + (f", planned in {r['planning_s']:.2f} s" if r["planning_s"] is not None else ""), err=True)
     report.raise_for_failure()

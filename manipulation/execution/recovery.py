@@ -1,0 +1,215 @@
+"""Recovery: when a segment's monitor raises an alarm (``monitors.py``), find where the
+world stands in the constraint graph, plan again from there and go on.
+
+1. **Stop.** The robot holds still where it is; if it was in contact with an object it
+   does not hold (a grasp segment, its fingers around the handle) it first backs out
+   to the segment's pregrasp along a joint-space line. A gripper whose grasp was lost
+   is opened: what it holds now is nothing.
+2. **Look.** The cameras watch every object not held, with fresh filters, until each
+   has been seen at rest (:data:`OBSERVE_FRAMES` frames in a row within :data:`REST` of
+   the previous one: a dropped box bounces and rolls first) or
+   ``execution.recovery.observe_time`` has passed. If an object whose pose is in doubt (the alarm's, a dropped one) was not
+   seen (the arm above it hides it), the robot goes back along a joint-space line to
+   where the run started, from where the cameras saw the scene, and looks again. One
+   still unseen cannot be re-localized: the run stops.
+3. **Re-localize** (``manipulation.planning.relocalize``): the measured joints, the seen
+   poses and the held objects where their grasps put them, projected on the closest
+   state of the graph. None within tolerance: the goal can no longer be reached, and
+   the run stops (exit 4) saying why.
+4. **Replan** from that configuration to the problem's goal with the plan's planner,
+   up to :data:`PLAN_TRIES` seeds within ``execution.recovery.planning_time`` in all;
+   the robot keeps holding still in the simulation for as long as planning took.
+5. **Continue** with the new plan's segments, each with its own stack.
+
+At most ``execution.recovery.max_attempts`` recoveries per run; each is in the report
+(time, cause, state, planning time, outcome, time added).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from manipulation.errors import ManipError
+from manipulation.execution.monitors import Alarm, SegmentMonitor, outside
+from manipulation.execution.report import Failure, pose_error
+from manipulation.execution.segments import SegmentRole, classify
+from manipulation.planning.numerical import GraphConstraints
+from manipulation.planning.plan_file import Segment
+from manipulation.planning.relocalize import NotLocalized, relocalize
+from manipulation.vision import MarkerLost
+
+OBSERVE_FRAMES = 3  # camera frames that see an object at rest before its filtered pose is trusted
+REST = (0.003, np.radians(5.0))  # m, rad between two frames' estimates of an object at rest: a bouncing box moves more, a marker seen from afar jitters less
+PLAN_TRIES = 3  # seeds a replanning may try within its time budget
+HOME_REACHED = 0.01  # rad: the robot is already where the run started
+RETREAT = {"grasp": 0}  # segment kind -> the waypoint it backs out to: in contact with what it does not hold
+
+
+@dataclass
+class RecoveryRecord:
+    t: float  # s, simulated time of the alarm
+    segment: int
+    cause: str
+    message: str
+    state: str | None = None  # the state re-localized
+    planning_s: float | None = None  # wall time of the replanning
+    outcome: str = "failed"  # 'replanned', 'unreachable', 'not_seen', 'planning_failed'
+    added_s: float = 0.0  # simulated time spent stopping, looking and planning
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+class RecoveryStop(Exception):
+    """Recovery is not possible: the run stops with ``failure``."""
+
+    def __init__(self, failure: Failure) -> None:
+        super().__init__(failure.message)
+        self.failure = failure
+
+
+class Recovery:
+    """The recovery of one :class:`~manipulation.execution.executor.Executor` run (it
+    drives the executor's simulator, perception and beliefs)."""
+
+    def __init__(self, executor) -> None:
+        self.ex = executor
+        self.settings = executor.execution.recovery
+        self._graph = None
+        self._constraints: GraphConstraints | None = None
+        self.records: list[RecoveryRecord] = []
+
+    # ------------------------------------------------------------------ monitors
+    def monitor(self, seg, tracked: tuple[str, ...]) -> SegmentMonitor:
+        """The monitor of a segment: the tracked objects' poses as planned at its start."""
+        q0 = np.asarray(seg.waypoints[0], dtype=float)
+        return SegmentMonitor({o: self.ex.scene.object_pose(q0, o) for o in tracked})
+
+    # ------------------------------------------------------------------ recovery
+    def recover(self, alarm: Alarm, role: SegmentRole, seg) -> list[tuple[SegmentRole, Segment]]:
+        """The segments to run next, from where the world is; :class:`RecoveryStop` when
+        the run cannot go on."""
+        ex = self.ex
+        record = RecoveryRecord(ex.t, role.index, alarm.cause, alarm.message)
+        self.records.append(record)
+        ex.trace.recoveries.append(ex.t)
+        if len(self.records) > self.settings.max_attempts:
+            self._give_up(record, role, "exhausted", "recovery_exhausted",
+                          f"{alarm.message}, and the {self.settings.max_attempts} recoveries execution.recovery.max_attempts "
+                          "allows are spent")
+        self._stop_and_look(alarm, role, seg, record)
+        try:
+            located = relocalize(ex.scene, self.graph, self.constraints, ex.measured_configuration(),
+                                 frozenset(g for g in ex.scene.grippers if g not in ex.grips))
+        except NotLocalized as e:
+            self._give_up(record, role, "unreachable", "unreachable", f"{alarm.message}; {str(e).rstrip('.')}")
+        record.state = located.state
+        plan, record.planning_s, error = self._replan(located.q, len(self.records))
+        ex.hold_still(record.planning_s)  # the robot waits, still, for the planner
+        if plan is None:
+            self._give_up(record, role, "planning_failed", "planning_failed",
+                          f"{alarm.message}; re-localized in '{located.state}', but {error}")
+        record.outcome, record.added_s = "replanned", ex.t - record.t
+        ex.trace.resumed.append(ex.t)
+        ex.adopt(located.q)
+        offset = len(ex.report.segments)
+        roles = classify(self.graph, ex.scene, plan)
+        return [(dataclasses.replace(r, index=offset + k), s) for k, (r, s) in enumerate(zip(roles, plan.segments))]
+
+    def _stop_and_look(self, alarm: Alarm, role: SegmentRole, seg, record: RecoveryRecord) -> None:
+        """Steps 1 and 2 of the module docstring: stop (or back out), then look until the
+        objects in doubt are seen, from where the run started if need be."""
+        ex = self.ex
+        if alarm.cause == "grasp_lost":
+            ex.let_go(alarm.gripper)
+        ex.hold_still(0.0)
+        if role.kind in RETREAT and role.action == "grasp":
+            ex.retreat(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float))
+        doubtful = {alarm.obj} if alarm.obj is not None else set()
+        unseen = self._look(doubtful)
+        home = np.asarray(ex.plan.segments[0].waypoints[0], dtype=float)
+        robot = ex.scene.robot_slice()
+        if unseen and np.max(np.abs(ex.sim.configuration()[robot] - home[robot]), initial=0.0) > HOME_REACHED:
+            ex.retreat(role, home)
+            unseen = self._look(doubtful)
+        if unseen:
+            self._give_up(record, role, "not_seen", "not_seen",
+                          f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} within "
+                          f"{self.settings.observe_time:g} s (execution.recovery.observe_time), so where it is is unknown "
+                          "(fallen out of the cameras' view?) and the goal can no longer be reached from what the robot "
+                          "knows. Give the scene a camera that sees the workspace, or raise observe_time")
+
+    def _give_up(self, record: RecoveryRecord, role: SegmentRole, outcome: str, reason: str, message: str) -> None:
+        record.outcome, record.added_s = outcome, self.ex.t - record.t
+        raise RecoveryStop(Failure(role.index, role.transition, None, reason,
+                                   f"segment {role.index} ('{role.transition}', {role.kind}): {message}."))
+
+    @property
+    def graph(self):
+        if self._graph is None:
+            from manipulation.graph import compile_graph
+
+            self._graph = compile_graph(self.ex.scene)
+        return self._graph
+
+    @property
+    def constraints(self) -> GraphConstraints:
+        if self._constraints is None:
+            self._constraints = GraphConstraints.of(self.ex.scene, self.graph)
+        return self._constraints
+
+    def _look(self, doubtful: set[str]) -> list[str]:
+        """Watch every object not held with fresh filters (module docstring, 2.) until each
+        is seen at rest; the doubtful ones not seen so."""
+        ex = self.ex
+        held = {grip.obj for grip in ex.grips.values()}
+        watched = tuple(o for o in ex.scene.objects if o not in held and ex.perception is not None
+                        and ex.perception.can_see(o))
+        for o in watched:
+            ex.perception.start_tracking(o)
+        still = {o: 0 for o in watched}  # consecutive frames that saw it where the previous one did
+        last: dict = {}
+        end = ex.t + self.settings.observe_time
+        while watched and ex.t < end and min(still.values()) < OBSERVE_FRAMES:
+            before = ex.perception.stats.frames
+            try:
+                ex.observe(watched)
+            except MarkerLost:
+                for o in watched:
+                    if ex.perception.sources.get(o) != "vision":
+                        ex.perception.start_tracking(o)
+            if ex.perception.stats.frames > before:
+                for o in watched:
+                    if ex.perception.sources.get(o) == "vision":
+                        seen = ex.perception.estimates[o]
+                        at_rest = o in last and not outside(pose_error(seen, last[o]), REST)
+                        still[o], last[o] = (still[o] + 1 if at_rest else 0), seen
+            ex.hold_still(ex.dt)
+        seen = {o for o, n in still.items() if n >= OBSERVE_FRAMES}
+        for o in seen:
+            ex.belief[o] = ex.perception.estimates[o]
+        return sorted(o for o in doubtful if o not in seen and o not in held)
+
+    def _replan(self, q: np.ndarray, attempt: int):
+        """(plan or None, planning wall time, why it failed): up to :data:`PLAN_TRIES`
+        seeds within one ``planning_time`` budget (a sequence planner that fails fast
+        from an unusual start often succeeds with another seed)."""
+        from manipulation.planning.planner import plan as run_planner
+
+        scene = dataclasses.replace(self.ex.scene, q_init=q)
+        t0 = time.perf_counter()
+        error = ""
+        for k in range(PLAN_TRIES):
+            left = self.settings.planning_time - (time.perf_counter() - t0)
+            if left <= 0:
+                break
+            try:
+                seed = self.ex.plan.seed + attempt + k * (self.settings.max_attempts + 1)  # unique per (attempt, try)
+                return run_planner(scene, self.ex.plan.planner, seed, left), time.perf_counter() - t0, ""
+            except ManipError as e:
+                error = f"replanning failed ({k + 1} seeds in {time.perf_counter() - t0:.1f} s): {str(e).rstrip('.')}"
+        return None, time.perf_counter() - t0, error
