@@ -68,7 +68,7 @@ def plan(
     duration = sum(float(s.times[-1]) for s in result.segments)
     if not quiet:
         typer.echo(f"{output}: {len(result.segments)} segments, {n} waypoints, {duration:.1f} s of motion; "
-                   f"planned in {result.solve_s:.2f} s ({planner}, seed {result.seed})", err=True)
+                   f"planned in {result.solve_s:.2f} s ({result.planner}, seed {result.seed})", err=True)
 
 
 @app.command("check-plan")

@@ -12,7 +12,7 @@ handles, contact surfaces and rules of a problem, as HPP's graph factory does.
 
 from .factory import GraphTooLarge, Inventory, compile_graph, deciding_rule, grasp_allowed, inventory
 from .model import SUB_TRANSITION, ConstraintGraph, LevelSet, State, Transition, UnknownName
-from .symbols import Constraint, Grasp, GraspComplement, Placement, PlacementComplement, PreGrasp, PrePlacement
+from .symbols import Constraint, Fixed, Grasp, GraspComplement, Placement, PlacementComplement, PreGrasp, PrePlacement
 
 __all__ = [
     "SUB_TRANSITION",
@@ -25,6 +25,7 @@ __all__ = [
     "LevelSet",
     "Placement",
     "PlacementComplement",
+    "Fixed",
     "PreGrasp",
     "PrePlacement",
     "State",

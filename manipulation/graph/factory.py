@@ -19,6 +19,10 @@ names come out in one order, stable from run to run. A state is admissible when
   where it is (a ``LockedJoint`` complement, no placement): it could then be released
   in the air. We leave out the states where it is not held instead, because a released
   object falls in the simulation: it must be held from the initial configuration on.
+  An object that is not movable (``movable: false``, a part on a fixture) is the
+  exception: it keeps its pose in every state (:class:`Fixed` in every foliation, held
+  or not), so a grasp of one of its handles is a contact of the tool, never a carry,
+  and its grasps have no intersec or preplace waypoint.
 
 Objects lie on the environment's contact surfaces only (no stacking: an object's own
 surfaces are never a support), as HPP's factory with its ``envContacts``.
@@ -57,6 +61,7 @@ from manipulation.graph.model import SUB_TRANSITION, ConstraintGraph, LevelSet, 
 from manipulation.graph.symbols import (
     KIND_ORDER,
     Constraint,
+    Fixed,
     Grasp,
     GraspComplement,
     Mask,
@@ -97,9 +102,10 @@ class Inventory:
     supports: tuple[str, ...]  # contact surfaces of the environment
     preplacement_distance: float
     rules: tuple[Rule, ...] = ()
+    fixed: tuple[str, ...] = ()  # objects that are not movable
 
     def placeable(self, obj: int) -> bool:
-        return bool(self.object_surfaces[obj]) and bool(self.supports)
+        return self.objects[obj] not in self.fixed and bool(self.object_surfaces[obj]) and bool(self.supports)
 
 
 def inventory(scene: Scene, rules: Sequence[Rule] | None = None) -> Inventory:
@@ -114,6 +120,7 @@ def inventory(scene: Scene, rules: Sequence[Rule] | None = None) -> Inventory:
         supports=tuple(s.name for s in scene.surfaces.values() if not s.on_object),
         preplacement_distance=scene.problem.planner.preplacement_distance,
         rules=tuple(scene.problem.rules if rules is None else rules),
+        fixed=tuple(o for o in scene.objects if not scene.problem.objects[o].movable),
     )
 
 
@@ -190,6 +197,10 @@ class _Compiler:
         o, s, sup = self.inv.objects[io], self.inv.object_surfaces[io], self.inv.supports
         return (Placement(o, s, sup),), (PlacementComplement(o, s, sup),), (PrePlacement(o, s, sup, self.inv.preplacement_distance),)
 
+    def fixed(self) -> tuple[Fixed, ...]:
+        """The pose of every object that is not movable, held in every state."""
+        return tuple(Fixed(o) for o in self.inv.objects if o in self.inv.fixed)
+
     def order(self, c: Constraint) -> tuple[int, int]:
         if isinstance(c, (Grasp, PreGrasp, GraspComplement)):
             return KIND_ORDER[type(c)], self.gripper_index[c.gripper]
@@ -207,7 +218,8 @@ class _Compiler:
 
     def admissible(self, grasps: Grasps) -> bool:
         pairs = all(ih is None or self.pair_allowed[ig][ih] for ig, ih in enumerate(grasps))
-        placed_or_held = all(self.inv.placeable(io) or self.held(grasps, io) for io in range(len(self.inv.objects)))
+        placed_or_held = all(self.inv.placeable(io) or self.held(grasps, io) or self.inv.objects[io] in self.inv.fixed
+                             for io in range(len(self.inv.objects)))
         return pairs and placed_or_held
 
     def state_name(self, grasps: Grasps) -> str:
@@ -235,6 +247,7 @@ class _Compiler:
                 pc, pcc, _ = self.placement(io)
                 manifold.extend(pc)
                 foliation.extend(pcc)
+        foliation.extend(self.fixed())
         priority = sum(ih is not None for ih in grasps)
         state = State(self.state_name(grasps), self.union(manifold), None, priority)
         n = _Node(grasps, state, self.abbrev(grasps), state.constraints, self.union(foliation))
@@ -304,7 +317,8 @@ class _Compiler:
         bwd = [sub(f"{backward}_{i + 1}{i}", i, False, i < n - 1) for i in range(n)]
         bwd.reverse()  # in the order a release crosses them: from st down to sf
 
-        crossed = bool(sf.foliation) and bool(st.foliation)
+        # a fixed part's pose is in every foliation without making the grasp leaves apart
+        crossed = bool(self.minus(sf.foliation, self.fixed())) and bool(self.minus(st.foliation, self.fixed()))
         main = [
             self.waypoint_transition(forward, sf, st, sf.name, fwd, WEIGHT_WAYPOINT, (g, h), "grasp"),
             self.waypoint_transition(backward, st, sf, sf.name, bwd, WEIGHT_WAYPOINT, (g, h), "release"),

@@ -12,6 +12,7 @@ descriptor                       name                                   rows    
 :class:`Placement`               ``place_o``                            5       f = 0
 :class:`PrePlacement`            ``preplace_o``                         5       f = 0
 :class:`PlacementComplement`     ``place_o/complement``                 3       f = f0
+:class:`Fixed`                   ``fixed_o``                            6       f = f0
 ===============================  =====================================  ======  ==========
 
 A complement is *parameterizable*: its right-hand side f0 is read from the configuration
@@ -149,11 +150,29 @@ class PlacementComplement(_ObjectOnSupports):
         return f"{self.name} (x, y, yaw on the support, parameterizable)"
 
 
-Constraint = Union[Grasp, PreGrasp, GraspComplement, Placement, PrePlacement, PlacementComplement]
+@dataclass(frozen=True)
+class Fixed:
+    """An object that is not movable (``movable: false``): its pose held constant in every
+    state, grasped or not (HPP's ``LockedJoint`` complement of an object that cannot be
+    placed). Its leaf is its pose: the init's, or the measured one."""
+
+    object: str
+    parameterizable: ClassVar[bool] = True
+    dim: ClassVar[int] = 6
+
+    @property
+    def name(self) -> str:
+        return f"fixed_{self.object}"
+
+    def describe(self) -> str:
+        return f"{self.name} (pose held, parameterizable)"
+
+
+Constraint = Union[Grasp, PreGrasp, GraspComplement, Placement, PrePlacement, PlacementComplement, Fixed]
 
 # the order constraints are listed in: what holds the object first, then where it lies
 KIND_ORDER: dict[type, int] = {
-    Grasp: 0, PreGrasp: 1, GraspComplement: 2, Placement: 3, PrePlacement: 4, PlacementComplement: 5,
+    Grasp: 0, PreGrasp: 1, GraspComplement: 2, Placement: 3, PrePlacement: 4, PlacementComplement: 5, Fixed: 6,
 }
 
 

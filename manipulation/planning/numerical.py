@@ -13,6 +13,8 @@ symbolic                                    numerical
                                             free rows (symmetric handle) parameterizable
 ``Placement`` (+ ``PlacementComplement``)   :class:`ExplicitPlacement`: (pair, x, y, yaw)
 ``PreGrasp``, ``PrePlacement``              implicit, equal to zero
+``Fixed``                                   :class:`ExplicitLockedJoint` on the object's
+                                            free-flyer, parameterizable
 ==========================================  ===============================================
 
 A parameterizable constraint that is not in a transition's leaf is re-taken from the
@@ -32,6 +34,7 @@ from manipulation.constraints import (
     Comparison,
     ConstraintSet,
     ConvexPolygon,
+    ExplicitLockedJoint,
     ExplicitPlacement,
     ExplicitRelativePose,
     Implicit,
@@ -42,6 +45,7 @@ from manipulation.constraints import (
 )
 from manipulation.graph import (
     ConstraintGraph,
+    Fixed,
     Grasp,
     GraspComplement,
     Placement,
@@ -121,7 +125,7 @@ class GraphConstraints:
         grasped = {(c.gripper, c.handle) for c in constraints if isinstance(c, Grasp)}
         explicit, implicit = [], []
         for c in constraints:
-            if isinstance(c, (Grasp, Placement)):
+            if isinstance(c, (Grasp, Placement, Fixed)):
                 explicit.append(self._numerical_of(c))
             elif isinstance(c, (PreGrasp, PrePlacement)) or (isinstance(c, GraspComplement) and (c.gripper, c.handle) not in grasped):
                 implicit.append(self._numerical_of(c))
@@ -153,7 +157,8 @@ class GraphConstraints:
         """The numerical constraint of ``c``, built once (they hold no right-hand side)."""
         if c not in self._numerical:
             build = {Grasp: self._grasp, Placement: self._placement, PreGrasp: self._pregrasp,
-                     PrePlacement: self._preplacement, GraspComplement: self._grasp_complement}[type(c)]
+                     PrePlacement: self._preplacement, GraspComplement: self._grasp_complement,
+                     Fixed: self._fixed}[type(c)]
             self._numerical[c] = build(c)
         return self._numerical[c]
 
@@ -171,6 +176,11 @@ class GraphConstraints:
     def _placement(self, c: Placement | PlacementComplement) -> ExplicitPlacement:
         obj, env = self._polygons(c)
         return ExplicitPlacement(self.scene.model, obj, env, name=f"place_{c.object}")
+
+    def _fixed(self, c: Fixed) -> ExplicitLockedJoint:
+        o = self.scene.objects[c.object]
+        value = self.scene.q_init[o.idx_q:o.idx_q + 7]
+        return ExplicitLockedJoint(self.scene.model, o.joint_id, value, parameterizable=True, name=c.name)
 
     def _pregrasp(self, c: PreGrasp) -> Implicit:
         s = self.scene

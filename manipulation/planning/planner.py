@@ -4,6 +4,8 @@ segments, and assemble the :class:`~manipulation.planning.plan_file.Plan`."""
 from __future__ import annotations
 
 import time
+
+import numpy as np
 from collections.abc import Callable
 
 from manipulation.planning.diagnostics import Diagnostics
@@ -26,7 +28,12 @@ def plan(scene: Scene, planner: str, seed: int, timeout: float,
     pp = PlanningProblem.of(scene, seed, timeout)
     t0 = time.monotonic()  # the planner's time, as HPP's solve(): the graph and start are set up
     try:
-        if planner == "sequence":
+        if scene.problem.goal.visit:
+            from manipulation.planning.planners.visits import plan_visits
+
+            planner = "visit"
+            segments = plan_visits(pp, progress)
+        elif planner == "sequence":
             from manipulation.planning.planners.sequence import plan_sequence
 
             segments = plan_sequence(pp, progress)
@@ -40,6 +47,8 @@ def plan(scene: Scene, planner: str, seed: int, timeout: float,
         raise pp.failed(f"no plan within the timeout of {timeout:g} s") from None
     solve_s = time.monotonic() - t0
     timed = tuple(time_segment(scene, s) for s in segments)
+    if scene.problem.goal.visit:
+        timed = tuple(_with_dwell(pp, s) for s in timed)
     path = scene.loaded.path
     return Plan(str(path), file_sha256(path), seed, planner, solve_s, time.monotonic() - started,
                 tuple(scene.variable_names()), timed)
@@ -53,3 +62,12 @@ def time_segment(scene: Scene, segment: Segment) -> Segment:
     return segment.with_path(waypoints, times)
 
 
+
+
+def _with_dwell(pp: PlanningProblem, segment: Segment) -> Segment:
+    """A visit's dwell (a loop at the bottom of a handle) lasts ``goal.dwell_s``."""
+    from manipulation.planning.planners.visits import is_dwell
+
+    if not is_dwell(pp.graph, segment):
+        return segment
+    return segment.with_path(segment.waypoints, np.array([0.0, pp.scene.problem.goal.dwell_s]))

@@ -208,10 +208,13 @@ class Body(Closed):
 
 
 class Object(Body):
-    """A movable rigid object: a free-flyer in the composite robot."""
+    """A rigid object: a free-flyer in the composite robot."""
 
     mass: PositiveFloat = 0.1
     handles: dict[Name, Handle] = Field(default_factory=dict)
+    movable: bool = Field(
+        default=True, description="false: the object keeps its init pose in every state (a part on a fixture): a grasp "
+                                  "of one of its handles is a contact of the tool, never a carry; it needs no contact surface")
 
 
 class EnvironmentBody(Body):
@@ -269,11 +272,46 @@ class Init(Closed):
     objects: dict[Name, Pose] = Field(default_factory=dict)
 
 
+class Visit(Closed):
+    """Handles a gripper (a tool) must visit, one after the other: approach to the
+    handle's stand-off (the pregrasp), straight in along its x axis to the handle frame,
+    dwell, straight back out."""
+
+    gripper: str = Field(description="'<robot>/<gripper>': the tool")
+    handles: str | list[str] = Field(description="a full-match regular expression on '<object>/<handle>' names "
+                                                 "(matches in the problem's order), or a list of handle names (in that order)")
+
+    @field_validator("handles")
+    @classmethod
+    def _pattern(cls, v: str | list[str]) -> str | list[str]:
+        if isinstance(v, str):
+            try:
+                re.compile(v)
+            except re.error as e:
+                raise ValueError(f"not a regular expression: {e}") from None
+        elif not v:
+            raise ValueError("an empty list of handles: name at least one, or give a pattern")
+        return v
+
+
 class Goal(Closed):
-    """Goal: object poses (required for every object that must move) and optionally robot joints."""
+    """Goal: object poses (required for every object that must move) and optionally robot
+    joints; or a task: handles to ``visit`` (``docs/drilling.md``)."""
 
     objects: dict[Name, Pose] = Field(default_factory=dict)
     robots: dict[Name, list[float] | dict[Name, float] | str] = Field(default_factory=dict)
+    visit: list[Visit] = Field(default_factory=list, description="handles tools must visit (drilling, screwing, probing)")
+    order: Literal["given", "shortest"] = Field(
+        default="given", description="'given': the handles in the order written; 'shortest': the order of least "
+                                     "estimated motion time (exact up to 10 handles, 2-opt beyond)")
+    return_home: bool = Field(default=True, description="back to the init joints after the last visit")
+    dwell_s: NonNegativeFloat = Field(default=1.0, description="time the tool stays at the bottom of each visit (s)")
+
+    @model_validator(mode="after")
+    def _task_or_poses(self) -> "Goal":
+        if self.visit and self.objects:
+            raise ValueError("give either object poses or 'visit', not both: a visit task leaves every object where it is")
+        return self
 
 
 class VisibilityRequirement(Closed):
