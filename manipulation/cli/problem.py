@@ -9,6 +9,7 @@ import typer
 
 from manipulation.cli import app
 from manipulation.errors import ProblemError
+from manipulation.graph.tasks import visit_targets
 from manipulation.scene import build_scene
 from manipulation.scene.summary import scene_summary
 from manipulation.spec import load_problem
@@ -23,7 +24,9 @@ def validate(files: list[Path] = typer.Argument(..., help="problem files (YAML)"
     failed = 0
     for path in files:
         try:
-            summary = scene_summary(build_scene(load_problem(path)))
+            scene = build_scene(load_problem(path))
+            visit_targets(scene)  # a task goal names handles the compiled scene has
+            summary = scene_summary(scene)
         except ProblemError as e:
             typer.echo(f"error: {e}", err=True)
             failed += 1

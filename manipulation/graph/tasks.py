@@ -68,8 +68,10 @@ def _matched(scene: Scene, i: int) -> list[str]:
 def _check_fixed(scene: Scene, i: int, h: str) -> None:
     obj = scene.handles[h].object
     if scene.problem.objects[obj].movable:
+        loaded = scene.loaded
+        key = ("objects", obj, "movable") if loaded.source.mark(("objects", obj, "movable")) else ("objects", obj)
         raise ProblemError(
-            f"{scene.loaded.where('objects', obj)}: goal.visit[{i}] visits '{h}' of object '{obj}', which is movable: the "
+            f"{loaded.where(*key)}: goal.visit[{i}] visits '{h}' of object '{obj}', which is movable: the "
             f"tool would grasp and carry it. A visited part stays where it is: set 'movable: false' on objects.{obj}.")
 
 

@@ -129,6 +129,9 @@ class GraphConstraints:
                 explicit.append(self._numerical_of(c))
             elif isinstance(c, (PreGrasp, PrePlacement)) or (isinstance(c, GraspComplement) and (c.gripper, c.handle) not in grasped):
                 implicit.append(self._numerical_of(c))
+        # a fixed part is written by its lock, not by the tool on it: the grasp of one of
+        # its handles is then solved on the robot joints and the part does not move at all
+        explicit.sort(key=lambda e: not isinstance(e, ExplicitLockedJoint))
         if first is not None:
             explicit.sort(key=lambda e: e.name != first)
         names = [e.name for e in explicit] + [i.name for i in implicit]

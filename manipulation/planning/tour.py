@@ -24,7 +24,7 @@ EXACT_UP_TO = 10
 
 
 def transit_estimate(qa: np.ndarray, qb: np.ndarray, limits: Limits) -> float:
-    """Rest-to-rest duration of the straight joint move from ``qa`` to ``qb`` (robot
+    r"""Rest-to-rest duration of the straight joint move from ``qa`` to ``qb`` (robot
     joints), the slowest joint deciding: a trapezoid, or a triangle when too short to reach
     the cruise velocity, :math:`t = \max(2\sqrt{d/a},\ d/v + v/a)`."""
     d = np.abs(np.asarray(qb, float) - np.asarray(qa, float))

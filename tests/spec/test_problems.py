@@ -17,8 +17,9 @@ from manipulation.scene import Scene, build_scene
 from manipulation.spec import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
-BUNDLED = ("dual_arm_carry", "dual_arm_handover", "panda_box", "ur3_box_table", "ur3_spheres")
+BUNDLED = ("dual_arm_carry", "dual_arm_handover", "panda_box", "ur10_plate", "ur3_box_table", "ur3_spheres")
 HELD_THROUGHOUT = ("dual_arm_carry",)  # objects without contact surfaces, in the grippers at init and goal
+FIXED_PARTS = ("ur10_plate",)  # parts that are not movable: on a fixture, no contact surface
 
 
 @functools.cache
@@ -76,7 +77,7 @@ def test_every_bundled_problem_loads_and_builds() -> None:
         assert scene.grippers and scene.handles and scene.objects
 
 
-@pytest.mark.parametrize("name", [n for n in BUNDLED if n not in HELD_THROUGHOUT])
+@pytest.mark.parametrize("name", [n for n in BUNDLED if n not in HELD_THROUGHOUT + FIXED_PARTS])
 def test_objects_rest_on_a_contact_surface_in_init_and_goal(name: str) -> None:
     scene = scene_of(name)
     for q in (scene.q_init, scene.q_goal):
@@ -216,3 +217,31 @@ def test_panda_box_wrist_camera_sees_the_whole_marker_at_the_pregrasp() -> None:
         p = camera.actInv(data.oMf[marker.frame_id].act(np.array(corner)))
         u, v = f * p[0] / p[2] + width / 2, f * p[1] / p[2] + height / 2
         assert p[2] > 0.05 and 0 < u < width and 0 < v < height, (corner, u, v)
+
+
+# ------------------------------------------------------------------ ur10_plate
+def test_ur10_plate_holes_are_1cm_deep_in_the_face_towards_the_robot_axis_normal() -> None:
+    scene = scene_of("ur10_plate")
+    data = placements(scene, scene.q_init)
+    plate = scene.object_pose(scene.q_init, "plate")
+    holes = [h for h in scene.handles if h.startswith("plate/hole_")]
+    assert len(holes) == 8
+    for h in holes:
+        M = plate.actInv(data.oMf[scene.handles[h].frame_id])
+        assert M.translation[0] == pytest.approx(0.0)  # 1 cm behind the face at x = -0.01
+        assert np.allclose(M.rotation[:, 0], [1, 0, 0])  # into the plate, normal to the face
+        assert abs(M.translation[1]) < 0.3 - 0.05 and abs(M.translation[2]) < 0.2 - 0.05
+        assert scene.handles[h].mask == (True, True, True, False, True, True)
+
+
+def test_ur10_plate_scene_camera_sees_the_marker_face_on() -> None:
+    scene = scene_of("ur10_plate")
+    cam = scene.cameras["scene"]
+    data = placements(scene, scene.q_init)
+    marker = data.oMf[scene.markers["plate/front"].frame_id]
+    p = data.oMf[cam.frame_id].actInv(marker.translation)
+    width, height = cam.resolution
+    f = height / 2 / np.tan(cam.fovy / 2)
+    u, v = f * p[0] / p[2] + width / 2, f * p[1] / p[2] + height / 2
+    assert p[2] > 0 and 0 < u < width and 0 < v < height
+    assert (data.oMf[cam.frame_id].translation - marker.translation) @ marker.rotation[:, 2] > 0
