@@ -37,7 +37,8 @@ from manipulation.control.measurement import MeasurementBlender
 from manipulation.errors import ExecutionFailed
 from manipulation.execution.perception import Perception
 from manipulation.execution.perturbation import Perturbation
-from manipulation.execution.report import ExecutionReport, Failure, ObjectResult, SegmentRecord, pose_error, task_error_summary
+from manipulation.execution.report import (ExecutionReport, Failure, ObjectResult, SegmentRecord, hole_error, pose_error,
+                                          task_error_summary)
 from manipulation.execution.segments import SegmentRole
 from manipulation.execution.stacks import segment_stack
 from manipulation.graph.checks import grasps_at
@@ -167,6 +168,11 @@ class Executor:
     # ------------------------------------------------------------------ grippers
     def _close(self, role: SegmentRole, q: np.ndarray) -> None:
         g, h = role.gripper, role.handle
+        if not self.scene.problem.objects[role.obj].movable:
+            # a tool at the bottom of a hole of a fixed part: a contact, nothing to hold;
+            # judged in the simulated world's truth
+            self.report.holes[h] = hole_error(self.sim.gripper_pose(g), self.sim.handle_pose(h))
+            return
         if g not in self.sim.mj.fingers:
             dp, da = self._handle_offset(g, h)
             if dp > WELD_REACH[0] or da > WELD_REACH[1]:
@@ -405,5 +411,10 @@ def failure_error(report: ExecutionReport) -> ExecutionFailed:
                                "The report names every segment's errors; 'manip execute --plot' shows them over time.")
     far = [f"'{k}' ended {1000 * v.position_error:.1f} mm and {np.degrees(v.angle_error):.2f} deg from its goal"
            for k, v in report.objects.items() if not v.within_tolerance]
+    missed = [f"'{k}' was reached {1000 * v.position_error:.2f} mm and {np.degrees(v.axis_error):.2f} deg off"
+              for k, v in report.holes.items() if not v.within_tolerance]
+    if missed:
+        return ExecutionFailed("execution completed but " + "; ".join(missed) + " (tolerance 1 mm and 1 deg). The part "
+                               "is not where the plan has it: run with vision on, or see the report's task errors.")
     return ExecutionFailed("execution completed but " + "; ".join(far or ["no object has a goal"])
                            + " (tolerance 5 mm and 3 deg). The grasp or the placement drifted: see the report's task errors.")

@@ -68,6 +68,30 @@ class ObjectResult:
         return self.position_error <= POSITION_TOLERANCE and self.angle_error <= ANGLE_TOLERANCE and not self.dropped
 
 
+HOLE_POSITION_TOLERANCE = 0.001  # m: a drilled hole
+HOLE_ANGLE_TOLERANCE = math.radians(1.0)
+
+
+@dataclass(frozen=True)
+class HoleResult:
+    """A visited handle at the bottom of the insertion, in the simulated world's truth:
+    the tool tip's distance to the handle frame's origin and the angle between the tool's
+    axis and the handle's (x) axis."""
+
+    position_error: float  # m
+    axis_error: float  # rad
+
+    @property
+    def within_tolerance(self) -> bool:
+        return self.position_error <= HOLE_POSITION_TOLERANCE and self.axis_error <= HOLE_ANGLE_TOLERANCE
+
+
+def hole_error(tool: pin.SE3, hole: pin.SE3) -> HoleResult:
+    """The :class:`HoleResult` of a tool frame on a handle frame (x: the axis)."""
+    cos = float(np.clip(tool.rotation[:, 0] @ hole.rotation[:, 0], -1.0, 1.0))
+    return HoleResult(float(np.linalg.norm(tool.translation - hole.translation)), math.acos(cos))
+
+
 def pose_error(actual: pin.SE3, goal: pin.SE3) -> tuple[float, float]:
     """Position (m) and rotation angle (rad) between two poses."""
     return (float(np.linalg.norm(actual.translation - goal.translation)),
@@ -94,6 +118,7 @@ class ExecutionReport:
     perturbations: list[dict]
     segments: list[SegmentRecord] = field(default_factory=list)
     objects: dict[str, ObjectResult] = field(default_factory=dict)
+    holes: dict[str, HoleResult] = field(default_factory=dict)  # a visit task's handles, in the order visited
     failure: Failure | None = None
     simulated_s: float = 0.0
     wall_s: float = 0.0
@@ -104,7 +129,8 @@ class ExecutionReport:
 
     @property
     def success(self) -> bool:
-        return self.failure is None and bool(self.objects) and all(o.within_tolerance for o in self.objects.values())
+        results = list(self.objects.values()) + list(self.holes.values())
+        return self.failure is None and bool(results) and all(r.within_tolerance for r in results)
 
     def to_dict(self) -> dict:
         return {
@@ -119,6 +145,8 @@ class ExecutionReport:
             "perturbations": self.perturbations,
             "tolerance": {"position": POSITION_TOLERANCE, "angle": ANGLE_TOLERANCE},
             "objects": {k: {**asdict(v), "within_tolerance": v.within_tolerance} for k, v in self.objects.items()},
+            "holes": {k: {**asdict(v), "within_tolerance": v.within_tolerance} for k, v in self.holes.items()},
+            "hole_tolerance": {"position": HOLE_POSITION_TOLERANCE, "angle": HOLE_ANGLE_TOLERANCE},
             "simulated_s": self.simulated_s,
             "wall_s": self.wall_s,
             "realtime_factor": self.simulated_s / self.wall_s if self.wall_s > 0 else None,

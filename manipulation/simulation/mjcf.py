@@ -109,6 +109,7 @@ class MujocoScene:
     marker_geoms: dict[str, int]
     welds: dict[tuple[str, str], int]  # (gripper, handle) -> equality id
     supports: dict[str, int] = field(default_factory=dict)  # environment contact surface -> its support geom
+    fixtures: dict[str, int] = field(default_factory=dict)  # object that is not movable -> its weld to the world
 
 
 # ------------------------------------------------------------------ helpers
@@ -374,6 +375,21 @@ def _add_welds(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
     return out
 
 
+def _add_fixtures(spec: mujoco.MjSpec, scene: Scene) -> dict[str, str]:
+    """One active weld to the world per object that is not movable: the fixture holding a
+    part where it is (the simulator sets where: the init, or a perturbed pose)."""
+    out = {}
+    for name, obj in scene.problem.objects.items():
+        if obj.movable:
+            continue
+        eq = spec.add_equality(name=f"{name}/fixture", type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
+                               name1="world", name2=_body_of(spec, name).name)
+        eq.active, eq.solref = True, WELD_SOLREF
+        eq.data[10] = 1.0
+        out[name] = f"{name}/fixture"
+    return out
+
+
 def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...]) -> None:
     """Gains of a critically damped servo of bandwidth ``SERVO_BANDWIDTH`` on each joint's
     inertia at the initial configuration: kp = I w^2, kv = 2 I w."""
@@ -420,6 +436,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
     _add_sites(spec, scene)
     _add_cameras(spec, scene)
     weld_names = _add_welds(spec, scene)
+    fixture_names = _add_fixtures(spec, scene)
     try:
         model = spec.compile()
     except ValueError as e:
@@ -447,4 +464,5 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
         marker_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, {k: k for k in scene.markers}),
         welds={(g, h): mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, n) for g, h, n in weld_names},
         supports=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, dict(support_names)),
+        fixtures=_ids(model, mujoco.mjtObj.mjOBJ_EQUALITY, fixture_names),
     )

@@ -75,6 +75,7 @@ class Simulator:
         self.data.qpos[:] = self.mj.qpos_init if q is None else self.mj.layout.qpos(q, self.mj.qpos_init)
         self.data.eq_active[:] = self.model.eq_active0  # welds are built inactive
         mujoco.mj_forward(self.model, self.data)
+        self._hold_fixtures()
         self.data.ctrl[self._pos_act] = self.data.qpos[self._servo_qadr]
         self.data.ctrl[self._vel_act] = 0.0
         for f in self.mj.fingers.values():
@@ -127,13 +128,20 @@ class Simulator:
     def activate_weld(self, gripper: str, handle: str) -> None:
         """Turn on the weld of ``gripper`` with the object of ``handle``, at their current
         relative pose (MuJoCo's relpose is body2 in body1: link^-1 * object)."""
-        eq = self._weld(gripper, handle)
+        self._weld_as_is(self._weld(gripper, handle))
+
+    def _weld_as_is(self, eq: int) -> None:
         b1, b2 = self.model.eq_obj1id[eq], self.model.eq_obj2id[eq]
         rel = self._body_pose(b1).inverse() * self._body_pose(b2)
         self.model.eq_data[eq, 0:3] = 0.0
         self.model.eq_data[eq, 3:6] = rel.translation
         self.model.eq_data[eq, 6:10] = _wxyz(rel.rotation)
         self.data.eq_active[eq] = 1
+
+    def _hold_fixtures(self) -> None:
+        """Every part that is not movable held by its fixture where it is now."""
+        for eq in self.mj.fixtures.values():
+            self._weld_as_is(eq)
 
     def weld_active(self, gripper: str, handle: str) -> bool:
         return bool(self.data.eq_active[self._weld(gripper, handle)])
@@ -183,6 +191,7 @@ class Simulator:
         self.data.qpos[adr_q + 3:adr_q + 7] = _wxyz(pose.rotation)
         self.data.qvel[adr_v:adr_v + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
+        self._hold_fixtures()
 
     # -------------------------------------------------------------- cameras
     def camera_pose(self, camera: str) -> pin.SE3:
