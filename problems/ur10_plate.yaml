@@ -34,6 +34,11 @@ objects:
       # on the face towards the robot, between the two rows of holes: z out of the face
       # (-x), x to the right seen from the robot (-y), y up
       front: {dictionary: DICT_4X4_50, id: 3, size: 0.08, pose: {xyz: [-0.0101, 0, 0], quat: [0.5, -0.5, -0.5, 0.5]}}
+      # and one in each corner: 54 cm apart, their positions fix the plate's rotation
+      corner_1: {dictionary: DICT_4X4_50, id: 4, size: 0.05, pose: {xyz: [-0.0101, 0.265, 0.165], quat: [0.5, -0.5, -0.5, 0.5]}}
+      corner_2: {dictionary: DICT_4X4_50, id: 5, size: 0.05, pose: {xyz: [-0.0101, -0.265, 0.165], quat: [0.5, -0.5, -0.5, 0.5]}}
+      corner_3: {dictionary: DICT_4X4_50, id: 6, size: 0.05, pose: {xyz: [-0.0101, -0.265, -0.165], quat: [0.5, -0.5, -0.5, 0.5]}}
+      corner_4: {dictionary: DICT_4X4_50, id: 8, size: 0.05, pose: {xyz: [-0.0101, 0.265, -0.165], quat: [0.5, -0.5, -0.5, 0.5]}}
 environment:
   stand:  # the fixture's post under the plate
     shape: {type: box, size: [0.08, 0.08, 0.38]}
@@ -46,7 +51,7 @@ environment:
 cameras:
   scene:  # behind the robot's left, 1.2 m from the plate, looking at its centre
     pose: {xyz: [0.1, -0.7, 1.2], quat: [0.78640393, -0.35684512, 0.20834889, -0.45915266]}
-    resolution: [640, 480]
+    resolution: [1280, 960]  # the markers in the corners are 25 px wide
     fovy: 0.8
   wrist:  # beside the drill on the flange, looking along it
     parent: ur10/tool0

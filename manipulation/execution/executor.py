@@ -34,12 +34,13 @@ import pinocchio as pin
 
 from manipulation.control import Controller, JointTrajectory
 from manipulation.control.measurement import MeasurementBlender
-from manipulation.errors import ExecutionFailed
+from manipulation.errors import ExecutionFailed, ManipError
 from manipulation.execution.perception import Perception
+from manipulation.execution.localization import fixed_parts_with_markers, localize, measured_scene
 from manipulation.execution.perturbation import Perturbation
 from manipulation.execution.report import (ExecutionReport, Failure, ObjectResult, SegmentRecord, hole_error, pose_error,
                                           task_error_summary)
-from manipulation.execution.segments import SegmentRole
+from manipulation.execution.segments import SegmentRole, classify
 from manipulation.execution.stacks import segment_stack
 from manipulation.graph.checks import grasps_at
 from manipulation.vision import MarkerLost
@@ -126,6 +127,7 @@ class Executor:
         self._nq_robot = self.controller.nq_robot
         self._nv = self.controller.nv
         self._last_qdot: np.ndarray | None = None
+        self.localized: set[str] = set()
 
     # ------------------------------------------------------------------ setup
     def _start(self) -> None:
@@ -246,6 +248,8 @@ class Executor:
         wall = self._wall_start = time.perf_counter()
         self._start()
         try:
+            if self.vision:
+                self._localize_fixed_parts()
             for role, seg in zip(self.roles, self.plan.segments):
                 self._run_segment(role, seg)
             self._hold(self.execution.settle_time)
@@ -260,6 +264,39 @@ class Executor:
                                       "render_ms": 1000 * s.render_s / max(s.frames, 1),
                                       "detect_ms": 1000 * s.detect_s / max(s.frames, 1)}
         return self.report
+
+    def _localize_fixed_parts(self) -> None:
+        """Parts that are not movable, seen before anything moves (``localization.py``):
+        believed where measured, and the plan made again from the measured world (the
+        plan's stand-offs and insertions are where the model had the part)."""
+        parts = fixed_parts_with_markers(self.scene)
+        if not parts:
+            return
+        q = self.sim.configuration()
+        measured = {}
+        for obj in parts:
+            loc = localize(self.scene, self.sim, q, obj)
+            if loc is None:
+                self.report.localization.append({"object": obj, "seen": False})
+                continue
+            self.report.localization.append(loc.to_dict(self.belief[obj]))
+            measured[obj] = loc.pose
+        if not measured:
+            return
+        from manipulation.graph import compile_graph
+        from manipulation.planning.planner import plan as make_plan
+
+        t0 = time.perf_counter()
+        world = measured_scene(self.scene, measured)
+        try:
+            self.plan = make_plan(world, self.plan.planner, self.plan.seed, self.scene.problem.planner.timeout)
+        except ManipError as e:
+            raise _Stop(Failure(0, self.plan.segments[0].transition, None, "replan",
+                                f"re-planning from the measured pose of {', '.join(measured)} failed: {e}")) from None
+        self.roles = classify(compile_graph(world), world, self.plan)
+        self.report.replan_s = time.perf_counter() - t0
+        self.belief.update(measured)
+        self.localized = set(measured)
 
     def _judge(self) -> None:
         for obj in self.scene.goal_objects:
@@ -277,7 +314,9 @@ class Executor:
         t0 = self.t + dwell
         times = np.asarray(seg.times, dtype=float) + t0
         trajectory = JointTrajectory.from_waypoints(self.scene.model, times, seg.waypoints)
-        tracked = (role.obj,) if role.kind in TRACKED_KINDS and role.obj is not None else ()
+        # a localized part does not move: its measured pose stays believed (one marker's
+        # pose per frame is less accurate than the localization, docs/drilling.md)
+        tracked = (role.obj,) if role.kind in TRACKED_KINDS and role.obj is not None and role.obj not in self.localized else ()
         if self.perception is not None:
             for obj in tracked:
                 if obj not in self.perception.estimates:

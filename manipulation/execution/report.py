@@ -126,6 +126,8 @@ class ExecutionReport:
     max_command_jump: float = 0.0  # rad/s, largest change of the command between two steps
     boundary_command_jump: float = 0.0  # the same, at segment boundaries only
     perception: dict = field(default_factory=dict)
+    localization: list[dict] = field(default_factory=list)  # parts that are not movable, measured before the run
+    replan_s: float | None = None  # the plan made again from the measured world, in that time
 
     @property
     def success(self) -> bool:
@@ -154,5 +156,7 @@ class ExecutionReport:
             "max_command_jump": self.max_command_jump,
             "boundary_command_jump": self.boundary_command_jump,
             "perception": self.perception,
+            "localization": self.localization,
+            "replan_s": self.replan_s,
             "segments": [s.to_dict() for s in self.segments],
         }
