@@ -102,10 +102,14 @@ def execute(
     if plot is not None:
         from manipulation.execution.plot import plot_trace
 
-        plot_trace(trace, plot, f"{path.name}: {'success' if report.success else 'failed'}")
+        plot_trace(trace, plot, f"{path.name}: {'success' if report.success else 'failed'}", holes=report.holes)
     if not quiet:
         errors = ", ".join(f"{k} {1000 * v.position_error:.1f} mm / {np.degrees(v.angle_error):.2f} deg"
                            for k, v in report.objects.items())
+        if report.holes:
+            worst = max(report.holes.values(), key=lambda h: h.position_error)
+            errors = (f"{sum(h.within_tolerance for h in report.holes.values())} of {len(report.holes)} holes within "
+                      f"1 mm / 1 deg, the worst {1000 * worst.position_error:.2f} mm / {np.degrees(worst.axis_error):.2f} deg")
         typer.echo(f"{plan_file}: {'success' if report.success else 'FAILED'}; {len(report.segments)} segments, "
                    f"{report.simulated_s:.1f} s simulated in {report.wall_s:.1f} s"
                    f" (vision {'on' if report.vision else 'off'}); final error {errors or '-'}", err=True)

@@ -46,6 +46,9 @@ def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
         "success": report.success,
         "failure": None if report.failure is None else {"segment": report.failure.segment, "reason": report.failure.reason},
         "objects": {k: {"position_error": v.position_error, "angle_error": v.angle_error} for k, v in report.objects.items()},
+        "holes_planned": sum(r.action == "grasp" and not scene.problem.objects[r.obj].movable for r in roles),
+        "holes": {k: {"position_error": v.position_error, "axis_error": v.axis_error, "within_tolerance": v.within_tolerance}
+                  for k, v in report.holes.items()},
         "simulated_s": report.simulated_s,
         "wall_s": report.wall_s,
     }
@@ -74,8 +77,29 @@ def summarize(lines: list[dict]) -> dict:
             "angle_error_max_deg": math.degrees(float(np.max(ang))) if ang else None,
             "failures": reasons,
             "realtime_factor": sum(x["simulated_s"] for x in rows) / max(sum(x["wall_s"] for x in rows), 1e-9),
+            **_hole_summary(rows),
         }
     return out
+
+
+def _hole_summary(rows: list[dict]) -> dict:
+    """A visit task's holes: the share within tolerance (1 mm, 1 deg) over every hole of
+    every run (a hole a failed run never reached counts as missed), and the share of runs
+    with all of them within."""
+    expected = max((x.get("holes_planned", 0) for x in rows), default=0)
+    if not expected:
+        return {}
+    within = [sum(h["within_tolerance"] for h in x["holes"].values()) for x in rows]
+    pos = [h["position_error"] for x in rows for h in x["holes"].values()]
+    ang = [h["axis_error"] for x in rows for h in x["holes"].values()]
+    return {
+        "holes_within_rate": sum(within) / (expected * len(rows)),
+        "runs_all_holes_within_rate": sum(w == expected and x["success"] for w, x in zip(within, rows)) / len(rows),
+        "hole_position_error_median": float(np.median(pos)),
+        "hole_position_error_max": float(np.max(pos)),
+        "hole_axis_error_median_deg": math.degrees(float(np.median(ang))),
+        "hole_axis_error_max_deg": math.degrees(float(np.max(ang))),
+    }
 
 
 _CONTEXT: tuple | None = None  # (scene, plan, roles, mj) of a worker process

@@ -10,16 +10,25 @@ import numpy as np
 from manipulation.io import write_atomic
 
 
-def plot_trace(trace, path: str | Path, title: str = "") -> None:
+def plot_trace(trace, path: str | Path, title: str = "", holes: dict | None = None) -> None:
     """Transition task position and orientation errors and the posture error, with the
-    segment boundaries as vertical lines; written atomically."""
+    segment boundaries as vertical lines; with ``holes`` (a visit task's
+    :class:`~manipulation.execution.report.HoleResult` by handle), a panel of each hole's
+    tool-tip and axis errors against their tolerances. Written atomically."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     t = np.asarray(trace.t)
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
+    if holes:
+        fig = plt.figure(figsize=(9, 9.5))
+        grid = fig.add_gridspec(4, 1, height_ratios=(1, 1, 1, 1.3))
+        axes = [fig.add_subplot(grid[0])]
+        axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in (1, 2)]
+        _plot_holes(fig.add_subplot(grid[3]), holes)
+    else:
+        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
     series = [(trace.transition_position, "transition position (m)"),
               (trace.transition_orientation, "transition orientation (rad)"),
               (trace.posture, "posture |q - q*(t)| (rad)")]
@@ -37,3 +46,23 @@ def plot_trace(trace, path: str | Path, title: str = "") -> None:
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
     write_atomic(path, buf.getvalue())
+
+
+def _plot_holes(ax, holes: dict) -> None:
+    """Bars of the tool-tip position error (mm, left axis) and the axis angle error (deg,
+    right axis) of each hole, in the order visited, the 1 mm / 1 deg tolerance dashed."""
+    from manipulation.execution.report import HOLE_ANGLE_TOLERANCE, HOLE_POSITION_TOLERANCE
+
+    names = list(holes)
+    x = np.arange(len(names))
+    ax.bar(x - 0.2, [1000 * holes[n].position_error for n in names], 0.4, color="tab:blue", label="tip position (mm)")
+    ax.axhline(1000 * HOLE_POSITION_TOLERANCE, color="tab:blue", ls="--", lw=0.8)
+    ax.set_ylabel("tip position error (mm)", fontsize=8, color="tab:blue")
+    right = ax.twinx()
+    right.bar(x + 0.2, [np.degrees(holes[n].axis_error) for n in names], 0.4, color="tab:orange", label="axis (deg)")
+    right.axhline(np.degrees(HOLE_ANGLE_TOLERANCE), color="tab:orange", ls="--", lw=0.8)
+    right.set_ylabel("axis angle error (deg)", fontsize=8, color="tab:orange")
+    ax.set_xticks(x, [n.split("/", 1)[-1] for n in names], fontsize=8)
+    ax.set_title("each hole at the bottom of its insertion, in the simulated world (tolerance dashed)", fontsize=8)
+    ax.set_ylim(bottom=0)
+    right.set_ylim(bottom=0)
