@@ -140,7 +140,7 @@ def check_handles(inv: Inventory, goal_objects: Sequence[str]) -> list[Finding]:
 def check_surfaces(inv: Inventory, facing_down: Sequence[str]) -> list[Finding]:
     out = []
     for i, o in enumerate(inv.objects):
-        if not inv.placeable(i):
+        if not inv.placeable(i) and o not in inv.fixed:  # a fixed part lies on its fixture
             reason = "has no contact surface" if not inv.object_surfaces[i] else "has nothing to lie on"
             out.append(Finding("info", "unplaceable-object", o,
                                f"object '{o}' {reason}: it can only be held, so the graph has no state where it "

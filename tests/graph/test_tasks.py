@@ -9,7 +9,8 @@ import re
 import pytest
 
 from manipulation.cli import main
-from manipulation.graph import Fixed, compile_graph
+from manipulation.graph import Fixed, compile_graph, inventory
+from manipulation.graph.checks import check_surfaces
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
@@ -17,7 +18,9 @@ PLATE = "ur10_plate"
 
 
 def test_fixed_part_keeps_its_pose_in_every_state_and_grasps_have_no_intersec(problem_variant) -> None:
-    graph = compile_graph(build_scene(load_problem(problem_variant(PLATE))))
+    scene = build_scene(load_problem(problem_variant(PLATE)))
+    assert check_surfaces(inventory(scene), ()) == []  # on its fixture, not 'only held'
+    graph = compile_graph(scene)
     assert len(graph.main_states) == 1 + 8  # free, and the drill on each hole
     for t in graph.transitions:
         if t.path:
