@@ -94,4 +94,5 @@ def test_every_hole_within_1mm_with_vision_and_missed_open_loop() -> None:
     blind, _ = execute(scene, plan, roles, ExecutionOptions(vision=False, perturbations=(MOVED,)))
     assert not blind.success
     assert sum(h.within_tolerance for h in blind.holes.values()) == 0
-    assert "holes" not in str(failure_error(blind)) or "mm" in str(failure_error(blind))
+    msg = str(failure_error(blind))
+    assert blind.failure is None and "'plate/hole_1' was reached" in msg and "1 mm and 1 deg" in msg
