@@ -311,6 +311,9 @@ class Goal(Closed):
     def _task_or_poses(self) -> "Goal":
         if self.visit and self.objects:
             raise ValueError("give either object poses or 'visit', not both: a visit task leaves every object where it is")
+        if self.visit and self.robots:
+            raise ValueError("a visit task ends where 'return_home' says (the init joints, or after the last visit): "
+                             "remove goal.robots")
         return self
 
 

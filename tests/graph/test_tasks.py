@@ -64,3 +64,9 @@ def test_a_movable_part_without_the_key_points_at_the_object(problem_variant, ca
     code, err = _validate(path, capsys)
     line = int(re.search(rf"{re.escape(str(path))}:(\d+):\d+", err).group(1))
     assert code == 2 and path.read_text().splitlines()[line - 2].strip() == "plate:"  # the object's first key
+
+
+def test_visit_and_robot_goal_joints_are_exclusive(problem_variant, capsys) -> None:
+    path = problem_variant(PLATE, ("  order: shortest", "  robots: {ur10: [0, -1.9, 1.9, 0, 1.57, 0]}\n  order: shortest"))
+    code, err = _validate(path, capsys)
+    assert code == 2 and "remove goal.robots" in err
