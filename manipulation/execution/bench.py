@@ -66,7 +66,7 @@ def summarize(lines: list[dict]) -> dict:
         reasons: dict[str, int] = {}
         for x in rows:
             if not x["success"]:
-                r = x["failure"]["reason"] if x["failure"] else "off_goal"
+                r = x["failure"]["reason"] if x["failure"] else ("holes_missed" if x.get("holes") else "off_goal")
                 reasons[r] = reasons.get(r, 0) + 1
         out["vision_on" if vision else "vision_off"] = {
             "success_rate": sum(x["success"] for x in rows) / len(rows),
