@@ -317,7 +317,7 @@ class _Compiler:
         bwd = [sub(f"{backward}_{i + 1}{i}", i, False, i < n - 1) for i in range(n)]
         bwd.reverse()  # in the order a release crosses them: from st down to sf
 
-        # a fixed part's pose is in every foliation without making the grasp leaves apart
+        # the poses of fixed parts are in every foliation: alone they call for no level-set transition
         crossed = bool(self.minus(sf.foliation, self.fixed())) and bool(self.minus(st.foliation, self.fixed()))
         main = [
             self.waypoint_transition(forward, sf, st, sf.name, fwd, WEIGHT_WAYPOINT, (g, h), "grasp"),
