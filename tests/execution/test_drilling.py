@@ -54,6 +54,20 @@ def test_localization_is_within_half_a_millimetre_at_every_hole(sim) -> None:
         assert np.linalg.norm((loc.pose * on_plate).translation - (truth * on_plate).translation) < 5e-4, h.name
 
 
+def test_markers_no_camera_sees_give_no_localization(problem_variant) -> None:
+    from manipulation.scene import build_scene
+    from manipulation.simulation import Simulator, build_mujoco_model
+    from manipulation.spec import load_problem
+
+    # every marker on the back face, turned away from both cameras (z = +x of the plate)
+    path = problem_variant(PLATE, ("xyz: [-0.0101,", "xyz: [0.0101,"),
+                           ("quat: [0.5, -0.5, -0.5, 0.5]", "quat: [0.5, 0.5, 0.5, 0.5]"))
+    scene = build_scene(load_problem(path))
+    with Simulator(build_mujoco_model(scene)) as s:
+        s.reset()
+        assert localize(scene, s, scene.q_init, "plate") is None
+
+
 def test_hole_error_is_the_tip_distance_and_the_axis_angle() -> None:
     hole = pin.SE3(np.eye(3), np.array([1.0, 0.0, 0.0]))
     tool = pin.SE3(pin.utils.rpyToMatrix(0.3, 0.01, 0.0), np.array([1.0, 0.0005, 0.0]))  # turned about x: free
