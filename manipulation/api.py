@@ -67,10 +67,13 @@ def load(path: str | Path) -> Problem:
 
     Raises :class:`~manipulation.errors.ProblemError` (located at the file, line and
     column) for anything wrong in the file or in the model files it names."""
+    from manipulation.graph.tasks import visit_targets
     from manipulation.scene import build_scene
     from manipulation.spec import load_problem
 
-    return Problem(build_scene(load_problem(Path(path))))
+    scene = build_scene(load_problem(Path(path)))
+    visit_targets(scene)  # a task goal names handles the compiled scene has
+    return Problem(scene)
 
 
 def load_plan(path: str | Path, problem: str | Path | None = None) -> Plan:
@@ -452,7 +455,8 @@ class Report:
         from manipulation.execution.plot import plot_trace
 
         path = Path(path)
-        plot_trace(self.trace, path, f"{self.plan.problem.path.name}: {'success' if self.success else 'failed'}")
+        plot_trace(self.trace, path, f"{self.plan.problem.path.name}: {'success' if self.success else 'failed'}",
+                   holes=self.record.holes)
         return path
 
     def raise_for_failure(self) -> None:

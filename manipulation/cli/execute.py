@@ -82,6 +82,11 @@ def execute(
         report.plot(plot)
     if not quiet:
         errors = ", ".join(f"{k} {1000 * p:.1f} mm / {np.degrees(a):.2f} deg" for k, (p, a) in report.final_errors().items())
+        holes = report.record.holes
+        if holes:
+            worst = max(holes.values(), key=lambda h: h.position_error)
+            errors = (f"{sum(h.within_tolerance for h in holes.values())} of {len(holes)} holes within "
+                      f"1 mm / 1 deg, the worst {1000 * worst.position_error:.2f} mm / {np.degrees(worst.axis_error):.2f} deg")
         typer.echo(f"{plan_file}: {'success' if report.success else 'FAILED'}; {len(report.record.segments)} segments, "
                    f"{report.record.simulated_s:.1f} s simulated in {report.record.wall_s:.1f} s"
                    f" (vision {'on' if report.record.vision else 'off'}); final error {errors or '-'}", err=True)

@@ -73,6 +73,9 @@ def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
         "success": report.success,
         "failure": None if report.failure is None else {"segment": report.failure.segment, "reason": report.failure.reason},
         "objects": {k: {"position_error": v.position_error, "angle_error": v.angle_error} for k, v in report.objects.items()},
+        "holes_planned": sum(r.action == "grasp" and not scene.problem.objects[r.obj].movable for r in roles),
+        "holes": {k: {"position_error": v.position_error, "axis_error": v.axis_error, "within_tolerance": v.within_tolerance}
+                  for k, v in report.holes.items()},
         "simulated_s": report.simulated_s,
         "wall_s": report.wall_s,
     }
@@ -94,7 +97,7 @@ def summarize(lines: list[dict]) -> dict:
         reasons: dict[str, int] = {}
         for x in rows:
             if not x["success"]:
-                r = x["failure"]["reason"] if x["failure"] else "off_goal"
+                r = x["failure"]["reason"] if x["failure"] else ("holes_missed" if x.get("holes") else "off_goal")
                 reasons[r] = reasons.get(r, 0) + 1
         recoveries = [r for x in rows for r in x.get("recoveries", [])]
         added = [r["added_s"] for r in recoveries if r["outcome"] == "replanned"]
@@ -110,8 +113,30 @@ def summarize(lines: list[dict]) -> dict:
             "recoveries": len(recoveries),
             "recovered_runs": sum(bool(x.get("recoveries")) and x["success"] for x in rows),
             "added_s_median": float(np.median(added)) if added else None,
+            **_hole_summary(rows),
         }
     return out
+
+
+def _hole_summary(rows: list[dict]) -> dict:
+    """A visit task's holes: the share within tolerance (1 mm, 1 deg) over every hole of
+    every run (a hole a failed run never reached counts as missed), and the share of runs
+    with all of them within."""
+    expected = max((x.get("holes_planned", 0) for x in rows), default=0)
+    if not expected:
+        return {}
+    within = [sum(h["within_tolerance"] for h in x["holes"].values()) for x in rows]
+    pos = [h["position_error"] for x in rows for h in x["holes"].values()]
+    ang = [h["axis_error"] for x in rows for h in x["holes"].values()]
+    return {
+        "holes_within_rate": sum(within) / (expected * len(rows)),
+        "runs_all_holes_within_rate": sum(w == expected and x["success"] for w, x in zip(within, rows)) / len(rows),
+        "hole_position_error_median": float(np.median(pos)),
+        "hole_position_error_max": float(np.max(pos)),
+        "hole_axis_error_median_deg": math.degrees(float(np.median(ang))),
+        "hole_axis_error_max_deg": math.degrees(float(np.max(ang))),
+    }
+
 
 
 @dataclass(frozen=True)
@@ -150,6 +175,7 @@ def worker_died(task: TrialTask, why: str) -> dict:
     return {"trial": task.trial.index, "mode": task.trial.mode, "vision": task.trial.vision,
             "perturb": [p.text() for p in task.trial.perturbations], "disturb": [d.text() for d in task.trial.disturbances],
             "recoveries": [], "success": False, "failure": {"segment": None, "reason": "worker_died", "message": why}, "objects": {},
+            "holes": {},
             "simulated_s": 0.0, "wall_s": 0.0}
 
 

@@ -40,14 +40,16 @@ import pinocchio as pin
 
 from manipulation.control import Controller, JointTrajectory
 from manipulation.control.measurement import MeasurementBlender
-from manipulation.errors import ExecutionFailed
+from manipulation.errors import ExecutionFailed, ManipError
 from manipulation.execution.disturbance import Disturbance, DisturbanceSchedule
 from manipulation.execution.monitors import Alarm
 from manipulation.execution.perception import Perception
+from manipulation.execution.localization import fixed_parts_with_markers, localize, measured_scene
 from manipulation.execution.perturbation import Perturbation
 from manipulation.execution.recovery import Recovery, RecoveryStop
-from manipulation.execution.report import ExecutionReport, Failure, ObjectResult, SegmentRecord, pose_error, task_error_summary
-from manipulation.execution.segments import SegmentRole
+from manipulation.execution.report import (ExecutionReport, Failure, ObjectResult, SegmentRecord, hole_error, pose_error,
+                                          task_error_summary)
+from manipulation.execution.segments import SegmentRole, classify
 from manipulation.execution.stacks import segment_stack
 from manipulation.graph.checks import grasps_at
 from manipulation.planning.plan_file import Segment
@@ -167,6 +169,7 @@ class Executor:
         self.schedule = DisturbanceSchedule(tuple(options.disturbances), sim, scene)
         recover = self.execution.recover if options.recover is None else options.recover
         self.recovery = Recovery(self) if recover else None
+        self.localized: set[str] = set()
 
     # ------------------------------------------------------------------ setup
     def _start(self) -> None:
@@ -209,6 +212,11 @@ class Executor:
     # ------------------------------------------------------------------ grippers
     def _close(self, role: SegmentRole, q: np.ndarray) -> None:
         g, h = role.gripper, role.handle
+        if not self.scene.problem.objects[role.obj].movable:
+            # a tool at the bottom of a hole of a fixed part: a contact, nothing to hold;
+            # judged in the simulated world's truth
+            self.report.holes[h] = hole_error(self.sim.gripper_pose(g), self.sim.handle_pose(h))
+            return
         if g not in self.sim.mj.fingers:
             dp, da = self._handle_offset(g, h)
             if dp > WELD_REACH[0] or da > WELD_REACH[1]:
@@ -281,8 +289,10 @@ class Executor:
     def run(self) -> ExecutionReport:
         wall = self._wall_start = time.perf_counter()
         self._start()
-        queue = list(zip(self.roles, self.plan.segments))
         try:
+            if self.vision:
+                self._localize_fixed_parts()
+            queue = list(zip(self.roles, self.plan.segments))  # the plan made again from the measured world, if it was
             while queue:
                 role, seg = queue.pop(0)
                 try:
@@ -306,6 +316,39 @@ class Executor:
                                       "detect_ms": 1000 * s.detect_s / max(s.frames, 1)}
         return self.report
 
+    def _localize_fixed_parts(self) -> None:
+        """Parts that are not movable, seen before anything moves (``localization.py``):
+        believed where measured, and the plan made again from the measured world (the
+        plan's stand-offs and insertions are where the model had the part)."""
+        parts = fixed_parts_with_markers(self.scene)
+        if not parts:
+            return
+        q = self.sim.configuration()
+        measured = {}
+        for obj in parts:
+            loc = localize(self.scene, self.sim, q, obj)
+            if loc is None:
+                self.report.localization.append({"object": obj, "seen": False})
+                continue
+            self.report.localization.append(loc.to_dict(self.belief[obj]))
+            measured[obj] = loc.pose
+        if not measured:
+            return
+        from manipulation.graph import compile_graph
+        from manipulation.planning.planner import plan as make_plan
+
+        t0 = time.perf_counter()
+        world = measured_scene(self.scene, measured)
+        try:
+            self.plan = make_plan(world, self.plan.planner, self.plan.seed, self.scene.problem.planner.timeout)
+        except ManipError as e:
+            raise _Stop(Failure(0, self.plan.segments[0].transition, None, "replan",
+                                f"re-planning from the measured pose of {', '.join(measured)} failed: {e}")) from None
+        self.roles = classify(compile_graph(world), world, self.plan)
+        self.report.replan_s = time.perf_counter() - t0
+        self.belief.update(measured)
+        self.localized = set(measured)
+
     def _judge(self) -> None:
         for obj in self.scene.goal_objects:
             dp, da = pose_error(self.sim.object_pose(obj), self.scene.object_pose(self.scene.q_goal, obj))
@@ -322,7 +365,9 @@ class Executor:
         t0 = self.t + dwell
         times = np.asarray(seg.times, dtype=float) + t0
         trajectory = JointTrajectory.from_waypoints(self.scene.model, times, seg.waypoints)
-        tracked = (role.obj,) if role.kind in TRACKED_KINDS and role.obj is not None else ()
+        # a localized part does not move: its measured pose stays believed (one marker's
+        # pose per frame is less accurate than the localization, docs/drilling.md)
+        tracked = (role.obj,) if role.kind in TRACKED_KINDS and role.obj is not None and role.obj not in self.localized else ()
         if self.perception is not None:
             for obj in tracked:
                 if obj not in self.perception.estimates:
@@ -540,5 +585,10 @@ def failure_error(report: ExecutionReport) -> ExecutionFailed:
                                "The report names every segment's errors; 'manip execute --plot' shows them over time.")
     far = [f"'{k}' ended {1000 * v.position_error:.1f} mm and {np.degrees(v.angle_error):.2f} deg from its goal"
            for k, v in report.objects.items() if not v.within_tolerance]
+    missed = [f"'{k}' was reached {1000 * v.position_error:.2f} mm and {np.degrees(v.axis_error):.2f} deg off"
+              for k, v in report.holes.items() if not v.within_tolerance]
+    if missed:
+        return ExecutionFailed("execution completed but " + "; ".join(missed) + " (tolerance 1 mm and 1 deg). The part "
+                               "is not where the plan has it: run with vision on, or see the report's task errors.")
     return ExecutionFailed("execution completed but " + "; ".join(far or ["no object has a goal"])
                            + " (tolerance 5 mm and 3 deg). The grasp or the placement drifted: see the report's task errors.")

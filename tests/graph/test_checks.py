@@ -101,8 +101,9 @@ def test_init_in_no_state_when_an_unplaceable_object_is_free() -> None:
 
 def test_surfaces_nothing_can_be_placed_on() -> None:
     text = problem_text("ur3_box_table")
+    # the table's surface on its underside, facing down: a valid surface nothing can rest on
     down = text.replace("[[-0.1, -0.3, 0.011], [0.25, -0.3, 0.011], [0.25, 0.3, 0.011], [-0.1, 0.3, 0.011]]",
-                        "[[-0.1, 0.3, 0.011], [0.25, 0.3, 0.011], [0.25, -0.3, 0.011], [-0.1, -0.3, 0.011]]")
+                        "[[-0.1, 0.3, -0.011], [0.25, 0.3, -0.011], [0.25, -0.3, -0.011], [-0.1, -0.3, -0.011]]")
     assert down != text
     scene = scene_from_text(down)
     assert ("warning", "unused-surface", "table/top") in codes(check_graph(compile_graph(scene), scene))
