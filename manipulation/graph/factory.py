@@ -20,8 +20,17 @@ names come out in one order, stable from run to run. A state is admissible when
   in the air. We leave out the states where it is not held instead, because a released
   object falls in the simulation: it must be held from the initial configuration on.
 
-Objects lie on the environment's contact surfaces only (no stacking: an object's own
-surfaces are never a support), as HPP's factory with its ``envContacts``.
+Objects lie on the environment's contact surfaces and on the contact surfaces of the other
+objects (a stack), as HPP's factory with those surfaces among its ``envContacts``:
+an object's surface is a support unless its ``support`` flag is false or a placement
+rule (``{object, support, allow: false}``) forbids it. The placement on an object's
+surface is a relative placement of the two objects; its complement (which support,
+where on it, the yaw) is the leaf's parameter, so a stacked object moves with its
+support. Grippers carried by objects (``objects.<o>.grippers``) are grippers like the
+robots': a state is also refused when an object's gripper would hold one of its own
+handles, or objects hold each other in a cycle (nothing would carry them). When the
+problem lists ``states``, only the sets of grasps matching one of them are states (HPP's
+``Rule(grippers, handles, link=True)``, with which rules not matched are refused).
 
 Adding grasp (g, h) of object o to state S gives state S' and, as HPP's
 ``makeTransition``, a forward ``g > h | S`` and a backward ``g < h | S'`` waypoint
@@ -66,7 +75,7 @@ from manipulation.graph.symbols import (
     PrePlacement,
 )
 from manipulation.scene.builder import Scene
-from manipulation.spec.models import Rule
+from manipulation.spec.models import PlacementRule, Rule, StatePattern
 
 DEFAULT_MAX_STATES = 2000
 WEIGHT_LOOP = 0
@@ -96,15 +105,24 @@ class Inventory:
     object_surfaces: tuple[tuple[str, ...], ...]  # per object
     supports: tuple[str, ...]  # contact surfaces of the environment
     preplacement_distance: float
-    rules: tuple[Rule, ...] = ()
+    rules: tuple[Rule | PlacementRule, ...] = ()
+    supports_of: tuple[tuple[str, ...], ...] = ()  # per object, every surface it may lie on (default: ``supports``)
+    gripper_objects: tuple[str | None, ...] = ()  # per gripper, the object that carries it (None: a robot)
+    states: tuple[StatePattern, ...] | None = None  # the only admissible sets of grasps, when given
+
+    def object_supports(self, obj: int) -> tuple[str, ...]:
+        return self.supports_of[obj] if self.supports_of else self.supports
 
     def placeable(self, obj: int) -> bool:
-        return bool(self.object_surfaces[obj]) and bool(self.supports)
+        return bool(self.object_surfaces[obj]) and bool(self.object_supports(obj))
 
 
 def inventory(scene: Scene, rules: Sequence[Rule] | None = None) -> Inventory:
     """The compiler's input from a scene; ``rules`` default to the problem's."""
-    surfaces = tuple(tuple(s.name for s in scene.surfaces.values() if s.on_object and s.owner == o) for o in scene.objects)
+    rests = {f"{o}/{n}": c.rest for o, body in scene.problem.objects.items() for n, c in body.contact_surfaces.items()}
+    surfaces = tuple(tuple(s.name for s in scene.surfaces.values() if s.on_object and s.owner == o and rests.get(s.name, True))
+                     for o in scene.objects)
+    all_rules = tuple(scene.problem.rules if rules is None else rules)
     return Inventory(
         grippers=tuple(scene.grippers),
         gripper_clearance=tuple(g.clearance for g in scene.grippers.values()),
@@ -113,14 +131,48 @@ def inventory(scene: Scene, rules: Sequence[Rule] | None = None) -> Inventory:
         object_surfaces=surfaces,
         supports=tuple(s.name for s in scene.surfaces.values() if not s.on_object),
         preplacement_distance=scene.problem.planner.preplacement_distance,
-        rules=tuple(scene.problem.rules if rules is None else rules),
+        rules=all_rules,
+        supports_of=tuple(supports_of(scene, o, all_rules) for o in scene.objects),
+        gripper_objects=tuple(g.robot if g.on_object else None for g in scene.grippers.values()),
+        states=None if scene.problem.states is None else tuple(scene.problem.states),
     )
+
+
+def support_allowed(rules: Sequence[Rule | PlacementRule], obj: str, surface: str) -> bool:
+    """Whether the first placement rule matching (``obj``, ``surface``) allows it (none: allowed)."""
+    for r in rules:
+        if isinstance(r, PlacementRule) and re.fullmatch(r.object, obj) and re.fullmatch(r.support, surface):
+            return r.allow
+    return True
+
+
+def supports_of(scene: Scene, obj: str, rules: Sequence[Rule | PlacementRule]) -> tuple[str, ...]:
+    """The surfaces ``obj`` may lie on: the environment's, then the other objects' whose
+    ``support`` flag is set, less those a placement rule forbids."""
+    flags = {f"{o}/{n}": c.support for o, body in scene.problem.objects.items() for n, c in body.contact_surfaces.items()}
+    env = [s.name for s in scene.surfaces.values() if not s.on_object]
+    on_objects = [s.name for s in scene.surfaces.values() if s.on_object and s.owner != obj and flags.get(s.name, True)]
+    return tuple(n for n in env + on_objects if support_allowed(rules, obj, n))
+
+
+def matches_pattern(pattern: StatePattern, grippers: Sequence[str], held: Sequence[str | None]) -> bool:
+    """Whether the grasps (per gripper, the handle it holds or None) are the set ``pattern``
+    describes: each gripper a key matches holds a handle its value matches, the others
+    hold nothing."""
+    for g, h in zip(grippers, held):
+        keys = [k for k in pattern if re.fullmatch(k, g)]
+        if not keys:
+            if h is not None:
+                return False
+        elif not any(re.fullmatch(pattern[k], h or "") for k in keys):
+            return False
+    return True
 
 
 def deciding_rule(rules: Sequence[Rule], gripper: str, handle: str) -> int | None:
     """Index of the first rule whose regular expressions both match in full, or None."""
     for i, r in enumerate(rules):
-        if re.fullmatch(r.gripper, gripper) and re.fullmatch(r.handle, handle):
+        if isinstance(r, Rule) and re.fullmatch(r.gripper, gripper) and re.fullmatch(r.handle, handle):
             return i
     return None
 
@@ -165,8 +217,12 @@ class _Compiler:
         self.gripper_index = {g: i for i, g in enumerate(inv.grippers)}
         self.object_index = {o: i for i, o in enumerate(inv.objects)}
         self.object_of = tuple(self.object_index[h.object] for h in inv.handles)
+        carriers = inv.gripper_objects or (None,) * len(inv.grippers)
+        self.carrier = tuple(None if c is None else self.object_index[c] for c in carriers)
+        # an object's gripper never holds the object's own handles
         self.pair_allowed = tuple(
-            tuple(grasp_allowed(inv.rules, g, h.name) for h in inv.handles) for g in inv.grippers
+            tuple(grasp_allowed(inv.rules, g, h.name) and self.carrier[ig] != self.object_of[ih]
+                  for ih, h in enumerate(inv.handles)) for ig, g in enumerate(inv.grippers)
         )
 
     # ------------------------------------------------------------ constraints
@@ -187,7 +243,7 @@ class _Compiler:
         """(placement, complement, preplacement) of object ``io``; empty if it cannot be placed."""
         if not self.inv.placeable(io):
             return (), (), ()
-        o, s, sup = self.inv.objects[io], self.inv.object_surfaces[io], self.inv.supports
+        o, s, sup = self.inv.objects[io], self.inv.object_surfaces[io], self.inv.object_supports(io)
         return (Placement(o, s, sup),), (PlacementComplement(o, s, sup),), (PrePlacement(o, s, sup, self.inv.preplacement_distance),)
 
     def order(self, c: Constraint) -> tuple[int, int]:
@@ -208,7 +264,27 @@ class _Compiler:
     def admissible(self, grasps: Grasps) -> bool:
         pairs = all(ih is None or self.pair_allowed[ig][ih] for ig, ih in enumerate(grasps))
         placed_or_held = all(self.inv.placeable(io) or self.held(grasps, io) for io in range(len(self.inv.objects)))
-        return pairs and placed_or_held
+        return pairs and placed_or_held and self.carried(grasps) and self.listed(grasps)
+
+    def carried(self, grasps: Grasps) -> bool:
+        """No cycle of objects holding each other through their grippers (A holds B holds A)."""
+        holder = {self.object_of[ih]: self.carrier[ig] for ig, ih in enumerate(grasps)
+                  if ih is not None and self.carrier[ig] is not None}
+        for start in holder:
+            seen, o = set(), start
+            while o in holder:
+                if o in seen:
+                    return False
+                seen.add(o)
+                o = holder[o]
+        return True
+
+    def listed(self, grasps: Grasps) -> bool:
+        """Whether the grasps match one of the problem's ``states`` (always, when it has none)."""
+        if self.inv.states is None:
+            return True
+        held = [None if ih is None else self.inv.handles[ih].name for ih in grasps]
+        return any(matches_pattern(p, self.inv.grippers, held) for p in self.inv.states)
 
     def state_name(self, grasps: Grasps) -> str:
         parts = [f"{self.inv.grippers[ig]} grasps {self.inv.handles[ih].name}" for ig, ih in enumerate(grasps) if ih is not None]

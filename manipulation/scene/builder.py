@@ -30,6 +30,7 @@ from manipulation.scene.frames import (
     MarkerFrame,
     ObjectInfo,
 )
+from manipulation.scene.stacking import check_object_grippers, check_stacks
 from manipulation.spec import LoadedProblem
 from manipulation.spec import models as m
 from manipulation.spec.resources import package_dirs, resolve_uri
@@ -347,11 +348,38 @@ def _add_grippers(b: _Builder) -> dict[str, GripperFrame]:
         declared[gname] = (g.link, se3(g.pose), g.clearance, hold, b.loaded.where("grippers", gname, "link"))
     for gname, (link, pose, clearance, hold, where) in declared.items():
         robot = gname.split("/")[0]
+        if robot in b.problem.objects:
+            raise ProblemError(f"{where}: gripper '{gname}' is on object '{robot}': 'grippers' holds robot grippers only. "
+                               f"Declare it under objects.{robot}.grippers.{gname.split('/', 1)[1]} (a 'pose' in the object "
+                               "frame and a 'clearance'), or in the object's SRDF.")
         if robot not in b.problem.robots:
             raise ProblemError(f"{where}: gripper '{gname}' names robot '{robot}', which the problem does not declare (robots: {', '.join(b.problem.robots)}).")
         link_frame = _link_frame(b.model, f"{robot}/{link}", robot, where)
         fid = _add_frame(b.model, gname, link_frame, pose)
         out[gname] = GripperFrame(gname, robot, f"{robot}/{link}", fid, clearance, hold)  # type: ignore[arg-type]
+    out.update(_add_object_grippers(b))
+    return out
+
+
+def _add_object_grippers(b: _Builder) -> dict[str, GripperFrame]:
+    """The grippers objects carry (``objects.<o>.grippers`` and the object's SRDF
+    ``<gripper>`` tags): frames on the object's body, holding by a weld."""
+    out: dict[str, GripperFrame] = {}
+    for oname, obj in b.problem.objects.items():
+        srdf, _ = _srdf(b.loaded, obj.srdf, ("objects", oname, "srdf"))
+        from_srdf = {g.name: g for g in srdf.grippers}
+        for gname in list(obj.grippers) + [n for n in from_srdf if n not in obj.grippers]:
+            g, s = obj.grippers.get(gname), from_srdf.get(gname)
+            where = b.loaded.where("objects", oname, "grippers", gname)
+            if (g is None or g.pose is None) and s is None:
+                raise ProblemError(f"{where}: gripper '{oname}/{gname}' has no pose: give 'pose' (in the object frame), "
+                                   "or declare it in the object's SRDF.")
+            link = f"{oname}/{s.link}" if s is not None and (g is None or g.pose is None) else _body_frame_name(b.model, oname)
+            link = link if b.model.existBodyName(link) else _body_frame_name(b.model, oname)
+            pose = se3(g.pose) if g is not None and g.pose is not None else se3(s.pose)  # type: ignore[union-attr]
+            clearance = g.clearance if g is not None and g.clearance is not None else (s.clearance if s is not None else 0.0)
+            fid = _add_frame(b.model, f"{oname}/{gname}", b.model.getFrameId(link), pose)
+            out[f"{oname}/{gname}"] = GripperFrame(f"{oname}/{gname}", oname, link, fid, clearance, "weld", on_object=True)
     return out
 
 
@@ -529,9 +557,12 @@ def build_scene(loaded: LoadedProblem) -> Scene:
     robots = {r: tuple(e.name for e in layout if e.kind == "joint" and e.name.startswith(f"{r}/")) for r in loaded.problem.robots}
     q_init = _configuration(b, robots, loaded.problem.init.robots, loaded.problem.init.objects, None, "init")
     q_goal = _configuration(b, robots, loaded.problem.goal.robots, loaded.problem.goal.objects, q_init, "goal")
-    return Scene(loaded, b.model, b.geom, layout, robots, grippers, handles, surfaces, objects, markers, cameras,
-                 tuple(b.owners), kinds, dict(b.locked), q_init, q_goal,
-                 tuple(loaded.problem.goal.robots), tuple(loaded.problem.goal.objects))
+    scene = Scene(loaded, b.model, b.geom, layout, robots, grippers, handles, surfaces, objects, markers, cameras,
+                  tuple(b.owners), kinds, dict(b.locked), q_init, q_goal,
+                  tuple(loaded.problem.goal.robots), tuple(loaded.problem.goal.objects))
+    check_object_grippers(scene)
+    check_stacks(scene)
+    return scene
 
 
 def _configuration(b: _Builder, robots: dict[str, tuple[str, ...]], robot_values: dict, object_poses: dict,

@@ -22,12 +22,13 @@ class GripperFrame:
     """A gripper: frame ``frame_id`` of the composite model; its placement on its joint is
     the link placement times the gripper pose."""
 
-    name: str  # '<robot>/<gripper>'
-    robot: str
+    name: str  # '<robot>/<gripper>' or '<object>/<gripper>'
+    robot: str  # the robot, or the object, that carries it
     link: str  # robot-prefixed link (body frame) name
     frame_id: int
     clearance: float
     hold: Literal["weld"] | FingerHold
+    on_object: bool = False  # carried by an object (a magnet): it moves with whoever holds that object
 
 
 @dataclass(frozen=True)

@@ -154,6 +154,10 @@ class ContactSurface(Closed):
     Object surfaces point out of the object (a box's bottom points down); environment surfaces up."""
 
     polygon: list[Vec3] | None = Field(default=None, min_length=3, description="vertices in the body frame (m)")
+    support: bool = Field(default=True, description="an object's surface: whether other objects may be placed on it "
+                                                    "(a stack); environment surfaces are always supports")
+    rest: bool = Field(default=True, description="an object's surface: whether the object itself may be put down on it "
+                                                 "(false for a face only others rest on, e.g. a cube's top in a tower)")
 
 
 class Marker(Closed):
@@ -207,11 +211,20 @@ class Body(Closed):
         return self
 
 
+class ObjectGripper(Closed):
+    """A gripper carried by an object (a magnet, a snap fit, a peg): it grasps another
+    object's handle as a robot gripper does, and holds it by a weld in simulation."""
+
+    pose: Pose | None = Field(default=None, description="pose in the object frame; may be omitted when the object's SRDF declares the gripper")
+    clearance: NonNegativeFloat | None = Field(default=None, description="added to the handle's clearance for the pregrasp distance; default 0 or the SRDF's")
+
+
 class Object(Body):
     """A movable rigid object: a free-flyer in the composite robot."""
 
     mass: PositiveFloat = 0.1
     handles: dict[Name, Handle] = Field(default_factory=dict)
+    grippers: dict[Name, ObjectGripper] = Field(default_factory=dict, description="grippers the object carries, '<object>/<name>'; SRDF <gripper> tags are read too")
 
 
 class EnvironmentBody(Body):
@@ -246,6 +259,31 @@ class Rule(Closed):
         except re.error as e:
             raise ValueError(f"not a regular expression: {e}") from None
         return v
+
+
+class PlacementRule(Closed):
+    """Whether objects matching ``object`` may be placed on the contact surfaces matching
+    ``support`` ('<body>/<surface>'; full-match regular expressions). Tried in order, the
+    first that matches decides; none: allowed (every contact surface of an object is a
+    support unless its ``support`` flag is false)."""
+
+    object: str
+    support: str
+    allow: bool = True
+
+    @field_validator("object", "support")
+    @classmethod
+    def _regex(cls, v: str) -> str:
+        try:
+            re.compile(v)
+        except re.error as e:
+            raise ValueError(f"not a regular expression: {e}") from None
+        return v
+
+
+StatePattern = dict[str, str]
+"""A set of grasps: gripper -> handle, both full-match regular expressions; a gripper no
+key matches holds nothing (HPP's ``Rule(grippers, handles, link=True)`` with ``^$``)."""
 
 
 class Workspace(Closed):
@@ -347,7 +385,8 @@ class Problem(Closed):
     objects: dict[Name, Object] = Field(default_factory=dict)
     environment: dict[Name, EnvironmentBody] = Field(default_factory=dict)
     cameras: dict[Name, Camera] = Field(default_factory=dict)
-    rules: list[Rule] = Field(default_factory=list)
+    rules: list[Rule | PlacementRule] = Field(default_factory=list, description="which gripper may grasp which handle ({gripper, handle, allow}), which object may lie on which surface ({object, support, allow})")
+    states: list[StatePattern] | None = Field(default=None, description="when given, the only main states of the graph: each a mapping gripper -> handle (regular expressions); grippers it does not match hold nothing")
     workspace: Workspace = Workspace()
     init: Init = Init()
     goal: Goal = Goal()

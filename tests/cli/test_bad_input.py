@@ -30,6 +30,42 @@ def line_of(text: str, fragment: str) -> int:
     return next(i + 1 for i, line in enumerate(text.splitlines()) if fragment in line)
 
 
+TOWER = (PROBLEMS / "ur3_tower.yaml").read_text()
+CONSTRUCTION = (PROBLEMS / "construction_set.yaml").read_text()
+
+STACKING_CASES = {
+    # name: (base text, old, new, expected fragments)
+    "rule names unknown object gripper": (CONSTRUCTION, "states:  #", "rules: [{gripper: cylinder0/magnet7, handle: sphere0/magnet}]\nstates:  #",
+                                          ["'cylinder0/magnet7' names no gripper of object 'cylinder0'", "cylinder0/magnet0"]),
+    "object gripper in 'grippers'": (CONSTRUCTION, "states:  #", "grippers:\n  cylinder0/magnet7: {link: base_link}\nstates:  #",
+                                     ["is on object 'cylinder0'", "objects.cylinder0.grippers.magnet7"]),
+    "gripper grasps its own handle": (CONSTRUCTION, "states:  #", "rules: [{gripper: cylinder0/magnet0, handle: cylinder0/handle}]\nstates:  #",
+                                      ["would grasp its own handle 'cylinder0/handle'"]),
+    "goal stacks on a too small surface": (TOWER, "    cube_b: {xyz: [0.25, 0.0, 0.06]}", "    cube_b: {xyz: [0.25, 0.015, 0.06]}",
+                                           ["too small for its contact polygon 'cube_b/bottom'", "sticks out by 15.0 mm"]),
+}
+# A on B on A: each cube gets a second upward surface 6 cm below its centre, on which the
+# bottom of the cube it sits under rests as well
+STACKING_CASES["support cycle in init"] = (
+    TOWER.replace("    cube_c: {xyz: [0.3, 0.15, 0.02]}", "    cube_c: {xyz: [0.3, -0.15, 0.06]}"), "      top: {polygon: [[-0.02, -0.02, 0.02], [0.02, -0.02, 0.02], [0.02, 0.02, 0.02], [-0.02, 0.02, 0.02]], rest: false}",
+    "      top: {polygon: [[-0.02, -0.02, 0.02], [0.02, -0.02, 0.02], [0.02, 0.02, 0.02], [-0.02, 0.02, 0.02]], rest: false}\n"
+    "      lid: {polygon: [[-0.02, -0.02, -0.06], [0.02, -0.02, -0.06], [0.02, 0.02, -0.06], [-0.02, 0.02, -0.06]]}",
+    ["stacks objects in a cycle", "Put the bottom object"])
+
+
+@pytest.mark.parametrize("case", sorted(STACKING_CASES))
+def test_bad_stacking_input_is_located_with_exit_2(case, tmp_path, capsys):
+    base, old, new, fragments = STACKING_CASES[case]
+    assert old in base
+    path = tmp_path / "p.yaml"
+    path.write_text(base.replace(old, new, 1))
+    code, out = run_cli(["graph", str(path)], capsys)
+    assert code == 2, out
+    assert "Traceback" not in out and f"{path}:" in out
+    for f in fragments:
+        assert f in out, out
+
+
 CASES = {
     # name: (old, new, expected fragments of the message)
     "yaml syntax": ("    mass: 0.1\n", "    mass: [0.1\n", ["YAML syntax error"]),

@@ -17,7 +17,8 @@ from manipulation.scene import Scene, build_scene
 from manipulation.spec import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
-BUNDLED = ("dual_arm_carry", "dual_arm_handover", "panda_box", "ur3_box_table", "ur3_spheres")
+BUNDLED = ("construction_set", "dual_arm_carry", "dual_arm_handover", "panda_box", "ur3_box_table", "ur3_spheres",
+           "ur3_tower", "ur3_tower_unstack")
 HELD_THROUGHOUT = ("dual_arm_carry",)  # objects without contact surfaces, in the grippers at init and goal
 
 
@@ -55,12 +56,12 @@ def distance_to_polygon(point: np.ndarray, polygon: np.ndarray) -> float:
 
 
 def supports(scene: Scene, q: np.ndarray, obj: str) -> list[str]:
-    """The environment surfaces that an object's contact polygon lies flat on, its centre inside."""
+    """The surfaces of other bodies that an object's contact polygon lies flat on (0.1 mm), its centre inside."""
     data = placements(scene, q)
     out = []
     for o in (n for n, s in scene.surfaces.items() if s.owner == obj):
         vertices, normal = world_polygon(scene, data, o)
-        for e in (n for n, s in scene.surfaces.items() if not s.on_object):
+        for e in (n for n, s in scene.surfaces.items() if s.owner != obj):
             env, env_normal = world_polygon(scene, data, e)
             on_plane = np.allclose((vertices - env[0]) @ env_normal, 0.0, atol=1e-9)
             if on_plane and np.allclose(normal, -env_normal) and inside_2d(vertices.mean(axis=0)[:2], env[:, :2]):
@@ -80,8 +81,9 @@ def test_every_bundled_problem_loads_and_builds() -> None:
 def test_objects_rest_on_a_contact_surface_in_init_and_goal(name: str) -> None:
     scene = scene_of(name)
     for q in (scene.q_init, scene.q_goal):
+        held = {h.split("/", 1)[0] for _, h in grasps_at(scene, q)}
         for obj in scene.objects:
-            assert supports(scene, q, obj), f"{name}: {obj} lies on no contact surface"
+            assert obj in held or supports(scene, q, obj), f"{name}: {obj} lies on no contact surface"
 
 
 # ------------------------------------------------------------------ ur3_spheres = hpp_benchmark
