@@ -70,7 +70,9 @@ class _PolygonPairs:
         object_polygons: Sequence[ConvexPolygon],
         env_polygons: Sequence[ConvexPolygon],
         margin: float,
+        lift: float = 0.0,
     ) -> None:
+        self.lift = float(lift)  # part of ``margin`` the pair selection ignores (a preplacement's height)
         if not object_polygons or not env_polygons:
             raise ValueError("a placement needs at least one object and one environment polygon")
         flip = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.zeros(3))  # z into the object
@@ -85,8 +87,9 @@ class _PolygonPairs:
         self.joints = frozenset().union(*(rt.depends_on_joints() for rt, _, _ in self.pairs))
 
     def state(self, kin: Kinematics, pair: int | None = None) -> _ContactState:
-        """The nearest pair (HPP's criterion: in-plane offset^2 + normal distance^2), or the
-        given one."""
+        """The nearest pair (HPP's criterion: in-plane offset^2 + normal distance^2, the
+        distance measured to the placement under a preplacement: so that an object above a
+        stack is preplaced over the surface it will be put on), or the given one."""
         if pair is not None or len(self.pairs) == 1:
             k = 0 if pair is None else pair
             rt, _, env = self.pairs[k]
@@ -100,7 +103,8 @@ class _PolygonPairs:
             M = rt.relative_pose(kin)
             p = M.translation
             out, dout = env.polygon_2d.outside_offset(p[:2])
-            dist = out @ out + p[2] * p[2]
+            h = p[2] + self.lift
+            dist = out @ out + h * h
             if best is None or dist < best[0]:
                 best = (dist, _ContactState(k, M, out, dout))
         return best[1]
@@ -137,12 +141,13 @@ class Placement(DifferentiableFunction):
         env_polygons: Sequence[ConvexPolygon],
         margin: float = DEFAULT_MARGIN,
         name: str = "placement",
+        lift: float = 0.0,
     ) -> None:
         super().__init__(model, name, 5)
         self.margin = float(margin)
         self.object_polygons = tuple(object_polygons)
         self.env_polygons = tuple(env_polygons)
-        self.pairs = _PolygonPairs(model, self.object_polygons, self.env_polygons, margin)
+        self.pairs = _PolygonPairs(model, self.object_polygons, self.env_polygons, margin, lift)
 
     def depends_on_joints(self) -> frozenset[int]:
         return self.pairs.joints
@@ -241,6 +246,7 @@ def preplacement(
     margin: float = DEFAULT_MARGIN,
     name: str = "preplacement",
 ) -> Placement:
-    """The placement lifted by ``distance`` along the target normal."""
-    return Placement(model, object_polygons, env_polygons, margin + distance, name)
+    """The placement lifted by ``distance`` along the target normal (on the pair nearest
+    to the placement, not to the lifted one)."""
+    return Placement(model, object_polygons, env_polygons, margin + distance, name, lift=distance)
 

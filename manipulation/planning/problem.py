@@ -122,7 +122,7 @@ class PlanningProblem:
 
     def goal_reached(self, q: np.ndarray) -> bool:
         slots = _goal_slots(self.scene)
-        return bool(np.max(np.abs(q[slots] - self.q_goal[slots]), initial=0.0) <= STATE_TOLERANCE)
+        return _moved(self.scene, self.q_goal, q, slots) <= STATE_TOLERANCE
 
     # -- motions inside one leaf ---------------------------------------------------------
     def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0) -> np.ndarray | None:
@@ -240,7 +240,18 @@ def _state_of(scene: Scene, graph: ConstraintGraph, gc: GraphConstraints, q: np.
 def _moved(scene: Scene, q: np.ndarray, p: np.ndarray, compare: np.ndarray | None) -> float:
     if compare is None:
         return float(pin.distance(scene.model, q, p))
-    return float(np.max(np.abs(q[compare] - p[compare]), initial=0.0))
+    return float(np.max(np.abs(q[compare] - _same_hemisphere(scene, q, p)[compare]), initial=0.0))
+
+
+def _same_hemisphere(scene: Scene, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``p`` with each object's quaternion negated where it points away from ``q``'s (the
+    same rotation: a projection may return either sign)."""
+    out = p.copy()
+    for o in scene.objects.values():
+        k = slice(o.idx_q + 3, o.idx_q + 7)
+        if q[k] @ p[k] < 0:
+            out[k] = -p[k]
+    return out
 
 
 def _explicit_errors(scene: Scene, cs, q: np.ndarray, projected: np.ndarray) -> dict[str, float]:

@@ -210,7 +210,9 @@ class SequenceSolver:
     # -- one waypoint transition ----------------------------------------------------------
     def cross(self, step: Step, q: np.ndarray, attempt: int) -> list[tuple[Segment, bool]] | None:
         t = step.transition
-        self._robot = self.pp.scene.grippers[t.grasp[0]].robot
+        gripper = self.pp.scene.grippers[t.grasp[0]]
+        # an object's gripper moves with whatever holds the object: any robot may have to move
+        self._robot = None if gripper.on_object else gripper.robot
         subs = [self.graph.transition(n) for n in t.chain]
         waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
             else self._forward_waypoints(subs, q, attempt)

@@ -8,7 +8,8 @@ samples, ``validation.py``'s bound), and at every sample
 - the segment's path constraints hold on the leaf through its first waypoint (residual
   at most ``tolerance``);
 - every object that no gripper holds in the segment's state stays where it was at the
-  segment's start, and a held object keeps its pose in its gripper;
+  segment's start, a held object keeps its pose in its gripper, and an object resting
+  on another one at the start keeps its pose on it (it moves with its support);
 
 and across segments: transitions chain in the graph (each starts in the state the
 previous one ended in, where the previous one ended), the first configuration is the
@@ -30,6 +31,7 @@ from manipulation.planning.plan_file import Plan
 from manipulation.planning.validation.segment import SegmentValidator
 from manipulation.planning.validation.visibility import WaypointVisibility
 from manipulation.scene import Scene
+from manipulation.scene.stacking import resting_support
 
 POSE_TOLERANCE = 1e-3  # m / rad: how still a still object is, how rigid a grasp is
 START_TOLERANCE = 1e-3
@@ -112,6 +114,7 @@ class PlanChecker:
             return Failure(k, seg.transition, 0, "is not a transition of the graph")
         state = self.graph.state(self.graph.transition(seg.transition).containing)
         held = {scene.handles[h].object: scene.grippers[g].frame_id for g, h in state.grasps}
+        held.update(self._stacked(w[0], held))
         reference = self._object_reference(w[0], held)
         end_state = gc.state(seg.to_state)
         end_state.set_rhs_from(w[-1])
@@ -143,12 +146,28 @@ class PlanChecker:
         for obj, pose in self._object_reference(q, held).items():
             moved = np.max(np.abs(pin.log6(reference[obj].inverse() * pose).vector))
             if moved > POSE_TOLERANCE:
-                what = "moves in its gripper" if obj in held else "moves although no gripper holds it"
+                what = ("moves although no gripper holds it" if obj not in held else
+                        "moves in its gripper" if held[obj] in self._gripper_frames else "moves on the object it rests on")
                 return Failure(k, transition, where, f"object '{obj}' {what} ({moved:.3g})")
         return None
 
+    @property
+    def _gripper_frames(self) -> set[int]:
+        return {g.frame_id for g in self.scene.grippers.values()}
+
+    def _stacked(self, q: np.ndarray, held: dict[str, int]) -> dict[str, int]:
+        """The objects no gripper holds that rest on another object at ``q`` (a stack),
+        with the frame of that object: they must keep their pose on it (and move with it)."""
+        out = {}
+        for obj in self.scene.objects:
+            r = None if obj in held else resting_support(self.scene, q, obj)
+            if r is not None and r.owner in self.scene.objects:
+                out[obj] = self.scene.objects[r.owner].frame_id
+        return out
+
     def _object_reference(self, q: np.ndarray, held: dict[str, int]) -> dict[str, pin.SE3]:
-        """Each object's pose: in the world when free, in its gripper's frame when held."""
+        """Each object's pose: in the world when free, in its gripper's frame when held, in
+        its support's frame when stacked on another object."""
         pin.framesForwardKinematics(self.scene.model, self.data, q)
         out = {}
         for name in self.scene.objects:
