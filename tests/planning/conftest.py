@@ -58,6 +58,8 @@ def dense_problems(scene, plan, samples_per_piece: int = 12) -> list[str]:
         pin.framesForwardKinematics(model, data, s.waypoints[0])
         start = {o: scene.object_pose(s.waypoints[0], o) for o in scene.objects}
         start_in_gripper = {o: data.oMf[f].inverse() * start[o] for o, (f, _) in held.items()}
+        below = {o: p for o in scene.objects if o not in held for p in [_resting_on(scene, data, o)] if p is not None}
+        start_on = {o: start[p].inverse() * start[o] for o, p in below.items()}
         for o, (f, h) in held.items():
             err = pin.log6((data.oMf[f]).inverse() * start[o] * h.placement).vector  # handle frame in gripper frame
             if np.max(np.abs(err[np.array(h.mask)])) > 2e-3:
@@ -74,6 +76,9 @@ def dense_problems(scene, plan, samples_per_piece: int = 12) -> list[str]:
                     if o in held:
                         err = pin.log6(start_in_gripper[o].inverse() * data.oMf[held[o][0]].inverse() * pose).vector
                         what = "slides in its gripper"
+                    elif o in below:  # a stacked object moves with its support
+                        err = pin.log6(start_on[o].inverse() * scene.object_pose(q, below[o]).inverse() * pose).vector
+                        what = f"moves on {below[o]}, the object it rests on"
                     else:
                         err = pin.log6(start[o].inverse() * pose).vector
                         what = "moves although not held"
@@ -89,3 +94,18 @@ def dense_problems(scene, plan, samples_per_piece: int = 12) -> list[str]:
         if np.max(np.abs(last[r] - scene.q_goal[r])) > 1e-3:
             out.append("robot not at its goal")
     return out
+
+
+def _resting_on(scene, data, obj: str) -> str | None:
+    """The object whose upward contact polygon ``obj``'s downward one lies on (0.5 mm),
+    centre over it, at the placements of ``data``; None when it rests on no object."""
+    for a in (s for s in scene.surfaces.values() if s.owner == obj):
+        Ma = data.oMf[a.frame_id]
+        ca, na = Ma.act(a.centre), Ma.rotation @ a.normal
+        for b in (s for s in scene.surfaces.values() if s.on_object and s.owner != obj):
+            Mb = data.oMf[b.frame_id]
+            vb, nb = (Mb.rotation @ b.vertices.T).T + Mb.translation, Mb.rotation @ b.normal
+            inside = all(np.cross(v1 - v0, ca - v0) @ nb >= -1e-9 for v0, v1 in zip(vb, np.roll(vb, -1, axis=0)))
+            if nb[2] > 0.5 and na @ nb < -0.999 and abs((ca - vb[0]) @ nb) < 5e-4 and inside:
+                return b.owner
+    return None

@@ -9,17 +9,20 @@ from manipulation.planning.planner import plan
 from ..conftest import dense_problems, scene_of
 
 FAST = [("ur3_box_table", "sequence"), ("ur3_box_table", "rrt"), ("panda_box", "sequence"), ("ur3_spheres", "sequence"),
-        ("dual_arm_carry", "sequence"), ("dual_arm_carry", "rrt")]
-SLOW = [("panda_box", "rrt"), ("dual_arm_handover", "sequence"), ("ur3_spheres", "rrt")]
+        ("dual_arm_carry", "sequence"), ("dual_arm_carry", "rrt"), ("ur3_tower", "sequence"),
+        ("ur3_tower_unstack", "sequence")]
+SLOW = [("panda_box", "rrt"), ("dual_arm_handover", "sequence"), ("ur3_spheres", "rrt"), ("ur3_tower", "rrt"),
+        ("ur3_tower_unstack", "rrt")]
 
 
-def _check(problem: str, planner: str, timeout: float) -> None:
+def _check(problem: str, planner: str, timeout: float):
     scene = scene_of(problem)
     result = plan(scene, planner, seed=0, timeout=timeout)
     assert dense_problems(scene, result) == []
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
     for s in result.segments:
         assert len(s.times) == len(s.waypoints) and s.times[0] == 0.0
+    return result
 
 
 @pytest.mark.parametrize("problem,planner", FAST)
@@ -31,3 +34,10 @@ def test_plan_is_valid(problem: str, planner: str) -> None:
 @pytest.mark.parametrize("problem,planner", SLOW)
 def test_plan_is_valid_slow(problem: str, planner: str) -> None:
     _check(problem, planner, timeout=120)
+
+
+def test_tower_is_unstacked_from_the_top() -> None:
+    # the gripper approaches a cube from above, where the cube on it sits: only the top one can be taken
+    result = plan(scene_of("ur3_tower_unstack"), "sequence", seed=0, timeout=60)
+    picked = [s.transition.split(" > ")[1].split("/")[0] for s in result.segments if s.transition.endswith("| f_01")]
+    assert picked == ["cube_c", "cube_b", "cube_a"]
