@@ -264,7 +264,10 @@ class SequenceSolver:
         e = subs[anchor]
         state = e.target
         grasp_name = next(c.name for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
-        cs = self.gc.waypoint(state, fixed={f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
+        # every grasp keeps the rotation a symmetric handle has in its gripper now (the
+        # transfer's leaf): also those of objects riding on the released one (a magnet's)
+        kept = {c.name: q for c in self.graph.state(state).constraints if isinstance(c, Grasp) and not all(c.mask)}
+        cs = self.gc.waypoint(state, fixed={**kept, f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
         guess = q if attempt == 0 else self._guess(q)
         guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
         r = cs.project(guess)
