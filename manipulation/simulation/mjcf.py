@@ -19,7 +19,12 @@ What the model holds, and why:
   not in collision), where an object would fall short of its placement;
 * cameras as declared; markers as thin visual plates;
 * one inactive weld per ``weld`` gripper and handle, activated at grasp (``simulator.py``
-  sets its relative pose first, so activation does not pull the object).
+  sets its relative pose first, so activation does not pull the object); an object's
+  gripper (a magnet) holds by such a weld too, between the two objects' bodies;
+* no support under an object's contact polygons: an object stacked on another rests on
+  it by the real contact of their geometries (the polygon of a cube's top is its face),
+  so that a stack can topple, slide or be knocked over as it would; a support solid
+  would also follow the lower object and hold the upper one where its geometry is not.
 
 Contact filtering: robots do not collide with themselves or each other (the planner
 checks that), everything else does: robot (type 1, affinity 2), object (2, 3),
@@ -365,6 +370,8 @@ def _add_welds(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
         if g.hold != "weld":
             continue
         for hname, h in scene.handles.items():
+            if g.on_object and h.object == g.robot:
+                continue  # an object's gripper never holds the object itself
             name = f"{gname}>{hname}"
             eq = spec.add_equality(name=name, type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
                                    name1=g.link, name2=_body_of(spec, h.object).name)
