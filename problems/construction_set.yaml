@@ -70,6 +70,4 @@ goal:
     cylinder0: {xyz: [0.0, -0.15, 0.025]}
     cylinder1: {xyz: [0.5, -0.08, 0.025]}
 planner:
-  security_margin: 0.02
-  projection_step: 0.05
-  collision_step: 0.02
+  security_margin: 0.02  # hpp_benchmark's SecurityMargins (0 between a gripper and what it holds)
