@@ -36,6 +36,8 @@ PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 HPP_SCRIPTS = {
     "ur3_box_table": ("bench_hpp_ur3_box_table.py", []),
     "ur3_spheres": ("bench_hpp_ur3_spheres.py", ["--nspheres", "2"]),
+    # our problem lists construction-set-mrrt's states: HPP's planners on that graph too
+    "construction_set": ("bench_hpp_construction_set.py", ["--graph", "sequence", "--time-out", "60"]),
 }
 HPP_PLANNER = {"sequence": "spf", "rrt": "mrrt"}
 
@@ -80,7 +82,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--timeout", type=float, default=60.0)
-    ap.add_argument("--problems", nargs="+", default=["ur3_box_table", "ur3_spheres", "panda_box", "dual_arm_handover", "dual_arm_carry"])
+    ap.add_argument("--problems", nargs="+", default=["ur3_box_table", "ur3_spheres", "panda_box", "dual_arm_handover", "dual_arm_carry",
+                                                         "ur3_tower", "ur3_tower_unstack", "construction_set"])
     ap.add_argument("--planners", nargs="+", default=["sequence", "rrt"])
     ap.add_argument("--hpp-peer", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "peers" / "hpp")
     ap.add_argument("--no-hpp", action="store_true")
