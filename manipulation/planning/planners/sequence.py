@@ -369,6 +369,12 @@ class SequenceSolver:
                 if not pp.constraints.path(e.name, qa).is_satisfied(qb, 10 * pp.settings.error_threshold):
                     pp.diagnostics.projection_failures[e.name] += 1
                     return None
+                # its ends must keep the margin it keeps, with the room a sample needs
+                # (segment.py): otherwise no path exists, and its planning budget is lost
+                sampler = pp.validator_for(e.name).sampler
+                if not (sampler.is_collision_free(qa) and sampler.is_collision_free(qb)):
+                    pp.diagnostics.collision_failures[e.name] += 1
+                    return None
                 path, pending = np.array([qa, qb]), True
             else:
                 path = pp.connect(e.name, qa, qb, SHORT_BUDGET)
