@@ -25,7 +25,7 @@ objects:
       # looks the same turned about the approach axis, so that rotation is free (HPP's mask).
       handle: {symmetry: {free_rotation: x}}
     contact_surfaces:
-      bottom: {polygon: [[-0.005, -0.005, -0.02], [-0.005, 0.005, -0.02], [0.005, 0.005, -0.02], [0.005, -0.005, -0.02]]}
+      bottom: {polygon: [[-0.005, -0.005, -0.02], [-0.005, 0.005, -0.02], [0.005, 0.005, -0.02], [0.005, -0.005, -0.02]], support: false}  # nothing is stacked on a sphere
   sphere1: *sphere
 environment:
   ground:  # a 2 m x 1 m slab; the top of its collision box is 1 cm below z = 0

@@ -12,11 +12,14 @@ Each finding is a frozen record (``level``, ``code``, ``subject``, ``message``):
 - ``unplaceable-object`` (info): an object with no contact surface, or no support to lie
   on, is held in every state;
 - ``unused-surface`` (warning): an environment surface nothing can be placed on (no
-  object has a contact surface, or it faces down), an object surface with no support.
+  object has a contact surface, or it faces down), an object surface with no support;
+- ``support-cycle`` (warning): two objects may each lie on the other, so their
+  placements depend on each other and are solved by Newton instead of substitution.
 """
 
 from __future__ import annotations
 
+import re
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -160,6 +163,23 @@ def check_surfaces(inv: Inventory, facing_down: Sequence[str]) -> list[Finding]:
     return out
 
 
+def check_support_cycles(inv: Inventory) -> list[Finding]:
+    """A warning per pair of objects that may lie on each other (their placements read
+    each other's pose), naming the rule that breaks it."""
+    on = {o: {s.split("/", 1)[0] for s in inv.object_supports(i)} & set(inv.objects) if inv.object_surfaces[i] else set()
+          for i, o in enumerate(inv.objects)}
+    out = []
+    for i, a in enumerate(inv.objects):
+        for b in inv.objects[i + 1:]:
+            if b in on[a] and a in on[b]:
+                out.append(Finding("warning", "support-cycle", f"{a}, {b}",
+                                   f"'{a}' may lie on '{b}' and '{b}' on '{a}': their placements depend on each other and are "
+                                   f"solved by Newton, slower than by substitution. If '{a}' never goes on '{b}', add the rule "
+                                   f"{{object: '{re.escape(a)}', support: '{re.escape(b)}/.*', allow: false}} to 'rules', or "
+                                   f"set 'support: false' on the surfaces nothing rests on."))
+    return out
+
+
 def supports_facing_down(scene: Scene) -> tuple[str, ...]:
     """Environment surfaces whose normal, in the world, points less than 60 degrees from up."""
     out = []
@@ -184,5 +204,6 @@ def check_graph(graph: ConstraintGraph, scene: Scene) -> tuple[Finding, ...]:
         findings += check_reachable(graph, start.name)
     findings += check_handles(inv, scene.goal_objects)
     findings += check_surfaces(inv, supports_facing_down(scene))
+    findings += check_support_cycles(inv)
     rank = {"error": 0, "warning": 1, "info": 2}
     return tuple(sorted(findings, key=lambda f: rank[f.level]))

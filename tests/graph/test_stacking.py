@@ -70,3 +70,12 @@ def test_placements_on_object_surfaces_follow_flags_and_rules(tower):
     # without the rules every top supports every other cube
     unruled = inventory(tower, [PlacementRule(object="cube_a", support="table/top")])
     assert unruled.supports_of[0] == ("table/top", "cube_b/top", "cube_c/top")
+
+
+def test_objects_that_may_lie_on_each_other_are_warned_of(tower):
+    from manipulation.graph.checks import check_support_cycles
+
+    assert check_support_cycles(inventory(tower)) == []  # the tower's rules order the supports
+    unruled = check_support_cycles(inventory(tower, []))
+    assert [f.subject for f in unruled] == ["cube_a, cube_b", "cube_a, cube_c", "cube_b, cube_c"]
+    assert "{object: 'cube_a', support: 'cube_b/.*', allow: false}" in unruled[0].message
