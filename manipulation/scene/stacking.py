@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from manipulation.errors import ProblemError
 from manipulation.scene.frames import ContactSurface
+from manipulation.spec.models import Rule
 
 REST_GAP = 1e-3  # m: a polygon this close to a support's plane rests on it
 REST_ANGLE = 0.02  # rad between the two normals
@@ -36,9 +37,8 @@ class Resting:
     overhang: float
 
 
-def _world(scene, q: np.ndarray, s: ContactSurface) -> tuple[np.ndarray, np.ndarray]:
-    data = scene.model.createData()
-    pin.framesForwardKinematics(scene.model, data, q)
+def _world(data: pin.Data, s: ContactSurface) -> tuple[np.ndarray, np.ndarray]:
+    """The polygon's vertices and normal in the world at the frame placements of ``data``."""
     M = data.oMf[s.frame_id]
     return (M.rotation @ s.vertices.T).T + M.translation, M.rotation @ s.normal
 
@@ -66,12 +66,14 @@ def resting_support(scene, q: np.ndarray, obj: str, supports: tuple[str, ...] | 
     """The surface ``obj`` rests on at ``q`` (module docstring), among ``supports`` (every
     surface of another body when ``None``); the one with the smallest gap."""
     best: tuple[float, Resting] | None = None
+    data = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, data, q)
     own = [s for s in scene.surfaces.values() if s.on_object and s.owner == obj]
     others = [s for s in scene.surfaces.values() if s.owner != obj and (supports is None or s.name in supports)]
     for s in own:
-        pv, pn = _world(scene, q, s)
+        pv, pn = _world(data, s)
         for t in others:
-            tv, tn = _world(scene, q, t)
+            tv, tn = _world(data, t)
             if pn @ tn > -np.cos(REST_ANGLE) or tn[2] < MIN_SUPPORT_NORMAL_Z:
                 continue  # not opposed, or not facing up: nothing rests on it
             flat, poly, height = _in_support_frame(pv, tv, tn)
@@ -112,8 +114,6 @@ def check_stacks(scene) -> None:
 def check_object_grippers(scene) -> None:
     """Refuse rules and states that name an object gripper the objects do not carry, or
     that let an object's gripper hold the object's own handle."""
-    from manipulation.spec.models import Rule  # the language, read only here
-
     loaded, problem = scene.loaded, scene.problem
     patterns = [((("rules", i, "gripper"), r.gripper), (("rules", i, "handle"), r.handle), r.allow)
                 for i, r in enumerate(problem.rules) if isinstance(r, Rule)]
