@@ -87,7 +87,7 @@ def _info_text(s: dict) -> str:
         out.append(f"gripper {n}: on {g['link']}, clearance {g['clearance']:g}, holds by {hold}")
     for n, h in s["handles"].items():
         free = [ax for ax, on in zip("xyz", h["mask"][3:]) if not on]
-        sym = f", rotation about {free[0]} free" if free else ""
+        sym = f", rotation about {' '.join(free)} free" if free else ""
         out.append(f"handle {n}: clearance {h['clearance']:g}{sym}")
     for n, c in s["contact_surfaces"].items():
         out.append(f"contact surface {n}: {c['vertices']} vertices, normal {c['normal']}")

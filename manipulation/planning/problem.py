@@ -22,7 +22,7 @@ from manipulation.planning.leaves.ompl import plan_in_reduced_leaf_ompl
 from manipulation.planning.leaves.shortcut import shortcut
 from manipulation.planning.validation.segment import ContinuousValidator, SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene
-from manipulation.scene.stacking import resting_support
+from manipulation.scene.stacking import resting_contact
 
 STATE_TOLERANCE = 1e-3
 """How far (configuration distance) the init or goal may be from its state: an object
@@ -266,20 +266,9 @@ def _refuse_collisions(scene: Scene, validator: SegmentValidator) -> None:
                              "Move the robot base or the environment bodies apart.")
     for which, q in (("init", scene.q_init), ("goal", scene.q_goal)):
         contacts = [c for c in validator.checker.contacts(q)
-                    if (which == "init" or _goal_contact(scene, c)) and not _resting_contact(scene, q, c)]
+                    if (which == "init" or _goal_contact(scene, c)) and not resting_contact(scene, q, c)]
         if contacts:
             raise BadStartOrGoal(_collision_message(validator, q, which, contacts))
-
-
-def _resting_contact(scene: Scene, q: np.ndarray, c) -> bool:
-    """A contact of an object with the body it rests on (its placement, written exactly:
-    the projection on the state lifts it by the placement's margin)."""
-    for a, b in ((c.owner_a, c.owner_b), (c.owner_b, c.owner_a)):
-        if a in scene.objects:
-            r = resting_support(scene, q, a)
-            if r is not None and r.owner == b:
-                return True
-    return False
 
 
 def _goal_contact(scene: Scene, c) -> bool:

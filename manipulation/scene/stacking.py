@@ -86,6 +86,18 @@ def resting_support(scene, q: np.ndarray, obj: str, supports: tuple[str, ...] | 
     return None if best is None else best[1]
 
 
+def resting_contact(scene, q: np.ndarray, contact) -> bool:
+    """Whether a collision ``contact`` (a :class:`~manipulation.scene.collision.Contact`)
+    at ``q`` is an object touching the body it rests on: its placement written exactly,
+    which the projection on the state lifts by the placement's margin."""
+    for a, b in ((contact.owner_a, contact.owner_b), (contact.owner_b, contact.owner_a)):
+        if a in scene.objects:
+            r = resting_support(scene, q, a)
+            if r is not None and r.owner == b:
+                return True
+    return False
+
+
 def check_stacks(scene) -> None:
     """Refuse an init where objects rest on each other in a cycle, and a goal that stacks
     an object on a surface too small for its polygon."""

@@ -8,6 +8,7 @@ import numpy as np
 
 from manipulation.scene.builder import Scene
 from manipulation.scene.collision import CollisionChecker
+from manipulation.scene.stacking import resting_contact
 
 
 def _round(x: Any) -> Any:
@@ -15,9 +16,10 @@ def _round(x: Any) -> Any:
 
 
 def collision_report(scene: Scene, checker: CollisionChecker | None = None) -> dict[str, list[list[str]]]:
-    """Colliding geometry pairs at the init and goal configurations."""
+    """Colliding geometry pairs at the init and goal configurations (an object touching
+    what it rests on is not one)."""
     checker = checker or CollisionChecker(scene)
-    return {which: [[c.geometry_a, c.geometry_b] for c in checker.contacts(q)]
+    return {which: [[c.geometry_a, c.geometry_b] for c in checker.contacts(q) if not resting_contact(scene, q, c)]
             for which, q in (("init", scene.q_init), ("goal", scene.q_goal))}
 
 
