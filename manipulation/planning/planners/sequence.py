@@ -62,6 +62,7 @@ class Step:
     transition: Transition
     obj: str
     final_release: bool
+    final_grasp: bool = False  # a grasp the sequence keeps to its end (the goal state holds it)
 
 
 def state_sequences(pp: PlanningProblem, max_length: int) -> Iterator[list[Step]]:
@@ -126,7 +127,8 @@ def _steps(pp: PlanningProblem, seq: tuple[Transition, ...]) -> list[Step]:
     for k, t in enumerate(seq):
         o = _object_of(pp, t)
         later = any(_object_of(pp, u) == o and u.direction == "release" for u in seq[k + 1:])
-        out.append(Step(t, o, t.direction == "release" and not later))
+        kept = t.direction == "grasp" and not any(u.direction == "release" and u.grasp == t.grasp for u in seq[k + 1:])
+        out.append(Step(t, o, t.direction == "release" and not later, kept))
     return out
 
 
@@ -215,7 +217,7 @@ class SequenceSolver:
         self._robot = None if gripper.on_object else gripper.robot
         subs = [self.graph.transition(n) for n in t.chain]
         waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
-            else self._forward_waypoints(subs, q, attempt)
+            else self._forward_waypoints(subs, q, attempt, self._goal_rotation(step))
         if waypoints is None or not all(self.visibility.accepts(e.target, qi) for e, qi in zip(subs, waypoints)):
             return None
         return self._motions(subs, [q] + waypoints)
@@ -226,12 +228,29 @@ class SequenceSolver:
         robots kept where earlier steps left them."""
         return self.pp.random_robot(q, self._robot)
 
-    def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int) -> list[np.ndarray] | None:
-        """Waypoints of the chain's targets, each on the leaf through the previous one."""
+    def _goal_rotation(self, step: Step) -> str | None:
+        """The grasp complement (numerical name) of a symmetric handle that ``step``
+        grasps and the goal state still holds, with a goal pose for its object: the
+        rotation the goal gives the object in the gripper must be the one grasped (a
+        sphere on a magnet), since no later transition can turn it there."""
+        t, pp = step.transition, self.pp
+        if not step.final_grasp or step.obj not in pp.scene.goal_objects or tuple(t.grasp) not in pp.graph.state(pp.goal_state).grasps:
+            return None
+        if pp.scene.handles[t.grasp[1]].is_partial:
+            return f"{t.grasp[0]} grasps {t.grasp[1]}/complement"
+        return None
+
+    def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int,
+                           goal_rotation: str | None = None) -> list[np.ndarray] | None:
+        """Waypoints of the chain's targets, each on the leaf through the previous one;
+        with ``goal_rotation``, the pregrasp takes that grasp complement from the goal."""
         pp = self.pp
         out, previous = [], q
         for i, e in enumerate(subs):
-            cs = self.gc.target(e.name, previous)
+            if i == 0 and goal_rotation is not None and len(subs) > 1:
+                cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={goal_rotation: pp.q_goal})
+            else:
+                cs = self.gc.target(e.name, previous)
             if cs.is_satisfied(previous):
                 out.append(previous.copy())
                 continue
