@@ -41,3 +41,16 @@ def test_tower_is_unstacked_from_the_top() -> None:
     result = plan(scene_of("ur3_tower_unstack"), "sequence", seed=0, timeout=60)
     picked = [s.transition.split(" > ")[1].split("/")[0] for s in result.segments if s.transition.endswith("| f_01")]
     assert picked == ["cube_c", "cube_b", "cube_a"]
+
+
+@pytest.mark.slow
+def test_construction_set_is_assembled_without_security_margin() -> None:
+    # hpp_benchmark's 2 cm margin is not met yet (docs/planning.md); without it the
+    # sequence planner assembles the spheres on the cylinder's magnets
+    from manipulation.planning.validation.clearance import with_security_margin
+
+    scene = with_security_margin(scene_of("construction_set"), 0.0)
+    result = plan(scene, "sequence", seed=1, timeout=120)
+    assert dense_problems(scene, result) == []
+    assert [str(f) for f in PlanChecker(scene).failures(result)] == []
+    assert result.segments[-1].to_state == "cylinder0/magnet0 grasps sphere0/magnet : cylinder0/magnet1 grasps sphere1/magnet"
