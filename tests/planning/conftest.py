@@ -48,7 +48,8 @@ def dense_problems(scene, plan, samples_per_piece: int = 12) -> list[str]:
     if segs[0].from_state != "free" and "free" in {s.name for s in graph.states}:
         out.append(f"starts in {segs[0].from_state}")
     for a, b in zip(segs[:-1], segs[1:]):
-        if a.to_state != b.from_state or np.max(np.abs(a.waypoints[-1] - b.waypoints[0])) > 1e-12:
+        # the same configuration (a quaternion may come with either sign)
+        if a.to_state != b.from_state or pin.distance(model, a.waypoints[-1], b.waypoints[0]) > 1e-12:
             out.append(f"{a.transition} -> {b.transition} do not chain")
     for s in segs:
         t = graph.transition(s.transition)

@@ -44,13 +44,10 @@ def test_tower_is_unstacked_from_the_top() -> None:
 
 
 @pytest.mark.slow
-def test_construction_set_is_assembled_without_security_margin() -> None:
-    # hpp_benchmark's 2 cm margin is not met yet (docs/planning.md); without it the
-    # sequence planner assembles the spheres on the cylinder's magnets
-    from manipulation.planning.validation.clearance import with_security_margin
-
-    scene = with_security_margin(scene_of("construction_set"), 0.0)
-    result = plan(scene, "sequence", seed=1, timeout=120)
+def test_construction_set_is_assembled() -> None:
+    # hpp_benchmark's construction-set, its 2 cm security margin included
+    scene = scene_of("construction_set")
+    result = plan(scene, "sequence", seed=0, timeout=120)
     assert dense_problems(scene, result) == []
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
     assert result.segments[-1].to_state == "cylinder0/magnet0 grasps sphere0/magnet : cylinder0/magnet1 grasps sphere1/magnet"
