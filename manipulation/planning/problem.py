@@ -23,6 +23,7 @@ from manipulation.planning.leaves.ompl import plan_in_reduced_leaf_ompl
 from manipulation.planning.leaves.shortcut import shortcut
 from manipulation.planning.validation.segment import ContinuousValidator, SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene
+from manipulation.scene.stacking import resting_contact
 
 STATE_TOLERANCE = 1e-3
 """How far (configuration distance) the init or goal may be from its state: an object
@@ -151,7 +152,7 @@ class PlanningProblem:
 
     def goal_reached(self, q: np.ndarray) -> bool:
         slots = _goal_slots(self.scene)
-        return bool(np.max(np.abs(q[slots] - self.q_goal[slots]), initial=0.0) <= STATE_TOLERANCE)
+        return _moved(self.scene, self.q_goal, q, slots) <= STATE_TOLERANCE
 
     # -- motions inside one leaf ---------------------------------------------------------
     def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0) -> np.ndarray | None:
@@ -269,7 +270,18 @@ def _state_of(scene: Scene, graph: ConstraintGraph, gc: GraphConstraints, q: np.
 def _moved(scene: Scene, q: np.ndarray, p: np.ndarray, compare: np.ndarray | None) -> float:
     if compare is None:
         return float(pin.distance(scene.model, q, p))
-    return float(np.max(np.abs(q[compare] - p[compare]), initial=0.0))
+    return float(np.max(np.abs(q[compare] - _same_hemisphere(scene, q, p)[compare]), initial=0.0))
+
+
+def _same_hemisphere(scene: Scene, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``p`` with each object's quaternion negated where it points away from ``q``'s (the
+    same rotation: a projection may return either sign)."""
+    out = p.copy()
+    for o in scene.objects.values():
+        k = slice(o.idx_q + 3, o.idx_q + 7)
+        if q[k] @ p[k] < 0:
+            out[k] = -p[k]
+    return out
 
 
 def _explicit_errors(scene: Scene, cs, q: np.ndarray, projected: np.ndarray) -> dict[str, float]:
@@ -284,7 +296,7 @@ def _refuse_collisions(scene: Scene, validator: SegmentValidator) -> None:
                              "Move the robot base or the environment bodies apart.")
     for which, q in (("init", scene.q_init), ("goal", scene.q_goal)):
         contacts = [c for c in validator.checker.contacts(q)
-                    if which == "init" or _goal_contact(scene, c)]
+                    if (which == "init" or _goal_contact(scene, c)) and not resting_contact(scene, q, c)]
         if contacts:
             raise BadStartOrGoal(_collision_message(validator, q, which, contacts))
 

@@ -62,6 +62,7 @@ class Step:
     transition: Transition
     obj: str
     final_release: bool
+    final_grasp: bool = False  # a grasp the sequence keeps to its end (the goal state holds it)
 
 
 def state_sequences(pp: PlanningProblem, max_length: int) -> Iterator[list[Step]]:
@@ -126,7 +127,8 @@ def _steps(pp: PlanningProblem, seq: tuple[Transition, ...]) -> list[Step]:
     for k, t in enumerate(seq):
         o = _object_of(pp, t)
         later = any(_object_of(pp, u) == o and u.direction == "release" for u in seq[k + 1:])
-        out.append(Step(t, o, t.direction == "release" and not later))
+        kept = t.direction == "grasp" and not any(u.direction == "release" and u.grasp == t.grasp for u in seq[k + 1:])
+        out.append(Step(t, o, t.direction == "release" and not later, kept))
     return out
 
 
@@ -210,10 +212,12 @@ class SequenceSolver:
     # -- one waypoint transition ----------------------------------------------------------
     def cross(self, step: Step, q: np.ndarray, attempt: int) -> list[tuple[Segment, bool]] | None:
         t = step.transition
-        self._robot = self.pp.scene.grippers[t.grasp[0]].robot
+        gripper = self.pp.scene.grippers[t.grasp[0]]
+        # an object's gripper moves with whatever holds the object: any robot may have to move
+        self._robot = None if gripper.on_object else gripper.robot
         subs = [self.graph.transition(n) for n in t.chain]
         waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
-            else self._forward_waypoints(subs, q, attempt)
+            else self._forward_waypoints(subs, q, attempt, self._goal_rotation(step))
         if waypoints is None or not all(self.visibility.accepts(e.target, qi) for e, qi in zip(subs, waypoints)):
             return None
         return self._motions(subs, [q] + waypoints)
@@ -224,12 +228,29 @@ class SequenceSolver:
         robots kept where earlier steps left them."""
         return self.pp.random_robot(q, self._robot)
 
-    def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int) -> list[np.ndarray] | None:
-        """Waypoints of the chain's targets, each on the leaf through the previous one."""
+    def _goal_rotation(self, step: Step) -> str | None:
+        """The grasp complement (numerical name) of a symmetric handle that ``step``
+        grasps and the goal state still holds, with a goal pose for its object: the
+        rotation the goal gives the object in the gripper must be the one grasped (a
+        sphere on a magnet), since no later transition can turn it there."""
+        t, pp = step.transition, self.pp
+        if not step.final_grasp or step.obj not in pp.scene.goal_objects or tuple(t.grasp) not in pp.graph.state(pp.goal_state).grasps:
+            return None
+        if pp.scene.handles[t.grasp[1]].is_partial:
+            return f"{t.grasp[0]} grasps {t.grasp[1]}/complement"
+        return None
+
+    def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int,
+                           goal_rotation: str | None = None) -> list[np.ndarray] | None:
+        """Waypoints of the chain's targets, each on the leaf through the previous one;
+        with ``goal_rotation``, the pregrasp takes that grasp complement from the goal."""
         pp = self.pp
         out, previous = [], q
         for i, e in enumerate(subs):
-            cs = self.gc.target(e.name, previous)
+            if i == 0 and goal_rotation is not None and len(subs) > 1:
+                cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={goal_rotation: pp.q_goal})
+            else:
+                cs = self.gc.target(e.name, previous)
             if cs.is_satisfied(previous):
                 out.append(previous.copy())
                 continue
@@ -262,7 +283,10 @@ class SequenceSolver:
         e = subs[anchor]
         state = e.target
         grasp_name = next(c.name for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
-        cs = self.gc.waypoint(state, fixed={f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
+        # every grasp keeps the rotation a symmetric handle has in its gripper now (the
+        # transfer's leaf): also those of objects riding on the released one (a magnet's)
+        kept = {c.name: q for c in self.graph.state(state).constraints if isinstance(c, Grasp) and not all(c.mask)}
+        cs = self.gc.waypoint(state, fixed={**kept, f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
         guess = q if attempt == 0 else self._guess(q)
         guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
         r = cs.project(guess)
@@ -363,6 +387,12 @@ class SequenceSolver:
                 # solved; only its ends are checked now (on one leaf)
                 if not pp.constraints.path(e.name, qa).is_satisfied(qb, 10 * pp.settings.error_threshold):
                     pp.diagnostics.projection_failures[e.name] += 1
+                    return None
+                # its ends must keep the margin it keeps, with the room a sample needs
+                # (segment.py): otherwise no path exists, and its planning budget is lost
+                sampler = pp.validator_for(e.name).sampler
+                if not (sampler.is_collision_free(qa) and sampler.is_collision_free(qb)):
+                    pp.diagnostics.collision_failures[e.name] += 1
                     return None
                 path, pending = np.array([qa, qb]), True
             else:
