@@ -1,0 +1,160 @@
+"""What the HPP side of our benchmarks shares (run with the HPP 9.0.2 peer venv's python,
+never imported by ``manipulation``).
+
+Conventions, as the peer scripts of HPP have them, so that figures compare:
+
+* :func:`reproducible` re-executes the script once with ``PYTHONHASHSEED`` fixed (pyhpp's
+  graph factory iterates over Python sets, so the order of the constraints, hence the
+  random draws, changes with the hash seed) and with the library paths of the cmeel wheels
+  (they carry no RPATH and resolve ``package://`` through ``ROS_PACKAGE_PATH``);
+* run ``i`` seeds libc's ``rand()`` with ``seed + i`` on a cleared roadmap (HPP draws every
+  random number from it; glibc's ``srand(0)`` is ``srand(1)``, so seeds start at 1);
+* the time is ``planner.solve()`` only;
+* one ``RUN {json}`` line per run, then one ``SUMMARY {json}`` line.
+
+``HPP_SETTINGS=benchmark`` (the default) applies hpp_benchmark's settings (Straight steering,
+Dichotomy path validation, Progressive path projector 0.01); ``HPP_SETTINGS=defaults`` keeps
+pyhpp's (Discretized validation, no projector). pyhpp 9.0.2 exposes these as setter
+methods: an assignment would only add a Python attribute, hence the calls below.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import statistics
+import sys
+import time
+
+WAYPOINT_SUFFIXES = ("_pregrasp", "_intersec", "_preplace")
+
+
+def reproducible(hash_seed: str = "0") -> None:
+    """Re-exec this script unless the hash seed and the wheels' library paths are set."""
+    prefix = os.path.join(sys.prefix, "lib", f"python{sys.version_info.major}.{sys.version_info.minor}",
+                          "site-packages", "cmeel.prefix")
+    wanted = {"LD_LIBRARY_PATH": os.path.join(prefix, "lib"), "ROS_PACKAGE_PATH": os.path.join(prefix, "share")}
+    restart = os.environ.get("PYTHONHASHSEED") != hash_seed
+    for var, path in wanted.items():
+        parts = [p for p in os.environ.get(var, "").split(":") if p]
+        if path not in parts:
+            os.environ[var] = ":".join([path, *parts])
+            restart = True
+    if restart:
+        os.environ["PYTHONHASHSEED"] = hash_seed
+        os.execv(sys.executable, [sys.executable, *sys.argv])
+
+
+def seed_rand(seed: int) -> None:
+    ctypes.CDLL(None).srand(ctypes.c_uint(seed))
+
+
+def settings_name() -> str:
+    name = os.environ.get("HPP_SETTINGS", "benchmark")
+    if name not in ("benchmark", "defaults"):
+        sys.exit(f"HPP_SETTINGS must be 'benchmark' or 'defaults', not {name!r}")
+    return name
+
+
+def apply_settings(problem, robot) -> str:
+    """hpp_benchmark's steering, validation and projector unless HPP_SETTINGS=defaults;
+    returns a line saying what C++ really uses (read back, not what was asked)."""
+    from pyhpp.core import Dichotomy, Straight
+    from pyhpp.manipulation import ProgressiveProjector
+
+    name = settings_name()
+    if name == "benchmark":
+        problem.steeringMethod(Straight(problem))
+        problem.pathValidation(Dichotomy(robot, 0))
+        problem.pathProjector(ProgressiveProjector(problem.distance(), problem.steeringMethod(), 0.01))
+    return (f"# settings: {name} projector={type(problem.pathProjector()).__name__} "
+            f"validation={type(problem.pathValidation()).__name__}")
+
+
+def comparison(*names: str):
+    from pyhpp.constraints import ComparisonType, ComparisonTypes
+
+    cts = ComparisonTypes()
+    cts[:] = tuple(getattr(ComparisonType, n) for n in names)
+    return cts
+
+
+def make_planner(problem, kind: str, max_iter: int, timeout: float):
+    """M-RRT (``mrrt``) or StatesPathFinder (``spf``, with the peer's inner-planner settings).
+    ``timeout`` reaches M-RRT only: StatesPathFinder searches its whole state sequence in
+    one step and never looks at it (the caller bounds the process instead)."""
+    from pyhpp.manipulation import ManipulationPlanner, StatesPathFinder
+
+    if kind == "mrrt":
+        planner = ManipulationPlanner(problem)
+        if timeout > 0:
+            planner.timeOut(timeout)
+    else:
+        planner = StatesPathFinder(problem)
+        problem.setParameter("StatesPathFinder/innerPlannerTimeOut", 0.0)
+        problem.setParameter("StatesPathFinder/innerPlannerMaxIterations", 100)
+        problem.setParameter("StatesPathFinder/nTriesUntilBacktrack", 3)
+    planner.maxIterations(max_iter)
+    return planner
+
+
+def project(graph, state: str, q):
+    """``q`` projected onto ``state`` (HPP's contacts keep a 1e-4 gap, so a pose written
+    exactly on a surface is in no state until projected)."""
+    import numpy as np
+
+    ok, qp, err = graph.applyStateConstraints(graph.getState(state), np.asarray(q, dtype=float))
+    if not ok:
+        sys.exit(f"cannot project the configuration onto state {state!r} (error {err})")
+    return np.array(qp)
+
+
+def graph_sizes(graph) -> dict:
+    names = list(graph.getStateNames())
+    transitions = graph.getTransitions()
+    waypoints = sum(1 for s in names if s.endswith(WAYPOINT_SUFFIXES))
+    return {"n_states": len(names), "n_main_states": len(names) - waypoints, "n_waypoint_states": waypoints,
+            "n_transitions": len(transitions),
+            "n_waypoint_transitions": sum(1 for t in transitions if t.isWaypointTransition())}
+
+
+def solve_runs(problem_name: str, planner_kind: str, planner, problem, graph, q_init, q_goal,
+               seed: int, runs: int) -> dict:
+    """Run the planner ``runs`` times; prints RUN lines and returns (and prints) the SUMMARY."""
+    sizes = graph_sizes(graph)
+    results = []
+    for i in range(runs):
+        planner.roadmap().clear()
+        problem.resetGoalConfigs()
+        problem.initConfig(q_init)
+        problem.addGoalConfig(q_goal)
+        seed_rand(seed + i)
+        t0 = time.perf_counter()
+        run: dict = {"seed": seed + i, "success": True}
+        try:
+            path = planner.solve()
+            run["path_length"] = round(path.length(), 4)
+        except Exception as e:  # HPP raises on its iteration and time limits
+            run.update(success=False, error=str(e).splitlines()[0][:160] if str(e) else type(e).__name__)
+        run["time_s"] = round(time.perf_counter() - t0, 4)
+        run["nodes"] = len(planner.roadmap().nodes())
+        results.append(run)
+        print("RUN " + json.dumps(run), flush=True)
+    times = [r["time_s"] for r in results if r["success"]]
+    summary = {"problem": problem_name, "planner": planner_kind, "settings": settings_name(), "runs": runs,
+               "successes": len(times), "success_rate": len(times) / max(1, runs), **sizes}
+    if times:
+        summary.update(t_min=min(times), t_median=statistics.median(times), t_mean=round(statistics.mean(times), 4),
+                       t_max=max(times),
+                       nodes_median=statistics.median(r["nodes"] for r in results if r["success"]))
+    print("SUMMARY " + json.dumps(summary), flush=True)
+    return summary
+
+
+def common_arguments(ap) -> None:
+    ap.add_argument("--seed", type=int, default=1, help="run i seeds rand() with seed + i (>= 1)")
+    ap.add_argument("--runs", type=int, default=10)
+    ap.add_argument("--planner", choices=["mrrt", "spf"], default="spf")
+    ap.add_argument("--max-iter", type=int, default=5000)
+    ap.add_argument("--timeout", type=float, default=0.0, help="planner.timeOut per run in s (M-RRT only; 0: none)")
