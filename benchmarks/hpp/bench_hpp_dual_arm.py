@@ -185,7 +185,7 @@ def main() -> None:
     print(f"# problem=dual_arm_{args.problem} planner={args.planner} setup={time.perf_counter() - t0:.3f}s "
           f"PYTHONHASHSEED={os.environ.get('PYTHONHASHSEED')}")
     solve_runs("dual_arm_" + args.problem, args.planner, ctx["planner"], ctx["problem"], ctx["graph"],
-               ctx["q_init"], ctx["q_goal"], args.seed, args.runs)
+               ctx["q_init"], ctx["q_goal"], args.seed, args.runs, args.verify)
 
 
 if __name__ == "__main__":

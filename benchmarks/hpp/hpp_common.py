@@ -119,8 +119,32 @@ def graph_sizes(graph) -> dict:
             "n_waypoint_transitions": sum(1 for t in transitions if t.isWaypointTransition())}
 
 
+def path_check(path, problem, step: float = 0.005) -> dict:
+    """Samples ``path`` every ``step`` of its parameter: how many samples do not evaluate
+    (no projection onto the path's constraints) or are invalid (collision, bounds), and the
+    largest distance between consecutive samples (a path left unprojected on a closed
+    chain jumps where the leaf's manifold bends away from the straight line)."""
+    import numpy as np
+
+    length = path.length()
+    ts = np.append(np.arange(0.0, length, step), length)
+    failed = invalid = 0
+    previous, jump = None, 0.0
+    for t in ts:
+        q, ok = path.eval(t)
+        if not ok:
+            failed += 1
+            continue
+        if not problem.isConfigValid(q)[0]:
+            invalid += 1
+        if previous is not None:
+            jump = max(jump, float(np.max(np.abs(np.asarray(q) - previous))))
+        previous = np.asarray(q)
+    return {"samples": len(ts), "eval_failed": failed, "invalid": invalid, "max_jump": round(jump, 4)}
+
+
 def solve_runs(problem_name: str, planner_kind: str, planner, problem, graph, q_init, q_goal,
-               seed: int, runs: int) -> dict:
+               seed: int, runs: int, verify: bool = False) -> dict:
     """Run the planner ``runs`` times; prints RUN lines and returns (and prints) the SUMMARY."""
     sizes = graph_sizes(graph)
     results = []
@@ -135,6 +159,8 @@ def solve_runs(problem_name: str, planner_kind: str, planner, problem, graph, q_
         try:
             path = planner.solve()
             run["path_length"] = round(path.length(), 4)
+            if verify:
+                run["check"] = path_check(path, problem)
         except Exception as e:  # HPP raises on its iteration and time limits
             run.update(success=False, error=str(e).splitlines()[0][:160] if str(e) else type(e).__name__)
         run["time_s"] = round(time.perf_counter() - t0, 4)
@@ -158,3 +184,4 @@ def common_arguments(ap) -> None:
     ap.add_argument("--planner", choices=["mrrt", "spf"], default="spf")
     ap.add_argument("--max-iter", type=int, default=5000)
     ap.add_argument("--timeout", type=float, default=0.0, help="planner.timeOut per run in s (M-RRT only; 0: none)")
+    ap.add_argument("--verify", action="store_true", help="sample each solution path and check it (after the timing)")

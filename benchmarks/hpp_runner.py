@@ -1,0 +1,113 @@
+"""Runs HPP's side of a benchmark (a script of ``benchmarks/hpp/`` or of the HPP peer
+folder, in the HPP venv) under both of HPP's settings, and compares our figures with the
+faster of the two.
+
+A script prints one ``RUN {json}`` line per run; the summary is computed here from those
+lines, so that a run cut short (StatesPathFinder never stops on its own, the process is
+killed at the budget) still reports the runs it finished.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+OURS = Path(__file__).resolve().parent / "hpp"
+HPP_SETTINGS = ("benchmark", "defaults")  # hpp_benchmark's settings, pyhpp's defaults
+HPP_PLANNER = {"sequence": "spf", "rrt": "mrrt"}
+
+
+def default_venv() -> Path:
+    return Path(os.environ.get("HPP_VENV", Path.home() / ".cache" / "manip-peers" / "hpp"))
+
+
+def default_peer() -> Path:
+    """The HPP peer scripts (``HPP_PEER_DIR``, else ``shared/peers/hpp`` beside the checkout)."""
+    return Path(os.environ.get("HPP_PEER_DIR", Path(__file__).resolve().parents[2] / "shared" / "peers" / "hpp"))
+
+
+@dataclass(frozen=True)
+class HppScript:
+    """One problem's HPP side: ``script`` in ``benchmarks/hpp`` (``peer=False``) or in the
+    peer folder, with its extra arguments; ``timeout_flag`` names its M-RRT time-out
+    option, None where it has none."""
+
+    script: str
+    args: tuple[str, ...] = ()
+    peer: bool = False
+    timeout_flag: str | None = "--timeout"
+
+    def path(self, peer_dir: Path) -> Path:
+        return (peer_dir if self.peer else OURS) / self.script
+
+
+def summarize(runs: list[dict]) -> dict:
+    times = [r["time_s"] for r in runs if r.get("success")]
+    return {"success": len(times), "runs": len(runs),
+            "median_s": round(statistics.median(times), 4) if times else None,
+            "max_s": round(max(times), 4) if times else None}
+
+
+def parse_runs(text: str) -> tuple[list[dict], dict | None]:
+    runs = [json.loads(x[4:]) for x in text.splitlines() if x.startswith("RUN ")]
+    summary = next((json.loads(x[8:]) for x in text.splitlines() if x.startswith("SUMMARY ")), None)
+    return runs, summary
+
+
+def run_hpp(side: HppScript, planner: str, runs: int, timeout: float, settings: str,
+            venv: Path | None = None, peer_dir: Path | None = None) -> dict:
+    """HPP's figures for ``planner`` (ours: ``sequence`` or ``rrt``) with ``settings``.
+    The process gets ``timeout`` per run (plus its set-up); runs it did not finish count
+    as failures."""
+    venv, peer_dir = venv or default_venv(), peer_dir or default_peer()
+    script = side.path(peer_dir)
+    python = venv / "bin" / "python"
+    if not python.exists() or not script.exists():
+        return {"error": f"missing {python if not python.exists() else script}"}
+    cmd = [str(python), str(script), *side.args, "--seed", "1", "--runs", str(runs), "--planner", HPP_PLANNER[planner]]
+    if planner == "rrt" and side.timeout_flag:
+        cmd += [side.timeout_flag, str(timeout)]
+    env = {**os.environ, "HPP_SETTINGS": settings}
+    budget = 60 + runs * timeout * 1.5
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=budget, cwd=script.parent, env=env).stdout
+        cut = False
+    except subprocess.TimeoutExpired as e:
+        out = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
+        cut = True
+    except OSError as e:
+        return {"error": str(e)}
+    done, summary = parse_runs(out)
+    if not done and not cut:
+        return {"error": "no RUN line", "tail": out[-300:]}
+    row = summarize(done + [{"success": False}] * (runs - len(done)))
+    if summary:
+        row.update({k: summary[k] for k in ("n_states", "n_transitions") if k in summary})
+    if cut:
+        row["cut_after_s"] = round(budget)
+    return row
+
+
+def hpp_both(side: HppScript, planner: str, runs: int, timeout: float, **where) -> dict:
+    """HPP under both settings, and which one we compare with: the faster median among
+    those with the most successes (a user picks the faster tool that works)."""
+    by = {s: run_hpp(side, planner, runs, timeout, s, **where) for s in HPP_SETTINGS}
+    ok = {s: r for s, r in by.items() if r.get("median_s") is not None}
+    if ok:
+        most = max(r["success"] for r in ok.values())
+        by["best"] = min((s for s, r in ok.items() if r["success"] == most), key=lambda s: ok[s]["median_s"])
+    return by
+
+
+def compare(ours: dict, hpp: dict) -> dict:
+    """Ratio of medians (ours / HPP's best; below 1 is faster) and whether our success
+    is at least HPP's."""
+    best = hpp.get(hpp.get("best", ""), {})
+    if not best or ours.get("median_s") is None:
+        return {}
+    return {"ratio_median": round(ours["median_s"] / best["median_s"], 2),
+            "success_at_least_hpp": ours["success"] * best["runs"] >= best["success"] * ours["runs"]}
