@@ -96,11 +96,17 @@ def hpp_both(side: HppScript, planner: str, runs: int, timeout: float, **where) 
     """HPP under both settings, and which one we compare with: the faster median among
     those with the most successes (a user picks the faster tool that works)."""
     by = {s: run_hpp(side, planner, runs, timeout, s, **where) for s in HPP_SETTINGS}
+    best = best_settings(by)
+    return {**by, "best": best} if best else by
+
+
+def best_settings(by: dict[str, dict]) -> str | None:
+    """The settings with the most successes, the faster median among those; None when none succeeded."""
     ok = {s: r for s, r in by.items() if r.get("median_s") is not None}
-    if ok:
-        most = max(r["success"] for r in ok.values())
-        by["best"] = min((s for s, r in ok.items() if r["success"] == most), key=lambda s: ok[s]["median_s"])
-    return by
+    if not ok:
+        return None
+    most = max(r["success"] for r in ok.values())
+    return min((s for s, r in ok.items() if r["success"] == most), key=lambda s: ok[s]["median_s"])
 
 
 def compare(ours: dict, hpp: dict) -> dict:

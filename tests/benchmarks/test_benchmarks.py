@@ -1,0 +1,47 @@
+"""The benchmark scripts' own logic: the scaling problems, the page's table blocks, the
+comparison with HPP's faster settings (no HPP and no planning here)."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
+sys.path[:0] = [str(BENCH), str(BENCH / "hpp")]
+
+import bench_scaling  # noqa: E402
+import hpp_runner  # noqa: E402
+import run_all  # noqa: E402
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_scaling_problem_loads_with_the_counted_graph(tmp_path, n):
+    path = bench_scaling.write_problem(n, tmp_path)
+    row = bench_scaling.graph_row(path)
+    # one gripper, n handles: n + 1 main states, 3 waypoint states and 15 transitions per grasp
+    assert (row["main_states"], row["states"], row["transitions"]) == (n + 1, 4 * n + 1, 15 * n + 1)
+
+
+def test_replace_block_keeps_the_rest_of_the_page():
+    page = "a\n<!-- table:x -->\nold\n<!-- /table -->\nb\n<!-- table:y -->\nkeep\n<!-- /table -->\n"
+    new = run_all.replace_block(page, "x", "| new |\n")
+    assert new == "a\n<!-- table:x -->\n| new |\n\n<!-- /table -->\nb\n<!-- table:y -->\nkeep\n<!-- /table -->\n"
+    with pytest.raises(KeyError):
+        run_all.replace_block(page, "z", "")
+
+
+def test_compare_uses_the_faster_settings_among_the_most_successes():
+    slow_ok = {"success": 3, "runs": 3, "median_s": 2.0}
+    fast_fails = {"success": 1, "runs": 3, "median_s": 0.5}
+    hpp = {"benchmark": slow_ok, "defaults": fast_fails}
+    hpp["best"] = hpp_runner.best_settings(hpp)
+    assert hpp["best"] == "benchmark"
+    assert hpp_runner.best_settings({"benchmark": {"success": 0, "runs": 3, "median_s": None}}) is None
+    row = hpp_runner.compare({"success": 3, "runs": 3, "median_s": 1.0}, hpp)
+    assert row == {"ratio_median": 0.5, "success_at_least_hpp": True}
+
+
+def test_summary_counts_unfinished_runs_as_failures():
+    runs, _ = hpp_runner.parse_runs('RUN {"success": true, "time_s": 1.0}\nRUN {"success": false, "time_s": 9}\n')
+    s = hpp_runner.summarize(runs + [{"success": False}])
+    assert (s["success"], s["runs"], s["median_s"]) == (1, 3, 1.0)
