@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 """Planning time of both planners on the bundled problems, side by side with HPP's
-M-RRT and StatesPathFinder on the same problems in the same run (``peers/hpp``).
+M-RRT and StatesPathFinder on the same problems in the same run (``hpp_runner.py``).
 
 Prints one JSON line per (problem, planner): successes out of the runs, median and max
 solve time (planner only, from the projected start to the last segment, shortcuts

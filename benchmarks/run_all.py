@@ -6,8 +6,10 @@ date and the machine (CPU, cores, load average when it started). The JSON lines 
 ``benchmarks/results/NAME.jsonl``.
 
     python benchmarks/run_all.py [--quick] [--only planning scaling ...] [--page docs/benchmarks.md]
+                                 [--from-results]
 
-``--quick`` runs few seeds (a check that everything runs, not figures to quote). A
+``--from-results`` rebuilds the tables from the kept lines (the first line of each file is
+the header of its run). ``--quick`` runs few seeds (a check that everything runs, not figures to quote). A
 benchmark that fails leaves its block as it was and is named on stderr; the exit code is
 then 1. HPP's side runs where the HPP venv is (``HPP_VENV``, see ``hpp_runner.py``).
 """
@@ -163,8 +165,18 @@ def run(name: str, quick: bool) -> tuple[str, list[dict]]:
     rows = [json.loads(x) for x in proc.stdout.splitlines() if x.startswith("{")]
     if proc.returncode != 0 or not rows:
         raise RuntimeError(f"{name}: exit {proc.returncode}: {proc.stderr.strip()[-400:]}")
-    write_atomic(HERE / "results" / f"{name}.jsonl", proc.stdout)
+    write_atomic(HERE / "results" / f"{name}.jsonl", f"# {header}\n{proc.stdout}")
     return header, rows
+
+
+def saved(name: str) -> tuple[str, list[dict]]:
+    """The header and rows of the last run kept in ``results/NAME.jsonl``."""
+    path = HERE / "results" / f"{name}.jsonl"
+    if not path.exists():
+        raise RuntimeError(f"{name}: no {path.relative_to(ROOT)}; run it first")
+    lines = path.read_text().splitlines()
+    header = lines[0][2:] if lines and lines[0].startswith("# ") else f"`python benchmarks/{' '.join(BENCHES[name].command)}`"
+    return header, [json.loads(x) for x in lines if x.startswith("{")]
 
 
 def replace_block(page: str, name: str, text: str) -> str:
@@ -179,12 +191,13 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--only", nargs="+", choices=sorted(BENCHES), default=sorted(BENCHES))
     ap.add_argument("--page", type=Path, default=ROOT / "docs" / "benchmarks.md")
+    ap.add_argument("--from-results", action="store_true", help="rebuild the tables from results/*.jsonl, running nothing")
     args = ap.parse_args()
     (HERE / "results").mkdir(exist_ok=True)
     failed = []
     for name in args.only:
         try:
-            header, rows = run(name, args.quick)
+            header, rows = saved(name) if args.from_results else run(name, args.quick)
         except RuntimeError as e:
             print(e, file=sys.stderr)
             failed.append(name)
