@@ -10,14 +10,18 @@ functions by cumulative time) and prints one JSON line with the shares of the pr
 time (``plan()`` for every seed):
 
 * ``setup``: ``PlanningProblem.of`` (graph, constraint sets, validator, the start and goal
-  projected), profiled on its own for the same seeds, so that the others are the search's;
+  projected); it is also profiled on its own for the same seeds, and what it spends in
+  projection and validation is taken off those two, so that they are the search's;
 * ``projection``: ``ConstraintSet.project`` (every Newton projection: waypoints, leaves,
   path projection) outside the set-up;
-* ``distance``: pinocchio's ``computeDistances`` and ``computeCollisions`` (the queries
-  of path and configuration validation) outside the set-up;
+* ``validation``: the own time of ``planning/validation/segment.py`` and
+  ``scene/collision.py`` (path and configuration validation: interpolation, certified
+  steps, and the pinocchio distance and collision queries they make) outside the set-up;
 * ``timing``: the time parameterization of the plan's segments;
 * ``search``: the rest (the planners' own Python, steering, OMPL, shortcuts' bookkeeping).
 
+``distance_queries`` (not a share of its own: it lies inside ``validation``) is the time in pinocchio's ``computeDistances`` and
+``computeCollisions`` calls.
 ``solve_shares`` are the last three relative to their sum: what the benchmark's ``solve_s``
 (the figure compared with HPP's ``solve()``) is made of.
 
@@ -54,6 +58,7 @@ ROWS = ("ur3_box_table:sequence", "ur3_box_table:rrt", "ur3_spheres:sequence", "
 # thin Python function that calls it
 DISTANCE = (("segment.py", "_distances"), ("segment.py", "closest_pair"), ("collision.py", "is_collision_free"),
             ("collision.py", "contacts"))
+VALIDATION = ("planning/validation/segment.py", "scene/collision.py")
 
 
 def _entries(stats: pstats.Stats):
@@ -67,6 +72,10 @@ def cumulative(stats: pstats.Stats, file_end: str, name: str) -> float:
 
 def own_time(stats: pstats.Stats, functions: tuple[tuple[str, str], ...]) -> float:
     return sum(tt for f, n, tt, _ in _entries(stats) if any(f.endswith(e) and n == m for e, m in functions))
+
+
+def own_file_time(stats: pstats.Stats, file_ends: tuple[str, ...]) -> float:
+    return sum(tt for f, _, tt, _ in _entries(stats) if f.endswith(file_ends))
 
 
 def by_file(stats: pstats.Stats, n: int = 12) -> str:
@@ -107,18 +116,24 @@ def profile_row(problem: str, planner: str, runs: int, timeout: float) -> tuple[
             failures += 1
     s, w = pstats.Stats(setup), pstats.Stats(whole)
     t = total(w)
+    def search_part(measure, *what) -> float:
+        """Its time in ``plan()`` less its time in the set-up (small: the start and goal)."""
+        return max(0.0, measure(w, *what) - measure(s, *what))
+
     part = {
-        "setup": total(s),
-        "projection": cumulative(w, "constraint_set.py", "project") - cumulative(s, "constraint_set.py", "project"),
-        "distance": own_time(w, DISTANCE) - own_time(s, DISTANCE),
+        "setup": cumulative(w, "planning/problem.py", "of"),
+        "projection": search_part(cumulative, "constraint_set.py", "project"),
+        "validation": search_part(own_file_time, VALIDATION),
         "timing": cumulative(w, "planner.py", "time_segment"),
     }
     part["search"] = t - sum(part.values())
     row = {"problem": problem, "planner": planner, "runs": runs, "failures": failures,
            "profiled_s_per_run": round(t / runs, 4),
-           "shares": {k: round(v / t, 3) for k, v in part.items()}}
-    solve = part["projection"] + part["distance"] + part["search"]  # what solve_s measures
-    row["solve_shares"] = {k: round(part[k] / solve, 3) for k in ("projection", "distance", "search")}
+           "shares": {k: round(v / t, 3) for k, v in part.items()},
+           "distance_queries": round(search_part(own_time, DISTANCE) / t, 3)}
+    solve = t - part["setup"] - part["timing"]  # what solve_s measures
+    row["solve_shares"] = {k: round(part[k] / solve, 3) for k in ("projection", "validation", "search")}
+    row["solve_shares"]["distance_queries"] = round(search_part(own_time, DISTANCE) / solve, 3)
     return row, w
 
 

@@ -80,16 +80,17 @@ def scaling_table(rows: list[dict]) -> str:
 
 
 def profile_table(rows: list[dict]) -> str:
-    out = ["| row | plan() per run, profiled | set-up | projection | distance queries | timing | search | solve_s = projection / distance / search |",
+    out = ["| row | plan() per run, profiled | set-up | projection | validation | timing | search "
+           "| in solve_s: projection / validation (of which distance queries) / search |",
            "|---|---|---|---|---|---|---|---|"]
+    pct = "{:.0%}".format
     for r in rows:
         if "shares" not in r or "planner" not in r:
             continue
         s, v = r["shares"], r["solve_shares"]
-        pct = lambda x: f"{100 * x:.0f} %"  # noqa: E731
         out.append(f"| {r['problem']} {r['planner']} | {_ms(r['profiled_s_per_run'])} | {pct(s['setup'])} | "
-                   f"{pct(s['projection'])} | {pct(s['distance'])} | {pct(s['timing'])} | {pct(s['search'])} | "
-                   f"{pct(v['projection'])} / {pct(v['distance'])} / {pct(v['search'])} |")
+                   f"{pct(s['projection'])} | {pct(s['validation'])} | {pct(s['timing'])} | {pct(s['search'])} | "
+                   f"{pct(v['projection'])} / {pct(v['validation'])} ({pct(v['distance_queries'])}) / {pct(v['search'])} |")
     return "\n".join(out)
 
 
