@@ -26,8 +26,13 @@ def default_venv() -> Path:
 
 
 def default_peer() -> Path:
-    """The HPP peer scripts (``HPP_PEER_DIR``, else ``shared/peers/hpp`` beside the checkout)."""
-    return Path(os.environ.get("HPP_PEER_DIR", Path(__file__).resolve().parents[2] / "shared" / "peers" / "hpp"))
+    """The HPP peer scripts: ``HPP_PEER_DIR``, else the first ``shared/peers/hpp`` found in a
+    folder above the checkout (a checkout may sit one or more levels below it)."""
+    if "HPP_PEER_DIR" in os.environ:
+        return Path(os.environ["HPP_PEER_DIR"])
+    here = Path(__file__).resolve()
+    found = (d / "shared" / "peers" / "hpp" for d in here.parents[1:])
+    return next((d for d in found if d.is_dir()), here.parents[2] / "shared" / "peers" / "hpp")
 
 
 @dataclass(frozen=True)
