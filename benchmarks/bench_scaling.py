@@ -5,12 +5,13 @@ planners and HPP's two on the same geometry (``hpp/bench_hpp_spheres_n.py``).
 
     python benchmarks/bench_scaling.py [--n 2 3 4 5] [--seeds 10] [--timeout 60]
                                        [--planners sequence rrt] [--no-hpp] [--plot out.png]
+    python benchmarks/bench_scaling.py --replot benchmarks/results/scaling.jsonl --plot out.png
 
 Writes the problem file of each N into ``benchmarks/scaling/`` (``ur3_spheres_N.yaml``) and
 prints one JSON line per (N, tool, planner[, settings]):
 ``{"n", "tool": "manip", "planner", "states", "main_states", "transitions", "compile_s",
-"success", "runs", "median_s", "max_s"}`` (compile: loading the file, building the scene and
-compiling the graph; planning: the planner's ``solve_s``), and for HPP ``{"n", "tool":
+"scene_s", "graph_s", "success", "runs", "median_s", "max_s"}`` (compile: loading the file and
+building the scene, then compiling the graph; planning: the planner's ``solve_s``), and for HPP ``{"n", "tool":
 "hpp", "planner": "spf"|"mrrt", "settings", "states", "transitions", "success", "runs",
 "median_s", "max_s"}`` under both of its settings. ``--plot`` draws the median planning
 time against N on a log scale (HPP: the faster of its settings), with the compile time.
@@ -83,12 +84,16 @@ class _NoAliases(yaml.SafeDumper):
 
 
 def graph_row(path: Path) -> dict:
+    """Graph size; ``scene_s``: loading the file and building the scene (models, meshes,
+    collision pairs), ``graph_s``: compiling the constraint graph, ``compile_s``: both."""
     t0 = time.monotonic()
-    graph = compile_graph(build_scene(load_problem(path)))
-    compile_s = time.monotonic() - t0
+    scene = build_scene(load_problem(path))
+    t1 = time.monotonic()
+    graph = compile_graph(scene)
+    t2 = time.monotonic()
     main = sum(1 for s in graph.states if not s.is_waypoint)
     return {"states": len(graph.states), "main_states": main, "transitions": len(graph.transitions),
-            "compile_s": round(compile_s, 4)}
+            "compile_s": round(t2 - t0, 4), "scene_s": round(t1 - t0, 4), "graph_s": round(t2 - t1, 4)}
 
 
 def plot(rows: list[dict], out: Path) -> None:
@@ -105,9 +110,11 @@ def plot(rows: list[dict], out: Path) -> None:
         if r["tool"] == "manip":
             curves.setdefault(f"manip {r['planner']}", []).append((r["n"], r["median_s"]))
             if r["planner"] == "sequence":
-                curves.setdefault("manip compile (graph)", []).append((r["n"], r["compile_s"]))
+                curves.setdefault("manip compile (file, scene, graph)", []).append((r["n"], r["compile_s"]))
+                if "graph_s" in r:
+                    curves.setdefault("manip compile (graph alone)", []).append((r["n"], r["graph_s"]))
         elif r.get("best"):
-            curves.setdefault(f"HPP {r['planner']} ({r['settings']})", []).append((r["n"], r["median_s"]))
+            curves.setdefault(f"HPP {r['planner']} (faster of its settings)", []).append((r["n"], r["median_s"]))
     for label, pts in sorted(curves.items()):
         xs, ys = zip(*sorted(pts))
         ax.plot(xs, ys, "--" if "compile" in label else "-", marker="o", label=label)
@@ -117,7 +124,7 @@ def plot(rows: list[dict], out: Path) -> None:
     ax.set_xticks(sorted({r["n"] for r in rows}))
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("UR3 moving N spheres: planning time (successful runs)")
+    ax.set_title("UR3 moving N spheres: median of the successful runs\n(no point: no run succeeded)", fontsize=10)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
@@ -143,7 +150,14 @@ def main() -> None:
     ap.add_argument("--planners", nargs="+", choices=["sequence", "rrt"], default=["sequence", "rrt"])
     ap.add_argument("--no-hpp", action="store_true")
     ap.add_argument("--plot", type=Path, default=None, help="PNG of the median times against N")
+    ap.add_argument("--replot", type=Path, default=None, metavar="JSONL",
+                    help="only draw --plot from the lines of an earlier run (e.g. benchmarks/results/scaling.jsonl)")
     args = ap.parse_args()
+    if args.replot:
+        if not args.plot:
+            ap.error("--replot needs --plot")
+        plot([json.loads(x) for x in args.replot.read_text().splitlines() if x.startswith("{")], args.plot)
+        return
     rows = []
     for n in args.n:
         path = write_problem(n)

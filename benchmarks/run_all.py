@@ -65,15 +65,16 @@ def scaling_table(rows: list[dict]) -> str:
     for r in rows:
         d = by_n.setdefault(r["n"], {})
         if r["tool"] == "manip":
-            d.update(states=r["states"], main=r["main_states"], transitions=r["transitions"], compile=r["compile_s"])
+            d.update(states=r["states"], main=r["main_states"], transitions=r["transitions"], compile=r["compile_s"],
+                     graph=r.get("graph_s"))
             d[r["planner"]] = f"{r['success']}/{r['runs']}, {_ms(r['median_s'])}"
         else:
             d[f"{r['planner']}/{r['settings']}"] = f"{r['success']}/{r['runs']}, {_ms(r['median_s'])}" + (" *" if r.get("best") else "")
-    out = ["| N | states (main) | transitions | compile | manip sequence | manip rrt | HPP SPF bench. / defaults | HPP M-RRT bench. / defaults |",
+    out = ["| N | states (main) | transitions | compile (graph alone) | manip sequence | manip rrt | HPP SPF bench. / defaults | HPP M-RRT bench. / defaults |",
            "|---|---|---|---|---|---|---|---|"]
     for n, d in sorted(by_n.items()):
         out.append(f"| {n} | {d.get('states', '-')} ({d.get('main', '-')}) | {d.get('transitions', '-')} | "
-                   f"{_ms(d.get('compile'))} | {d.get('sequence', '-')} | {d.get('rrt', '-')} | "
+                   f"{_ms(d.get('compile'))} ({_ms(d.get('graph'))}) | {d.get('sequence', '-')} | {d.get('rrt', '-')} | "
                    f"{d.get('spf/benchmark', '-')} / {d.get('spf/defaults', '-')} | "
                    f"{d.get('mrrt/benchmark', '-')} / {d.get('mrrt/defaults', '-')} |")
     return "\n".join(out) + "\n\nsuccesses/runs, median of the successful runs; `*`: HPP's faster settings."
