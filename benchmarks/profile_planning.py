@@ -27,8 +27,10 @@ time (``plan()`` for every seed):
 
 Every file also lists the own time per source file (an exclusive breakdown: pinocchio's
 and coal's bindings count in the Python function that calls them).
-``--projection`` profiles ``bench_projection.py`` on ur3_spheres (``projection.txt``). ``--flame`` also records a py-spy flame graph of each row (``<row>.svg``; py-spy must
-be installed and allowed to trace).
+``--projection`` profiles ``bench_projection.py`` on ur3_spheres (``projection.txt``).
+``--flame`` also records each row with py-spy (``<row>.folded.gz``: folded stacks, which
+speedscope, inferno or flamegraph.pl turn into a flame graph; py-spy must be installed
+and allowed to trace).
 Times under cProfile are about 1.5-2x the plain ones; the shares are what counts.
 """
 
@@ -36,16 +38,20 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import gzip
 import io
 import json
 import os
 import pstats
+import re
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from manipulation.errors import ManipError
+from manipulation.io import write_atomic
 from manipulation.planning.planner import plan
 from manipulation.planning.problem import PlanningProblem
 from manipulation.scene import build_scene
@@ -153,15 +159,23 @@ def profile_projection() -> tuple[dict, pstats.Stats]:
 
 
 def flame(problem: str, planner: str, runs: int, out: Path) -> str | None:
+    """A py-spy recording of the row, as gzipped folded stacks (a few tens of kB; speedscope,
+    inferno or flamegraph.pl draw them); None when written, else why not."""
     spy = shutil.which("py-spy")
     if spy is None:
-        return "py-spy not installed"
+        return "py-spy not installed (pip install py-spy)"
     code = (f"from manipulation.planning.planner import plan; from manipulation.scene import build_scene; "
             f"from manipulation.spec import load_problem; s = build_scene(load_problem({str(PROBLEMS / (problem + '.yaml'))!r}));"
             f"[plan(s, {planner!r}, k, 60) for k in range(1, {runs + 1})]")
-    r = subprocess.run([spy, "record", "--rate", "200", "--nonblocking", "-o", str(out), "--", sys.executable, "-c", code],
-                       capture_output=True, text=True)
-    return None if r.returncode == 0 else r.stderr.strip().splitlines()[-1:]
+    with tempfile.TemporaryDirectory() as tmp:
+        raw = Path(tmp) / "stacks.txt"
+        r = subprocess.run([spy, "record", "--rate", "100", "--format", "raw", "--nonblocking", "-o", str(raw), "--",
+                            sys.executable, "-c", code], capture_output=True, text=True)
+        if r.returncode != 0 or not raw.exists():
+            return (r.stderr.strip().splitlines() or ["py-spy failed"])[-1]
+        text = re.sub(r"[^ ;(]*site-packages/", "", raw.read_text().replace(str(HERE.parent) + "/", ""))
+        write_atomic(out, gzip.compress(text.encode(), mtime=0))
+    return None
 
 
 def write(out: Path, row: dict, stats: pstats.Stats) -> None:
@@ -183,7 +197,7 @@ def main() -> None:
         row, stats = profile_row(problem, planner or "sequence", args.runs, args.timeout)
         write(args.out / f"{problem}_{planner}.txt", row, stats)
         if args.flame:
-            row["flame_error"] = flame(problem, planner, args.runs, args.out / f"{problem}_{planner}.svg")
+            row["flame_error"] = flame(problem, planner, args.runs, args.out / f"{problem}_{planner}.folded.gz")
         print(json.dumps(row), flush=True)
     if args.projection:
         row, stats = profile_projection()
