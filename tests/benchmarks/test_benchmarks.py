@@ -45,3 +45,28 @@ def test_summary_counts_unfinished_runs_as_failures():
     runs, _ = hpp_runner.parse_runs('RUN {"success": true, "time_s": 1.0}\nRUN {"success": false, "time_s": 9}\n')
     s = hpp_runner.summarize(runs + [{"success": False}])
     assert (s["success"], s["runs"], s["median_s"]) == (1, 3, 1.0)
+
+
+@pytest.mark.parametrize("name", ["handover", "carry"])
+def test_hpp_dual_arm_geometry_is_the_yaml_one(name):
+    """HPP's side must stay the problem file's geometry: handles, bodies, init, goal, margin."""
+    import bench_hpp_dual_arm as hpp
+
+    from manipulation.spec import load_problem
+
+    p = load_problem(BENCH.parent / "problems" / f"dual_arm_{name}.yaml").problem
+    spec = hpp.PROBLEMS[name]
+    for handle in ("left_end", "right_end"):
+        x, y, z, w = p.objects["bar"].handles[handle].pose.quat
+        assert [float(v) for v in spec[handle].split()] == pytest.approx([w, x, y, z])
+    assert p.planner.security_margin == spec["margin"]
+    assert set(spec["environment"]) == set(p.environment)
+    for body, (size, centre, polygon) in spec["environment"].items():
+        env = p.environment[body]
+        assert list(env.shape.size) == size and list(env.pose.xyz) == centre
+        assert (polygon is None) == (not env.contact_surfaces)
+    for which, config in (("init", p.init), ("goal", p.goal)):
+        left, right, xyz = spec[which]
+        assert list(config.objects["bar"].xyz) == xyz
+        if config.robots:  # the handover's goal leaves the joints free; HPP's returns to the init posture
+            assert (list(config.robots["left"]), list(config.robots["right"])) == (left, right)
