@@ -103,13 +103,24 @@ def _cell(v) -> str:
     return str(v)
 
 
+def _flat(row: dict) -> dict:
+    """Nested dictionaries as ``outer.inner`` columns."""
+    out = {}
+    for k, v in row.items():
+        if isinstance(v, dict):
+            out.update({f"{k}.{ik}": iv for ik, iv in v.items()})
+        else:
+            out[k] = v
+    return out
+
+
 def generic_table(rows: list[dict]) -> str:
     """One table per kind of line (its ``bench`` key), a column per key."""
     groups: dict[str, list[dict]] = {}
     for r in rows:
         if r.get("bench") == "trial":
             continue  # robustness trials: their summary is the robustness line
-        groups.setdefault(r.get("bench", ""), []).append(r)
+        groups.setdefault(r.get("bench", ""), []).append(_flat(r))
     parts = []
     for _, g in groups.items():
         keys = list(dict.fromkeys(k for r in g for k in r))
