@@ -85,15 +85,21 @@ class _NoAliases(yaml.SafeDumper):
 
 def graph_row(path: Path) -> dict:
     """Graph size; ``scene_s``: loading the file and building the scene (models, meshes,
-    collision pairs), ``graph_s``: compiling the constraint graph, ``compile_s``: both."""
+    collision pairs), ``graph_s``: compiling the constraint graph (the best of 5: a
+    millisecond, which one time slice lost to another process would multiply),
+    ``compile_s``: both."""
     t0 = time.monotonic()
     scene = build_scene(load_problem(path))
-    t1 = time.monotonic()
-    graph = compile_graph(scene)
-    t2 = time.monotonic()
+    scene_s = time.monotonic() - t0
+    graph_times = []
+    for _ in range(5):
+        t1 = time.monotonic()
+        graph = compile_graph(scene)
+        graph_times.append(time.monotonic() - t1)
     main = sum(1 for s in graph.states if not s.is_waypoint)
     return {"states": len(graph.states), "main_states": main, "transitions": len(graph.transitions),
-            "compile_s": round(t2 - t0, 4), "scene_s": round(t1 - t0, 4), "graph_s": round(t2 - t1, 4)}
+            "compile_s": round(scene_s + min(graph_times), 4), "scene_s": round(scene_s, 4),
+            "graph_s": round(min(graph_times), 5)}
 
 
 def plot(rows: list[dict], out: Path) -> None:
