@@ -100,7 +100,7 @@ def _cell(v) -> str:
         return f"{v:.4g}"
     if isinstance(v, (dict, list)):
         return json.dumps(v)[:80]
-    return str(v)
+    return str(v).replace("|", "\\|")  # a waypoint state's name has one
 
 
 def _flat(row: dict) -> dict:
