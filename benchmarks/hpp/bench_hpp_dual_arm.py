@@ -171,7 +171,7 @@ def build(name: str, planner_kind: str, max_iter: int, timeout: float) -> dict:
         valid = problem.isConfigValid(q)
         print(f"# {what}: state {graph.getStateFromConfiguration(q)!r}, valid {valid}")
     return {"problem": problem, "graph": graph, "planner": planner, "q_init": q_init, "q_goal": q_goal,
-            "settings": settings}
+            "settings": settings, "model": robot.model()}
 
 
 def main() -> None:
@@ -185,7 +185,8 @@ def main() -> None:
     print(f"# problem=dual_arm_{args.problem} planner={args.planner} setup={time.perf_counter() - t0:.3f}s "
           f"PYTHONHASHSEED={os.environ.get('PYTHONHASHSEED')}")
     solve_runs("dual_arm_" + args.problem, args.planner, ctx["planner"], ctx["problem"], ctx["graph"],
-               ctx["q_init"], ctx["q_goal"], args.seed, args.runs, args.verify)
+               ctx["q_init"], ctx["q_goal"], args.seed, args.runs,
+               ctx["model"] if args.verify else None)
 
 
 if __name__ == "__main__":

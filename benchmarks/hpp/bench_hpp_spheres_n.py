@@ -122,7 +122,7 @@ def build(n: int, planner_kind: str, max_iter: int, timeout: float) -> dict:
     for q, what in ((q_init, "init"), (q_goal, "goal")):
         print(f"# {what}: state {graph.getStateFromConfiguration(q)!r}, valid {problem.isConfigValid(q)}")
     return {"problem": problem, "graph": graph, "planner": planner, "q_init": q_init, "q_goal": q_goal,
-            "settings": settings}
+            "settings": settings, "model": robot.model()}
 
 
 def main() -> None:
@@ -136,7 +136,8 @@ def main() -> None:
     print(f"# problem=ur3_{args.n}_spheres planner={args.planner} setup={time.perf_counter() - t0:.3f}s "
           f"PYTHONHASHSEED={os.environ.get('PYTHONHASHSEED')}")
     solve_runs(f"ur3_{args.n}_spheres", args.planner, ctx["planner"], ctx["problem"], ctx["graph"],
-               ctx["q_init"], ctx["q_goal"], args.seed, args.runs, args.verify)
+               ctx["q_init"], ctx["q_goal"], args.seed, args.runs,
+               ctx["model"] if args.verify else None)
 
 
 if __name__ == "__main__":

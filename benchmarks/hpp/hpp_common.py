@@ -119,17 +119,20 @@ def graph_sizes(graph) -> dict:
             "n_waypoint_transitions": sum(1 for t in transitions if t.isWaypointTransition())}
 
 
-def path_check(path, problem, step: float = 0.005) -> dict:
+def path_check(path, problem, model, step: float = 0.005) -> dict:
     """Samples ``path`` every ``step`` of its parameter: how many samples do not evaluate
     (no projection onto the path's constraints) or are invalid (collision, bounds), and the
     largest distance between consecutive samples (a path left unprojected on a closed
-    chain jumps where the leaf's manifold bends away from the straight line)."""
+    chain jumps where the leaf's manifold bends away from the straight line). The distance is
+    pinocchio's ``difference`` (tangent space), so that a quaternion turning into its
+    opposite, the same rotation, is no jump; ``max_jump_at`` is its tangent index."""
     import numpy as np
+    import pinocchio
 
     length = path.length()
     ts = np.append(np.arange(0.0, length, step), length)
     failed = invalid = 0
-    previous, jump = None, 0.0
+    previous, jump, where = None, 0.0, -1
     for t in ts:
         q, ok = path.eval(t)
         if not ok:
@@ -137,15 +140,21 @@ def path_check(path, problem, step: float = 0.005) -> dict:
             continue
         if not problem.isConfigValid(q)[0]:
             invalid += 1
+        q = np.asarray(q)
         if previous is not None:
-            jump = max(jump, float(np.max(np.abs(np.asarray(q) - previous))))
-        previous = np.asarray(q)
-    return {"samples": len(ts), "eval_failed": failed, "invalid": invalid, "max_jump": round(jump, 4)}
+            d = np.abs(pinocchio.difference(model, previous, q))
+            if d.max() > jump:
+                jump, where = float(d.max()), int(d.argmax())
+        previous = q
+    return {"samples": len(ts), "eval_failed": failed, "invalid": invalid, "max_jump": round(jump, 4),
+            "max_jump_at": where}
 
 
 def solve_runs(problem_name: str, planner_kind: str, planner, problem, graph, q_init, q_goal,
-               seed: int, runs: int, verify: bool = False) -> dict:
-    """Run the planner ``runs`` times; prints RUN lines and returns (and prints) the SUMMARY."""
+               seed: int, runs: int, verify_model=None) -> dict:
+    """Run the planner ``runs`` times; prints RUN lines and returns (and prints) the SUMMARY.
+    With ``verify_model`` (the robot's pinocchio model) each path is checked after its
+    timing (:func:`path_check`)."""
     sizes = graph_sizes(graph)
     results = []
     for i in range(runs):
@@ -156,14 +165,16 @@ def solve_runs(problem_name: str, planner_kind: str, planner, problem, graph, q_
         seed_rand(seed + i)
         t0 = time.perf_counter()
         run: dict = {"seed": seed + i, "success": True}
+        path = None
         try:
             path = planner.solve()
-            run["path_length"] = round(path.length(), 4)
-            if verify:
-                run["check"] = path_check(path, problem)
         except Exception as e:  # HPP raises on its iteration and time limits
             run.update(success=False, error=str(e).splitlines()[0][:160] if str(e) else type(e).__name__)
         run["time_s"] = round(time.perf_counter() - t0, 4)
+        if path is not None:
+            run["path_length"] = round(path.length(), 4)
+            if verify_model is not None:
+                run["check"] = path_check(path, problem, verify_model)
         run["nodes"] = len(planner.roadmap().nodes())
         results.append(run)
         print("RUN " + json.dumps(run), flush=True)
