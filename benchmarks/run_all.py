@@ -147,6 +147,7 @@ BENCHES = {
                        "dual_arm_carry:sequence"),
                       ("profile_planning.py", "--runs", "1"), profile_table),
     "projection": Bench(("bench_projection.py", "--rounds", "3"), ("bench_projection.py", "--n", "50")),
+    "clearance": Bench(("bench_clearance.py", "--runs", "5"), ("bench_clearance.py", "--runs", "1")),
     "controller": Bench(("bench_controller.py",), ("bench_controller.py", "--steps", "200")),
     "vision": Bench(("bench_vision.py",), ("bench_vision.py", "--frames", "20", "--seconds", "1")),
     "execution": Bench(("bench_execution.py", "--trials", "20"), ("bench_execution.py", "--trials", "2", "--seconds", "1")),
