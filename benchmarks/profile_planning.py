@@ -88,8 +88,7 @@ def by_file(stats: pstats.Stats, n: int = 12) -> str:
     """Own time (tottime) summed per source file: an exclusive breakdown."""
     files: dict[str, float] = {}
     for f, _, tt, _ in _entries(stats):
-        key = f.replace(str(HERE.parent) + "/", "") if f != "~" else "built-ins (numpy, C)"
-        key = key.split("site-packages/")[-1]
+        key = package_paths(f) if f != "~" else "built-ins (numpy, C)"
         files[key] = files.get(key, 0.0) + tt
     t = total(stats)
     rows = sorted(files.items(), key=lambda kv: -kv[1])[:n]
@@ -104,9 +103,13 @@ def top(stats: pstats.Stats, n: int = 30) -> str:
     buf = io.StringIO()
     stats.stream = buf
     stats.sort_stats("cumulative").print_stats(n)
-    # the absolute paths of this machine say nothing to a reader: keep the package paths
-    root = str(HERE.parent) + "/"
-    return buf.getvalue().replace(root, "")
+    return package_paths(buf.getvalue())
+
+
+def package_paths(text: str) -> str:
+    """The absolute paths of the machine say nothing to a reader: keep the package paths."""
+    text = text.replace(str(HERE.parent) + "/", "")
+    return re.sub(r"[^\s;(]*(site-packages|lib/python3\.\d+)/", "", text)
 
 
 def profile_row(problem: str, planner: str, runs: int, timeout: float) -> tuple[dict, pstats.Stats]:
@@ -173,7 +176,7 @@ def flame(problem: str, planner: str, runs: int, out: Path) -> str | None:
                             sys.executable, "-c", code], capture_output=True, text=True)
         if r.returncode != 0 or not raw.exists():
             return (r.stderr.strip().splitlines() or ["py-spy failed"])[-1]
-        text = re.sub(r"[^ ;(]*site-packages/", "", raw.read_text().replace(str(HERE.parent) + "/", ""))
+        text = package_paths(raw.read_text())
         write_atomic(out, gzip.compress(text.encode(), mtime=0))
     return None
 
