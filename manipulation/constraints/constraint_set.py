@@ -160,6 +160,18 @@ def _seeded(
     )
 
 
+def _slots(index: np.ndarray) -> slice:
+    """The contiguous indices of one joint as a slice (cheaper to index with)."""
+    return slice(int(index[0]), int(index[-1]) + 1)
+
+
+def _selection(n: int, columns: np.ndarray) -> np.ndarray:
+    """The n x len(columns) matrix whose column k is the unit vector of ``columns[k]``."""
+    out = np.zeros((n, len(columns)))
+    out[columns, np.arange(len(columns))] = 1.0
+    return out
+
+
 def _level_layout(
     levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...]
 ) -> tuple[list[tuple[slice, ...]], list[int], list[np.ndarray]]:
@@ -184,6 +196,10 @@ class _Structure:
     model: pin.Model
     explicit: tuple[Explicit, ...]  # solved by substitution, in dependency order
     chained: tuple[Explicit, ...]  # those whose output moves with the free variables
+    explicit_q: tuple[slice, ...]  # configuration slots of each explicit output
+    chained_q: tuple[slice, ...]
+    chained_v: tuple[slice, ...]  # tangent columns of each chained output
+    chain_identity: np.ndarray  # nv x n_free, one on the free columns: T's start
     implicit: tuple[Implicit, ...]  # including the implicit forms of rejected explicits
     converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
@@ -296,6 +312,10 @@ class ConstraintSet:
             model=model,
             explicit=tuple(accepted),
             chained=tuple(x for x in accepted if x.input_joints),
+            explicit_q=tuple(_slots(e.out_q) for e in accepted),
+            chained_q=tuple(_slots(e.out_q) for e in accepted if e.input_joints),
+            chained_v=tuple(_slots(e.out_v) for e in accepted if e.input_joints),
+            chain_identity=_selection(model.nv, free),
             implicit=all_implicit,
             converted=tuple(converted),
             levels=levels,
@@ -466,13 +486,13 @@ class ConstraintSet:
     def _substitute(self, q: np.ndarray, constant: bool = True) -> None:
         """Write every explicit output into ``q``; with ``constant`` false only those with
         inputs (a Newton step moves no other output: their columns are not solved)."""
-        kin, stale = self._kin, True
+        kin, stale, s = self._kin, True, self._s
         written: set[int] = set()
-        for e in self._s.explicit if constant else self._s.chained:
+        for e, slots in (zip(s.explicit, s.explicit_q) if constant else zip(s.chained, s.chained_q)):
             if e.input_joints and (stale or not written.isdisjoint(e.input_joints)):
                 kin.update(q, jacobians=False)
                 stale, written = False, set()
-            q[e.out_q] = e.output_configuration(kin, self._rhs[e.name])
+            q[slots] = e.output_configuration(kin, self._rhs[e.name])
             written.add(e.output_joint)
 
     def levels(self, q: np.ndarray, jacobian: bool) -> list[tuple[np.ndarray, np.ndarray | None]]:
@@ -535,10 +555,9 @@ class ConstraintSet:
         r""":math:`T = \partial q / \partial q_{free}` (nv x n_free): identity on the free
         columns, :math:`\partial g_k/\partial q\; T` on the outputs, in solving order."""
         s = self._s
-        T = np.zeros((s.model.nv, len(s.free)))
-        T[s.free, np.arange(len(s.free))] = 1.0
-        for e in s.chained:
-            T[e.out_v] = e.output_jacobian(kin, self._rhs[e.name]) @ T
+        T = s.chain_identity.copy()
+        for e, cols in zip(s.chained, s.chained_v):
+            T[cols] = e.output_jacobian(kin, self._rhs[e.name]) @ T
         return T
 
     def residual(self, q: np.ndarray) -> float:
@@ -654,7 +673,10 @@ class ConstraintSet:
             for e, S, cols in zip(s.sliding, self._basis, s.sliding_cols):
                 v[e.out_v] = S @ delta[cols]
             delta = delta[: len(s.free)]
-        v[s.free] = delta
+        if s.free_slice is not None:
+            v[s.free_slice] = delta
+        else:
+            v[s.free] = delta
         for ff in s.free_flyers:
             # world translation step -> body velocity; pinocchio's exp6 then moves the
             # translation by dp up to second order, which Newton does not mind

@@ -95,14 +95,15 @@ class Polygon2D:
 
     def is_inside(self, p: np.ndarray) -> bool:
         """Whether ``p`` is in the polygon (its boundary included)."""
-        return bool((self.normals @ p - self.offsets).max() <= 0.0)
+        # max of a list: numpy's reduction costs ~1 us on a handful of edges
+        return max((self.normals @ p - self.offsets).tolist()) <= 0.0
 
     def outside_offset(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r"""``(e, de/dp)`` where :math:`e = p - \Pi(p)`, :math:`\Pi` the closest point of
         the polygon: zero inside, the outward offset outside. Continuous; :math:`de/dp` is
         :math:`n n^T` off an edge of outward normal :math:`n`, :math:`I_2` off a vertex,
         0 inside."""
-        if (self.normals @ p - self.offsets).max() <= 0.0:
+        if self.is_inside(p):
             return _ZERO2, _ZERO22
         w = p - self.vertices
         d = self.edges

@@ -325,6 +325,7 @@ class ContinuousValidator(SegmentValidator):
         geom = scene.geom
         active = [k for k, p in enumerate(geom.collisionPairs) if self.checker.gdata.activeCollisionPairs[k]]
         self._pairs = np.array(active, dtype=int)
+        self._pair_ids = [int(k) for k in active]
         self._a = np.array([geom.collisionPairs[k].first for k in active], dtype=int)
         self._b = np.array([geom.collisionPairs[k].second for k in active], dtype=int)
         self._results = [self.checker.gdata.distanceResults[k] for k in active]
@@ -332,6 +333,7 @@ class ContinuousValidator(SegmentValidator):
         self._position = {k: i for i, k in enumerate(active)}
         self._margin = np.zeros(len(active))  # per active pair
         self.distance_queries = 0
+        self.pair_distances = 0  # pairs measured, all queries together
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
@@ -343,9 +345,25 @@ class ContinuousValidator(SegmentValidator):
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
         self.distance_queries += 1
+        self.pair_distances += len(self._results)
         c = self.checker
         pin.computeDistances(c.model, c.data, c.geom, c.gdata, q)
         return np.array([r.min_distance for r in self._results])
+
+    def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray) -> np.ndarray:
+        """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
+        measured at ``q``, the other entries kept; all of them measured where that is
+        cheaper (one batched query costs about as much as a third to a half of its pairs
+        one by one)."""
+        if 2 * stale.size > d.size:
+            return self._distances(q)
+        self.distance_queries += 1
+        self.pair_distances += stale.size
+        c, ids = self.checker, self._pair_ids
+        pin.updateGeometryPlacements(c.model, c.data, c.geom, c.gdata, q)
+        for i in stale.tolist():
+            d[i] = pin.computeDistance(c.geom, c.gdata, ids[i]).min_distance
+        return d
 
     def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
         """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
@@ -373,10 +391,12 @@ class ContinuousValidator(SegmentValidator):
         if total <= 0.0:
             return True, carried
         discrete = self.step / total
-        moving = closing > 0
+        moving = np.flatnonzero(closing > 0)
         # the loop runs once per distance query: what does not change is taken out of it
-        closing_moving = closing[moving] if moving.any() else None
+        closing_moving = closing[moving] if moving.size else None
         margin, margin_moving = self._margin, self._margin[moving]
+        # d: lower bounds of the distances at s, exact where ``fresh``; a pair whose bound
+        # already certifies the rest of the piece is not measured again
         s, d, fresh = 0.0, carried, False
         while True:
             if d is None:
@@ -384,17 +404,25 @@ class ContinuousValidator(SegmentValidator):
                 fresh = True
                 if (d <= 0.0).any() or (d < margin).any():
                     return False, None
-            certified = float(((d[moving] - margin_moving) / closing_moving).min()) if closing_moving is not None else np.inf
+            if closing_moving is None:
+                return True, d
+            steps = (d[moving] - margin_moving) / closing_moving
+            certified = float(steps.min())
             if certified >= 1.0 - s:
                 return True, d - closing * (1.0 - s)
             if certified < DISTANCE_PAYS * discrete:
                 if not fresh:
-                    d = None  # the carried bounds are stale: measure again here
+                    # the bounds of the pairs that limit the step are stale: measure those
+                    stale = moving[steps < 1.0 - s]
+                    d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale)
+                    fresh = True
+                    if (d[stale] <= 0.0).any() or (d[stale] < margin[stale]).any():
+                        return False, None
                     continue
                 # close to contact: a distance buys little motion, plain checks are cheaper
                 return self._discrete_rest(q0, q1, s, discrete, certified), None
             s += certified
-            d, fresh = None, False
+            d, fresh = d - closing * certified, False
 
     def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float, certified: float) -> bool:
         """Samples from ``s`` (whose distances were measured, certifying ``[s, s +
