@@ -9,6 +9,8 @@ already the output of another explicit constraint, or it would close a cycle).
 
 from __future__ import annotations
 
+import math
+
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 
@@ -240,6 +242,8 @@ class ExplicitRelativePose(_FreeFlyerPose):
         return self._fixed_C if self._fixed_C is not None else self._C(rhs)
 
     def rhs_from(self, kin: Kinematics) -> np.ndarray:
+        if self._fixed_C is not None:
+            return np.zeros(6)  # no parameter row: the rhs is zero wherever q is
         value = pose_error(self.function.relative_pose(kin))
         return np.where(self._param_rows, value, 0.0)
 
@@ -350,10 +354,9 @@ class ExplicitPlacement(_FreeFlyerPose):
 
     def rhs_from(self, kin: Kinematics) -> np.ndarray:
         st = self.pairs.state(kin)
-        R = st.M.rotation
-        xy = st.M.translation[:2] - st.outside
-        yaw = np.arctan2(R[1, 0] - R[0, 1], R[0, 0] + R[1, 1])
-        return np.array([float(st.pair), xy[0], xy[1], yaw])
+        (r00, r01, _), (r10, r11, _), _ = st.M.rotation.tolist()  # floats: no numpy scalars
+        (x, y, _), (ox, oy) = st.M.translation.tolist(), st.outside.tolist()
+        return np.array([float(st.pair), x - ox, y - oy, math.atan2(r10 - r01, r00 + r11)])
 
     def sliding_basis(self, rhs: np.ndarray) -> np.ndarray | None:
         r"""On a fixed support, the object slides on the pair ``rhs[0]``: the body
