@@ -292,6 +292,8 @@ class SegmentValidator:
         return True
 
 
+_min, _max = np.minimum.reduce, np.maximum.reduce
+
 DISTANCE_PAYS = 4.0
 """A distance query costs about 3.4 collision checks on convex hulls: worth it when it
 certifies at least this many discrete steps."""
@@ -334,6 +336,7 @@ class ContinuousValidator(SegmentValidator):
         self._margin = np.zeros(len(active))  # per active pair
         self.distance_queries = 0
         self.pair_distances = 0  # pairs measured, all queries together
+        self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
@@ -374,7 +377,9 @@ class ContinuousValidator(SegmentValidator):
         if check_start and not self.is_free(waypoints[0]):
             return False
         carried = None
-        held = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
+        held = self._held.get(rigid)
+        if held is None:
+            held = self._held[rigid] = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
         for a, b in zip(waypoints[:-1], waypoints[1:]):
             ok, carried = self._piece_free(a, b, carried, held)
             if not ok:
@@ -387,7 +392,8 @@ class ContinuousValidator(SegmentValidator):
         closing, per_geometry = self._closing(pin.difference(self.model, q0, q1))
         if held.size:
             closing[held] = np.minimum(closing[held], RIGID_DRIFT)
-        total = float(per_geometry.max(initial=0.0))
+        # ufunc reductions: the ndarray methods add ~1 us of Python each, in the inner loop
+        total = float(_max(per_geometry, initial=0.0))
         if total <= 0.0:
             return True, carried
         discrete = self.step / total
@@ -402,12 +408,12 @@ class ContinuousValidator(SegmentValidator):
             if d is None:
                 d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s))
                 fresh = True
-                if (d <= 0.0).any() or (d < margin).any():
+                if _min(d, initial=np.inf) <= 0.0 or _min(d - margin, initial=np.inf) < 0.0:
                     return False, None
             if closing_moving is None:
                 return True, d
             steps = (d[moving] - margin_moving) / closing_moving
-            certified = float(steps.min())
+            certified = float(_min(steps))
             if certified >= 1.0 - s:
                 return True, d - closing * (1.0 - s)
             if certified < DISTANCE_PAYS * discrete:
@@ -416,7 +422,7 @@ class ContinuousValidator(SegmentValidator):
                     stale = moving[steps < 1.0 - s]
                     d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale)
                     fresh = True
-                    if (d[stale] <= 0.0).any() or (d[stale] < margin[stale]).any():
+                    if _min(d[stale]) <= 0.0 or _min(d[stale] - margin[stale]) < 0.0:
                         return False, None
                     continue
                 # close to contact: a distance buys little motion, plain checks are cheaper
