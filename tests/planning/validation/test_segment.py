@@ -91,6 +91,35 @@ def test_continuous_validation_never_accepts_a_colliding_segment(box_table) -> N
     assert continuous.distance_queries > 0
 
 
+def test_bounds_carried_along_a_path_never_accept_a_colliding_path(box_table) -> None:
+    """Paths of several pieces, whose distance bounds carry from piece to piece and of
+    which only the pairs that limit the step are measured again, against a 1 mm sampling."""
+    from manipulation.planning.validation.segment import ContinuousValidator, with_convex_hulls
+
+    hulls = with_convex_hulls(box_table)
+    continuous, fine = ContinuousValidator(hulls, 0.005), SegmentValidator(hulls, 0.001)
+    rng = np.random.default_rng(5)
+    rejected = accepted = 0
+    for _ in range(60):
+        q = box_table.q_init.copy()
+        q[:6] += rng.uniform(-0.6, 0.6, 6)
+        path = [q]
+        for _ in range(4):
+            path.append(path[-1].copy())
+            path[-1][:6] += rng.uniform(-0.4, 0.4, 6)
+        path = np.array(path)
+        if not fine.is_free(path[0]):
+            continue
+        ok = continuous.is_valid_path(path)
+        if not fine.is_valid_path(path):
+            rejected += 1
+            assert not ok
+        accepted += ok
+    assert rejected > 3 and accepted > 3
+    # some queries measured a few pairs only
+    assert continuous.pair_distances < continuous.distance_queries * len(continuous._pairs)
+
+
 def _min_distance_along(checker, model, q0, q1, mask, samples: int = 200) -> float:
     out = np.inf
     for s in np.linspace(0.0, 1.0, samples + 1):
