@@ -312,6 +312,10 @@ class ContinuousValidator(SegmentValidator):
     :class:`PairBound` over the piece (the motions of the two geometries, less those of
     the joints above both); the next sample is
     that far, and the distances left at the piece's end carry over to the next piece.
+    Between two samples every distance is carried as a lower bound,
+    :math:`d_k - c_k \Delta s`: at the next sample only the pairs whose bound no longer
+    certifies the rest of the piece are measured again (one by one, or all in one batched
+    query where more than half of them are), the others keep their bounds.
     Where that is less than a few discrete steps (close to contact), the rest of the
     piece is checked as :class:`SegmentValidator` does (no body point moving more than
     :attr:`step` between two checks), which costs less there.
