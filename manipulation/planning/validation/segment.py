@@ -292,6 +292,8 @@ class SegmentValidator:
         return True
 
 
+_min, _max = np.minimum.reduce, np.maximum.reduce
+
 DISTANCE_PAYS = 4.0
 """A distance query costs about 3.4 collision checks on convex hulls: worth it when it
 certifies at least this many discrete steps."""
@@ -310,6 +312,10 @@ class ContinuousValidator(SegmentValidator):
     :class:`PairBound` over the piece (the motions of the two geometries, less those of
     the joints above both); the next sample is
     that far, and the distances left at the piece's end carry over to the next piece.
+    Between two samples every distance is carried as a lower bound,
+    :math:`d_k - c_k \Delta s`: at the next sample only the pairs whose bound no longer
+    certifies the rest of the piece are measured again (one by one, or all in one batched
+    query where more than half of them are), the others keep their bounds.
     Where that is less than a few discrete steps (close to contact), the rest of the
     piece is checked as :class:`SegmentValidator` does (no body point moving more than
     :attr:`step` between two checks), which costs less there.
@@ -325,6 +331,7 @@ class ContinuousValidator(SegmentValidator):
         geom = scene.geom
         active = [k for k, p in enumerate(geom.collisionPairs) if self.checker.gdata.activeCollisionPairs[k]]
         self._pairs = np.array(active, dtype=int)
+        self._pair_ids = [int(k) for k in active]
         self._a = np.array([geom.collisionPairs[k].first for k in active], dtype=int)
         self._b = np.array([geom.collisionPairs[k].second for k in active], dtype=int)
         self._results = [self.checker.gdata.distanceResults[k] for k in active]
@@ -332,6 +339,8 @@ class ContinuousValidator(SegmentValidator):
         self._position = {k: i for i, k in enumerate(active)}
         self._margin = np.zeros(len(active))  # per active pair
         self.distance_queries = 0
+        self.pair_distances = 0  # pairs measured, all queries together
+        self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
@@ -343,9 +352,25 @@ class ContinuousValidator(SegmentValidator):
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
         self.distance_queries += 1
+        self.pair_distances += len(self._results)
         c = self.checker
         pin.computeDistances(c.model, c.data, c.geom, c.gdata, q)
         return np.array([r.min_distance for r in self._results])
+
+    def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray) -> np.ndarray:
+        """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
+        measured at ``q``, the other entries kept; all of them measured where that is
+        cheaper (one batched query costs about as much as a third to a half of its pairs
+        one by one)."""
+        if 2 * stale.size > d.size:
+            return self._distances(q)
+        self.distance_queries += 1
+        self.pair_distances += stale.size
+        c, ids = self.checker, self._pair_ids
+        pin.updateGeometryPlacements(c.model, c.data, c.geom, c.gdata, q)
+        for i in stale.tolist():
+            d[i] = pin.computeDistance(c.geom, c.gdata, ids[i]).min_distance
+        return d
 
     def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
         """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
@@ -356,7 +381,9 @@ class ContinuousValidator(SegmentValidator):
         if check_start and not self.is_free(waypoints[0]):
             return False
         carried = None
-        held = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
+        held = self._held.get(rigid)
+        if held is None:
+            held = self._held[rigid] = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
         for a, b in zip(waypoints[:-1], waypoints[1:]):
             ok, carried = self._piece_free(a, b, carried, held)
             if not ok:
@@ -369,32 +396,43 @@ class ContinuousValidator(SegmentValidator):
         closing, per_geometry = self._closing(pin.difference(self.model, q0, q1))
         if held.size:
             closing[held] = np.minimum(closing[held], RIGID_DRIFT)
-        total = float(per_geometry.max(initial=0.0))
+        # ufunc reductions: the ndarray methods add ~1 us of Python each, in the inner loop
+        total = float(_max(per_geometry, initial=0.0))
         if total <= 0.0:
             return True, carried
         discrete = self.step / total
-        moving = closing > 0
+        moving = np.flatnonzero(closing > 0)
         # the loop runs once per distance query: what does not change is taken out of it
-        closing_moving = closing[moving] if moving.any() else None
+        closing_moving = closing[moving] if moving.size else None
         margin, margin_moving = self._margin, self._margin[moving]
+        # d: lower bounds of the distances at s, exact where ``fresh``; a pair whose bound
+        # already certifies the rest of the piece is not measured again
         s, d, fresh = 0.0, carried, False
         while True:
             if d is None:
                 d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s))
                 fresh = True
-                if (d <= 0.0).any() or (d < margin).any():
+                if _min(d, initial=np.inf) <= 0.0 or _min(d - margin, initial=np.inf) < 0.0:
                     return False, None
-            certified = float(((d[moving] - margin_moving) / closing_moving).min()) if closing_moving is not None else np.inf
+            if closing_moving is None:
+                return True, d
+            steps = (d[moving] - margin_moving) / closing_moving
+            certified = float(_min(steps))
             if certified >= 1.0 - s:
                 return True, d - closing * (1.0 - s)
             if certified < DISTANCE_PAYS * discrete:
                 if not fresh:
-                    d = None  # the carried bounds are stale: measure again here
+                    # the bounds of the pairs that limit the step are stale: measure those
+                    stale = moving[steps < 1.0 - s]
+                    d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale)
+                    fresh = True
+                    if _min(d[stale]) <= 0.0 or _min(d[stale] - margin[stale]) < 0.0:
+                        return False, None
                     continue
                 # close to contact: a distance buys little motion, plain checks are cheaper
                 return self._discrete_rest(q0, q1, s, discrete, certified), None
             s += certified
-            d, fresh = None, False
+            d, fresh = d - closing * certified, False
 
     def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float, certified: float) -> bool:
         """Samples from ``s`` (whose distances were measured, certifying ``[s, s +
