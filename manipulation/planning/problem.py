@@ -22,6 +22,7 @@ from manipulation.planning.leaves.ompl import plan_in_reduced_leaf_ompl
 from manipulation.planning.leaves.shortcut import shortcut
 from manipulation.planning.validation.segment import ContinuousValidator, SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene
+from manipulation.scene.roots import sample_roots
 
 STATE_TOLERANCE = 1e-3
 """How far (configuration distance) the init or goal may be from its state: an object
@@ -111,13 +112,20 @@ class PlanningProblem:
         """``q`` with the joints of ``robot`` (of every robot when ``None``) drawn uniformly
         in their bounds; objects and the other robots kept."""
         out = q.copy()
+        roots = [r for name, r in self.scene.roots.items() if robot is None or name == robot]
         if robot is None:
             r = np.arange(self.scene.robot_slice().start, self.scene.robot_slice().stop)
         else:
             r = np.array([self.model.joints[self.model.getJointId(j)].idx_q for j in self.scene.robots[robot]], dtype=int)
         lo, hi = self.model.lowerPositionLimit[r], self.model.upperPositionLimit[r]
         out[r] = lo + self.rng.random(len(lo)) * (hi - lo)
+        sample_roots(out, roots, self.model, self.rng)  # Lie groups: unit rotations, yaw in its range
         return out
+
+    @property
+    def yaw_bounds(self) -> dict[int, tuple[float, float]]:
+        """First configuration slot of each planar root -> its yaw range."""
+        return {r.idx_q: r.yaw for r in self.scene.roots.values() if r.kind == "planar"}
 
     def goal_reached(self, q: np.ndarray) -> bool:
         slots = _goal_slots(self.scene)
@@ -133,7 +141,7 @@ class PlanningProblem:
         if not cs.is_satisfied(qb, 10 * cs.settings.error_threshold):
             self.diagnostics.projection_failures[transition] += 1
             return None
-        motion = LeafMotion.of(cs, qa, self.settings.projection_step)
+        motion = LeafMotion.of(cs, qa, self.settings.projection_step, self.yaw_bounds)
         rigid = self.rigid_pairs(transition) if motion.reduced is not None else frozenset()
         validator = self.validator_for(transition)
         straight = motion.straight(qa, qb)
@@ -209,7 +217,11 @@ def _goal_slots(scene: Scene) -> np.ndarray:
         slots.extend(range(i, i + 7))
     for r in scene.goal_robots:
         for j in scene.robots[r]:
-            slots.append(scene.model.joints[scene.model.getJointId(j)].idx_q)
+            if r not in scene.roots or j != f"{r}/root_joint":
+                slots.append(scene.model.joints[scene.model.getJointId(j)].idx_q)
+    for r in scene.goal_roots:
+        root = scene.roots[r]
+        slots.extend(range(root.idx_q, root.idx_q + root.nq))
     return np.array(sorted(slots), dtype=int)
 
 

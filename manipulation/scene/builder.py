@@ -34,6 +34,14 @@ from manipulation.spec import LoadedProblem
 from manipulation.spec import models as m
 from manipulation.spec.resources import package_dirs, resolve_uri
 from manipulation.spec.srdf import Srdf, SrdfPose, parse_srdf
+from manipulation.scene.roots import (
+    RootFrame,
+    bound_root,
+    check_root_in_bounds,
+    check_root_keys,
+    root_configuration,
+    root_joint_model,
+)
 
 QUATERNION_BOUND = 1.0001  # as HPP: quaternion components of free-flyers bounded by [-1, 1]
 
@@ -67,6 +75,8 @@ class Scene:
     q_goal: np.ndarray  # goal object poses; robots at their goal joints if given, else as in init
     goal_robots: tuple[str, ...]  # robots whose goal configuration is given
     goal_objects: tuple[str, ...]  # objects whose goal pose is given
+    roots: dict[str, RootFrame] = field(default_factory=dict)  # robot -> its floating root (``roots.py``)
+    goal_roots: tuple[str, ...] = ()  # robots whose goal root pose is given
 
     def with_planner_settings(self, **updates) -> "Scene":
         """This scene with its problem's ``planner`` settings updated (e.g.
@@ -78,6 +88,11 @@ class Scene:
     @property
     def problem(self) -> m.Problem:
         return self.loaded.problem
+
+    @property
+    def goal_configures_robots(self) -> bool:
+        """Whether the goal gives robot joints or root poses (else robots end anywhere)."""
+        return bool(self.goal_robots or self.goal_roots)
 
     @property
     def nq(self) -> int:
@@ -193,7 +208,10 @@ class _Builder:
         self.owners = [g.name.split("/", 1)[0] for g in self.geom.geometryObjects]
 
     def add_robot(self, name: str, robot: m.Robot) -> None:
-        _, model, geom_c = _load_urdf(self.loaded, robot.urdf, ("robots", name, "urdf"))
+        root = root_joint_model(robot.root_joint)
+        _, model, geom_c = _load_urdf(self.loaded, robot.urdf, ("robots", name, "urdf"), root)
+        if root is not None:
+            bound_root(model, robot, self.problem.workspace)
         srdf, srdf_path = _srdf(self.loaded, robot.srdf, ("robots", name, "srdf"))
         self.srdfs[name] = srdf
         geom_c.addAllCollisionPairs()
@@ -230,7 +248,9 @@ class _Builder:
         ids = []
         for j, v in values.items():
             jid = _joint_id(model, j, name, self.loaded.where("robots", name))
-            q_ref[model.joints[jid].idx_q] = v
+            iq, nq = model.joints[jid].idx_q, model.joints[jid].nq
+            # a continuous joint's configuration is (cos, sin) of its angle
+            q_ref[iq:iq + nq] = (math.cos(v), math.sin(v)) if nq == 2 else v
             ids.append(jid)
             self.locked[f"{name}/{j}"] = float(v)
         return pin.buildReducedModel(model, geom, ids, q_ref)
@@ -485,13 +505,16 @@ def _add_collision_pairs(b: _Builder, kinds: dict[str, str]) -> None:
 
 
 # ------------------------------------------------------------------ layout
-def _layout(model: pin.Model, objects: dict[str, ObjectInfo]) -> tuple[LayoutEntry, ...]:
+def _layout(model: pin.Model, objects: dict[str, ObjectInfo], roots: dict[str, RootFrame]) -> tuple[LayoutEntry, ...]:
     by_joint = {o.joint_id: o for o in objects.values()}
+    root_joints = {r.joint_id for r in roots.values()}
     entries = []
     for jid in range(1, model.njoints):
         j = model.joints[jid]
         if jid in by_joint:
             entries.append(LayoutEntry(by_joint[jid].name, "object", j.idx_q, j.nq, j.idx_v, j.nv))
+        elif jid in root_joints:
+            entries.append(LayoutEntry(model.names[jid], "root", j.idx_q, j.nq, j.idx_v, j.nv))
         else:
             entries.append(LayoutEntry(model.names[jid], "joint", j.idx_q, j.nq, j.idx_v, j.nv))
     return tuple(sorted(entries, key=lambda e: e.idx_q))
@@ -499,6 +522,7 @@ def _layout(model: pin.Model, objects: dict[str, ObjectInfo]) -> tuple[LayoutEnt
 
 def build_scene(loaded: LoadedProblem) -> Scene:
     """Compile a validated problem into the composite scene."""
+    check_root_keys(loaded.problem, loaded.where)
     b = _Builder(loaded)
     kinds: dict[str, str] = {}
     for name, robot in loaded.problem.robots.items():
@@ -525,13 +549,39 @@ def build_scene(loaded: LoadedProblem) -> Scene:
     for go in b.geom.geometryObjects:
         # coal leaves a primitive's bounding sphere unset (radius -1) until asked
         go.geometry.computeLocalAABB()
-    layout = _layout(b.model, objects)
-    robots = {r: tuple(e.name for e in layout if e.kind == "joint" and e.name.startswith(f"{r}/")) for r in loaded.problem.robots}
+    roots = _roots(b)
+    layout = _layout(b.model, objects, roots)
+    robots = {r: tuple(e.name for e in layout if e.kind in ("joint", "root") and e.name.startswith(f"{r}/")) for r in loaded.problem.robots}
     q_init = _configuration(b, robots, loaded.problem.init.robots, loaded.problem.init.objects, None, "init")
     q_goal = _configuration(b, robots, loaded.problem.goal.robots, loaded.problem.goal.objects, q_init, "goal")
+    _place_roots(b, roots, q_init, loaded.problem.init.roots, "init")
+    _place_roots(b, roots, q_goal, loaded.problem.goal.roots, "goal")
     return Scene(loaded, b.model, b.geom, layout, robots, grippers, handles, surfaces, objects, markers, cameras,
                  tuple(b.owners), kinds, dict(b.locked), q_init, q_goal,
-                 tuple(loaded.problem.goal.robots), tuple(loaded.problem.goal.objects))
+                 tuple(loaded.problem.goal.robots), tuple(loaded.problem.goal.objects),
+                 roots, tuple(loaded.problem.goal.roots))
+
+
+def _roots(b: _Builder) -> dict[str, RootFrame]:
+    """The floating roots of the composite model, by robot."""
+    out = {}
+    for rname, robot in b.problem.robots.items():
+        if robot.root_joint == "fixed":
+            continue
+        jid = b.model.getJointId(f"{rname}/root_joint")
+        j = b.model.joints[jid]
+        yaw = robot.root_bounds.yaw if robot.root_bounds is not None and robot.root_bounds.yaw is not None else (-math.pi, math.pi)
+        out[rname] = RootFrame(rname, robot.root_joint, jid, j.idx_q, j.nq, j.idx_v, j.nv, tuple(yaw))
+    return out
+
+
+def _place_roots(b: _Builder, roots: dict[str, RootFrame], q: np.ndarray, poses: dict[str, m.Pose], which: str) -> None:
+    """Write the root poses of ``init``/``goal`` into ``q`` (checked against the bounds)."""
+    for rname, pose in poses.items():
+        root = roots[rname]
+        where = b.loaded.where(which, "roots", rname)
+        q[root.idx_q:root.idx_q + root.nq] = root_configuration(root, se3(b.problem.robots[rname].base), se3(pose), where)
+        check_root_in_bounds(b.model, root, q, where, which)
 
 
 def _configuration(b: _Builder, robots: dict[str, tuple[str, ...]], robot_values: dict, object_poses: dict,
@@ -544,12 +594,13 @@ def _configuration(b: _Builder, robots: dict[str, tuple[str, ...]], robot_values
         if rname not in robots:
             raise ProblemError(f"{b.loaded.where(which, 'robots', rname)}: {which} names robot '{rname}', which the problem does not declare (robots: {', '.join(robots)}).")
     for rname, joints in robots.items():
+        actuated = [j for j in joints if j != f"{rname}/root_joint"]
         if rname not in robot_values:
-            if default is None and joints:
-                raise ProblemError(f"{b.loaded.where(which)}: {which}.robots has no joint values for robot '{rname}'. Add '{rname}: [{', '.join('0' for _ in joints)}]' (joints {', '.join(j.split('/', 1)[1] for j in joints)}).")
+            if default is None and actuated:
+                raise ProblemError(f"{b.loaded.where(which)}: {which}.robots has no joint values for robot '{rname}'. Add '{rname}: [{', '.join('0' for _ in actuated)}]' (joints {', '.join(j.split('/', 1)[1] for j in actuated)}).")
             continue
         where = b.loaded.where(which, "robots", rname)
-        values = _robot_q(model, rname, robot_values[rname], b.srdfs[rname], list(joints), where)
+        values = _robot_q(model, rname, robot_values[rname], b.srdfs[rname], actuated, where)
         for jname, v in values.items():
             jid = model.getJointId(jname)
             iq = model.joints[jid].idx_q

@@ -97,10 +97,12 @@ class CameraFrame:
 
 @dataclass(frozen=True)
 class LayoutEntry:
-    """One slice of the configuration vector: a robot joint or an object's free-flyer."""
+    """One slice of the configuration vector: a robot joint, a robot's floating root
+    (``<robot>/root_joint``, pinocchio's planar or free-flyer configuration) or an
+    object's free-flyer."""
 
     name: str  # robot-prefixed joint name, or '<object>' for an object
-    kind: Literal["joint", "object"]
+    kind: Literal["joint", "object", "root"]
     idx_q: int
     nq: int
     idx_v: int
@@ -108,8 +110,10 @@ class LayoutEntry:
 
     def variables(self) -> list[str]:
         """Names of the configuration variables of this slice, in order."""
-        if self.kind == "object":
+        if self.kind == "object" or (self.kind == "root" and self.nq == 7):
             return [f"{self.name}/{c}" for c in ("x", "y", "z", "qx", "qy", "qz", "qw")]
+        if self.kind == "root":
+            return [f"{self.name}/{c}" for c in ("x", "y", "cos", "sin")]
         if self.nq == 1:
             return [self.name]
         return [f"{self.name}[{i}]" for i in range(self.nq)]

@@ -168,6 +168,50 @@ class Marker(Closed):
     pose: Pose = Field(description="marker frame in the body frame: z out of the face, x right, y up")
 
 
+class RootBounds(Closed):
+    """Bounds of a floating root (HPP's ``setJointBounds`` on ``root_joint``), in the frame
+    it moves in (``base``): [lower, upper] of its position, and of its yaw for a planar
+    root. An axis not given takes the ``workspace`` bounds (yaw: a full turn)."""
+
+    x: tuple[float, float] | None = None
+    y: tuple[float, float] | None = None
+    z: tuple[float, float] | None = Field(default=None, description="free-flyer roots only")
+    yaw: tuple[float, float] | None = Field(default=None, description="planar roots only (rad)")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "RootBounds":
+        for axis in ("x", "y", "z", "yaw"):
+            b = getattr(self, axis)
+            if b is not None and not b[0] < b[1]:
+                raise ValueError(f"root_bounds.{axis}: lower {b[0]} must be below upper {b[1]}")
+        return self
+
+
+class RootVelocity(Closed):
+    """Velocity limits of a floating root, on its body-frame twist."""
+
+    linear: PositiveFloat = Field(default=0.5, description="m/s, each axis")
+    angular: PositiveFloat = Field(default=1.0, description="rad/s, each axis")
+
+
+class Balance(Closed):
+    """Quasi-static equilibrium kept in every state and along every transition (HPP's
+    static stability). ``fixed_feet``: each foot keeps its initial pose in the world;
+    ``sliding_feet``: the feet stay flat on the ground they stand on at init and keep their
+    relative pose (the robot may slide). ``com: relative``: the centre of mass keeps its
+    initial position in the first foot's frame (HPP's relative-com);
+    ``com: support_polygon``: its ground projection stays inside the feet's support
+    polygon shrunk by ``margin`` (an inequality)."""
+
+    feet: list[Name] = Field(min_length=1, description="links (URDF names) the robot stands on, e.g. its sole frames")
+    mode: Literal["fixed_feet", "sliding_feet"] = "fixed_feet"
+    com: Literal["relative", "support_polygon"] = "relative"
+    margin: NonNegativeFloat = Field(default=0.02, description="support_polygon: how far inside the polygon the CoM's projection stays (m)")
+    sole: tuple[PositiveFloat, PositiveFloat] | None = Field(
+        default=None, description="length (x) and width (y) of each foot's sole, a rectangle centred on the foot frame; "
+                                  "default: the foot link's collision geometry, seen from below")
+
+
 class Robot(Closed):
     """A robot from a URDF (and optional SRDF). URIs: ``package://example-robot-data/...``,
     ``package://hpp_environments/...`` (resolved offline) or paths relative to the problem file."""
@@ -178,6 +222,12 @@ class Robot(Closed):
     joint_limits: dict[Name, tuple[float, float]] = Field(default_factory=dict, description="joint -> [lower, upper] overrides")
     locked_joints: dict[Name, float] = Field(default_factory=dict, description="joint -> value held fixed everywhere")
     velocity_limits: dict[Name, PositiveFloat] = Field(default_factory=dict, description="joint -> max |velocity| overrides (rad/s or m/s)")
+    root_joint: Literal["fixed", "planar", "freeflyer"] = Field(
+        default="fixed", description="'fixed': the root link at 'base'; 'planar': it moves in the x-y plane of 'base' "
+                                     "(x, y, yaw); 'freeflyer': it moves freely (its pose in init.roots)")
+    root_bounds: RootBounds | None = Field(default=None, description="bounds of a floating root's position (and yaw)")
+    root_velocity: RootVelocity = RootVelocity()
+    balance: Balance | None = Field(default=None, description="quasi-static equilibrium of a standing robot")
 
     @field_validator("joint_limits")
     @classmethod
@@ -267,6 +317,7 @@ class Init(Closed):
 
     robots: dict[Name, list[float] | dict[Name, float] | str] = Field(default_factory=dict)
     objects: dict[Name, Pose] = Field(default_factory=dict)
+    roots: dict[Name, Pose] = Field(default_factory=dict, description="robot -> world pose of its floating root link")
 
 
 class Goal(Closed):
@@ -274,6 +325,7 @@ class Goal(Closed):
 
     objects: dict[Name, Pose] = Field(default_factory=dict)
     robots: dict[Name, list[float] | dict[Name, float] | str] = Field(default_factory=dict)
+    roots: dict[Name, Pose] = Field(default_factory=dict, description="robot -> world pose of its floating root link")
 
 
 class VisibilityRequirement(Closed):

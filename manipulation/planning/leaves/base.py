@@ -14,7 +14,7 @@ largest near its middle and shrinks as the square of the piece's length).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -24,56 +24,98 @@ from manipulation.constraints import ConstraintSet
 
 def free_slots(constraints: ConstraintSet) -> np.ndarray | None:
     """Configuration slots of the free tangent columns when each is a 1-dof joint whose
-    coordinate is its tangent (revolute, prismatic); ``None`` otherwise."""
+    coordinate is its tangent (revolute, prismatic) or a column of a planar root (its
+    x, y and angle: see :func:`free_chart`); ``None`` otherwise."""
+    chart = free_chart(constraints)
+    return None if chart is None else chart[0]
+
+
+def free_chart(constraints: ConstraintSet) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(slots, planar)``: the configuration slots of the free 1-dof joints, and the first
+    slot of each free planar joint (x y cos sin), whose chart is (x, y, yaw) with
+    ``yaw = atan2(sin, cos)``; ``None`` when a free column belongs to another joint kind
+    (a free-flyer: no global chart) or a planar joint is only partly free."""
     model = constraints.model
-    by_column = {}
+    by_column, planar_of = {}, {}
     for j in model.joints[1:]:
         if j.nq == 1 and j.nv == 1:
             by_column[j.idx_v] = j.idx_q
-    cols = constraints.free_columns
-    if not all(c in by_column for c in cols):
-        return None
-    return np.array([by_column[c] for c in cols], dtype=int)
+        elif j.shortname() == "JointModelPlanar":
+            for k in range(3):
+                planar_of[j.idx_v + k] = j.idx_q
+    cols = list(constraints.free_columns)
+    slots, planar = [], []
+    for c in cols:
+        if c in by_column:
+            slots.append(by_column[c])
+        elif c in planar_of:
+            if planar_of[c] not in planar:
+                planar.append(planar_of[c])
+        else:
+            return None
+    for iq in planar:
+        iv = next(j.idx_v for j in model.joints[1:] if j.idx_q == iq)
+        if not all(iv + k in cols for k in range(3)):
+            return None
+    return np.array(slots, dtype=int), np.array(planar, dtype=int)
 
 
 @dataclass
 class ReducedLeaf:
-    """An explicit leaf and its free coordinates ``slots`` (see the module docstring).
-    ``template`` supplies the slots that no constraint writes and that are not free."""
+    """An explicit leaf and its free coordinates (see the module docstring): the 1-dof
+    joints' ``slots``, then (x, y, yaw) of each ``planar`` root. ``template`` supplies
+    the slots that no constraint writes and that are not free."""
 
     constraints: ConstraintSet
     slots: np.ndarray
     template: np.ndarray
     tolerance: float = 2.5e-5
+    planar: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    yaw_bounds: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     @classmethod
-    def of(cls, constraints: ConstraintSet, template: np.ndarray, tolerance: float = 2.5e-5) -> "ReducedLeaf | None":
-        """The reduced view of ``constraints`` if it is explicit in 1-dof joints."""
+    def of(cls, constraints: ConstraintSet, template: np.ndarray, tolerance: float = 2.5e-5,
+           yaw_bounds: dict[int, tuple[float, float]] | None = None) -> "ReducedLeaf | None":
+        """The reduced view of ``constraints`` if it is explicit in 1-dof joints and planar
+        roots (``yaw_bounds``: first slot of a planar root -> its yaw range)."""
         if constraints.implicit:
             return None
-        slots = free_slots(constraints)
-        if slots is None:
+        chart = free_chart(constraints)
+        if chart is None:
             return None
-        return cls(constraints, slots, np.array(template, dtype=float), tolerance)
+        slots, planar = chart
+        yaw = np.array([(yaw_bounds or {}).get(int(i), (-np.pi, np.pi)) for i in planar], dtype=float).reshape(-1, 2)
+        return cls(constraints, slots, np.array(template, dtype=float), tolerance, planar, yaw)
 
     @property
     def model(self) -> pin.Model:
         return self.constraints.model
 
     @property
+    def dimension(self) -> int:
+        return len(self.slots) + 3 * len(self.planar)
+
+    @property
     def lower(self) -> np.ndarray:
-        return self.model.lowerPositionLimit[self.slots]
+        lo = self.model.lowerPositionLimit
+        return np.concatenate([lo[self.slots]] + [(lo[i], lo[i + 1], y[0]) for i, y in zip(self.planar, self.yaw_bounds)])
 
     @property
     def upper(self) -> np.ndarray:
-        return self.model.upperPositionLimit[self.slots]
+        hi = self.model.upperPositionLimit
+        return np.concatenate([hi[self.slots]] + [(hi[i], hi[i + 1], y[1]) for i, y in zip(self.planar, self.yaw_bounds)])
 
     def coordinates(self, q: np.ndarray) -> np.ndarray:
-        return np.asarray(q, dtype=float)[self.slots].copy()
+        q = np.asarray(q, dtype=float)
+        return np.concatenate([q[self.slots]] + [(q[i], q[i + 1], np.arctan2(q[i + 3], q[i + 2])) for i in self.planar])
 
     def lift(self, x: np.ndarray) -> np.ndarray:
         q = self.template.copy()
-        q[self.slots] = x
+        n = len(self.slots)
+        q[self.slots] = x[:n]
+        for k, i in enumerate(self.planar):
+            px, py, yaw = x[n + 3 * k:n + 3 * k + 3]
+            q[i:i + 4] = (px, py, np.cos(yaw), np.sin(yaw))
         return self.constraints.apply_explicit(q)
 
     def lifted_path(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
@@ -116,8 +158,9 @@ class LeafMotion:
     projection_step: float = 0.05
 
     @classmethod
-    def of(cls, constraints: ConstraintSet, template: np.ndarray, projection_step: float = 0.05) -> "LeafMotion":
-        return cls(constraints, ReducedLeaf.of(constraints, template), projection_step)
+    def of(cls, constraints: ConstraintSet, template: np.ndarray, projection_step: float = 0.05,
+           yaw_bounds: dict[int, tuple[float, float]] | None = None) -> "LeafMotion":
+        return cls(constraints, ReducedLeaf.of(constraints, template, yaw_bounds=yaw_bounds), projection_step)
 
     def straight(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray | None:
         if self.reduced is not None:
@@ -139,6 +182,6 @@ class LeafMotion:
         """Length in the coordinates the planner moves (the free joints when explicit)."""
         model = self.constraints.model
         if self.reduced is not None:
-            x = waypoints[:, self.reduced.slots]
+            x = np.array([self.reduced.coordinates(q) for q in waypoints])
             return float(np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1)))
         return float(sum(pin.distance(model, a, b) for a, b in zip(waypoints[:-1], waypoints[1:])))

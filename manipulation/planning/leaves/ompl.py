@@ -51,7 +51,7 @@ def plan_in_reduced_leaf_ompl(leaf: ReducedLeaf, q0: np.ndarray, q1: np.ndarray,
     from ompl import base as ob, geometric as og, util as ou
 
     ou.setLogLevel(ou.LOG_ERROR)
-    n = len(leaf.slots)
+    n = leaf.dimension
     space = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
     for i, (lo, hi) in enumerate(zip(leaf.lower, leaf.upper)):

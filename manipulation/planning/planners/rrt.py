@@ -142,7 +142,7 @@ class ManipulationRRT:
     def _goal_root(self) -> np.ndarray | None:
         pp = self.pp
         q = pp.q_goal.copy()
-        if not pp.scene.goal_robots:
+        if not pp.scene.goal_configures_robots:
             q[pp.scene.robot_slice()] = pp.q_start[pp.scene.robot_slice()]
         for _ in range(100):
             r = pp.constraints.state(pp.goal_state).project(q)
@@ -198,6 +198,7 @@ class ManipulationRRT:
         norm = np.linalg.norm(step)
         if norm > MAX_STEP:
             q_rand[r] = near.q[r] + step * (MAX_STEP / norm)
+            q_rand = pin.normalize(pp.model, q_rand)  # a floating root's rotation stays unit
         e = self._select(near.state)
         pp.diagnostics.tried[e.name] += 1
         met = near.met
@@ -251,7 +252,7 @@ class ManipulationRRT:
         target = pp.project(cs, guess, e.name) if cs.implicit else cs.apply_explicit(guess)
         if target is None:
             return None
-        motion = LeafMotion.of(cs, q_near, pp.settings.projection_step)
+        motion = LeafMotion.of(cs, q_near, pp.settings.projection_step, pp.yaw_bounds)
         path = motion.straight(q_near, target)
         if path is None:
             pp.diagnostics.projection_failures[e.name] += 1
@@ -401,7 +402,7 @@ def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]
     for s in out:
         if len(s.waypoints) > 2:
             cs = pp.constraints.path(s.transition, s.waypoints[0])
-            motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step)
+            motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step, pp.yaw_bounds)
             rigid = pp.rigid_pairs(s.transition) if motion.reduced is not None else frozenset()
             s = s.with_path(shortcut(s.waypoints, motion, pp.validator_for(s.transition), pp.rng, attempts=SHORTCUT_ATTEMPTS, rigid=rigid))
         result.append(s)

@@ -375,7 +375,7 @@ class SequenceSolver:
     def _to_goal(self, q: np.ndarray) -> list[Segment] | None:
         """The last transit to the robots' goal joints when the goal gives them."""
         pp = self.pp
-        if not pp.scene.goal_robots:
+        if not pp.scene.goal_configures_robots:
             return [] if pp.goal_reached(q) else None
         loop = next((t for t in self.graph.out_transitions(pp.goal_state) if t.is_loop), None)
         if loop is None:

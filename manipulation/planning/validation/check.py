@@ -163,6 +163,6 @@ def _goal_miss(scene: Scene, q: np.ndarray) -> float:
         d = pin.log6(scene.object_pose(scene.q_goal, o).inverse() * scene.object_pose(q, o)).vector
         miss = max(miss, float(np.max(np.abs(d))))
     r = scene.robot_slice()
-    if scene.goal_robots:
+    if scene.goal_configures_robots:
         miss = max(miss, float(np.max(np.abs(q[r] - scene.q_goal[r]))))
     return miss
