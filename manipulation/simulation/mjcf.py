@@ -403,8 +403,21 @@ def _initial_qpos(model: mujoco.MjModel, layout: ConfigurationMap, scene: Scene)
     return qpos
 
 
+class FloatingRootNotSimulated(ProblemError):
+    """A robot with a floating root: its simulation (balance, base drive) is not built yet."""
+
+
+def _refuse_floating_roots(scene: Scene) -> None:
+    for name, root in scene.roots.items():
+        raise FloatingRootNotSimulated(
+            f"{scene.loaded.where('robots', name, 'root_joint')}: robot '{name}' has a {root.kind} root, and executing "
+            "robots with floating roots in MuJoCo is not supported yet: plans of it can be made and checked "
+            "('manip plan', 'manip check-plan') but not executed.")
+
+
 def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN) -> MujocoScene:
     """The MuJoCo model of ``scene`` (``offscreen``: the largest image, besides the cameras', that will be rendered)."""
+    _refuse_floating_roots(scene)
     spec = _new_spec(scene, offscreen)
     for name, robot in scene.problem.robots.items():
         _add_robot(spec, scene, name, robot)
