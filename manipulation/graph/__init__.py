@@ -3,7 +3,7 @@ handles, contact surfaces and rules of a problem, as HPP's graph factory does.
 
 - ``symbols``: symbolic constraints (:class:`Grasp`, :class:`PreGrasp`,
   :class:`GraspComplement`, :class:`Placement`, :class:`PrePlacement`,
-  :class:`PlacementComplement`)
+  :class:`PlacementComplement`, :class:`Balance`)
 - ``model``: :class:`State`, :class:`Transition`, :class:`ConstraintGraph`
 - ``factory``: :func:`compile_graph` (scene + rules -> graph)
 - ``checks``: :func:`check_graph` (what to fix before planning)
@@ -12,10 +12,11 @@ handles, contact surfaces and rules of a problem, as HPP's graph factory does.
 
 from .factory import GraphTooLarge, Inventory, compile_graph, deciding_rule, grasp_allowed, inventory
 from .model import SUB_TRANSITION, ConstraintGraph, LevelSet, State, Transition, UnknownName
-from .symbols import Constraint, Grasp, GraspComplement, Placement, PlacementComplement, PreGrasp, PrePlacement
+from .symbols import Balance, Constraint, Grasp, GraspComplement, Placement, PlacementComplement, PreGrasp, PrePlacement
 
 __all__ = [
     "SUB_TRANSITION",
+    "Balance",
     "Constraint",
     "ConstraintGraph",
     "Grasp",

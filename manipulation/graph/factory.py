@@ -54,8 +54,10 @@ from dataclasses import dataclass, field
 
 from manipulation.errors import ProblemError
 from manipulation.graph.model import SUB_TRANSITION, ConstraintGraph, LevelSet, State, Transition
+from manipulation.graph.balance import balance_constraints
 from manipulation.graph.symbols import (
     KIND_ORDER,
+    Balance,
     Constraint,
     Grasp,
     GraspComplement,
@@ -97,6 +99,7 @@ class Inventory:
     supports: tuple[str, ...]  # contact surfaces of the environment
     preplacement_distance: float
     rules: tuple[Rule, ...] = ()
+    balance: tuple[Balance, ...] = ()  # common to every state (``graph/balance.py``)
 
     def placeable(self, obj: int) -> bool:
         return bool(self.object_surfaces[obj]) and bool(self.supports)
@@ -114,6 +117,7 @@ def inventory(scene: Scene, rules: Sequence[Rule] | None = None) -> Inventory:
         supports=tuple(s.name for s in scene.surfaces.values() if not s.on_object),
         preplacement_distance=scene.problem.planner.preplacement_distance,
         rules=tuple(scene.problem.rules if rules is None else rules),
+        balance=balance_constraints(scene),
     )
 
 
@@ -191,6 +195,8 @@ class _Compiler:
         return (Placement(o, s, sup),), (PlacementComplement(o, s, sup),), (PrePlacement(o, s, sup, self.inv.preplacement_distance),)
 
     def order(self, c: Constraint) -> tuple[int, int]:
+        if isinstance(c, Balance):
+            return KIND_ORDER[Balance], self.inv.balance.index(c)
         if isinstance(c, (Grasp, PreGrasp, GraspComplement)):
             return KIND_ORDER[type(c)], self.gripper_index[c.gripper]
         return KIND_ORDER[type(c)], self.object_index[c.object]
@@ -224,7 +230,7 @@ class _Compiler:
             return self.nodes[grasps]
         if len(self.nodes) >= self.max_states:
             raise GraphTooLarge(_too_large_message(self))
-        manifold: list[Constraint] = []
+        manifold: list[Constraint] = list(self.inv.balance)
         foliation: list[Constraint] = []
         for ig, ih in enumerate(grasps):
             if ih is not None:

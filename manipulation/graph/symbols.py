@@ -12,6 +12,7 @@ descriptor                       name                                   rows    
 :class:`Placement`               ``place_o``                            5       f = 0
 :class:`PrePlacement`            ``preplace_o``                         5       f = 0
 :class:`PlacementComplement`     ``place_o/complement``                 3       f = f0
+:class:`Balance`                 ``foot-pose f``, ``relative-com r``..  3-6     f = f(init)
 ===============================  =====================================  ======  ==========
 
 A complement is *parameterizable*: its right-hand side f0 is read from the configuration
@@ -149,11 +150,39 @@ class PlacementComplement(_ObjectOnSupports):
         return f"{self.name} (x, y, yaw on the support, parameterizable)"
 
 
-Constraint = Union[Grasp, PreGrasp, GraspComplement, Placement, PrePlacement, PlacementComplement]
+@dataclass(frozen=True)
+class Balance:
+    """One constraint of a standing robot's quasi-static equilibrium (``robots.<r>.balance``),
+    common to every state and transition, its value fixed at init as HPP's static
+    stability:
+
+    - ``foot-pose`` (6 rows): the foot keeps its initial world pose (``fixed_feet``);
+    - ``foot-on-ground`` (3: height, 2 of tilt): the foot stays flat on its ground (``sliding_feet``);
+    - ``feet-relative`` (3: x, y, yaw): a foot keeps its initial pose relative to the first;
+    - ``relative-com`` (3): the centre of mass keeps its initial position in the first foot's frame;
+    - ``com-in-support`` (one per polygon edge, <= 0): its ground projection stays in the support polygon.
+    """
+
+    robot: str
+    kind: str
+    frames: tuple[str, ...]  # the feet it relates
+    dim: int
+    parameterizable: ClassVar[bool] = False
+
+    @property
+    def name(self) -> str:
+        # HPP's names: pose-<foot>, relative-com; one per foot, or one per robot
+        return f"{self.kind} {self.robot}" if self.kind in ("relative-com", "com-in-support") else f"{self.kind} {self.frames[-1]}"
+
+    def describe(self) -> str:
+        return f"{self.name} ({self.dim} rows{', inequality' if self.kind == 'com-in-support' else ''}, balance)"
+
+
+Constraint = Union[Grasp, PreGrasp, GraspComplement, Placement, PrePlacement, PlacementComplement, Balance]
 
 # the order constraints are listed in: what holds the object first, then where it lies
 KIND_ORDER: dict[type, int] = {
-    Grasp: 0, PreGrasp: 1, GraspComplement: 2, Placement: 3, PrePlacement: 4, PlacementComplement: 5,
+    Grasp: 0, PreGrasp: 1, GraspComplement: 2, Placement: 3, PrePlacement: 4, PlacementComplement: 5, Balance: 6,
 }
 
 

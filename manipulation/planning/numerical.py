@@ -41,6 +41,7 @@ from manipulation.constraints import (
     preplacement,
 )
 from manipulation.graph import (
+    Balance,
     ConstraintGraph,
     Grasp,
     GraspComplement,
@@ -50,6 +51,7 @@ from manipulation.graph import (
     PrePlacement,
 )
 from manipulation.graph.symbols import Constraint
+from manipulation.planning.balance import balance_implicit
 from manipulation.scene import Scene
 
 
@@ -123,7 +125,7 @@ class GraphConstraints:
         for c in constraints:
             if isinstance(c, (Grasp, Placement)):
                 explicit.append(self._numerical_of(c))
-            elif isinstance(c, (PreGrasp, PrePlacement)) or (isinstance(c, GraspComplement) and (c.gripper, c.handle) not in grasped):
+            elif isinstance(c, (PreGrasp, PrePlacement, Balance)) or (isinstance(c, GraspComplement) and (c.gripper, c.handle) not in grasped):
                 implicit.append(self._numerical_of(c))
         if first is not None:
             explicit.sort(key=lambda e: e.name != first)
@@ -153,7 +155,8 @@ class GraphConstraints:
         """The numerical constraint of ``c``, built once (they hold no right-hand side)."""
         if c not in self._numerical:
             build = {Grasp: self._grasp, Placement: self._placement, PreGrasp: self._pregrasp,
-                     PrePlacement: self._preplacement, GraspComplement: self._grasp_complement}[type(c)]
+                     PrePlacement: self._preplacement, GraspComplement: self._grasp_complement,
+                     Balance: lambda b: balance_implicit(self.scene, b)}[type(c)]
             self._numerical[c] = build(c)
         return self._numerical[c]
 

@@ -120,7 +120,25 @@ class PlanningProblem:
         lo, hi = self.model.lowerPositionLimit[r], self.model.upperPositionLimit[r]
         out[r] = lo + self.rng.random(len(lo)) * (hi - lo)
         sample_roots(out, roots, self.model, self.rng)  # Lie groups: unit rotations, yaw in its range
+        legs = self._standing_slots(robot)
+        out[legs] = q[legs]
         return out
+
+    def _standing_slots(self, robot: str | None) -> np.ndarray:
+        """Configuration slots of the joints that carry the feet of the standing robots
+        (the root and the legs): a sample keeps them where they are, so that projecting
+        it on the balance constraints starts from a stance and only bends the legs to
+        follow the centre of mass (a uniform draw of the legs seldom projects back onto
+        the feet's fixed poses)."""
+        slots: list[int] = []
+        for name, info in self.scene.balance.items():
+            if robot is not None and name != robot:
+                continue
+            joints = {int(j) for f in info.foot_frames for j in self.model.supports[self.model.frames[f].parentJoint] if j}
+            for j in sorted(joints):
+                jm = self.model.joints[j]
+                slots.extend(range(jm.idx_q, jm.idx_q + jm.nq))
+        return np.array(slots, dtype=int)
 
     @property
     def yaw_bounds(self) -> dict[int, tuple[float, float]]:

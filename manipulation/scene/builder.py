@@ -34,6 +34,7 @@ from manipulation.spec import LoadedProblem
 from manipulation.spec import models as m
 from manipulation.spec.resources import package_dirs, resolve_uri
 from manipulation.spec.srdf import Srdf, SrdfPose, parse_srdf
+from manipulation.scene.balance import BalanceInfo, balance_infos, ignore_feet_on_their_ground
 from manipulation.scene.roots import (
     RootFrame,
     bound_root,
@@ -77,6 +78,7 @@ class Scene:
     goal_objects: tuple[str, ...]  # objects whose goal pose is given
     roots: dict[str, RootFrame] = field(default_factory=dict)  # robot -> its floating root (``roots.py``)
     goal_roots: tuple[str, ...] = ()  # robots whose goal root pose is given
+    balance: dict[str, BalanceInfo] = field(default_factory=dict)  # standing robots (``balance.py``)
 
     def with_planner_settings(self, **updates) -> "Scene":
         """This scene with its problem's ``planner`` settings updated (e.g.
@@ -553,13 +555,18 @@ def build_scene(loaded: LoadedProblem) -> Scene:
     layout = _layout(b.model, objects, roots)
     robots = {r: tuple(e.name for e in layout if e.kind in ("joint", "root") and e.name.startswith(f"{r}/")) for r in loaded.problem.robots}
     q_init = _configuration(b, robots, loaded.problem.init.robots, loaded.problem.init.objects, None, "init")
-    q_goal = _configuration(b, robots, loaded.problem.goal.robots, loaded.problem.goal.objects, q_init, "goal")
     _place_roots(b, roots, q_init, loaded.problem.init.roots, "init")
+    q_goal = _configuration(b, robots, loaded.problem.goal.robots, loaded.problem.goal.objects, q_init, "goal")
     _place_roots(b, roots, q_goal, loaded.problem.goal.roots, "goal")
-    return Scene(loaded, b.model, b.geom, layout, robots, grippers, handles, surfaces, objects, markers, cameras,
-                 tuple(b.owners), kinds, dict(b.locked), q_init, q_goal,
-                 tuple(loaded.problem.goal.robots), tuple(loaded.problem.goal.objects),
-                 roots, tuple(loaded.problem.goal.roots))
+    scene = Scene(loaded, b.model, b.geom, layout, robots, grippers, handles, surfaces, objects, markers, cameras,
+                  tuple(b.owners), kinds, dict(b.locked), q_init, q_goal,
+                  tuple(loaded.problem.goal.robots), tuple(loaded.problem.goal.objects),
+                  roots, tuple(loaded.problem.goal.roots))
+    if not any(r.balance for r in loaded.problem.robots.values()):
+        return scene
+    scene = dataclasses.replace(scene, balance=balance_infos(scene, q_init))
+    ignore_feet_on_their_ground(scene)
+    return scene
 
 
 def _roots(b: _Builder) -> dict[str, RootFrame]:
