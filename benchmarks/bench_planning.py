@@ -36,7 +36,9 @@ PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 HPP_SCRIPTS = {
     "ur3_box_table": ("bench_hpp_ur3_box_table.py", []),
     "ur3_spheres": ("bench_hpp_ur3_spheres.py", ["--nspheres", "2"]),
+    "romeo_placard": ("bench_hpp_romeo_placard.py", []),
 }
+TAKES_TIME_OUT = {"bench_hpp_romeo_placard.py"}  # M-RRT stops at --time-out there
 HPP_PLANNER = {"sequence": "spf", "rrt": "mrrt"}
 
 
@@ -59,10 +61,12 @@ def ours(problem: str, planner: str, runs: int, timeout: float, settings: dict) 
     }
 
 
-def hpp(problem: str, planner: str, runs: int, peer: Path, venv: Path) -> dict | None:
+def hpp(problem: str, planner: str, runs: int, peer: Path, venv: Path, timeout: float) -> dict | None:
     if problem not in HPP_SCRIPTS:
         return None
     script, extra = HPP_SCRIPTS[problem]
+    if script in TAKES_TIME_OUT and planner == "rrt":
+        extra = [*extra, "--time-out", str(timeout)]
     cmd = [str(venv / "bin" / "python"), str(peer / script), "--seed", "1", "--runs", str(runs),
            "--planner", HPP_PLANNER[planner], *extra]
     try:
@@ -80,7 +84,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--timeout", type=float, default=60.0)
-    ap.add_argument("--problems", nargs="+", default=["ur3_box_table", "ur3_spheres", "panda_box", "dual_arm_handover", "dual_arm_carry"])
+    ap.add_argument("--problems", nargs="+", default=["ur3_box_table", "ur3_spheres", "panda_box", "dual_arm_handover", "dual_arm_carry",
+                                                      "pr2_boxes", "talos_box", "romeo_placard"])
     ap.add_argument("--planners", nargs="+", default=["sequence", "rrt"])
     ap.add_argument("--hpp-peer", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "peers" / "hpp")
     ap.add_argument("--no-hpp", action="store_true")
@@ -93,7 +98,7 @@ def main() -> None:
     for problem in args.problems:
         for planner in args.planners:
             row = {"problem": problem, "planner": planner, **ours(problem, planner, args.runs, args.timeout, settings)}
-            peer = None if args.no_hpp else hpp(problem, planner, args.runs, args.hpp_peer, venv)
+            peer = None if args.no_hpp else hpp(problem, planner, args.runs, args.hpp_peer, venv, args.timeout)
             if peer is not None:
                 row["hpp"] = peer
                 if row["median_s"] and peer.get("median_s"):

@@ -9,8 +9,8 @@ robots:
     root_bounds: {x: [-1.0, 1.0], y: [-1.0, 3.0]}
     root_velocity: {linear: 0.5, angular: 0.8}
     # the head, the tilting laser, the torso and the continuous forearm and wrist rolls
-    # held; the fingers held open. Each arm keeps 5 joints: with the cube's handle free
-    # about its approach axis, a grasp leaves the base 3 more.
+    # held; the fingers held open. Each arm keeps 5 joints, the base adds 3: a grasp
+    # (6 rows) leaves 2 free.
     locked_joints:
       torso_lift_joint: 0.1
       head_pan_joint: 0
@@ -20,14 +20,14 @@ robots:
       l_wrist_roll_joint: 0
       r_forearm_roll_joint: 0
       r_wrist_roll_joint: 0
-      l_gripper_l_finger_joint: 0.45
-      l_gripper_r_finger_joint: 0.45
+      l_gripper_l_finger_joint: 0.54
+      l_gripper_r_finger_joint: 0.54
       l_gripper_l_finger_tip_joint: 0
       l_gripper_r_finger_tip_joint: 0
       l_gripper_l_parallel_root_joint: 0
       l_gripper_r_parallel_root_joint: 0
-      r_gripper_l_finger_joint: 0.45
-      r_gripper_r_finger_joint: 0.45
+      r_gripper_l_finger_joint: 0.54
+      r_gripper_r_finger_joint: 0.54
       r_gripper_l_finger_tip_joint: 0
       r_gripper_r_finger_tip_joint: 0
       r_gripper_l_parallel_root_joint: 0
@@ -38,9 +38,10 @@ objects:
     mass: 0.2
     color: [0.2, 0.5, 0.9, 1]
     handles:
-      # grasped from the side along the box's x axis, at any roll about it, 11 cm above
-      # the table so that the fingers clear it
-      side: {pose: {xyz: [0, 0, 0.03]}, clearance: 0.06, symmetry: {free_rotation: x}}
+      # grasped from the side along the box's x axis, the fingers closing on its +-y
+      # faces (rolled, they would cut its edges), 11 cm above the table so that they
+      # clear it
+      side: {pose: {xyz: [0, 0, 0.03]}, clearance: 0.06}
     contact_surfaces:
       bottom: {polygon: [[-0.03, -0.03, -0.08], [-0.03, 0.03, -0.08], [0.03, 0.03, -0.08], [0.03, -0.03, -0.08]]}
 environment:

@@ -68,11 +68,18 @@ def _info_text(s: dict) -> str:
     out.append(f"configuration: nq={s['nq']} nv={s['nv']}")
     for e in s["layout"]:
         lo, hi = e["q"]
-        label = " ".join(v.rsplit("/", 1)[-1] for v in e["variables"]) if e["kind"] == "object" else ""
-        out.append(f"  q[{lo}:{hi}]  {e['name']}" + (f"  (free-flyer: {label})" if label else ""))
+        label = " ".join(v.rsplit("/", 1)[-1] for v in e["variables"]) if e["kind"] in ("object", "root") else ""
+        kind = "free-flyer" if e["kind"] == "object" or e["nq"] == 7 else "planar"
+        out.append(f"  q[{lo}:{hi}]  {e['name']}" + (f"  ({kind}: {label})" if label else ""))
     out.append("")
     for r, d in s["robots"].items():
         out.append(f"robot {r}: {len(d['joints'])} joints")
+        if "root" in d:
+            root = d["root"]
+            out.append(f"  {root['name']}  {root['kind']} root, position in {root['lower']} .. {root['upper']}")
+        if "balance" in d:
+            b = d["balance"]
+            out.append(f"  balance: {b['mode']}, CoM {b['com']}; feet {', '.join(b['feet'])} on {', '.join(b['on'])}")
         for j in d["joints"]:
             out.append(f"  {j['name']}  [{j['lower']:.4g}, {j['upper']:.4g}]")
         for j, v in d["locked"].items():

@@ -31,10 +31,18 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
             "joints": [
                 {"name": j, "lower": float(model.lowerPositionLimit[model.joints[model.getJointId(j)].idx_q]),
                  "upper": float(model.upperPositionLimit[model.joints[model.getJointId(j)].idx_q])}
-                for j in joints
+                for j in joints if r not in scene.roots or j != f"{r}/root_joint"
             ],
             "locked": {k: v for k, v in scene.locked.items() if k.startswith(f"{r}/")},
         }
+        if r in scene.roots:
+            root = scene.roots[r]
+            t = root.translation_slots
+            robots[r]["root"] = {"name": f"{r}/root_joint", "kind": root.kind, "q": [root.idx_q, root.idx_q + root.nq],
+                                 "lower": model.lowerPositionLimit[t].tolist(), "upper": model.upperPositionLimit[t].tolist()}
+        if r in scene.balance:
+            b = scene.balance[r]
+            robots[r]["balance"] = {"feet": list(b.feet), "on": list(b.supports), "mode": b.mode, "com": b.com}
     return {
         "problem": str(scene.loaded.path),
         "name": scene.problem.name,
@@ -54,7 +62,7 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
                     for n, mk in scene.markers.items()},
         "cameras": {n: {"parent": c.parent or "world", "resolution": list(c.resolution), "fovy": c.fovy, "rate": c.rate}
                     for n, c in scene.cameras.items()},
-        "layout": [{"name": e.name, "kind": e.kind, "q": [e.idx_q, e.idx_q + e.nq], "variables": e.variables()}
+        "layout": [{"name": e.name, "kind": e.kind, "q": [e.idx_q, e.idx_q + e.nq], "nq": e.nq, "variables": e.variables()}
                    for e in scene.layout],
         "collision_pairs": len(scene.geom.collisionPairs),
         "collisions": collision_report(scene),

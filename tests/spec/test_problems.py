@@ -17,8 +17,9 @@ from manipulation.scene import Scene, build_scene
 from manipulation.spec import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
-BUNDLED = ("dual_arm_carry", "dual_arm_handover", "panda_box", "pr2_boxes", "ur3_box_table", "ur3_spheres")
-HELD_THROUGHOUT = ("dual_arm_carry",)  # objects without contact surfaces, in the grippers at init and goal
+BUNDLED = ("dual_arm_carry", "dual_arm_handover", "panda_box", "pr2_boxes", "romeo_placard", "talos_box", "ur3_box_table",
+           "ur3_spheres")
+HELD_THROUGHOUT = ("dual_arm_carry", "romeo_placard")  # objects without contact surfaces, in the grippers at init and goal
 
 
 @functools.cache
