@@ -2,9 +2,10 @@
 environment, frames for every gripper, handle, contact surface, marker and camera, and
 the coal collision model with the pairs that matter.
 
-Configuration layout: robots in the order of the problem file (their actuated joints in
-URDF order, locked joints and finger joints removed), then one free-flyer per object
-(x y z qx qy qz qw).
+Configuration layout: robots in the order of the problem file (a floating root first,
+``<robot>/root_joint``, see ``roots.py``; then their actuated joints in URDF order, locked
+joints and finger joints removed), then one free-flyer per object (x y z qx qy qz qw).
+A standing robot's feet and support polygon are checked at init (``balance.py``).
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ class Scene:
     model: pin.Model
     geom: pin.GeometryModel
     layout: tuple[LayoutEntry, ...]
-    robots: dict[str, tuple[str, ...]]  # robot -> its joint names (prefixed) in the layout
+    robots: dict[str, tuple[str, ...]]  # robot -> its joint names (prefixed) in the layout, its floating root first
     grippers: dict[str, GripperFrame]
     handles: dict[str, HandleFrame]
     surfaces: dict[str, ContactSurface]
