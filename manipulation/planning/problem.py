@@ -122,7 +122,24 @@ class PlanningProblem:
         sample_roots(out, roots, self.model, self.rng)  # Lie groups: unit rotations, yaw in its range
         legs = self._standing_slots(robot)
         out[legs] = q[legs]
+        self._slide_stances(out, robot)
         return out
+
+    def _slide_stances(self, q: np.ndarray, robot: str | None) -> None:
+        """Move each robot standing on sliding feet, stance and all, to a random place of
+        its floor: the root's x, y uniform in its bounds and a random turn about the
+        vertical, its height and tilt (hence the feet flat on the floor) kept."""
+        for name, info in self.scene.balance.items():
+            if info.mode != "sliding_feet" or (robot is not None and name != robot):
+                continue
+            root = self.scene.roots[name]
+            t = root.translation_slots
+            M = pin.XYZQUATToSE3(q[root.idx_q:root.idx_q + 7])
+            yaw = self.rng.uniform(-np.pi, np.pi)
+            M.rotation = pin.utils.rotate("z", yaw) @ M.rotation
+            lo, hi = self.model.lowerPositionLimit[t[:2]], self.model.upperPositionLimit[t[:2]]
+            M.translation = np.array([*(lo + self.rng.random(2) * (hi - lo)), M.translation[2]])
+            q[root.idx_q:root.idx_q + 7] = pin.SE3ToXYZQUAT(M)
 
     def _standing_slots(self, robot: str | None) -> np.ndarray:
         """Configuration slots of the joints that carry the feet of the standing robots
