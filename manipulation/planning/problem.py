@@ -120,6 +120,9 @@ class PlanningProblem:
         lo, hi = self.model.lowerPositionLimit[r], self.model.upperPositionLimit[r]
         out[r] = lo + self.rng.random(len(lo)) * (hi - lo)
         sample_roots(out, roots, self.model, self.rng)  # Lie groups: unit rotations, yaw in its range
+        for i in (j.idx_q for j in self.model.joints[1:] if j.nq == 2 and j.nv == 1 and j.idx_q in r):
+            angle = self.rng.uniform(-np.pi, np.pi)  # a continuous joint: (cos, sin) on the circle
+            out[i:i + 2] = (np.cos(angle), np.sin(angle))
         legs = self._standing_slots(robot)
         out[legs] = q[legs]
         self._slide_stances(out, robot)
@@ -253,7 +256,8 @@ def _goal_slots(scene: Scene) -> np.ndarray:
     for r in scene.goal_robots:
         for j in scene.robots[r]:
             if r not in scene.roots or j != f"{r}/root_joint":
-                slots.append(scene.model.joints[scene.model.getJointId(j)].idx_q)
+                joint = scene.model.joints[scene.model.getJointId(j)]
+                slots.extend(range(joint.idx_q, joint.idx_q + joint.nq))
     for r in scene.goal_roots:
         root = scene.roots[r]
         slots.extend(range(root.idx_q, root.idx_q + root.nq))

@@ -612,6 +612,9 @@ def _configuration(b: _Builder, robots: dict[str, tuple[str, ...]], robot_values
         for jname, v in values.items():
             jid = model.getJointId(jname)
             iq = model.joints[jid].idx_q
+            if model.joints[jid].nq == 2:  # a continuous joint: (cos, sin) of the angle given
+                q[iq:iq + 2] = (math.cos(v), math.sin(v))
+                continue
             lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
             if not lo - 1e-9 <= v <= hi + 1e-9:
                 raise ProblemError(f"{where}: {which} value {v:g} of joint '{jname}' is outside its limits [{lo:g}, {hi:g}]. Change the value or widen robots.{rname}.joint_limits.")

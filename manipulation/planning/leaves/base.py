@@ -24,30 +24,35 @@ from manipulation.constraints import ConstraintSet
 
 def free_slots(constraints: ConstraintSet) -> np.ndarray | None:
     """Configuration slots of the free tangent columns when each is a 1-dof joint whose
-    coordinate is its tangent (revolute, prismatic) or a column of a planar root (its
-    x, y and angle: see :func:`free_chart`); ``None`` otherwise."""
+    coordinate is its tangent (revolute, prismatic) or a column of a planar root or of a
+    continuous joint (charted by angles: see :func:`free_chart`); ``None`` otherwise."""
     chart = free_chart(constraints)
     return None if chart is None else chart[0]
 
 
-def free_chart(constraints: ConstraintSet) -> tuple[np.ndarray, np.ndarray] | None:
-    """``(slots, planar)``: the configuration slots of the free 1-dof joints, and the first
-    slot of each free planar joint (x y cos sin), whose chart is (x, y, yaw) with
-    ``yaw = atan2(sin, cos)``; ``None`` when a free column belongs to another joint kind
-    (a free-flyer: no global chart) or a planar joint is only partly free."""
+def free_chart(constraints: ConstraintSet) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """``(slots, planar, angles)``: the configuration slots of the free 1-dof joints, the
+    first slot of each free planar joint (x y cos sin), charted as (x, y, yaw) with
+    ``yaw = atan2(sin, cos)``, and the first slot of each free continuous joint (cos sin),
+    charted by its angle; ``None`` when a free column belongs to another joint kind (a
+    free-flyer: no global chart) or a planar joint is only partly free."""
     model = constraints.model
-    by_column, planar_of = {}, {}
+    by_column, planar_of, angle_of = {}, {}, {}
     for j in model.joints[1:]:
         if j.nq == 1 and j.nv == 1:
             by_column[j.idx_v] = j.idx_q
         elif j.shortname() == "JointModelPlanar":
             for k in range(3):
                 planar_of[j.idx_v + k] = j.idx_q
+        elif j.nq == 2 and j.nv == 1:  # revolute unbounded
+            angle_of[j.idx_v] = j.idx_q
     cols = list(constraints.free_columns)
-    slots, planar = [], []
+    slots, planar, angles = [], [], []
     for c in cols:
         if c in by_column:
             slots.append(by_column[c])
+        elif c in angle_of:
+            angles.append(angle_of[c])
         elif c in planar_of:
             if planar_of[c] not in planar:
                 planar.append(planar_of[c])
@@ -57,14 +62,15 @@ def free_chart(constraints: ConstraintSet) -> tuple[np.ndarray, np.ndarray] | No
         iv = next(j.idx_v for j in model.joints[1:] if j.idx_q == iq)
         if not all(iv + k in cols for k in range(3)):
             return None
-    return np.array(slots, dtype=int), np.array(planar, dtype=int)
+    return np.array(slots, dtype=int), np.array(planar, dtype=int), np.array(angles, dtype=int)
 
 
 @dataclass
 class ReducedLeaf:
     """An explicit leaf and its free coordinates (see the module docstring): the 1-dof
-    joints' ``slots``, then (x, y, yaw) of each ``planar`` root. ``template`` supplies
-    the slots that no constraint writes and that are not free."""
+    joints' ``slots``, then (x, y, yaw) of each ``planar`` root, then the angle of each
+    continuous joint (``angles``). ``template`` supplies the slots that no constraint
+    writes and that are not free."""
 
     constraints: ConstraintSet
     slots: np.ndarray
@@ -72,6 +78,7 @@ class ReducedLeaf:
     tolerance: float = 2.5e-5
     planar: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     yaw_bounds: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    angles: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @classmethod
     def of(cls, constraints: ConstraintSet, template: np.ndarray, tolerance: float = 2.5e-5,
@@ -83,9 +90,9 @@ class ReducedLeaf:
         chart = free_chart(constraints)
         if chart is None:
             return None
-        slots, planar = chart
+        slots, planar, angles = chart
         yaw = np.array([(yaw_bounds or {}).get(int(i), (-np.pi, np.pi)) for i in planar], dtype=float).reshape(-1, 2)
-        return cls(constraints, slots, np.array(template, dtype=float), tolerance, planar, yaw)
+        return cls(constraints, slots, np.array(template, dtype=float), tolerance, planar, yaw, angles)
 
     @property
     def model(self) -> pin.Model:
@@ -93,21 +100,24 @@ class ReducedLeaf:
 
     @property
     def dimension(self) -> int:
-        return len(self.slots) + 3 * len(self.planar)
+        return len(self.slots) + 3 * len(self.planar) + len(self.angles)
 
     @property
     def lower(self) -> np.ndarray:
         lo = self.model.lowerPositionLimit
-        return np.concatenate([lo[self.slots]] + [(lo[i], lo[i + 1], y[0]) for i, y in zip(self.planar, self.yaw_bounds)])
+        return np.concatenate([lo[self.slots]] + [(lo[i], lo[i + 1], y[0]) for i, y in zip(self.planar, self.yaw_bounds)]
+                              + [np.full(len(self.angles), -np.pi)])
 
     @property
     def upper(self) -> np.ndarray:
         hi = self.model.upperPositionLimit
-        return np.concatenate([hi[self.slots]] + [(hi[i], hi[i + 1], y[1]) for i, y in zip(self.planar, self.yaw_bounds)])
+        return np.concatenate([hi[self.slots]] + [(hi[i], hi[i + 1], y[1]) for i, y in zip(self.planar, self.yaw_bounds)]
+                              + [np.full(len(self.angles), np.pi)])
 
     def coordinates(self, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
-        return np.concatenate([q[self.slots]] + [(q[i], q[i + 1], np.arctan2(q[i + 3], q[i + 2])) for i in self.planar])
+        return np.concatenate([q[self.slots]] + [(q[i], q[i + 1], np.arctan2(q[i + 3], q[i + 2])) for i in self.planar]
+                              + [np.arctan2(q[self.angles + 1], q[self.angles])])
 
     def lift(self, x: np.ndarray) -> np.ndarray:
         q = self.template.copy()
@@ -116,6 +126,8 @@ class ReducedLeaf:
         for k, i in enumerate(self.planar):
             px, py, yaw = x[n + 3 * k:n + 3 * k + 3]
             q[i:i + 4] = (px, py, np.cos(yaw), np.sin(yaw))
+        theta = x[n + 3 * len(self.planar):]
+        q[self.angles], q[self.angles + 1] = np.cos(theta), np.sin(theta)
         return self.constraints.apply_explicit(q)
 
     def lifted_path(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
