@@ -507,6 +507,23 @@ def _add_collision_pairs(b: _Builder, kinds: dict[str, str]) -> None:
                 geom.addCollisionPair(pin.CollisionPair(i, j))
 
 
+def _drop_rigid_self_pairs(b: _Builder) -> None:
+    """Remove a robot's self-collision pairs between two geometries on one moving joint
+    (links merged by locked joints, e.g. a hand's finger links): their relative pose never
+    changes, so the pair is free forever when free at init (a pair that collides there is
+    refused at init anyway), and convex hulls of such neighbours may overlap for nothing,
+    which would keep the planners off the faster hulls."""
+    geom = b.geom
+    objs = geom.geometryObjects
+    pairs = [(p.first, p.second) for p in geom.collisionPairs
+             if not (objs[p.first].parentJoint == objs[p.second].parentJoint != 0 and b.owners[p.first] == b.owners[p.second])]
+    if len(pairs) == len(geom.collisionPairs):
+        return
+    geom.removeAllCollisionPairs()
+    for first, second in pairs:
+        geom.addCollisionPair(pin.CollisionPair(first, second))
+
+
 # ------------------------------------------------------------------ layout
 def _layout(model: pin.Model, objects: dict[str, ObjectInfo], roots: dict[str, RootFrame]) -> tuple[LayoutEntry, ...]:
     by_joint = {o.joint_id: o for o in objects.values()}
@@ -549,6 +566,7 @@ def build_scene(loaded: LoadedProblem) -> Scene:
     cameras = _add_cameras(b)
     _check_visibility(b, markers, cameras)
     _add_collision_pairs(b, kinds)
+    _drop_rigid_self_pairs(b)
     for go in b.geom.geometryObjects:
         # coal leaves a primitive's bounding sphere unset (radius -1) until asked
         go.geometry.computeLocalAABB()

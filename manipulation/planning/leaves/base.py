@@ -183,12 +183,16 @@ class LeafMotion:
             return w
         from manipulation.constraints import ProgressiveProjector
 
+        from manipulation.planning.leaves.closed_chain import chords_on_leaf
+
         path = ProgressiveProjector(self.constraints, self.projection_step).project(qa, qb)
         if not path.success:
             return None
         w = path.waypoints.copy()
         w[-1] = qb  # the projected end is qb itself, up to the solver's threshold
-        return w
+        # the plan file means straight chords between the samples: each is cut until its
+        # midpoint is on the leaf (a curved leaf, a whole body balancing, bends them away)
+        return chords_on_leaf(self.constraints, w)
 
     def length(self, waypoints: np.ndarray) -> float:
         """Length in the coordinates the planner moves (the free joints when explicit)."""

@@ -219,6 +219,18 @@ def chord_on_leaf(constraints: ConstraintSet, a: np.ndarray, b: np.ndarray, dept
     return np.vstack([first, second[1:]])
 
 
+def chords_on_leaf(constraints: ConstraintSet, waypoints: np.ndarray) -> np.ndarray | None:
+    """``waypoints`` (all on the leaf) with every chord refined by :func:`chord_on_leaf`;
+    ``None`` when one cannot be."""
+    out = [waypoints[0]]
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        chord = chord_on_leaf(constraints, a, b)
+        if chord is None:
+            return None
+        out.extend(chord[1:])
+    return np.array(out)
+
+
 def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
                               rng: np.random.Generator, timeout: float, slots: np.ndarray,
                               rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
