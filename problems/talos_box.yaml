@@ -42,8 +42,7 @@ environment:
     pose: {xyz: [0, 0, -0.011]}  # its top 1 mm below the contact polygon
     color: [0.7, 0.7, 0.7, 1]
     contact_surfaces:
-      # where the robot stands only: not under the tables (a placement takes the support
-      # below the object in x-y, whatever its height)
+      # where the robot stands only: the cube is not meant to be put down on the floor
       top: {polygon: [[-0.6, -0.6, 0.011], [0.25, -0.6, 0.011], [0.25, 0.6, 0.011], [-0.6, 0.6, 0.011]]}
   table_a:  # to the robot's right
     shape: {type: box, size: [0.4, 0.3, 0.04]}
