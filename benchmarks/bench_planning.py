@@ -43,6 +43,7 @@ HPP_SIDES = {
     "dual_arm_carry": HppScript("bench_hpp_dual_arm.py", ("--problem", "carry")),
     # our problem lists construction-set-mrrt's states: HPP's planners on that graph too
     "construction_set": HppScript("bench_hpp_construction_set.py", ("--graph", "sequence"), peer=True, timeout_flag="--time-out"),
+    "romeo_placard": HppScript("bench_hpp_romeo_placard.py", peer=True, timeout_flag="--time-out"),
 }
 
 
@@ -72,7 +73,8 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--problems", nargs="+", default=["ur3_box_table", "ur3_spheres", "panda_box", "dual_arm_handover", "dual_arm_carry",
-                                                         "ur3_tower", "ur3_tower_unstack", "construction_set"])
+                                                         "ur3_tower", "ur3_tower_unstack", "construction_set",
+                                                         "pr2_boxes", "talos_box", "romeo_placard"])
     ap.add_argument("--planners", nargs="+", default=["sequence", "rrt"])
     ap.add_argument("--hpp-peer", type=Path, default=default_peer(), help="folder of the HPP peer scripts")
     ap.add_argument("--no-hpp", action="store_true")

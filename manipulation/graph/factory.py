@@ -67,8 +67,10 @@ from dataclasses import dataclass, field
 
 from manipulation.errors import ProblemError
 from manipulation.graph.model import SUB_TRANSITION, ConstraintGraph, LevelSet, State, Transition
+from manipulation.graph.balance import balance_constraints
 from manipulation.graph.symbols import (
     KIND_ORDER,
+    Balance,
     Constraint,
     Fixed,
     Grasp,
@@ -115,6 +117,7 @@ class Inventory:
     gripper_objects: tuple[str | None, ...] = ()  # per gripper, the object that carries it (None: a robot)
     states: tuple[StatePattern, ...] | None = None  # the only admissible sets of grasps, when given
     fixed: tuple[str, ...] = ()  # objects that are not movable
+    balance: tuple[Balance, ...] = ()  # common to every state (``graph/balance.py``)
 
     def object_supports(self, obj: int) -> tuple[str, ...]:
         return self.supports_of[obj] if self.supports_of else self.supports
@@ -142,6 +145,7 @@ def inventory(scene: Scene, rules: Sequence[Rule] | None = None) -> Inventory:
         gripper_objects=tuple(g.robot if g.on_object else None for g in scene.grippers.values()),
         states=None if scene.problem.states is None else tuple(scene.problem.states),
         fixed=tuple(o for o in scene.objects if not scene.problem.objects[o].movable),
+        balance=balance_constraints(scene),
     )
 
 
@@ -258,6 +262,8 @@ class _Compiler:
         return tuple(Fixed(o) for o in self.inv.objects if o in self.inv.fixed)
 
     def order(self, c: Constraint) -> tuple[int, int]:
+        if isinstance(c, Balance):
+            return KIND_ORDER[Balance], self.inv.balance.index(c)
         if isinstance(c, (Grasp, PreGrasp, GraspComplement)):
             return KIND_ORDER[type(c)], self.gripper_index[c.gripper]
         return KIND_ORDER[type(c)], self.object_index[c.object]
@@ -312,7 +318,7 @@ class _Compiler:
             return self.nodes[grasps]
         if len(self.nodes) >= self.max_states:
             raise GraphTooLarge(_too_large_message(self))
-        manifold: list[Constraint] = []
+        manifold: list[Constraint] = list(self.inv.balance)
         foliation: list[Constraint] = []
         for ig, ih in enumerate(grasps):
             if ih is not None:

@@ -44,6 +44,7 @@ from manipulation.constraints import (
     preplacement,
 )
 from manipulation.graph import (
+    Balance,
     ConstraintGraph,
     Fixed,
     Grasp,
@@ -54,6 +55,7 @@ from manipulation.graph import (
     PrePlacement,
 )
 from manipulation.graph.symbols import Constraint
+from manipulation.planning.balance import balance_implicit
 from manipulation.scene import Scene
 
 
@@ -127,7 +129,7 @@ class GraphConstraints:
         for c in constraints:
             if isinstance(c, (Grasp, Placement, Fixed)):
                 explicit.append(self._numerical_of(c))
-            elif isinstance(c, (PreGrasp, PrePlacement)) or (isinstance(c, GraspComplement) and (c.gripper, c.handle) not in grasped):
+            elif isinstance(c, (PreGrasp, PrePlacement, Balance)) or (isinstance(c, GraspComplement) and (c.gripper, c.handle) not in grasped):
                 implicit.append(self._numerical_of(c))
         # a fixed part is written by its lock, not by the tool on it: the grasp of one of
         # its handles is then solved on the robot joints and the part does not move at all
@@ -161,7 +163,8 @@ class GraphConstraints:
         if c not in self._numerical:
             build = {Grasp: self._grasp, Placement: self._placement, PreGrasp: self._pregrasp,
                      PrePlacement: self._preplacement, GraspComplement: self._grasp_complement,
-                     Fixed: self._fixed}[type(c)]
+                     Fixed: self._fixed,
+                     Balance: lambda b: balance_implicit(self.scene, b)}[type(c)]
             self._numerical[c] = build(c)
         return self._numerical[c]
 

@@ -23,6 +23,7 @@ from manipulation.planning.leaves.ompl import plan_in_reduced_leaf_ompl
 from manipulation.planning.leaves.shortcut import shortcut
 from manipulation.planning.validation.segment import ContinuousValidator, SegmentValidator, with_convex_hulls
 from manipulation.scene import Scene
+from manipulation.scene.roots import sample_roots
 from manipulation.scene.stacking import resting_contact
 
 STATE_TOLERANCE = 1e-3
@@ -142,13 +143,58 @@ class PlanningProblem:
         """``q`` with the joints of ``robot`` (of every robot when ``None``) drawn uniformly
         in their bounds; objects and the other robots kept."""
         out = q.copy()
+        roots = [r for name, r in self.scene.roots.items() if robot is None or name == robot]
         if robot is None:
             r = np.arange(self.scene.robot_slice().start, self.scene.robot_slice().stop)
         else:
             r = np.array([self.model.joints[self.model.getJointId(j)].idx_q for j in self.scene.robots[robot]], dtype=int)
         lo, hi = self.model.lowerPositionLimit[r], self.model.upperPositionLimit[r]
         out[r] = lo + self.rng.random(len(lo)) * (hi - lo)
+        sample_roots(out, roots, self.model, self.rng)  # Lie groups: unit rotations, yaw in its range
+        for i in (j.idx_q for j in self.model.joints[1:] if j.nq == 2 and j.nv == 1 and j.idx_q in r):
+            angle = self.rng.uniform(-np.pi, np.pi)  # a continuous joint: (cos, sin) on the circle
+            out[i:i + 2] = (np.cos(angle), np.sin(angle))
+        legs = self._standing_slots(robot)
+        out[legs] = q[legs]
+        self._slide_stances(out, robot)
         return out
+
+    def _slide_stances(self, q: np.ndarray, robot: str | None) -> None:
+        """Move each robot standing on sliding feet, stance and all, to a random place of
+        its floor: the root's x, y uniform in its bounds and a random turn about the
+        vertical, its height and tilt (hence the feet flat on the floor) kept."""
+        for name, info in self.scene.balance.items():
+            if info.mode != "sliding_feet" or (robot is not None and name != robot):
+                continue
+            root = self.scene.roots[name]
+            t = root.translation_slots
+            M = pin.XYZQUATToSE3(q[root.idx_q:root.idx_q + 7])
+            yaw = self.rng.uniform(-np.pi, np.pi)
+            M.rotation = pin.utils.rotate("z", yaw) @ M.rotation
+            lo, hi = self.model.lowerPositionLimit[t[:2]], self.model.upperPositionLimit[t[:2]]
+            M.translation = np.array([*(lo + self.rng.random(2) * (hi - lo)), M.translation[2]])
+            q[root.idx_q:root.idx_q + 7] = pin.SE3ToXYZQUAT(M)
+
+    def _standing_slots(self, robot: str | None) -> np.ndarray:
+        """Configuration slots of the joints that carry the feet of the standing robots
+        (the root and the legs): a sample keeps them where they are, so that projecting
+        it on the balance constraints starts from a stance and only bends the legs to
+        follow the centre of mass (a uniform draw of the legs seldom projects back onto
+        the feet's fixed poses)."""
+        slots: list[int] = []
+        for name, info in self.scene.balance.items():
+            if robot is not None and name != robot:
+                continue
+            joints = {int(j) for f in info.foot_frames for j in self.model.supports[self.model.frames[f].parentJoint] if j}
+            for j in sorted(joints):
+                jm = self.model.joints[j]
+                slots.extend(range(jm.idx_q, jm.idx_q + jm.nq))
+        return np.array(slots, dtype=int)
+
+    @property
+    def yaw_bounds(self) -> dict[int, tuple[float, float]]:
+        """First configuration slot of each planar root -> its yaw range."""
+        return {r.idx_q: r.yaw for r in self.scene.roots.values() if r.kind == "planar"}
 
     def goal_reached(self, q: np.ndarray) -> bool:
         slots = _goal_slots(self.scene)
@@ -164,7 +210,7 @@ class PlanningProblem:
         if not cs.is_satisfied(qb, 10 * cs.settings.error_threshold):
             self.diagnostics.projection_failures[transition] += 1
             return None
-        motion = LeafMotion.of(cs, qa, self.settings.projection_step)
+        motion = LeafMotion.of(cs, qa, self.settings.projection_step, self.yaw_bounds)
         rigid = self.rigid_pairs(transition) if motion.reduced is not None else frozenset()
         validator = self.validator_for(transition)
         straight = motion.straight(qa, qb)
@@ -240,7 +286,12 @@ def _goal_slots(scene: Scene) -> np.ndarray:
         slots.extend(range(i, i + 7))
     for r in scene.goal_robots:
         for j in scene.robots[r]:
-            slots.append(scene.model.joints[scene.model.getJointId(j)].idx_q)
+            if r not in scene.roots or j != f"{r}/root_joint":
+                joint = scene.model.joints[scene.model.getJointId(j)]
+                slots.extend(range(joint.idx_q, joint.idx_q + joint.nq))
+    for r in scene.goal_roots:
+        root = scene.roots[r]
+        slots.extend(range(root.idx_q, root.idx_q + root.nq))
     return np.array(sorted(slots), dtype=int)
 
 

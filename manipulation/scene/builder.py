@@ -2,9 +2,10 @@
 environment, frames for every gripper, handle, contact surface, marker and camera, and
 the coal collision model with the pairs that matter.
 
-Configuration layout: robots in the order of the problem file (their actuated joints in
-URDF order, locked joints and finger joints removed), then one free-flyer per object
-(x y z qx qy qz qw).
+Configuration layout: robots in the order of the problem file (a floating root first,
+``<robot>/root_joint``, see ``roots.py``; then their actuated joints in URDF order, locked
+joints and finger joints removed), then one free-flyer per object (x y z qx qy qz qw).
+A standing robot's feet and support polygon are checked at init (``balance.py``).
 """
 
 from __future__ import annotations
@@ -35,6 +36,15 @@ from manipulation.spec import LoadedProblem
 from manipulation.spec import models as m
 from manipulation.spec.resources import allowed_root, package_dirs, resolve_uri, urdf_mesh_files
 from manipulation.spec.srdf import Srdf, SrdfPose, parse_srdf
+from manipulation.scene.balance import BalanceInfo, balance_infos, ignore_feet_on_their_ground
+from manipulation.scene.roots import (
+    RootFrame,
+    bound_root,
+    check_root_in_bounds,
+    check_root_keys,
+    root_configuration,
+    root_joint_model,
+)
 
 QUATERNION_BOUND = 1.0001  # as HPP: quaternion components of free-flyers bounded by [-1, 1]
 
@@ -54,7 +64,7 @@ class Scene:
     model: pin.Model
     geom: pin.GeometryModel
     layout: tuple[LayoutEntry, ...]
-    robots: dict[str, tuple[str, ...]]  # robot -> its joint names (prefixed) in the layout
+    robots: dict[str, tuple[str, ...]]  # robot -> its joint names (prefixed) in the layout, its floating root first
     grippers: dict[str, GripperFrame]
     handles: dict[str, HandleFrame]
     surfaces: dict[str, ContactSurface]
@@ -68,6 +78,9 @@ class Scene:
     q_goal: np.ndarray  # goal object poses; robots at their goal joints if given, else as in init
     goal_robots: tuple[str, ...]  # robots whose goal configuration is given
     goal_objects: tuple[str, ...]  # objects whose goal pose is given
+    roots: dict[str, RootFrame] = field(default_factory=dict)  # robot -> its floating root (``roots.py``)
+    goal_roots: tuple[str, ...] = ()  # robots whose goal root pose is given
+    balance: dict[str, BalanceInfo] = field(default_factory=dict)  # standing robots (``balance.py``)
 
     def with_planner_settings(self, **updates) -> "Scene":
         """This scene with its problem's ``planner`` settings updated (e.g.
@@ -79,6 +92,11 @@ class Scene:
     @property
     def problem(self) -> m.Problem:
         return self.loaded.problem
+
+    @property
+    def goal_configures_robots(self) -> bool:
+        """Whether the goal gives robot joints or root poses (else robots end anywhere)."""
+        return bool(self.goal_robots or self.goal_roots)
 
     @property
     def nq(self) -> int:
@@ -195,7 +213,10 @@ class _Builder:
         self.owners = [g.name.split("/", 1)[0] for g in self.geom.geometryObjects]
 
     def add_robot(self, name: str, robot: m.Robot) -> None:
-        _, model, geom_c = _load_urdf(self.loaded, robot.urdf, ("robots", name, "urdf"))
+        root = root_joint_model(robot.root_joint)
+        _, model, geom_c = _load_urdf(self.loaded, robot.urdf, ("robots", name, "urdf"), root)
+        if root is not None:
+            bound_root(model, robot, self.problem.workspace)
         srdf, srdf_path = _srdf(self.loaded, robot.srdf, ("robots", name, "srdf"))
         self.srdfs[name] = srdf
         geom_c.addAllCollisionPairs()
@@ -232,7 +253,9 @@ class _Builder:
         ids = []
         for j, v in values.items():
             jid = _joint_id(model, j, name, self.loaded.where("robots", name))
-            q_ref[model.joints[jid].idx_q] = v
+            iq, nq = model.joints[jid].idx_q, model.joints[jid].nq
+            # a continuous joint's configuration is (cos, sin) of its angle
+            q_ref[iq:iq + nq] = (math.cos(v), math.sin(v)) if nq == 2 else v
             ids.append(jid)
             self.locked[f"{name}/{j}"] = float(v)
         return pin.buildReducedModel(model, geom, ids, q_ref)
@@ -543,14 +566,34 @@ def _add_collision_pairs(b: _Builder, kinds: dict[str, str]) -> None:
                 geom.addCollisionPair(pin.CollisionPair(i, j))
 
 
+def _drop_rigid_self_pairs(b: _Builder) -> None:
+    """Remove a robot's self-collision pairs between two geometries on one moving joint
+    (links merged by locked joints, e.g. a hand's finger links): their relative pose never
+    changes, so the pair is free forever when free at init (a pair that collides there is
+    refused at init anyway), and convex hulls of such neighbours may overlap for nothing,
+    which would keep the planners off the faster hulls."""
+    geom = b.geom
+    objs = geom.geometryObjects
+    pairs = [(p.first, p.second) for p in geom.collisionPairs
+             if not (objs[p.first].parentJoint == objs[p.second].parentJoint != 0 and b.owners[p.first] == b.owners[p.second])]
+    if len(pairs) == len(geom.collisionPairs):
+        return
+    geom.removeAllCollisionPairs()
+    for first, second in pairs:
+        geom.addCollisionPair(pin.CollisionPair(first, second))
+
+
 # ------------------------------------------------------------------ layout
-def _layout(model: pin.Model, objects: dict[str, ObjectInfo]) -> tuple[LayoutEntry, ...]:
+def _layout(model: pin.Model, objects: dict[str, ObjectInfo], roots: dict[str, RootFrame]) -> tuple[LayoutEntry, ...]:
     by_joint = {o.joint_id: o for o in objects.values()}
+    root_joints = {r.joint_id for r in roots.values()}
     entries = []
     for jid in range(1, model.njoints):
         j = model.joints[jid]
         if jid in by_joint:
             entries.append(LayoutEntry(by_joint[jid].name, "object", j.idx_q, j.nq, j.idx_v, j.nv))
+        elif jid in root_joints:
+            entries.append(LayoutEntry(model.names[jid], "root", j.idx_q, j.nq, j.idx_v, j.nv))
         else:
             entries.append(LayoutEntry(model.names[jid], "joint", j.idx_q, j.nq, j.idx_v, j.nv))
     return tuple(sorted(entries, key=lambda e: e.idx_q))
@@ -558,6 +601,7 @@ def _layout(model: pin.Model, objects: dict[str, ObjectInfo]) -> tuple[LayoutEnt
 
 def build_scene(loaded: LoadedProblem) -> Scene:
     """Compile a validated problem into the composite scene."""
+    check_root_keys(loaded.problem, loaded.where)
     b = _Builder(loaded)
     kinds: dict[str, str] = {}
     for name, robot in loaded.problem.robots.items():
@@ -581,19 +625,50 @@ def build_scene(loaded: LoadedProblem) -> Scene:
     cameras = _add_cameras(b)
     _check_visibility(b, markers, cameras)
     _add_collision_pairs(b, kinds)
+    _drop_rigid_self_pairs(b)
     for go in b.geom.geometryObjects:
         # coal leaves a primitive's bounding sphere unset (radius -1) until asked
         go.geometry.computeLocalAABB()
-    layout = _layout(b.model, objects)
-    robots = {r: tuple(e.name for e in layout if e.kind == "joint" and e.name.startswith(f"{r}/")) for r in loaded.problem.robots}
+    roots = _roots(b)
+    layout = _layout(b.model, objects, roots)
+    robots = {r: tuple(e.name for e in layout if e.kind in ("joint", "root") and e.name.startswith(f"{r}/")) for r in loaded.problem.robots}
     q_init = _configuration(b, robots, loaded.problem.init.robots, loaded.problem.init.objects, None, "init")
+    _place_roots(b, roots, q_init, loaded.problem.init.roots, "init")
     q_goal = _configuration(b, robots, loaded.problem.goal.robots, loaded.problem.goal.objects, q_init, "goal")
+    _place_roots(b, roots, q_goal, loaded.problem.goal.roots, "goal")
     scene = Scene(loaded, b.model, b.geom, layout, robots, grippers, handles, surfaces, objects, markers, cameras,
                   tuple(b.owners), kinds, dict(b.locked), q_init, q_goal,
-                  tuple(loaded.problem.goal.robots), tuple(loaded.problem.goal.objects))
+                  tuple(loaded.problem.goal.robots), tuple(loaded.problem.goal.objects),
+                  roots, tuple(loaded.problem.goal.roots))
     check_object_grippers(scene)
     check_stacks(scene)
+    if not any(r.balance for r in loaded.problem.robots.values()):
+        return scene
+    scene = dataclasses.replace(scene, balance=balance_infos(scene, q_init))
+    ignore_feet_on_their_ground(scene)
     return scene
+
+
+def _roots(b: _Builder) -> dict[str, RootFrame]:
+    """The floating roots of the composite model, by robot."""
+    out = {}
+    for rname, robot in b.problem.robots.items():
+        if robot.root_joint == "fixed":
+            continue
+        jid = b.model.getJointId(f"{rname}/root_joint")
+        j = b.model.joints[jid]
+        yaw = robot.root_bounds.yaw if robot.root_bounds is not None and robot.root_bounds.yaw is not None else (-math.pi, math.pi)
+        out[rname] = RootFrame(rname, robot.root_joint, jid, j.idx_q, j.nq, j.idx_v, j.nv, tuple(yaw))
+    return out
+
+
+def _place_roots(b: _Builder, roots: dict[str, RootFrame], q: np.ndarray, poses: dict[str, m.Pose], which: str) -> None:
+    """Write the root poses of ``init``/``goal`` into ``q`` (checked against the bounds)."""
+    for rname, pose in poses.items():
+        root = roots[rname]
+        where = b.loaded.where(which, "roots", rname)
+        q[root.idx_q:root.idx_q + root.nq] = root_configuration(root, se3(b.problem.robots[rname].base), se3(pose), where)
+        check_root_in_bounds(b.model, root, q, where, which)
 
 
 def _configuration(b: _Builder, robots: dict[str, tuple[str, ...]], robot_values: dict, object_poses: dict,
@@ -606,15 +681,19 @@ def _configuration(b: _Builder, robots: dict[str, tuple[str, ...]], robot_values
         if rname not in robots:
             raise ProblemError(f"{b.loaded.where(which, 'robots', rname)}: {which} names robot '{rname}', which the problem does not declare (robots: {', '.join(robots)}).")
     for rname, joints in robots.items():
+        actuated = [j for j in joints if j != f"{rname}/root_joint"]
         if rname not in robot_values:
-            if default is None and joints:
-                raise ProblemError(f"{b.loaded.where(which)}: {which}.robots has no joint values for robot '{rname}'. Add '{rname}: [{', '.join('0' for _ in joints)}]' (joints {', '.join(j.split('/', 1)[1] for j in joints)}).")
+            if default is None and actuated:
+                raise ProblemError(f"{b.loaded.where(which)}: {which}.robots has no joint values for robot '{rname}'. Add '{rname}: [{', '.join('0' for _ in actuated)}]' (joints {', '.join(j.split('/', 1)[1] for j in actuated)}).")
             continue
         where = b.loaded.where(which, "robots", rname)
-        values = _robot_q(model, rname, robot_values[rname], b.srdfs[rname], list(joints), where)
+        values = _robot_q(model, rname, robot_values[rname], b.srdfs[rname], actuated, where)
         for jname, v in values.items():
             jid = model.getJointId(jname)
             iq = model.joints[jid].idx_q
+            if model.joints[jid].nq == 2:  # a continuous joint: (cos, sin) of the angle given
+                q[iq:iq + 2] = (math.cos(v), math.sin(v))
+                continue
             lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
             if not lo - 1e-9 <= v <= hi + 1e-9:
                 raise ProblemError(f"{where}: {which} value {v:g} of joint '{jname}' is outside its limits [{lo:g}, {hi:g}]. Change the value or widen robots.{rname}.joint_limits.")
