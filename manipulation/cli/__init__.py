@@ -28,6 +28,9 @@ COMMAND_MODULES = [
     "manipulation.cli.plan",
     "manipulation.cli.graph",
     "manipulation.cli.execute",
+    "manipulation.cli.export",
+    "manipulation.cli.bench",
+    "manipulation.cli.view",
 ]
 
 _debug = False
