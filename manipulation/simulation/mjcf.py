@@ -46,7 +46,7 @@ from manipulation.scene.frames import ContactSurface, FingerHold  # noqa: E402
 from manipulation.spec import models as m  # noqa: E402
 from manipulation.spec.resources import resolve_uri  # noqa: E402
 from manipulation.simulation.meshes import mujoco_mesh  # noqa: E402
-from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name  # noqa: E402
+from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name, root_joint_names  # noqa: E402
 from manipulation.simulation.urdf import urdf_spec  # noqa: E402
 from manipulation.vision.markers import marker_plate  # noqa: E402
 
@@ -157,6 +157,9 @@ def _new_spec(scene: Scene, offscreen: tuple[int, int]) -> mujoco.MjSpec:
     spec.modelname = scene.problem.name or "manip"
     spec.compiler.degree = False
     spec.compiler.fusestatic = False
+    # some URDFs carry inertias that break the triangle inequality (PR2's base links); once
+    # a floating root gives them a degree of freedom MuJoCo refuses them unless balanced
+    spec.compiler.balanceinertia = True
     spec.option.timestep = scene.problem.execution.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -179,10 +182,31 @@ def _urdf_body(loaded, uri: str, where: tuple, name: str, frame, prefix: str):
     return frame.attach_body(root, prefix, "")
 
 
+def _add_root_joints(root_body, scene: Scene, name: str) -> None:
+    """The floating root of robot ``name`` on its root body: a planar one as slide x,
+    slide y, hinge z (bounded as the planner bounds it), a free-flyer as a free joint."""
+    root = scene.roots.get(name)
+    if root is None:
+        return
+    joints = root_joint_names(f"{name}/root_joint", root.kind)
+    if root.kind == "freeflyer":
+        root_body.add_freejoint(name=joints[0])
+        return
+    lo, hi = scene.model.lowerPositionLimit, scene.model.upperPositionLimit
+    axes = (("slide", [1, 0, 0]), ("slide", [0, 1, 0]), ("hinge", [0, 0, 1]))
+    for k, (jname, (kind, axis)) in enumerate(zip(joints, axes)):
+        j = root_body.add_joint(name=jname, axis=axis,
+                                type=mujoco.mjtJoint.mjJNT_SLIDE if kind == "slide" else mujoco.mjtJoint.mjJNT_HINGE)
+        if kind == "slide":
+            j.range = [lo[root.idx_q + k], hi[root.idx_q + k]]
+            j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+
+
 def _add_robot(spec: mujoco.MjSpec, scene: Scene, name: str, robot: m.Robot) -> None:
     frame = spec.worldbody.add_frame()
     _place(frame, se3(robot.base))
     root = _urdf_body(scene.loaded, robot.urdf, ("robots", name, "urdf"), name, frame, f"{name}/")
+    _add_root_joints(root, scene, name)
     for body in [root, *root.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
         body.gravcomp = 1.0
     for geom in root.find_all(mujoco.mjtObj.mjOBJ_GEOM):
@@ -202,21 +226,31 @@ def _add_robot(spec: mujoco.MjSpec, scene: Scene, name: str, robot: m.Robot) -> 
                 joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
 
+def _add_servo(spec: mujoco.MjSpec, joint: str, vmax: float) -> tuple[str, str, str]:
+    pos = spec.add_actuator(name=f"{joint}/position", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    pos.set_to_position(kp=1.0, kv=0.0)  # gains are set from the mass matrix once compiled
+    vel = spec.add_actuator(name=f"{joint}/velocity", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    vel.set_to_velocity(kv=1.0)
+    if np.isfinite(vmax) and vmax > 0:
+        vel.ctrlrange, vel.ctrllimited = [-vmax, vmax], mujoco.mjtLimited.mjLIMITED_TRUE
+    return joint, pos.name, vel.name
+
+
 def _add_servos(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
+    """A position and a velocity servo per robot joint of the layout, and per axis of a
+    planar root (the holonomic base: x, y, yaw velocity servos; the velocity range of x
+    and y is the linear limit, the base may go faster diagonally than along either axis,
+    which the controller's bound on the twist prevents). A free-flyer root gets none: it
+    moves only by what the robot pushes on."""
     names = []
     model = scene.model
     for e in scene.layout:
-        if e.kind != "joint":
-            continue
-        jid = model.getJointId(e.name)
-        vmax = model.velocityLimit[model.joints[jid].idx_v]
-        pos = spec.add_actuator(name=f"{e.name}/position", target=e.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        pos.set_to_position(kp=1.0, kv=0.0)  # gains are set from the mass matrix once compiled
-        vel = spec.add_actuator(name=f"{e.name}/velocity", target=e.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        vel.set_to_velocity(kv=1.0)
-        if np.isfinite(vmax) and vmax > 0:
-            vel.ctrlrange, vel.ctrllimited = [-vmax, vmax], mujoco.mjtLimited.mjLIMITED_TRUE
-        names.append((e.name, pos.name, vel.name))
+        if e.kind == "joint":
+            jid = model.getJointId(e.name)
+            names.append(_add_servo(spec, e.name, model.velocityLimit[model.joints[jid].idx_v]))
+        elif e.kind == "root" and e.nq == 4:
+            for k, joint in enumerate(root_joint_names(e.name, "planar")):
+                names.append(_add_servo(spec, joint, model.velocityLimit[e.idx_v + k]))
     return names
 
 
@@ -241,8 +275,18 @@ def _add_fingers(spec: mujoco.MjSpec, scene: Scene) -> dict[str, tuple[tuple[str
     return out
 
 
+def _drop_locked_mimics(spec: mujoco.MjSpec, locked) -> None:
+    """Remove the URDF's mimic couplings (joint equalities) that drive a locked joint: the
+    planner holds each locked joint at its own value (PR2's finger tips at 0 with the
+    fingers open), and a mimic fighting the lock would leave both somewhere between."""
+    for eq in list(spec.equalities):
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and eq.name2 and (eq.name1 in locked or eq.name2 in locked):
+            spec.delete(eq)
+
+
 def _add_locks(spec: mujoco.MjSpec, scene: Scene) -> None:
     fingers = {j for g in scene.grippers.values() if isinstance(g.hold, FingerHold) for j in g.hold.joints}
+    _drop_locked_mimics(spec, {j for j in scene.locked if j not in fingers})
     for joint, value in scene.locked.items():
         if joint in fingers:
             continue
@@ -403,11 +447,13 @@ def _initial_qpos(model: mujoco.MjModel, layout: ConfigurationMap, scene: Scene)
 
 
 class FloatingRootNotSimulated(ProblemError):
-    """A robot with a floating root: its simulation (balance, base drive) is not built yet."""
+    """A robot with a free-flyer root: its simulation (balance) is not built yet."""
 
 
 def _refuse_floating_roots(scene: Scene) -> None:
     for name, root in scene.roots.items():
+        if root.kind == "planar":
+            continue
         raise FloatingRootNotSimulated(
             f"{scene.loaded.where('robots', name, 'root_joint')}: robot '{name}' has a {root.kind} root, and executing "
             "robots with floating roots in MuJoCo is not supported yet: plans of it can be made and checked "
@@ -442,7 +488,8 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
 
     servos = tuple(JointServo(j, actuator(p), actuator(v)) for j, p, v in servo_names)
     fingers = {g: FingerServo(g, tuple(actuator(a) for a in acts), lo, hi) for g, (acts, lo, hi) in finger_names.items()}
-    layout = configuration_map(scene.layout, model, scene.nq, scene.nv)
+    bases = {f"{n}/root_joint": se3(r.base) for n, r in scene.problem.robots.items() if n in scene.roots}
+    layout = configuration_map(scene.layout, model, scene.nq, scene.nv, bases)
     qpos = _initial_qpos(model, layout, scene)
     _tune_servos(model, qpos, servos)
     return MujocoScene(

@@ -19,6 +19,7 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from manipulation.errors import ProblemError  # noqa: E402
+from manipulation.simulation.layout import planar_base_velocity  # noqa: E402
 from manipulation.simulation.mjcf import OPENCV_TO_MUJOCO_CAMERA, MujocoScene  # noqa: E402
 
 
@@ -41,8 +42,14 @@ class Simulator:
         self.model = mj.model
         self.data = mujoco.MjData(mj.model)
         self._renderers: dict[tuple[int, int, bool], mujoco.Renderer] = {}
-        servos = mj.servos
-        self._servo_qadr = np.array([self.model.jnt_qposadr[self.model.actuator_trnid[s.position, 0]] for s in servos], dtype=int)
+        qadr = {s: int(self.model.jnt_qposadr[self.model.actuator_trnid[s.position, 0]]) for s in mj.servos}
+        # a planar root's three servos (x, y, yaw): driven from its (x, y, cos, sin) and body twist
+        self._bases = tuple(r for r in mj.layout.roots if r.kind == "planar")
+        base_adr = {r.adr_q + k: (r, k) for r in self._bases for k in range(3)}
+        self._base_act = {(r.name, k): (s.position, s.velocity) for s in mj.servos if qadr[s] in base_adr
+                          for r, k in [base_adr[qadr[s]]]}
+        servos = [s for s in mj.servos if qadr[s] not in base_adr]
+        self._servo_qadr = np.array([qadr[s] for s in servos], dtype=int)
         self._pos_act = np.array([s.position for s in servos], dtype=int)
         self._vel_act = np.array([s.velocity for s in servos], dtype=int)
         self._servo_q, self._servo_v, self._circle = self._servo_indices()
@@ -77,6 +84,9 @@ class Simulator:
         mujoco.mj_forward(self.model, self.data)
         self.data.ctrl[self._pos_act] = self.data.qpos[self._servo_qadr]
         self.data.ctrl[self._vel_act] = 0.0
+        for (name, k), (pos, vel) in self._base_act.items():
+            r = next(b for b in self._bases if b.name == name)
+            self.data.ctrl[pos], self.data.ctrl[vel] = self.data.qpos[r.adr_q + k], 0.0
         for f in self.mj.fingers.values():
             self.data.ctrl[list(f.actuators)] = f.open
 
@@ -101,6 +111,21 @@ class Simulator:
             target = current + _wrap(target - current, self._circle)
         self.data.ctrl[self._pos_act] = target
         self.data.ctrl[self._vel_act] = 0.0 if v_ref is None else np.asarray(v_ref, dtype=float)[self._servo_v]
+        for r in self._bases:
+            self._command_base(r, np.asarray(q_ref, dtype=float), v_ref)
+
+    def _command_base(self, r, q_ref: np.ndarray, v_ref: np.ndarray | None) -> None:
+        """A planar root's servos: x, y and yaw (the short way round) of ``q_ref``; the body
+        twist of ``v_ref`` turned into the base frame at the reference yaw."""
+        i, a = r.idx_q, r.adr_q
+        yaw = float(np.arctan2(q_ref[i + 3], q_ref[i + 2]))
+        current = self.data.qpos[a + 2]
+        targets = (q_ref[i], q_ref[i + 1], current + (yaw - current + np.pi) % (2 * np.pi) - np.pi)
+        twist = np.zeros(3) if v_ref is None else np.asarray(v_ref, dtype=float)[r.idx_v:r.idx_v + 3]
+        rates = planar_base_velocity(twist, yaw)
+        for k in range(3):
+            pos, vel = self._base_act[(r.name, k)]
+            self.data.ctrl[pos], self.data.ctrl[vel] = targets[k], rates[k]
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` timesteps with the current commands."""

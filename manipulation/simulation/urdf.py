@@ -39,7 +39,8 @@ def prepared_urdf(urdf: Path, where: str) -> str:
     for old in root.findall("mujoco"):
         root.remove(old)
     extension = ET.SubElement(root, "mujoco")
-    ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", strippath="false", angle="radian")
+    ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", strippath="false", angle="radian",
+                  balanceinertia="true")
     return ET.tostring(root, encoding="unicode")
 
 
