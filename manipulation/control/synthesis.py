@@ -1,5 +1,5 @@
-"""One task stack per segment of the plan: hard limits > system tasks > transition task >
-posture, as the method prescribes."""
+"""One task stack per segment of the plan: hard limits > system tasks (a mobile base's
+planned pose) > transition task > posture, as the method prescribes."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 from manipulation.control.gains import AdaptiveGain, ConstantGain, Gain
 from manipulation.control.stack import Level, TaskStack
 from manipulation.control.state import robot_velocity_count
-from manipulation.control.tasks import JointLimits, PostureTask, RelativePoseTask, TaskFrame, system_tasks
+from manipulation.control.tasks import JointLimits, PostureTask, RelativePoseTask, TaskFrame, planar_base_tasks, system_tasks
 from manipulation.control.trajectory import JointTrajectory, PlannedRelativePose
 from manipulation.errors import ProblemError
 from manipulation.spec.models import ControllerSettings
@@ -126,7 +126,8 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     nv = robot_velocity_count(scene)
     limits = JointLimits.from_model(scene.model, nv, 1.0 / settings.rate)
     levels = []
-    system = system_tasks(scene.model, nv)
+    # a mobile base first follows its planned pose, then the arms do the transition
+    system = system_tasks(scene.model, nv) + planar_base_tasks(scene.model, nv, traj, gain_from_settings(settings.posture_gain, False))
     if system:
         levels.append(Level("system", system))
     task = transition_task(scene, kind, traj, gain_from_settings(settings.transition_gain, settings.adaptive_gain), settings,

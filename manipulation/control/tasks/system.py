@@ -13,6 +13,7 @@ import pinocchio as pin
 from manipulation.control.gains import ConstantGain, Gain
 from manipulation.control.state import ControlState
 from manipulation.control.tasks.base import Task
+from manipulation.control.trajectory import JointTrajectory
 
 
 class SystemTask(Task):
@@ -76,6 +77,58 @@ class BasePoseTask(SystemTask):
         return {"name": self.name, "type": "base_pose", "frame_id": self.frame_id,
                 "target_xyz_quat": pin.SE3ToXYZQUAT(self.target).tolist(), "gain": self.gain.describe(),
                 "weight": self.weight, "tolerance": self.tolerance}
+
+
+@dataclass(frozen=True)
+class PlanarBaseTask(SystemTask):
+    r"""A mobile base follows its planned :math:`SE(2)` pose: the planar root joint's rows
+    of :math:`e = q^*(t)^{-1} q` (pinocchio's ``difference``: the base's x, y and yaw error
+    in its own frame), with the planned twist as feed-forward.
+
+    .. math::
+        e = \left[q^*(t) \ominus q\right]_{b}, \qquad
+        J = \left[\frac{\partial (q^* \ominus q)}{\partial q}\right]_{b r}, \qquad
+        \dot e^* = \dot q^*_b(t)
+
+    :math:`J` is the inverse of :math:`SE(2)`'s right Jacobian on the base's three
+    columns, zero elsewhere: the base is driven as planned, whatever the arms do, and
+    the transition task below gets the arms only where the base already is right. The
+    base's velocity limits are the hard bounds of its three columns (``JointLimits``).
+    """
+
+    name: str
+    trajectory: JointTrajectory
+    idx_v: int  # the root joint's first velocity variable
+    gain: Gain = ConstantGain(2.0)
+    weight: float = 1.0
+    tolerance: float | None = 0.01  # norm of (x, y, yaw) error, m and rad
+
+    def linear_equation(self, state: ControlState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        q_star, v_star = self.trajectory.sample(state.t)
+        rows = slice(self.idx_v, self.idx_v + 3)
+        e = pin.difference(state.model, q_star, state.q)[rows]
+        J = pin.dDifference(state.model, q_star, state.q, pin.ARG1)[rows, : state.nv]
+        return J, v_star[rows] - self.gain(e) * e, e
+
+    def compute_error(self, state: ControlState) -> np.ndarray:
+        return self.linear_equation(state)[2]
+
+    def compute_jacobian(self, state: ControlState) -> np.ndarray:
+        return self.linear_equation(state)[0]
+
+    def is_converged(self, e: np.ndarray) -> bool:
+        return self.tolerance is None or bool(np.linalg.norm(e) <= self.tolerance)
+
+    def describe(self) -> dict:
+        return {"name": self.name, "type": "planar_base", "velocity_index": self.idx_v, "gain": self.gain.describe(),
+                "weight": self.weight, "tolerance": self.tolerance, "reference": self.trajectory.describe()}
+
+
+def planar_base_tasks(model: pin.Model, nv: int, trajectory: JointTrajectory, gain: Gain) -> tuple[SystemTask, ...]:
+    """One :class:`PlanarBaseTask` per planar joint among the robot velocity variables (a
+    mobile base's root), named ``base:<joint>``."""
+    return tuple(PlanarBaseTask(f"base:{model.names[jid]}", trajectory, j.idx_v, gain)
+                 for jid, j in enumerate(model.joints) if jid > 0 and j.idx_v < nv and j.shortname() == "JointModelPlanar")
 
 
 def system_tasks(model: pin.Model, nv: int) -> tuple[SystemTask, ...]:
