@@ -35,6 +35,7 @@ import pinocchio as pin
 from manipulation.control import Controller, JointTrajectory
 from manipulation.control.measurement import MeasurementBlender
 from manipulation.errors import ExecutionFailed
+from manipulation.execution.bases import BaseMonitor
 from manipulation.execution.perception import Perception
 from manipulation.execution.perturbation import Perturbation
 from manipulation.execution.report import ExecutionReport, Failure, ObjectResult, SegmentRecord, pose_error, task_error_summary
@@ -138,6 +139,7 @@ class Executor:
         self._nq_robot = self.controller.nq_robot
         self._nv = self.controller.nv
         self._last_qdot: np.ndarray | None = None
+        self.bases = BaseMonitor.of(scene, sim)
 
     # ------------------------------------------------------------------ setup
     def _start(self) -> None:
@@ -247,6 +249,17 @@ class Executor:
                 reason = "grasp_missed" if role.index == grip.segment + 1 else "dropped"
                 self._fail(role, None, reason, f"object '{grip.obj}' {reason.replace('_', ' ')}: it moved {1000 * dp:.0f} mm "
                            f"and {np.degrees(da):.0f} deg away from where '{g}' closed on it")
+        if self.bases is not None:
+            self._check_bases(role, q_sim)
+
+    def _check_bases(self, role: SegmentRole, q_sim: np.ndarray) -> None:
+        self.bases.update(q_sim, self.t)
+        self.report.segments[-1].roots = self.bases.summary()
+        hit = self.bases.collision(self.sim.data)
+        if hit is not None:
+            task = next((t.name for t in self.controller.stack.tasks() if t.name.startswith(f"base:{hit.robot}/")), None)
+            self._fail(role, task, "base_collision", f"the base of '{hit.robot}' collided: '{hit.body}' went {1000 * hit.depth:.1f} mm "
+                       f"into '{hit.other}', which the plan keeps it clear of (the world is not as planned)")
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> ExecutionReport:
@@ -295,6 +308,8 @@ class Executor:
         self.controller.set_stack(stack, self.t)
         record = SegmentRecord(role.index, role.transition, role.kind, self.t, t0, trajectory.end)
         self.report.segments.append(record)
+        if self.bases is not None:
+            self.bases.begin(trajectory)
         self.trace.boundaries.append(self.t)
         steps = 0
         while True:

@@ -31,6 +31,7 @@ class SegmentRecord:
     steps: int = 0
     task_errors: dict[str, dict[str, float]] = field(default_factory=dict)  # at completion
     vision: dict[str, str] = field(default_factory=dict)  # object -> source at completion
+    roots: dict[str, dict[str, float]] = field(default_factory=dict)  # robot -> its floating root's figures (``bases.py``)
 
     def add_tracking(self, e: float) -> None:
         self.tracking_max = max(self.tracking_max, e)
@@ -53,7 +54,7 @@ class Failure:
     segment: int
     transition: str
     task: str | None
-    reason: str  # 'dropped', 'grasp_missed', 'limit', 'timeout', 'marker_lost'
+    reason: str  # 'dropped', 'grasp_missed', 'limit', 'timeout', 'marker_lost', 'base_collision'
     message: str
 
 
