@@ -11,6 +11,7 @@ from manipulation.control.tasks import (
     BasePoseTask,
     CenterOfMassTask,
     JointLimits,
+    PlanarBaseTask,
     PostureTask,
     RelativePoseTask,
     SystemTask,
@@ -21,7 +22,7 @@ from manipulation.control.trajectory import ConstantPose, JointTrajectory, Plann
 
 __all__ = [
     "KINDS", "AdaptiveGain", "BasePoseTask", "CenterOfMassTask", "ConstantGain", "ConstantPose", "ControlOutput",
-    "ControlState", "Controller", "Gain", "JointLimits", "JointTrajectory", "Level", "ObjectSlot", "PlannedRelativePose",
+    "ControlState", "Controller", "Gain", "JointLimits", "JointTrajectory", "Level", "ObjectSlot", "PlanarBaseTask", "PlannedRelativePose",
     "PoseInterpolation", "PostureTask", "PseudoInverseSolver", "QPCascade", "RelativePoseTask", "SystemTask", "Task",
     "TaskFrame", "TaskStack", "make_solver", "stack_for_segment", "stacks_to_json",
 ]

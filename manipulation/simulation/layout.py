@@ -14,7 +14,7 @@ slide y and hinge z on the root body, in that order (so the slides move in the p
 
     qpos = (x, y, atan2(sin, cos)),    qvel = (R(yaw) (v_x, v_y), w_z).
 
-A free-flyer root is a MuJoCo free joint, whose qpos is the world pose :math:`B\,M`.
+A free-flyer root is a MuJoCo free joint, whose qpos is the world pose B M of the root link.
 
 MuJoCo also holds joints our vector lacks (fingers, locked joints, mimic joints); they
 keep the values of the ``qpos`` they are written into.

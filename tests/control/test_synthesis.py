@@ -119,3 +119,34 @@ def test_a_floating_base_gets_a_balance_task():
     model.appendBodyToJoint(j, pin.Inertia.FromBox(1.0, 0.1, 0.1, 0.1), pin.SE3.Identity())
     tasks = system_tasks(model, model.nv)
     assert len(tasks) == 1 and isinstance(tasks[0], CenterOfMassTask)
+
+
+def test_a_mobile_base_follows_its_planned_pose_above_the_transition():
+    import pinocchio as pin
+
+    from manipulation.control import PlanarBaseTask
+
+    from .conftest import scene_of, state_at
+
+    pr2 = scene_of("pr2_boxes")
+    q0 = pr2.q_init.copy()
+    q1 = q0.copy()
+    q1[:4] = [0.4, 0.3, np.cos(0.5), np.sin(0.5)]
+    traj = JointTrajectory.from_waypoints(pr2.model, np.array([0.0, 2.0]), np.array([q0, q1]))
+    stack = stack_for_segment(pr2, "transit", traj)
+    assert [lv.name for lv in stack.levels] == ["system", "posture"]
+    base = stack.levels[0].tasks[0]
+    assert isinstance(base, PlanarBaseTask) and base.name == "base:pr2/root_joint"
+    assert list(stack.limits.velocity[:3]) == [0.5, 0.5, 0.8]  # root_velocity bounds the base's twist
+    # the error is the base's SE(2) pose in its planned one; the Jacobian its derivative
+    rng = np.random.default_rng(3)
+    q = pin.integrate(pr2.model, traj.sample(1.0)[0], np.concatenate([[0.02, -0.01, 0.05], np.zeros(pr2.model.nv - 3)]))
+    J, v, e = base.linear_equation(state_at(pr2, q, 1.0))
+    assert np.allclose(e, [0.02, -0.01, 0.05], atol=1e-9)
+    assert np.allclose(J[:, 3:], 0.0)
+    dq = np.zeros(pr2.model.nv)
+    dq[: J.shape[1]] = rng.normal(size=J.shape[1])
+    h = 1e-6
+    ep = base.linear_equation(state_at(pr2, pin.integrate(pr2.model, q, h * dq), 1.0))[2]
+    em = base.linear_equation(state_at(pr2, pin.integrate(pr2.model, q, -h * dq), 1.0))[2]
+    assert np.allclose((ep - em) / (2 * h), J @ dq[: J.shape[1]], atol=1e-6)
