@@ -143,7 +143,8 @@ class Controller:
                 if isinstance(task, PostureTask):
                     reference = joint_velocity(J, v)
             if Js:
-                equations.append(LevelEquation(level.name, np.vstack(Js), np.concatenate(vs)))
+                inequality = all(getattr(task, "inequality", False) for task in level.tasks)
+                equations.append(LevelEquation(level.name, np.vstack(Js), np.concatenate(vs), inequality))
         result = self.solver.solve(equations, lower, upper, reference)
         qdot = np.clip(self._blend_switch(result.qdot, t), lower, upper)
         self._last_qdot = qdot

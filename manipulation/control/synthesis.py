@@ -1,5 +1,6 @@
-"""One task stack per segment of the plan: hard limits > system tasks (a mobile base's
-planned pose) > transition task > posture, as the method prescribes."""
+"""One task stack per segment of the plan: hard limits > system tasks (a standing robot's
+feet, then its CoM in the support polygon; a mobile base's planned pose) > transition
+task > posture, as the method prescribes."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from manipulation.control.gains import AdaptiveGain, ConstantGain, Gain
 from manipulation.control.stack import Level, TaskStack
 from manipulation.control.state import robot_velocity_count
 from manipulation.control.tasks import JointLimits, PostureTask, RelativePoseTask, TaskFrame, planar_base_tasks, system_tasks
+from manipulation.control.tasks.balance import balance_levels
 from manipulation.control.trajectory import JointTrajectory, PlannedRelativePose
 from manipulation.errors import ProblemError
 from manipulation.spec.models import ControllerSettings
@@ -99,6 +101,25 @@ def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, s
                             position_tolerance=settings.tolerance_position, orientation_tolerance=settings.tolerance_orientation)
 
 
+def system_levels(scene, nv: int, trajectory: JointTrajectory, settings: ControllerSettings) -> tuple[Level, ...]:
+    """The levels above the transition task: a standing robot's feet (each held where it
+    stands, equality) then its CoM in the support polygon (inequality); a mobile base's
+    planned pose; for other free-flyers the CoM task of :func:`system_tasks`."""
+    levels = []
+    if getattr(scene, "balance", None):
+        feet, coms = balance_levels(scene, scene.model.createData(), scene.q_init)
+        levels += [Level("feet", feet), Level("com", coms)]
+    else:
+        system = system_tasks(scene.model, nv)
+        if system:
+            levels.append(Level("system", system))
+    # a mobile base first follows its planned pose, then the arms do the transition
+    base = planar_base_tasks(scene.model, nv, trajectory, gain_from_settings(settings.posture_gain, False))
+    if base:
+        levels.append(Level("base", base))
+    return tuple(levels)
+
+
 def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = None, handle: str | None = None,
                       holder: str | None = None, surface: str | None = None, support: str | None = None,
                       settings: ControllerSettings | None = None, start_time: float = 0.0, name: str | None = None,
@@ -125,11 +146,7 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     traj = trajectory_of(scene, trajectory, start_time)
     nv = robot_velocity_count(scene)
     limits = JointLimits.from_model(scene.model, nv, 1.0 / settings.rate)
-    levels = []
-    # a mobile base first follows its planned pose, then the arms do the transition
-    system = system_tasks(scene.model, nv) + planar_base_tasks(scene.model, nv, traj, gain_from_settings(settings.posture_gain, False))
-    if system:
-        levels.append(Level("system", system))
+    levels = list(system_levels(scene, nv, traj, settings))
     task = transition_task(scene, kind, traj, gain_from_settings(settings.transition_gain, settings.adaptive_gain), settings,
                            gripper=gripper, handle=handle, holder=holder, surface=surface, support=support,
                            adapt_reference=adapt_reference, name=given)

@@ -134,7 +134,7 @@ def test_a_mobile_base_follows_its_planned_pose_above_the_transition():
     q1[:4] = [0.4, 0.3, np.cos(0.5), np.sin(0.5)]
     traj = JointTrajectory.from_waypoints(pr2.model, np.array([0.0, 2.0]), np.array([q0, q1]))
     stack = stack_for_segment(pr2, "transit", traj)
-    assert [lv.name for lv in stack.levels] == ["system", "posture"]
+    assert [lv.name for lv in stack.levels] == ["base", "posture"]
     base = stack.levels[0].tasks[0]
     assert isinstance(base, PlanarBaseTask) and base.name == "base:pr2/root_joint"
     assert list(stack.limits.velocity[:3]) == [0.5, 0.5, 0.8]  # root_velocity bounds the base's twist

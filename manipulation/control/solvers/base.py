@@ -1,7 +1,8 @@
 """What a hierarchical solver is given and what it returns.
 
-Level k asks for :math:`J_k \\dot q = v_k` (tasks of one level stacked, each row block
-scaled by the square root of its weight); every level is subject to the hard bounds
+Level k asks for :math:`J_k \\dot q = v_k`, or :math:`J_k \\dot q \\le v_k` for an
+inequality level (tasks of one level stacked, each row block scaled by the square root
+of its weight); every level is subject to the hard bounds
 :math:`l \\le \\dot q \\le u`. Level 1 has the highest priority.
 """
 
@@ -18,6 +19,13 @@ class LevelEquation:
     name: str
     J: np.ndarray  # (m, n)
     v: np.ndarray  # (m,)
+    inequality: bool = False  # J qdot <= v instead of J qdot = v
+
+
+def violation(lv: LevelEquation, qdot: np.ndarray) -> np.ndarray:
+    """The level's residual rows: :math:`J\\dot q - v`, only the positive part for an inequality."""
+    r = lv.J @ qdot - lv.v
+    return np.maximum(r, 0.0) if lv.inequality else r
 
 
 @dataclass(frozen=True)
@@ -40,4 +48,4 @@ class HierarchicalSolver(Protocol):
 
 
 def residuals(levels: list[LevelEquation], qdot: np.ndarray) -> tuple[float, ...]:
-    return tuple(float(np.linalg.norm(lv.J @ qdot - lv.v)) for lv in levels)
+    return tuple(float(np.linalg.norm(violation(lv, qdot))) for lv in levels)

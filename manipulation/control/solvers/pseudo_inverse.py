@@ -37,6 +37,13 @@ class PseudoInverseSolver:
     :math:`[l, u]` (the clipping may break the hierarchy; the QP cascade does not).
     :math:`\dot q_{\mathrm{ref}}` (default zero) is what the damped directions keep: the
     method's :math:`N u` term.
+
+    The method has equality levels only. An inequality level (the CoM in its support
+    polygon) is taken by one active-set pass: the hierarchy is solved without it; the rows
+    that solution violates become equalities at the level's rank
+    (:math:`a_i\dot q = b_i`, the CoM stopped on the shrunk edge) and the hierarchy is
+    solved again. Rows that would only become violated through that second solution are
+    not seen (the QP cascade keeps them all).
     """
 
     damping: float = 1e-2  # mu^2 equals the QP cascade's regularisation, so the two compare
@@ -47,14 +54,31 @@ class PseudoInverseSolver:
 
     def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray,
               reference: np.ndarray | None = None) -> SolverResult:
-        n = len(lower)
+        equalities = [lv for lv in levels if not lv.inequality]
+        qdot = self._hierarchy(equalities, len(lower), reference)
+        if len(equalities) < len(levels):
+            qdot = self._hierarchy([_active_rows(lv, qdot) for lv in levels], len(lower), reference)
+        qdot = np.clip(qdot, lower, upper)
+        return SolverResult(qdot, residuals(levels, qdot), (0,) * len(levels), True)
+
+    def _hierarchy(self, levels: list[LevelEquation], n: int, reference: np.ndarray | None) -> np.ndarray:
         qdot = np.zeros(n) if reference is None else np.array(reference, dtype=float)
         N = np.eye(n)
         for lv in levels:
+            if len(lv.v) == 0:
+                continue
             JN = lv.J @ N
             pinv, null_JN = damped_pinv(JN, self.damping)
             qdot = qdot + pinv @ (lv.v - lv.J @ qdot)
             # the null space of [J_1; ...; J_k] within that of the levels above
             N = N @ null_JN
-        qdot = np.clip(qdot, lower, upper)
-        return SolverResult(qdot, residuals(levels, qdot), (0,) * len(levels), True)
+        return qdot
+
+
+def _active_rows(lv: LevelEquation, qdot: np.ndarray) -> LevelEquation:
+    """An equality level as it is; an inequality level as the equalities of the rows
+    ``qdot`` violates."""
+    if not lv.inequality:
+        return lv
+    active = lv.J @ qdot > lv.v
+    return LevelEquation(lv.name, lv.J[active], lv.v[active])

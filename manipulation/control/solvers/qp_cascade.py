@@ -63,6 +63,17 @@ class QPCascade:
     ``max_iter`` without flagging infeasibility; a level whose capped iterate leaves the
     bounds is dropped (its upper levels' solution is kept). Each level's QP is kept
     between calls and warm-started with its previous solution.
+
+    An inequality level :math:`A\dot q \le b` (the CoM in its support polygon) is the
+    QP in :math:`(z, s)`
+
+    .. math:: \min\ \tfrac12\|s\|^2 + \tfrac{\epsilon}{2}\|z\|^2
+              \quad\text{s.t.}\quad A(\dot q_{k-1} + Z z) - s \le b
+
+    (the slack :math:`s \ge 0` only where the rows cannot all hold); its rows then stay,
+    relaxed by :math:`s^*`, as inequalities of every level below, :math:`A Z z \le b +
+    s^* - A\dot q`, and the null space is not reduced: below an inactive inequality the
+    levels keep all their freedom, and an active one stops them at its bound.
     """
 
     regularization: float = 1e-4
@@ -70,7 +81,7 @@ class QPCascade:
     max_iter_in: int = 30
     eps_abs: float = 1e-9
     name: str = "qp_cascade"
-    _qps: dict[int, tuple[int, proxqp.dense.QP]] = field(default_factory=dict, repr=False)
+    _qps: dict[int, tuple[tuple[int, int], proxqp.dense.QP]] = field(default_factory=dict, repr=False)
     _bases: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
 
     def reset(self) -> None:
@@ -80,7 +91,7 @@ class QPCascade:
     def _qp(self, level: int, d: int, n: int) -> tuple[proxqp.dense.QP, bool]:
         """The level's QP over d variables with n inequalities, and whether it is new."""
         kept = self._qps.get(level)
-        if kept is not None and kept[0] == d:
+        if kept is not None and kept[0] == (d, n):
             return kept[1], False
         qp = proxqp.dense.QP(d, 0, n)
         s = qp.settings
@@ -88,7 +99,7 @@ class QPCascade:
         s.max_iter, s.max_iter_in = self.max_iter, self.max_iter_in
         s.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         s.verbose = False
-        self._qps[level] = (d, qp)
+        self._qps[level] = ((d, n), qp)
         return qp, True
 
     def solve(self, levels: list[LevelEquation], lower: np.ndarray, upper: np.ndarray,
@@ -97,6 +108,7 @@ class QPCascade:
         qdot = np.clip(np.zeros(n), lower, upper)
         reference = np.zeros(n) if reference is None else reference
         Z = np.eye(n)
+        kept_A, kept_b = np.zeros((0, n)), np.zeros(0)  # the inequality levels above, relaxed by their slacks
         iterations, solved = [], True
         for k, lv in enumerate(levels):
             if k > 0:
@@ -106,24 +118,53 @@ class QPCascade:
             if d == 0:
                 iterations.append(0)
                 continue
-            JZ = lv.J @ Z
-            H = JZ.T @ JZ + self.regularization * np.eye(d)
-            g = -JZ.T @ (lv.v - lv.J @ qdot) - self.regularization * (Z.T @ (reference - qdot))
-            qp, new = self._qp(k, d, n)
-            # no equilibration: Z is orthonormal and H of order J^T J, and a preconditioner
-            # computed once goes stale as Z turns (then ProxQP needs hundreds of iterations)
-            if new:
-                qp.init(H, g, None, None, Z, lower - qdot, upper - qdot, compute_preconditioner=False)
+            C = np.vstack([Z, kept_A @ Z])
+            lo = np.concatenate([lower - qdot, np.full(len(kept_b), -np.inf)])
+            hi = np.concatenate([upper - qdot, kept_b - kept_A @ qdot])
+            if lv.inequality:
+                x, status, iters = self._solve_inequality(k, lv, Z, C, lo, hi, qdot, reference)
             else:
-                qp.update(H, g, None, None, Z, lower - qdot, upper - qdot, update_preconditioner=False)
-            qp.solve()
-            info = qp.results.info
-            iterations.append(int(info.iter))
-            candidate = qdot + Z @ qp.results.x
-            within = np.all(candidate >= lower - FEASIBILITY_TOL) and np.all(candidate <= upper + FEASIBILITY_TOL)
-            solved &= bool(info.status == proxqp.PROXQP_SOLVED and within)
+                x, status, iters = self._solve_equality(k, lv, Z, C, lo, hi, qdot, reference)
+            iterations.append(iters)
+            candidate = qdot + Z @ x
+            within = bool(np.all(candidate >= lower - FEASIBILITY_TOL) and np.all(candidate <= upper + FEASIBILITY_TOL))
+            solved &= bool(status == proxqp.PROXQP_SOLVED and within)
             if within:
                 qdot = np.clip(candidate, lower, upper)
-            if k + 1 < len(levels):
-                Z = Z @ null_space_basis(JZ)
+            if lv.inequality:
+                slack = np.maximum(lv.J @ qdot - lv.v, 0.0)
+                kept_A, kept_b = np.vstack([kept_A, lv.J]), np.concatenate([kept_b, lv.v + slack + FEASIBILITY_TOL])
+            elif k + 1 < len(levels):
+                Z = Z @ null_space_basis(lv.J @ Z)
         return SolverResult(qdot, residuals(levels, qdot), tuple(iterations), solved)
+
+    def _solve_equality(self, k, lv, Z, C, lo, hi, qdot, reference):
+        d = Z.shape[1]
+        JZ = lv.J @ Z
+        H = JZ.T @ JZ + self.regularization * np.eye(d)
+        g = -JZ.T @ (lv.v - lv.J @ qdot) - self.regularization * (Z.T @ (reference - qdot))
+        return self._run(k, H, g, C, lo, hi, d)
+
+    def _solve_inequality(self, k, lv, Z, C, lo, hi, qdot, reference):
+        d, m = Z.shape[1], len(lv.v)
+        H = np.diag(np.concatenate([np.full(d, self.regularization), np.ones(m)]))
+        g = np.concatenate([-self.regularization * (Z.T @ (reference - qdot)), np.zeros(m)])
+        Cs = np.block([[C, np.zeros((len(C), m))], [lv.J @ Z, -np.eye(m)]])
+        los = np.concatenate([lo, np.full(m, -np.inf)])
+        his = np.concatenate([hi, lv.v - lv.J @ qdot])
+        x, status, iters = self._run(k, H, g, Cs, los, his, d + m)
+        return x[:d], status, iters
+
+    def _run(self, k, H, g, C, lo, hi, d):
+        """Solve (warm-started) the level's QP: min 1/2 x'Hx + g'x, lo <= C x <= hi."""
+        qp, new = self._qp(k, d, len(C))
+        # no equilibration: Z is orthonormal and H of order J^T J, and a preconditioner
+        # computed once goes stale as Z turns (then ProxQP needs hundreds of iterations)
+        lo, hi = np.maximum(lo, -1e20), np.minimum(hi, 1e20)
+        if new:
+            qp.init(H, g, None, None, C, lo, hi, compute_preconditioner=False)
+        else:
+            qp.update(H, g, None, None, C, lo, hi, update_preconditioner=False)
+        qp.solve()
+        info = qp.results.info
+        return qp.results.x.copy(), info.status, int(info.iter)
