@@ -68,6 +68,7 @@ WELD_SOLREF = (0.01, 1.0)
 ARMATURE = 0.1  # kg m^2 (or kg) of every arm joint: geared motors' reflected inertia, which also steadies light wrists
 FINGER_ARMATURE = 0.01
 SERVO_BANDWIDTH = 60.0  # rad/s of the joint servos, critically damped
+STANDING_BANDWIDTH = 25.0  # rad/s of a standing robot's leg servos, on the body they carry (torque-limited by the URDF)
 GRIP_FORCE = 20.0  # N (or N m) per finger when closed on an object
 GRIP_SQUEEZE = 0.01  # how far past 'closed' the finger servo aims (m or rad)
 PLATE_THICKNESS = 0.0004  # marker plates stand 0.2 mm out of their face, centred on the marker frame
@@ -207,8 +208,12 @@ def _add_robot(spec: mujoco.MjSpec, scene: Scene, name: str, robot: m.Robot) -> 
     _place(frame, se3(robot.base))
     root = _urdf_body(scene.loaded, robot.urdf, ("robots", name, "urdf"), name, frame, f"{name}/")
     _add_root_joints(root, scene, name)
+    # gravity compensation is a force from nowhere on every link: fine for an arm bolted to
+    # the world or a base that rolls on its servos, not for a robot that stands: its motors
+    # and its feet on the floor carry its weight
+    standing = robot.root_joint == "freeflyer"
     for body in [root, *root.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
-        body.gravcomp = 1.0
+        body.gravcomp = 0.0 if standing else 1.0
     for geom in root.find_all(mujoco.mjtObj.mjOBJ_GEOM):
         _set_contact(geom, ROBOT_CONTACT)
     model = scene.model
@@ -417,9 +422,33 @@ def _add_welds(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
     return out
 
 
-def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...]) -> None:
+def _standing_loads(scene: Scene) -> dict[str, float]:
+    r"""The inertia (kg m^2 or kg) a standing robot's leg joint moves: the rest of the robot
+    about its axis, since with the foot on the floor the joint turns the body, not the foot.
+
+    With :math:`Y_{\mathrm{all}}` the composite spatial inertia of the robot, :math:`Y_j`
+    that of the subtree of joint j (the foot side, world frame) and :math:`a_j` its world
+    motion axis: :math:`I_j = a_j^T (Y_{\mathrm{all}} - Y_j)\,a_j` (an ankle of Talos:
+    67 kg m^2, where the mass matrix's diagonal gives the foot's 0.03)."""
+    model, data, q = scene.model, scene.model.createData(), scene.q_init
+    pin.crba(model, data, q)
+    pin.computeJointJacobians(model, data, q)
+    out = {}
+    for b in scene.balance.values():
+        everything = data.oMi[b.root_joint].act(data.Ycrb[b.root_joint]).matrix()
+        legs = {j for f in b.foot_frames for j in model.supports[model.frames[f].parentJoint]}
+        for j in sorted(legs - {0, b.root_joint}):
+            if model.joints[j].nv != 1:
+                continue
+            a = pin.getJointJacobian(model, data, j, pin.WORLD)[:, model.joints[j].idx_v]
+            out[model.names[j]] = float(a @ (everything - data.oMi[j].act(data.Ycrb[j]).matrix()) @ a)
+    return out
+
+
+def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...], loads: dict[str, float]) -> None:
     """Gains of a critically damped servo of bandwidth ``SERVO_BANDWIDTH`` on each joint's
-    inertia at the initial configuration: kp = I w^2, kv = 2 I w."""
+    inertia at the initial configuration: kp = I w^2, kv = 2 I w (a standing robot's legs:
+    the load they carry, at ``STANDING_BANDWIDTH``)."""
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     mujoco.mj_forward(model, data)
@@ -427,8 +456,10 @@ def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointSer
     mujoco.mj_fullM(model, data, M)
     for s in servos:
         dof = model.jnt_dofadr[model.actuator_trnid[s.position, 0]]
-        inertia = M[dof, dof]
-        kp, kv = inertia * SERVO_BANDWIDTH ** 2, 2.0 * inertia * SERVO_BANDWIDTH
+        inertia, w = M[dof, dof], SERVO_BANDWIDTH
+        if s.joint in loads:
+            inertia, w = max(inertia, loads[s.joint]), STANDING_BANDWIDTH
+        kp, kv = inertia * w ** 2, 2.0 * inertia * w
         model.actuator_gainprm[s.position, 0], model.actuator_biasprm[s.position, 1:3] = kp, (-kp, 0.0)
         model.actuator_gainprm[s.velocity, 0], model.actuator_biasprm[s.velocity, 1:3] = kv, (0.0, -kv)
 
@@ -447,17 +478,17 @@ def _initial_qpos(model: mujoco.MjModel, layout: ConfigurationMap, scene: Scene)
 
 
 class FloatingRootNotSimulated(ProblemError):
-    """A robot with a free-flyer root: its simulation (balance) is not built yet."""
+    """A robot with a free-flyer root that does not stand on its feet (no ``balance``): nothing would hold it up."""
 
 
 def _refuse_floating_roots(scene: Scene) -> None:
     for name, root in scene.roots.items():
-        if root.kind == "planar":
+        if root.kind == "planar" or name in scene.balance:
             continue
         raise FloatingRootNotSimulated(
-            f"{scene.loaded.where('robots', name, 'root_joint')}: robot '{name}' has a {root.kind} root, and executing "
-            "robots with floating roots in MuJoCo is not supported yet: plans of it can be made and checked "
-            "('manip plan', 'manip check-plan') but not executed.")
+            f"{scene.loaded.where('robots', name, 'root_joint')}: robot '{name}' has a free-flyer root but no 'balance': "
+            "in MuJoCo nothing would hold it up, so its plans can be made and checked ('manip plan', 'manip "
+            "check-plan') but not executed. Give it 'balance: {feet: [...]}' if it stands on its feet.")
 
 
 def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN) -> MujocoScene:
@@ -491,7 +522,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
     bases = {f"{n}/root_joint": se3(r.base) for n, r in scene.problem.robots.items() if n in scene.roots}
     layout = configuration_map(scene.layout, model, scene.nq, scene.nv, bases)
     qpos = _initial_qpos(model, layout, scene)
-    _tune_servos(model, qpos, servos)
+    _tune_servos(model, qpos, servos, _standing_loads(scene))
     return MujocoScene(
         model=model,
         layout=layout,

@@ -14,9 +14,9 @@ from manipulation.simulation import MujocoScene, build_mujoco_model
 from manipulation.spec import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
-# execution of robots with free-flyer roots is not built yet (build_mujoco_model refuses them)
+# a free-flyer that does not stand (no balance) is not simulated (build_mujoco_model refuses it)
 BUNDLED = sorted(p.stem for p in PROBLEMS.glob("*.yaml")
-                 if all(r.root_joint != "freeflyer" for r in load_problem(p).problem.robots.values()))
+                 if all(r.root_joint != "freeflyer" or r.balance is not None for r in load_problem(p).problem.robots.values()))
 
 
 @functools.cache
