@@ -36,6 +36,7 @@ from manipulation.control import Controller, JointTrajectory
 from manipulation.control.measurement import MeasurementBlender
 from manipulation.errors import ExecutionFailed
 from manipulation.execution.bases import BaseMonitor
+from manipulation.execution.standing import StanceMonitor
 from manipulation.execution.perception import Perception
 from manipulation.execution.perturbation import Perturbation
 from manipulation.execution.report import ExecutionReport, Failure, ObjectResult, SegmentRecord, pose_error, task_error_summary
@@ -140,6 +141,7 @@ class Executor:
         self._nv = self.controller.nv
         self._last_qdot: np.ndarray | None = None
         self.bases = BaseMonitor.of(scene, sim)
+        self.stance = StanceMonitor.of(scene)
 
     # ------------------------------------------------------------------ setup
     def _start(self) -> None:
@@ -159,6 +161,8 @@ class Executor:
             self.sim.set_object_pose(p.obj, p.apply(self.sim.object_pose(p.obj)))
         self.q_ref = self.sim.configuration()
         self.t = 0.0
+        if self.stance is not None:
+            self.stance.start(self.q_ref)
 
     # ------------------------------------------------------------------ beliefs
     def _model_pose(self, obj: str) -> pin.SE3:
@@ -226,6 +230,8 @@ class Executor:
         raise _Stop(Failure(role.index, role.transition, task, reason, f"{where}: {message}."))
 
     def _check(self, role: SegmentRole, q_sim: np.ndarray) -> None:
+        if self.stance is not None:
+            self._check_stance(role, q_sim)
         model = self.scene.model
         qr = q_sim[: self._nq_robot]
         lo, hi = model.lowerPositionLimit[: self._nq_robot], model.upperPositionLimit[: self._nq_robot]
@@ -252,9 +258,17 @@ class Executor:
         if self.bases is not None:
             self._check_bases(role, q_sim)
 
+    def _check_stance(self, role: SegmentRole, q_sim: np.ndarray) -> None:
+        lost = self.stance.update(q_sim)
+        self.report.segments[-1].roots.update(self.stance.summary())
+        if lost is not None:
+            task = f"com:{lost.robot}" if lost.reason != "foot_slip" else next(
+                (t.name for t in self.controller.stack.tasks() if t.name.startswith("foot:") and t.name[5:] in lost.message), None)
+            self._fail(role, task, lost.reason, lost.message)
+
     def _check_bases(self, role: SegmentRole, q_sim: np.ndarray) -> None:
         self.bases.update(q_sim, self.t)
-        self.report.segments[-1].roots = self.bases.summary()
+        self.report.segments[-1].roots.update(self.bases.summary())
         hit = self.bases.collision(self.sim.data)
         if hit is not None:
             task = next((t.name for t in self.controller.stack.tasks() if t.name.startswith(f"base:{hit.robot}/")), None)
@@ -310,6 +324,8 @@ class Executor:
         self.report.segments.append(record)
         if self.bases is not None:
             self.bases.begin(trajectory)
+        if self.stance is not None:
+            self.stance.begin()
         self.trace.boundaries.append(self.t)
         steps = 0
         while True:

@@ -54,7 +54,7 @@ class Failure:
     segment: int
     transition: str
     task: str | None
-    reason: str  # 'dropped', 'grasp_missed', 'limit', 'timeout', 'marker_lost', 'base_collision'
+    reason: str  # 'dropped', 'grasp_missed', 'limit', 'timeout', 'marker_lost', 'base_collision', 'fall', 'balance', 'foot_slip'
     message: str
 
 

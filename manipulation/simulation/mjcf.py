@@ -65,6 +65,8 @@ OBJECT_FRICTION = (1.0, 0.005, 0.001)  # sliding, torsional (m), rolling (m)
 OBJECT_SOLREF = (0.01, 1.0)  # time constant (s), damping ratio
 OBJECT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 WELD_SOLREF = (0.01, 1.0)
+SOLE_SOLREF = (0.005, 1.0)  # stiffer than objects': a sole carries the robot's weight
+SOLE_FRICTION = (1.0, 0.01, 0.0001)  # sliding, torsional (condim 4: a sole resists turning on the floor)
 ARMATURE = 0.1  # kg m^2 (or kg) of every arm joint: geared motors' reflected inertia, which also steadies light wrists
 FINGER_ARMATURE = 0.01
 SERVO_BANDWIDTH = 60.0  # rad/s of the joint servos, critically damped
@@ -289,6 +291,21 @@ def _drop_locked_mimics(spec: mujoco.MjSpec, locked) -> None:
             spec.delete(eq)
 
 
+def _stiffen_soles(spec: mujoco.MjSpec, scene: Scene) -> None:
+    """The geoms of a standing robot's foot links take stiff contacts (as grasped objects
+    do): MuJoCo's soft default lets a loaded sole creep millimetres on the floor."""
+    model = scene.model
+    for b in scene.balance.values():
+        for fid in b.foot_frames:
+            joint = model.frames[fid].parentJoint
+            links = {f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == joint}
+            for name in links:
+                body = spec.body(name)
+                for g in ([] if body is None else body.find_all(mujoco.mjtObj.mjOBJ_GEOM)):
+                    g.condim, g.priority, g.friction = 4, 1, SOLE_FRICTION
+                    g.solref, g.solimp = SOLE_SOLREF, OBJECT_SOLIMP
+
+
 def _add_locks(spec: mujoco.MjSpec, scene: Scene) -> None:
     fingers = {j for g in scene.grippers.values() if isinstance(g.hold, FingerHold) for j in g.hold.joints}
     _drop_locked_mimics(spec, {j for j in scene.locked if j not in fingers})
@@ -502,6 +519,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
     for name, env in scene.problem.environment.items():
         _add_environment(spec, scene, name, env)
     support_names = _add_supports(spec, scene)
+    _stiffen_soles(spec, scene)
     _add_locks(spec, scene)
     servo_names = _add_servos(spec, scene)
     finger_names = _add_fingers(spec, scene)
