@@ -1,0 +1,95 @@
+"""A standing robot in MuJoCo: talos_box executes on its own feet (slow), it stands still
+under its servos, and the monitor names a fall, a CoM out of the polygon and a slipping foot."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from manipulation.execution import ExecutionOptions, classify, execute
+from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE
+from manipulation.execution.standing import StanceMonitor
+from manipulation.simulation import Simulator, build_mujoco_model
+from tests.execution.conftest import graph_of, plan_of, scene_of
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return scene_of("talos_box")
+
+
+def test_talos_stands_on_its_feet_under_its_servos(talos):
+    with Simulator(build_mujoco_model(talos)) as sim:
+        monitor = StanceMonitor.of(talos)
+        q0 = sim.configuration()
+        monitor.start(q0)
+        monitor.begin()
+        for _ in range(10):
+            sim.command(q0)
+            sim.step(100)
+            assert monitor.update(sim.configuration()) is None
+        figures = monitor.summary()["talos"]
+        # nothing holds it but its feet: it settles onto the floor 1 mm below its soles and stays
+        assert figures["base_drop"] < 0.005 and figures["foot_slip_mm"] < 1.0 and figures["com_margin"] > 0.05
+
+
+def _moved(scene, q: np.ndarray, dz: float = 0.0, dx: float = 0.0) -> np.ndarray:
+    out = q.copy()
+    i = scene.roots["talos"].idx_q
+    out[i + 2] += dz
+    out[i] += dx
+    return out
+
+
+def test_the_monitor_names_a_fall_and_a_slipping_foot(talos):
+    monitor = StanceMonitor.of(talos)
+    q0 = talos.q_init
+    monitor.start(q0)
+    monitor.begin()
+    assert monitor.update(q0) is None
+    fell = monitor.update(_moved(talos, q0, dz=-0.2))
+    assert fell is not None and fell.reason == "fall" and "sank 20 cm" in fell.message
+    monitor.begin()
+    slid = monitor.update(_moved(talos, q0, dx=0.01))  # the whole robot 1 cm along: both feet slid
+    assert slid is not None and slid.reason == "foot_slip" and "sole_link" in slid.message
+
+
+def test_the_monitor_measures_the_com_margin_and_names_a_com_outside(talos):
+    monitor = StanceMonitor.of(talos)
+    q0 = talos.q_init
+    monitor.start(q0)
+    monitor.begin()
+    monitor.update(q0)
+    b = talos.balance["talos"]
+    margin = monitor.summary()["talos"]["com_margin"]
+    assert margin == pytest.approx(float(np.min(b.offsets + b.margin - b.normals @ _com_in_foot(talos, q0))))
+    # the body pitched forward about the ankles (the root turned, the feet kept flat is not
+    # needed here: the monitor reads the CoM in the first foot's frame)
+    q = q0.copy()
+    leg = [talos.model.getJointId(f"talos/leg_{s}_5_joint") for s in ("left", "right")]
+    for j in leg:
+        q[talos.model.joints[j].idx_q] -= 0.4
+    lost = monitor.update(q)
+    assert lost is not None and lost.reason == "balance" and "left the support polygon" in lost.message
+
+
+def _com_in_foot(scene, q):
+    from manipulation.constraints.com import subtree_com
+
+    data = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, data, q)
+    b = scene.balance["talos"]
+    return data.oMf[b.foot_frames[0]].actInv(subtree_com(scene.model, scene.model.createData(), q, b.root_joint))[:2]
+
+
+@pytest.mark.slow
+def test_talos_box_moves_the_box_keeping_its_balance(talos):
+    plan = plan_of("talos_box", 0)
+    report, _ = execute(talos, plan, classify(graph_of("talos_box"), talos, plan), ExecutionOptions(vision=False))
+    assert report.failure is None, report.failure
+    box = report.objects["box"]
+    assert box.position_error < POSITION_TOLERANCE and box.angle_error < ANGLE_TOLERANCE and report.success
+    for seg in report.segments:
+        figures = seg.roots["talos"]
+        assert figures["com_margin"] > 0.01 and figures["foot_slip_mm"] < 2.0 and figures["foot_tilt_deg"] < 1.0
