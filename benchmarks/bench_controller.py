@@ -1,5 +1,8 @@
 """Controller step time (state kinematics + every task + every QP of the hierarchy) on the
-Panda of problems/panda_box.yaml, in closed loop at 500 Hz, box measured 2 cm off its plan.
+Panda of problems/panda_box.yaml, in closed loop at 500 Hz, box measured 2 cm off its plan;
+and on the Talos of problems/talos_box.yaml (feet, CoM inequality, grasp, posture: four
+levels over the 27 velocity variables of its base and unlocked joints), its posture pulled
+toward a lean its CoM inequality stops.
 
 Prints one JSON line per configuration: median and 99th percentile of the step time, as
 wall-clock time and as this thread's CPU time (the latter hardly moves when other
@@ -24,7 +27,8 @@ from manipulation.control import CenterOfMassTask, Controller, JointTrajectory, 
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
-PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "panda_box.yaml"
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+PROBLEM = PROBLEMS / "panda_box.yaml"
 DT = 0.002
 
 
@@ -53,28 +57,38 @@ def with_balance(stack):
     return dataclasses.replace(stack, levels=(balance,) + stack.levels)
 
 
-def run(scene, stack, solver: str, steps: int) -> dict:
+def talos_stack(scene):
+    """A grasp of the box by the right hand while the posture pulls the base 80 cm forward."""
+    target = scene.q_init.copy()
+    target[scene.roots["talos"].idx_q] += 0.8
+    s = np.linspace(0.0, 1.0, 31)
+    traj = JointTrajectory.from_waypoints(scene.model, 3.0 * s, [pin.interpolate(scene.model, scene.q_init, target, x) for x in s])
+    return stack_for_segment(scene, "grasp", traj, gripper="talos/right_gripper", handle="box/top")
+
+
+def run(scene, stack, solver: str, steps: int, problem: str = "panda_box") -> dict:
     ctrl = Controller.for_scene(scene, make_solver(solver))
     ctrl.set_stack(stack, 0.0)
     box = scene.object_pose(scene.q_init, "box")
     measured = {"box": pin.SE3(box.rotation, box.translation + np.array([0.02, -0.01, 0.0]))}
     q, t, times, cpu = scene.q_init.copy(), 0.0, [], []
     dv = np.zeros(scene.nv)
+    nq, nv = ctrl.nq_robot, ctrl.nv
     for _ in range(steps):
         start, start_cpu = time.perf_counter(), time.thread_time()
-        out = ctrl.step(q[:7], t, measured)
+        out = ctrl.step(q[:nq], t, measured)
         times.append(time.perf_counter() - start)
         cpu.append(time.thread_time() - start_cpu)
-        dv[:7] = out.qdot * DT
+        dv[:nv] = out.qdot * DT
         q = pin.integrate(scene.model, q, dv)
         t += DT
     ms = 1e3 * np.array(times[10:])  # the first steps build the QPs
     cpu_ms = 1e3 * np.array(cpu[10:])
-    return {"bench": "controller_step", "problem": "panda_box", "robot_joints": 7, "solver": solver,
+    return {"bench": "controller_step", "problem": problem, "robot_velocity_variables": nv, "solver": solver,
             "levels": 1 + len(stack.levels), "qp_levels": len(stack.levels), "steps": len(ms),
             "median_ms": round(float(np.median(ms)), 4), "p99_ms": round(float(np.percentile(ms, 99)), 4),
             "max_ms": round(float(ms.max()), 4), "cpu_median_ms": round(float(np.median(cpu_ms)), 4),
-            "cpu_p99_ms": round(float(np.percentile(cpu_ms, 99)), 4), "target_median_ms": 1.0,
+            "cpu_p99_ms": round(float(np.percentile(cpu_ms, 99)), 4), "target_median_ms": 1.0 if problem == "panda_box" else 2.0,
             "load_average": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(), "python": platform.python_version()}
 
 
@@ -87,6 +101,9 @@ def main() -> None:
     for stack in (grasp, with_balance(grasp)):
         for solver in ("hqp", "pinv"):
             print(json.dumps(run(scene, stack, solver, args.steps)), flush=True)
+    talos = build_scene(load_problem(PROBLEMS / "talos_box.yaml"))
+    for solver in ("hqp", "pinv"):
+        print(json.dumps(run(talos, talos_stack(talos), solver, args.steps, "talos_box")), flush=True)
 
 
 if __name__ == "__main__":
