@@ -160,9 +160,6 @@ def _new_spec(scene: Scene, offscreen: tuple[int, int]) -> mujoco.MjSpec:
     spec.modelname = scene.problem.name or "manip"
     spec.compiler.degree = False
     spec.compiler.fusestatic = False
-    # some URDFs carry inertias that break the triangle inequality (PR2's base links); once
-    # a floating root gives them a degree of freedom MuJoCo refuses them unless balanced
-    spec.compiler.balanceinertia = True
     spec.option.timestep = scene.problem.execution.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC

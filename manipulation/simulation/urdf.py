@@ -6,7 +6,9 @@ fuses links attached by fixed joints into their parents, which deletes the tool 
 rewritten before MuJoCo parses it: every mesh filename becomes an absolute path, the
 ``<visual>`` elements go (collision meshes are what the simulation needs), a collision mesh
 in a format MuJoCo cannot decode is replaced by its STL conversion (``meshes.py``), and a ``<mujoco><compiler fusestatic="false"/>`` element
-keeps one MuJoCo body per link, so body frames equal pinocchio's link frames.
+keeps one MuJoCo body per link, so body frames equal pinocchio's link frames. Inertias that
+break the triangle inequality are balanced and massless links get 0.1 g (Romeo, PR2): once a
+floating root gives them a degree of freedom MuJoCo refuses them otherwise.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ def prepared_urdf(urdf: Path, where: str) -> str:
         root.remove(old)
     extension = ET.SubElement(root, "mujoco")
     ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", strippath="false", angle="radian",
-                  balanceinertia="true")
+                  balanceinertia="true", boundmass="1e-4", boundinertia="1e-8")
     return ET.tostring(root, encoding="unicode")
 
 
