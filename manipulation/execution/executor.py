@@ -78,6 +78,7 @@ class Trace:
     boundaries: list[float] = field(default_factory=list)
     q_t: list[float] = field(default_factory=list)  # s, times of the samples of ``q``
     q: list[list[float]] = field(default_factory=list)  # simulated composite configurations (layout order)
+    stance: dict = field(default_factory=dict)  # standing robot -> CoM track and support polygon (``standing.py``)
 
     def to_dict(self) -> dict:
         """The report's ``trace``: error samples (nan written as null) and the simulated
@@ -87,7 +88,7 @@ class Trace:
 
         return {"t": self.t, "segment": self.segment, "transition_position": finite(self.transition_position),
                 "transition_orientation": finite(self.transition_orientation), "posture": self.posture,
-                "boundaries": self.boundaries, "q_t": self.q_t, "q": self.q}
+                "boundaries": self.boundaries, "q_t": self.q_t, "q": self.q, **({"stance": self.stance} if self.stance else {})}
 
 
 def vision_active(scene, requested: bool) -> bool:
@@ -259,7 +260,7 @@ class Executor:
             self._check_bases(role, q_sim)
 
     def _check_stance(self, role: SegmentRole, q_sim: np.ndarray) -> None:
-        lost = self.stance.update(q_sim)
+        lost = self.stance.update(q_sim, self.t)
         self.report.segments[-1].roots.update(self.stance.summary())
         if lost is not None:
             task = f"com:{lost.robot}" if lost.reason != "foot_slip" else next(
@@ -287,6 +288,8 @@ class Executor:
             self.report.failure = stop.failure
         self.report.simulated_s = self.t
         self.report.wall_s = time.perf_counter() - wall
+        if self.stance is not None:
+            self.trace.stance = self.stance.tracks_dict()
         self._judge()
         if self.perception is not None:
             s = self.perception.stats

@@ -10,16 +10,60 @@ import numpy as np
 from manipulation.io import write_atomic
 
 
+def _plot_stance(ax, robot: str, stance: dict) -> None:
+    """The CoM's ground projection over the run inside the support polygon and the
+    polygon shrunk by the margin, in the first foot's frame."""
+    from manipulation.scene.balance import half_planes
+
+    poly = np.asarray(stance["polygon"], dtype=float)
+    closed = np.vstack([poly, poly[:1]])
+    ax.plot(closed[:, 0], closed[:, 1], "k-", lw=1, label="support polygon")
+    normals, offsets = half_planes(poly, stance["margin"])
+    inner = _polygon_of(normals, offsets)
+    if len(inner):
+        ax.plot(np.r_[inner[:, 0], inner[:1, 0]], np.r_[inner[:, 1], inner[:1, 1]], "k--", lw=0.8,
+                label=f"shrunk by {100 * stance['margin']:.0f} cm")
+    com = np.asarray(stance["com"], dtype=float).reshape(-1, 3)
+    sc = ax.scatter(com[:, 1], com[:, 2], c=com[:, 0], s=3, cmap="viridis")
+    ax.figure.colorbar(sc, ax=ax, label="time (s)")
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"x in {stance['frame']} (m)", fontsize=8)
+    ax.set_ylabel("y (m)", fontsize=8)
+    ax.set_title(f"{robot}: centre of mass over the support polygon", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+
+
+def _polygon_of(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Vertices of the convex polygon :math:`N p \\le b` (consecutive edges intersected)."""
+    out = []
+    for i in range(len(offsets)):
+        j = (i - 1) % len(offsets)
+        A = np.array([normals[j], normals[i]])
+        if abs(np.linalg.det(A)) > 1e-12:
+            out.append(np.linalg.solve(A, [offsets[j], offsets[i]]))
+    return np.array(out)
+
+
 def plot_trace(trace, path: str | Path, title: str = "") -> None:
     """Transition task position and orientation errors and the posture error, with the
-    segment boundaries as vertical lines; written atomically."""
+    segment boundaries as vertical lines, and for each standing robot its CoM track over
+    its support polygon; written atomically."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     t = np.asarray(trace.t)
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
+    stance = getattr(trace, "stance", None) or {}
+    if stance:
+        fig = plt.figure(figsize=(9, 7 + 4 * len(stance)))
+        grid = fig.add_gridspec(3 + 2 * len(stance), 1)
+        axes = [fig.add_subplot(grid[0, 0])]
+        axes += [fig.add_subplot(grid[k, 0], sharex=axes[0]) for k in (1, 2)]
+        for k, (robot, s) in enumerate(stance.items()):
+            _plot_stance(fig.add_subplot(grid[3 + 2 * k:5 + 2 * k, 0]), robot, s)
+    else:
+        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
     series = [(trace.transition_position, "transition position (m)"),
               (trace.transition_orientation, "transition orientation (rad)"),
               (trace.posture, "posture |q - q*(t)| (rad)")]

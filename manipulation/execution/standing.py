@@ -18,7 +18,7 @@ foot slips by more than :data:`SLIP_LIMIT`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -28,6 +28,7 @@ from manipulation.constraints.com import subtree_com
 SLIP_LIMIT = 0.005  # m of horizontal foot motion that fails the run
 FALL_DROP = 0.15  # m the root may sink before the robot counts as fallen
 FALL_TILT = math.radians(30.0)  # of the root's z axis from its start
+SAMPLE_EVERY = 10  # updates between two samples of the CoM track (the plot's)
 
 
 @dataclass
@@ -39,12 +40,15 @@ class StanceTrack:
     root_joint: int
     normals: np.ndarray  # (k, 2) outward unit normals of the unshrunk polygon's edges
     offsets: np.ndarray  # (k,)
+    polygon: np.ndarray  # (k, 2) its vertices, counter-clockwise, in the first foot's frame
+    margin: float  # how far inside the controller keeps the CoM
     feet0: tuple[np.ndarray, ...] = ()
     root0: pin.SE3 | None = None
     com_margin: float = math.inf
     slip: float = 0.0
     tilt: float = 0.0
     drop: float = 0.0
+    samples: list = field(default_factory=list)  # [t, x, y] of the CoM's projection, every SAMPLE_EVERY updates
 
     def summary(self) -> dict[str, float]:
         return {"com_margin": self.com_margin, "foot_slip_mm": 1000 * self.slip, "foot_tilt_deg": math.degrees(self.tilt),
@@ -71,6 +75,7 @@ class StanceMonitor:
         self.data = scene.model.createData()
         self.com_data = scene.model.createData()
         self.tracks = tracks
+        self._updates = 0
 
     @classmethod
     def of(cls, scene) -> StanceMonitor | None:
@@ -78,7 +83,7 @@ class StanceMonitor:
         tracks = []
         for rname, b in scene.balance.items():
             # scene.balance's offsets are shrunk by the margin; the edge itself is what matters here
-            tracks.append(StanceTrack(rname, b.foot_frames, b.root_joint, b.normals, b.offsets + b.margin))
+            tracks.append(StanceTrack(rname, b.foot_frames, b.root_joint, b.normals, b.offsets + b.margin, b.polygon, b.margin))
         return cls(scene, tuple(tracks)) if tracks else None
 
     def start(self, q_sim: np.ndarray) -> None:
@@ -92,14 +97,18 @@ class StanceMonitor:
         for tr in self.tracks:
             tr.com_margin, tr.slip, tr.tilt, tr.drop = math.inf, 0.0, 0.0, 0.0
 
-    def update(self, q_sim: np.ndarray) -> BalanceLost | None:
-        """Take the figures at ``q_sim``; what went wrong, if anything."""
+    def update(self, q_sim: np.ndarray, t: float = 0.0) -> BalanceLost | None:
+        """Take the figures at ``q_sim`` (time ``t``); what went wrong, if anything."""
         model = self.scene.model
         pin.framesForwardKinematics(model, self.data, q_sim)
+        sample = self._updates % SAMPLE_EVERY == 0
+        self._updates += 1
         for tr in self.tracks:
             first = self.data.oMf[tr.foot_frames[0]]
             r = first.actInv(subtree_com(model, self.com_data, q_sim, tr.root_joint))[:2]
             margin = float(np.min(tr.offsets - tr.normals @ r))
+            if sample:
+                tr.samples.append([float(t), float(r[0]), float(r[1])])
             slips = [float(np.linalg.norm(self.data.oMf[f].translation[:2] - p0)) for f, p0 in zip(tr.foot_frames, tr.feet0)]
             tilts = [_tilt(self.data.oMf[f].rotation) for f in tr.foot_frames]
             root = self.data.oMi[tr.root_joint]
@@ -122,3 +131,8 @@ class StanceMonitor:
 
     def summary(self) -> dict[str, dict[str, float]]:
         return {tr.robot: tr.summary() for tr in self.tracks}
+
+    def tracks_dict(self) -> dict[str, dict]:
+        """Per robot, the CoM track and its support polygon (the report's ``trace.stance``)."""
+        return {tr.robot: {"frame": self.scene.model.frames[tr.foot_frames[0]].name, "polygon": tr.polygon.tolist(),
+                           "margin": tr.margin, "com": tr.samples} for tr in self.tracks}
