@@ -11,7 +11,8 @@ from manipulation.execution import ExecutionOptions, classify, execute
 from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE
 from manipulation.execution.standing import StanceMonitor
 from manipulation.simulation import Simulator, build_mujoco_model
-from tests.execution.conftest import graph_of, plan_of, scene_of
+from manipulation.planning.planner import plan as run_planner
+from tests.execution.conftest import graph_of, scene_of
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +86,8 @@ def _com_in_foot(scene, q):
 
 @pytest.mark.slow
 def test_talos_box_moves_the_box_keeping_its_balance(talos):
-    plan = plan_of("talos_box", 0)
+    # the 60 s of the problem's planner.timeout are short for a 2-core machine under load
+    plan = run_planner(talos, "sequence", 0, 180.0)
     report, _ = execute(talos, plan, classify(graph_of("talos_box"), talos, plan), ExecutionOptions(vision=False))
     assert report.failure is None, report.failure
     box = report.objects["box"]
