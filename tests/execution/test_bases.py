@@ -78,3 +78,17 @@ def test_the_base_errors_are_measured_against_the_planned_pose() -> None:
         monitor.update(q, 0.5)
         summary = monitor.summary()["pr2"]
         assert summary["base_position_error"] == pytest.approx(0.05) and summary["base_yaw_error"] == pytest.approx(0.1)
+
+
+@pytest.mark.slow
+def test_a_wall_across_the_planned_drive_stops_the_run_as_a_base_collision(tmp_path) -> None:
+    data = yaml.safe_load((PROBLEMS / "pr2_boxes.yaml").read_text())
+    data["environment"]["wall"] = {"shape": {"type": "box", "size": [1.2, 0.1, 0.3]}, "pose": {"xyz": [0.0, 1.0, 0.15]}}
+    path = tmp_path / "pr2_wall.yaml"
+    path.write_text(yaml.safe_dump(data))
+    walled = build_scene(load_problem(path))
+    scene, plan = scene_of("pr2_boxes"), plan_of("pr2_boxes", 0)
+    report, _ = execute(walled, plan, classify(graph_of("pr2_boxes"), scene, plan), ExecutionOptions(vision=False))
+    assert report.failure is not None and report.failure.reason == "base_collision", report.failure
+    assert report.failure.task == "base:pr2/root_joint" and "wall/" in report.failure.message
+    assert not report.success
