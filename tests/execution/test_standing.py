@@ -95,3 +95,32 @@ def test_talos_box_moves_the_box_keeping_its_balance(talos):
     for seg in report.segments:
         figures = seg.roots["talos"]
         assert figures["com_margin"] > 0.01 and figures["foot_slip_mm"] < 2.0 and figures["foot_tilt_deg"] < 1.0
+
+
+def test_a_head_camera_on_the_standing_robot_finds_the_box_marker(tmp_path):
+    """talos_box with a camera declared on the URDF's head optical frame (6 cm ahead of it:
+    the frame lies inside the head's collision shell, which renders black) and the head
+    locked looking down to the right: the box's marker is found where it is."""
+    import yaml
+
+    from manipulation.scene import build_scene
+    from manipulation.spec import load_problem
+    from manipulation.vision.camera import Intrinsics
+    from manipulation.vision.detection import MarkerDetector
+    from tests.execution.conftest import PROBLEMS
+
+    data = yaml.safe_load((PROBLEMS / "talos_box.yaml").read_text())
+    data["robots"]["talos"]["locked_joints"].update({"head_1_joint": 0.78, "head_2_joint": -0.5})
+    data["cameras"] = {"head": {"parent": "talos/rgbd_rgb_optical_frame", "pose": {"xyz": [0, 0, 0.06]},
+                                "resolution": [640, 480], "fovy": 1.2}}
+    path = tmp_path / "talos_head.yaml"
+    path.write_text(yaml.safe_dump(data))
+    scene = build_scene(load_problem(path))
+    mj = build_mujoco_model(scene)
+    with Simulator(mj) as sim:
+        sim.step(50)  # standing on its own feet
+        detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(sim.model, mj.camera_ids["head"]))
+        seen = detector.detect(sim.render("head"), sim.camera_pose("head"))
+        truth = sim.object_pose("box") * scene.model.frames[scene.markers["box/top"].frame_id].placement
+        assert set(seen) == {"box/top"}
+        assert np.linalg.norm(seen["box/top"].world_marker.translation - truth.translation) < 0.005
