@@ -263,9 +263,7 @@ class Executor:
         lost = self.stance.update(q_sim, self.t)
         self.report.segments[-1].roots.update(self.stance.summary())
         if lost is not None:
-            task = f"com:{lost.robot}" if lost.reason != "foot_slip" else next(
-                (t.name for t in self.controller.stack.tasks() if t.name.startswith("foot:") and t.name[5:] in lost.message), None)
-            self._fail(role, task, lost.reason, lost.message)
+            self._fail(role, lost.task, lost.reason, lost.message)
 
     def _check_bases(self, role: SegmentRole, q_sim: np.ndarray) -> None:
         self.bases.update(q_sim, self.t)

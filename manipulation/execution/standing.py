@@ -59,6 +59,7 @@ class StanceTrack:
 class BalanceLost:
     robot: str
     reason: str  # 'fall' | 'balance' | 'foot_slip'
+    task: str  # the task of the controller's stack it concerns: com:<robot>, or foot:<frame>
     message: str
 
 
@@ -117,15 +118,15 @@ class StanceMonitor:
             tr.com_margin, tr.slip = min(tr.com_margin, margin), max(tr.slip, max(slips))
             tr.tilt, tr.drop = max(tr.tilt, max(tilts)), max(tr.drop, drop)
             if drop > FALL_DROP or turned > FALL_TILT:
-                return BalanceLost(tr.robot, "fall", f"robot '{tr.robot}' fell: its root sank {100 * drop:.0f} cm and tilted "
+                return BalanceLost(tr.robot, "fall", f"com:{tr.robot}", f"robot '{tr.robot}' fell: its root sank {100 * drop:.0f} cm and tilted "
                                    f"{math.degrees(turned):.0f} deg")
             if margin < 0.0:
-                return BalanceLost(tr.robot, "balance", f"robot '{tr.robot}' lost its balance: the ground projection of its "
+                return BalanceLost(tr.robot, "balance", f"com:{tr.robot}", f"robot '{tr.robot}' lost its balance: the ground projection of its "
                                    f"centre of mass left the support polygon by {1000 * -margin:.1f} mm")
             k = int(np.argmax(slips))
             if slips[k] > SLIP_LIMIT:
                 foot = model.frames[tr.foot_frames[k]].name
-                return BalanceLost(tr.robot, "foot_slip", f"foot '{foot}' of robot '{tr.robot}' slipped {1000 * slips[k]:.1f} mm "
+                return BalanceLost(tr.robot, "foot_slip", f"foot:{foot}", f"foot '{foot}' of robot '{tr.robot}' slipped {1000 * slips[k]:.1f} mm "
                                    f"(at most {1000 * SLIP_LIMIT:.0f} mm)")
         return None
 

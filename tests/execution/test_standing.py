@@ -50,10 +50,10 @@ def test_the_monitor_names_a_fall_and_a_slipping_foot(talos):
     monitor.begin()
     assert monitor.update(q0) is None
     fell = monitor.update(_moved(talos, q0, dz=-0.2))
-    assert fell is not None and fell.reason == "fall" and "sank 20 cm" in fell.message
+    assert fell is not None and fell.reason == "fall" and "sank 20 cm" in fell.message and fell.task == "com:talos"
     monitor.begin()
     slid = monitor.update(_moved(talos, q0, dx=0.01))  # the whole robot 1 cm along: both feet slid
-    assert slid is not None and slid.reason == "foot_slip" and "sole_link" in slid.message
+    assert slid is not None and slid.reason == "foot_slip" and slid.task == "foot:talos/left_sole_link"
 
 
 def test_the_monitor_measures_the_com_margin_and_names_a_com_outside(talos):
