@@ -1,7 +1,7 @@
 """System tasks: what the robot itself needs whatever it manipulates (balance of a legged
 robot, position of a mobile base). They sit between the hard limits and the transition
-task. The bundled robots are fixed-base, so :func:`system_tasks` returns none for them,
-but the level exists in every stack."""
+task: a mobile base's planned pose here (:class:`PlanarBaseTask`), a standing robot's
+feet and centre of mass in ``balance.py``; a fixed-base arm has none."""
 
 from __future__ import annotations
 
