@@ -124,3 +124,19 @@ def test_a_head_camera_on_the_standing_robot_finds_the_box_marker(tmp_path):
         truth = sim.object_pose("box") * scene.model.frames[scene.markers["box/top"].frame_id].placement
         assert set(seen) == {"box/top"}
         assert np.linalg.norm(seen["box/top"].world_marker.translation - truth.translation) < 0.005
+
+
+def test_a_free_flyer_that_does_not_stand_is_refused(tmp_path):
+    import yaml
+
+    from manipulation.scene import build_scene
+    from manipulation.simulation.mjcf import FloatingRootNotSimulated
+    from manipulation.spec import load_problem
+    from tests.execution.conftest import PROBLEMS
+
+    data = yaml.safe_load((PROBLEMS / "talos_box.yaml").read_text())
+    del data["robots"]["talos"]["balance"]
+    path = tmp_path / "talos_floating.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(FloatingRootNotSimulated, match="free-flyer root but no 'balance'"):
+        build_mujoco_model(build_scene(load_problem(path)))
