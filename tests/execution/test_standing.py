@@ -11,6 +11,7 @@ from manipulation.execution import ExecutionOptions, classify, execute
 from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE
 from manipulation.execution.standing import StanceMonitor
 from manipulation.simulation import Simulator, build_mujoco_model
+from manipulation.errors import PlanningFailed
 from manipulation.planning.planner import plan as run_planner
 from tests.execution.conftest import graph_of, scene_of
 
@@ -84,10 +85,21 @@ def _com_in_foot(scene, q):
     return data.oMf[b.foot_frames[0]].actInv(subtree_com(scene.model, scene.model.createData(), q, b.root_joint))[:2]
 
 
+def _a_talos_plan(scene):
+    """A plan of talos_box: the sequence planner solves it 3 times in 5 (docs/robots.md),
+    and its time budgets make a seed's outcome depend on the machine's load, so the first
+    of a few seeds that plans (execution, not planning, is what is tested here)."""
+    for seed in (0, 1, 2, 3):
+        try:
+            return run_planner(scene, "sequence", seed, 150.0)
+        except PlanningFailed:
+            continue
+    pytest.fail("talos_box did not plan with seeds 0 to 3")
+
+
 @pytest.mark.slow
 def test_talos_box_moves_the_box_keeping_its_balance(talos):
-    # the 60 s of the problem's planner.timeout are short for a 2-core machine under load
-    plan = run_planner(talos, "sequence", 0, 180.0)
+    plan = _a_talos_plan(talos)
     report, _ = execute(talos, plan, classify(graph_of("talos_box"), talos, plan), ExecutionOptions(vision=False))
     assert report.failure is None, report.failure
     box = report.objects["box"]
