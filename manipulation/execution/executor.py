@@ -43,6 +43,8 @@ from manipulation.control.measurement import MeasurementBlender
 from manipulation.errors import ExecutionFailed, ManipError
 from manipulation.execution.disturbance import Disturbance, DisturbanceSchedule
 from manipulation.execution.monitors import Alarm
+from manipulation.execution.bases import BaseMonitor
+from manipulation.execution.standing import StanceMonitor
 from manipulation.execution.perception import Perception
 from manipulation.execution.localization import fixed_parts_with_markers, localize, measured_scene
 from manipulation.execution.perturbation import Perturbation
@@ -92,6 +94,7 @@ class Trace:
     q: list[list[float]] = field(default_factory=list)  # simulated composite configurations (layout order)
     recoveries: list[float] = field(default_factory=list)  # times of the alarms that started a recovery
     resumed: list[float] = field(default_factory=list)  # times the replanned motion started, one per recovery that did
+    stance: dict = field(default_factory=dict)  # standing robot -> CoM track and support polygon (``standing.py``)
 
     def to_dict(self) -> dict:
         """The report's ``trace``: error samples (nan written as null) and the simulated
@@ -102,7 +105,8 @@ class Trace:
         return {"t": self.t, "segment": self.segment, "transition_position": finite(self.transition_position),
                 "transition_orientation": finite(self.transition_orientation), "posture": self.posture,
                 "boundaries": self.boundaries, "q_t": self.q_t, "q": self.q,
-                "recoveries": self.recoveries, "resumed": self.resumed}
+                "recoveries": self.recoveries, "resumed": self.resumed,
+                **({"stance": self.stance} if self.stance else {})}
 
 
 def vision_active(scene, requested: bool) -> bool:
@@ -170,6 +174,8 @@ class Executor:
         recover = self.execution.recover if options.recover is None else options.recover
         self.recovery = Recovery(self) if recover else None
         self.localized: set[str] = set()
+        self.bases = BaseMonitor.of(scene, sim)
+        self.stance = StanceMonitor.of(scene)
 
     # ------------------------------------------------------------------ setup
     def _start(self) -> None:
@@ -189,6 +195,8 @@ class Executor:
             self.sim.set_object_pose(p.obj, p.apply(self.sim.object_pose(p.obj)))
         self.q_ref = self.sim.configuration()
         self.t = 0.0
+        if self.stance is not None:
+            self.stance.start(self.q_ref)
 
     # ------------------------------------------------------------------ beliefs
     def _model_pose(self, obj: str) -> pin.SE3:
@@ -261,6 +269,8 @@ class Executor:
         raise _Stop(Failure(role.index, role.transition, task, reason, f"{where}: {message}."))
 
     def _check(self, role: SegmentRole, q_sim: np.ndarray) -> None:
+        if self.stance is not None:
+            self._check_stance(role, q_sim)
         model = self.scene.model
         qr = q_sim[: self._nq_robot]
         lo, hi = model.lowerPositionLimit[: self._nq_robot], model.upperPositionLimit[: self._nq_robot]
@@ -284,6 +294,23 @@ class Executor:
                 reason = "grasp_missed" if role.index == grip.segment + 1 else "dropped"
                 self._fail(role, None, reason, f"object '{grip.obj}' {reason.replace('_', ' ')}: it moved {1000 * dp:.0f} mm "
                            f"and {np.degrees(da):.0f} deg away from where '{g}' closed on it")
+        if self.bases is not None:
+            self._check_bases(role, q_sim)
+
+    def _check_stance(self, role: SegmentRole, q_sim: np.ndarray) -> None:
+        lost = self.stance.update(q_sim, self.t)
+        self.report.segments[-1].roots.update(self.stance.summary())
+        if lost is not None:
+            self._fail(role, lost.task, lost.reason, lost.message)
+
+    def _check_bases(self, role: SegmentRole, q_sim: np.ndarray) -> None:
+        self.bases.update(q_sim, self.t)
+        self.report.segments[-1].roots.update(self.bases.summary())
+        hit = self.bases.collision(self.sim.data)
+        if hit is not None:
+            task = next((t.name for t in self.controller.stack.tasks() if t.name.startswith(f"base:{hit.robot}/")), None)
+            self._fail(role, task, "base_collision", f"the base of '{hit.robot}' collided: '{hit.body}' went {1000 * hit.depth:.1f} mm "
+                       f"into '{hit.other}', which the plan keeps it clear of (the world is not as planned)")
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> ExecutionReport:
@@ -308,6 +335,8 @@ class Executor:
             self.report.recoveries = [r.to_dict() for r in self.recovery.records]
         self.report.simulated_s = self.t
         self.report.wall_s = time.perf_counter() - wall
+        if self.stance is not None:
+            self.trace.stance = self.stance.tracks_dict()
         self._judge()
         if self.perception is not None:
             s = self.perception.stats
@@ -378,6 +407,10 @@ class Executor:
         self.controller.set_stack(stack, self.t)
         record = SegmentRecord(role.index, role.transition, role.kind, self.t, t0, trajectory.end)
         self.report.segments.append(record)
+        if self.bases is not None:
+            self.bases.begin(trajectory)
+        if self.stance is not None:
+            self.stance.begin()
         self.trace.boundaries.append(self.t)
         steps = 0
         while True:

@@ -10,23 +10,64 @@ import numpy as np
 from manipulation.io import write_atomic
 
 
+def _plot_stance(ax, robot: str, stance: dict) -> None:
+    """The CoM's ground projection over the run inside the support polygon and the
+    polygon shrunk by the margin, in the first foot's frame."""
+    from manipulation.scene.balance import half_planes
+
+    poly = np.asarray(stance["polygon"], dtype=float)
+    closed = np.vstack([poly, poly[:1]])
+    ax.plot(closed[:, 0], closed[:, 1], "k-", lw=1, label="support polygon")
+    normals, offsets = half_planes(poly, stance["margin"])
+    inner = _polygon_of(normals, offsets)
+    if len(inner):
+        ax.plot(np.r_[inner[:, 0], inner[:1, 0]], np.r_[inner[:, 1], inner[:1, 1]], "k--", lw=0.8,
+                label=f"shrunk by {100 * stance['margin']:.0f} cm")
+    com = np.asarray(stance["com"], dtype=float).reshape(-1, 3)
+    sc = ax.scatter(com[:, 1], com[:, 2], c=com[:, 0], s=3, cmap="viridis")
+    ax.figure.colorbar(sc, ax=ax, label="time (s)")
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"x in {stance['frame']} (m)", fontsize=8)
+    ax.set_ylabel("y (m)", fontsize=8)
+    ax.set_title(f"{robot}: centre of mass over the support polygon", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+
+
+def _polygon_of(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Vertices of the convex polygon :math:`N p \\le b` (consecutive edges intersected)."""
+    out = []
+    for i in range(len(offsets)):
+        j = (i - 1) % len(offsets)
+        A = np.array([normals[j], normals[i]])
+        if abs(np.linalg.det(A)) > 1e-12:
+            out.append(np.linalg.solve(A, [offsets[j], offsets[i]]))
+    return np.array(out)
+
+
 def plot_trace(trace, path: str | Path, title: str = "", holes: dict | None = None) -> None:
     """Transition task position and orientation errors and the posture error, with the
     segment boundaries as vertical lines and each recovery's alarm as a red one; with ``holes``
     (a visit task's :class:`~manipulation.execution.report.HoleResult` by handle), a panel of
-    each hole's tool-tip and axis errors against their tolerances. Written atomically."""
+    each hole's tool-tip and axis errors against their tolerances; for each standing robot
+    its CoM track over its support polygon. Written atomically."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     t = np.asarray(trace.t)
-    if holes:
-        fig = plt.figure(figsize=(9, 9.5))
-        grid = fig.add_gridspec(4, 1, height_ratios=(1, 1, 1, 1.3))
+    stance = getattr(trace, "stance", None) or {}
+    if holes or stance:
+        # three error rows, one for the holes, two per standing robot
+        heights = [1, 1, 1] + ([1.3] if holes else []) + [2] * len(stance)
+        fig = plt.figure(figsize=(9, 7 + (2.5 if holes else 0) + 4 * len(stance)))
+        grid = fig.add_gridspec(len(heights), 1, height_ratios=heights)
         axes = [fig.add_subplot(grid[0])]
         axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in (1, 2)]
-        _plot_holes(fig.add_subplot(grid[3]), holes)
+        if holes:
+            _plot_holes(fig.add_subplot(grid[3]), holes)
+        for k, (robot, s) in enumerate(stance.items()):
+            _plot_stance(fig.add_subplot(grid[3 + bool(holes) + k]), robot, s)
     else:
         fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
     series = [(trace.transition_position, "transition position (m)"),

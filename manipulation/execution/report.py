@@ -31,6 +31,7 @@ class SegmentRecord:
     steps: int = 0
     task_errors: dict[str, dict[str, float]] = field(default_factory=dict)  # at completion
     vision: dict[str, str] = field(default_factory=dict)  # object -> source at completion
+    roots: dict[str, dict[str, float]] = field(default_factory=dict)  # robot -> its floating root's figures (``bases.py``)
 
     def add_tracking(self, e: float) -> None:
         self.tracking_max = max(self.tracking_max, e)
@@ -53,8 +54,8 @@ class Failure:
     segment: int
     transition: str
     task: str | None
-    reason: str  # 'dropped', 'grasp_missed', 'limit', 'timeout', 'marker_lost'; with recovery 'unreachable',
-    # 'not_seen', 'planning_failed', 'recovery_exhausted'
+    reason: str  # 'dropped', 'grasp_missed', 'limit', 'timeout', 'marker_lost', 'base_collision', 'fall', 'balance',
+    # 'foot_slip'; with recovery 'unreachable', 'not_seen', 'planning_failed', 'recovery_exhausted'
     message: str
 
 

@@ -51,7 +51,7 @@ from manipulation.scene.frames import ContactSurface, FingerHold  # noqa: E402
 from manipulation.spec import models as m  # noqa: E402
 from manipulation.spec.resources import allowed_root, resolve_uri  # noqa: E402
 from manipulation.simulation.meshes import mujoco_mesh  # noqa: E402
-from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name  # noqa: E402
+from manipulation.simulation.layout import ConfigurationMap, configuration_map, free_joint_name, root_joint_names  # noqa: E402
 from manipulation.simulation.urdf import urdf_spec  # noqa: E402
 from manipulation.vision.markers import marker_plate  # noqa: E402
 
@@ -71,9 +71,12 @@ OBJECT_FRICTION = (1.0, 0.005, 0.001)  # sliding, torsional (m), rolling (m)
 OBJECT_SOLREF = (0.01, 1.0)  # time constant (s), damping ratio
 OBJECT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 WELD_SOLREF = (0.01, 1.0)
+SOLE_SOLREF = (0.005, 1.0)  # stiffer than objects': a sole carries the robot's weight
+SOLE_FRICTION = (1.0, 0.01, 0.0001)  # sliding, torsional (condim 4: a sole resists turning on the floor)
 ARMATURE = 0.1  # kg m^2 (or kg) of every arm joint: geared motors' reflected inertia, which also steadies light wrists
 FINGER_ARMATURE = 0.01
 SERVO_BANDWIDTH = 60.0  # rad/s of the joint servos, critically damped
+STANDING_BANDWIDTH = 25.0  # rad/s of a standing robot's leg servos, on the body they carry (torque-limited by the URDF)
 GRIP_FORCE = 20.0  # N (or N m) per finger when closed on an object
 GRIP_SQUEEZE = 0.01  # how far past 'closed' the finger servo aims (m or rad)
 PLATE_THICKNESS = 0.0004  # marker plates stand 0.2 mm out of their face, centred on the marker frame
@@ -187,12 +190,37 @@ def _urdf_body(loaded, uri: str, where: tuple, name: str, frame, prefix: str):
     return frame.attach_body(root, prefix, "")
 
 
+def _add_root_joints(root_body, scene: Scene, name: str) -> None:
+    """The floating root of robot ``name`` on its root body: a planar one as slide x,
+    slide y, hinge z (bounded as the planner bounds it), a free-flyer as a free joint."""
+    root = scene.roots.get(name)
+    if root is None:
+        return
+    joints = root_joint_names(f"{name}/root_joint", root.kind)
+    if root.kind == "freeflyer":
+        root_body.add_freejoint(name=joints[0])
+        return
+    lo, hi = scene.model.lowerPositionLimit, scene.model.upperPositionLimit
+    axes = (("slide", [1, 0, 0]), ("slide", [0, 1, 0]), ("hinge", [0, 0, 1]))
+    for k, (jname, (kind, axis)) in enumerate(zip(joints, axes)):
+        j = root_body.add_joint(name=jname, axis=axis,
+                                type=mujoco.mjtJoint.mjJNT_SLIDE if kind == "slide" else mujoco.mjtJoint.mjJNT_HINGE)
+        if kind == "slide":
+            j.range = [lo[root.idx_q + k], hi[root.idx_q + k]]
+            j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+
+
 def _add_robot(spec: mujoco.MjSpec, scene: Scene, name: str, robot: m.Robot) -> None:
     frame = spec.worldbody.add_frame()
     _place(frame, se3(robot.base))
     root = _urdf_body(scene.loaded, robot.urdf, ("robots", name, "urdf"), name, frame, f"{name}/")
+    _add_root_joints(root, scene, name)
+    # gravity compensation is a force from nowhere on every link: fine for an arm bolted to
+    # the world or a base that rolls on its servos, not for a robot that stands: its motors
+    # and its feet on the floor carry its weight
+    standing = robot.root_joint == "freeflyer"
     for body in [root, *root.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
-        body.gravcomp = 1.0
+        body.gravcomp = 0.0 if standing else 1.0
     for geom in root.find_all(mujoco.mjtObj.mjOBJ_GEOM):
         _set_contact(geom, ROBOT_CONTACT)
     model = scene.model
@@ -210,21 +238,31 @@ def _add_robot(spec: mujoco.MjSpec, scene: Scene, name: str, robot: m.Robot) -> 
                 joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
 
+def _add_servo(spec: mujoco.MjSpec, joint: str, vmax: float) -> tuple[str, str, str]:
+    pos = spec.add_actuator(name=f"{joint}/position", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    pos.set_to_position(kp=1.0, kv=0.0)  # gains are set from the mass matrix once compiled
+    vel = spec.add_actuator(name=f"{joint}/velocity", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    vel.set_to_velocity(kv=1.0)
+    if np.isfinite(vmax) and vmax > 0:
+        vel.ctrlrange, vel.ctrllimited = [-vmax, vmax], mujoco.mjtLimited.mjLIMITED_TRUE
+    return joint, pos.name, vel.name
+
+
 def _add_servos(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
+    """A position and a velocity servo per robot joint of the layout, and per axis of a
+    planar root (the holonomic base: x, y, yaw velocity servos; the velocity range of x
+    and y is the linear limit, the base may go faster diagonally than along either axis,
+    which the controller's bound on the twist prevents). A free-flyer root gets none: it
+    moves only by what the robot pushes on."""
     names = []
     model = scene.model
     for e in scene.layout:
-        if e.kind != "joint":
-            continue
-        jid = model.getJointId(e.name)
-        vmax = model.velocityLimit[model.joints[jid].idx_v]
-        pos = spec.add_actuator(name=f"{e.name}/position", target=e.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        pos.set_to_position(kp=1.0, kv=0.0)  # gains are set from the mass matrix once compiled
-        vel = spec.add_actuator(name=f"{e.name}/velocity", target=e.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        vel.set_to_velocity(kv=1.0)
-        if np.isfinite(vmax) and vmax > 0:
-            vel.ctrlrange, vel.ctrllimited = [-vmax, vmax], mujoco.mjtLimited.mjLIMITED_TRUE
-        names.append((e.name, pos.name, vel.name))
+        if e.kind == "joint":
+            jid = model.getJointId(e.name)
+            names.append(_add_servo(spec, e.name, model.velocityLimit[model.joints[jid].idx_v]))
+        elif e.kind == "root" and e.nq == 4:
+            for k, joint in enumerate(root_joint_names(e.name, "planar")):
+                names.append(_add_servo(spec, joint, model.velocityLimit[e.idx_v + k]))
     return names
 
 
@@ -249,8 +287,33 @@ def _add_fingers(spec: mujoco.MjSpec, scene: Scene) -> dict[str, tuple[tuple[str
     return out
 
 
+def _drop_locked_mimics(spec: mujoco.MjSpec, locked) -> None:
+    """Remove the URDF's mimic couplings (joint equalities) that drive a locked joint: the
+    planner holds each locked joint at its own value (PR2's finger tips at 0 with the
+    fingers open), and a mimic fighting the lock would leave both somewhere between."""
+    for eq in list(spec.equalities):
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and eq.name2 and (eq.name1 in locked or eq.name2 in locked):
+            spec.delete(eq)
+
+
+def _stiffen_soles(spec: mujoco.MjSpec, scene: Scene) -> None:
+    """The geoms of a standing robot's foot links take stiff contacts (as grasped objects
+    do): MuJoCo's soft default lets a loaded sole creep millimetres on the floor."""
+    model = scene.model
+    for b in scene.balance.values():
+        for fid in b.foot_frames:
+            joint = model.frames[fid].parentJoint
+            links = {f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == joint}
+            for name in links:
+                body = spec.body(name)
+                for g in ([] if body is None else body.find_all(mujoco.mjtObj.mjOBJ_GEOM)):
+                    g.condim, g.priority, g.friction = 4, 1, SOLE_FRICTION
+                    g.solref, g.solimp = SOLE_SOLREF, OBJECT_SOLIMP
+
+
 def _add_locks(spec: mujoco.MjSpec, scene: Scene) -> None:
     fingers = {j for g in scene.grippers.values() if isinstance(g.hold, FingerHold) for j in g.hold.joints}
+    _drop_locked_mimics(spec, {j for j in scene.locked if j not in fingers})
     for joint, value in scene.locked.items():
         if joint in fingers:
             continue
@@ -398,9 +461,33 @@ def _add_fixtures(spec: mujoco.MjSpec, scene: Scene) -> dict[str, str]:
     return out
 
 
-def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...]) -> None:
+def _standing_loads(scene: Scene) -> dict[str, float]:
+    r"""The inertia (kg m^2 or kg) a standing robot's leg joint moves: the rest of the robot
+    about its axis, since with the foot on the floor the joint turns the body, not the foot.
+
+    With :math:`Y_{\mathrm{all}}` the composite spatial inertia of the robot, :math:`Y_j`
+    that of the subtree of joint j (the foot side, world frame) and :math:`a_j` its world
+    motion axis: :math:`I_j = a_j^T (Y_{\mathrm{all}} - Y_j)\,a_j` (an ankle of Talos:
+    67 kg m^2, where the mass matrix's diagonal gives the foot's 0.03)."""
+    model, data, q = scene.model, scene.model.createData(), scene.q_init
+    pin.crba(model, data, q)
+    pin.computeJointJacobians(model, data, q)
+    out = {}
+    for b in scene.balance.values():
+        everything = data.oMi[b.root_joint].act(data.Ycrb[b.root_joint]).matrix()
+        legs = {j for f in b.foot_frames for j in model.supports[model.frames[f].parentJoint]}
+        for j in sorted(legs - {0, b.root_joint}):
+            if model.joints[j].nv != 1:
+                continue
+            a = pin.getJointJacobian(model, data, j, pin.WORLD)[:, model.joints[j].idx_v]
+            out[model.names[j]] = float(a @ (everything - data.oMi[j].act(data.Ycrb[j]).matrix()) @ a)
+    return out
+
+
+def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...], loads: dict[str, float]) -> None:
     """Gains of a critically damped servo of bandwidth ``SERVO_BANDWIDTH`` on each joint's
-    inertia at the initial configuration: kp = I w^2, kv = 2 I w."""
+    inertia at the initial configuration: kp = I w^2, kv = 2 I w (a standing robot's legs:
+    the load they carry, at ``STANDING_BANDWIDTH``)."""
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     mujoco.mj_forward(model, data)
@@ -408,8 +495,10 @@ def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointSer
     mujoco.mj_fullM(model, data, M)
     for s in servos:
         dof = model.jnt_dofadr[model.actuator_trnid[s.position, 0]]
-        inertia = M[dof, dof]
-        kp, kv = inertia * SERVO_BANDWIDTH ** 2, 2.0 * inertia * SERVO_BANDWIDTH
+        inertia, w = M[dof, dof], SERVO_BANDWIDTH
+        if s.joint in loads:
+            inertia, w = max(inertia, loads[s.joint]), STANDING_BANDWIDTH
+        kp, kv = inertia * w ** 2, 2.0 * inertia * w
         model.actuator_gainprm[s.position, 0], model.actuator_biasprm[s.position, 1:3] = kp, (-kp, 0.0)
         model.actuator_gainprm[s.velocity, 0], model.actuator_biasprm[s.velocity, 1:3] = kv, (0.0, -kv)
 
@@ -428,15 +517,17 @@ def _initial_qpos(model: mujoco.MjModel, layout: ConfigurationMap, scene: Scene)
 
 
 class FloatingRootNotSimulated(ProblemError):
-    """A robot with a floating root: its simulation (balance, base drive) is not built yet."""
+    """A robot with a free-flyer root that does not stand on its feet (no ``balance``): nothing would hold it up."""
 
 
 def _refuse_floating_roots(scene: Scene) -> None:
     for name, root in scene.roots.items():
+        if root.kind == "planar" or name in scene.balance:
+            continue
         raise FloatingRootNotSimulated(
-            f"{scene.loaded.where('robots', name, 'root_joint')}: robot '{name}' has a {root.kind} root, and executing "
-            "robots with floating roots in MuJoCo is not supported yet: plans of it can be made and checked "
-            "('manip plan', 'manip check-plan') but not executed.")
+            f"{scene.loaded.where('robots', name, 'root_joint')}: robot '{name}' has a free-flyer root but no 'balance': "
+            "in MuJoCo nothing would hold it up, so its plans can be made and checked ('manip plan', 'manip "
+            "check-plan') but not executed. Give it 'balance: {feet: [...]}' if it stands on its feet.")
 
 
 def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN) -> MujocoScene:
@@ -450,6 +541,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
     for name, env in scene.problem.environment.items():
         _add_environment(spec, scene, name, env)
     support_names = _add_supports(spec, scene)
+    _stiffen_soles(spec, scene)
     _add_locks(spec, scene)
     servo_names = _add_servos(spec, scene)
     finger_names = _add_fingers(spec, scene)
@@ -468,9 +560,10 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
 
     servos = tuple(JointServo(j, actuator(p), actuator(v)) for j, p, v in servo_names)
     fingers = {g: FingerServo(g, tuple(actuator(a) for a in acts), lo, hi) for g, (acts, lo, hi) in finger_names.items()}
-    layout = configuration_map(scene.layout, model, scene.nq, scene.nv)
+    bases = {f"{n}/root_joint": se3(r.base) for n, r in scene.problem.robots.items() if n in scene.roots}
+    layout = configuration_map(scene.layout, model, scene.nq, scene.nv, bases)
     qpos = _initial_qpos(model, layout, scene)
-    _tune_servos(model, qpos, servos)
+    _tune_servos(model, qpos, servos, _standing_loads(scene))
     return MujocoScene(
         model=model,
         layout=layout,

@@ -1,0 +1,154 @@
+"""A standing robot in MuJoCo: talos_box executes on its own feet (slow), it stands still
+under its servos, and the monitor names a fall, a CoM out of the polygon and a slipping foot."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from manipulation.execution import ExecutionOptions, classify, execute
+from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE
+from manipulation.execution.standing import StanceMonitor
+from manipulation.simulation import Simulator, build_mujoco_model
+from manipulation.errors import PlanningFailed
+from manipulation.planning.planner import plan as run_planner
+from tests.execution.conftest import graph_of, scene_of
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return scene_of("talos_box")
+
+
+def test_talos_stands_on_its_feet_under_its_servos(talos):
+    with Simulator(build_mujoco_model(talos)) as sim:
+        monitor = StanceMonitor.of(talos)
+        q0 = sim.configuration()
+        monitor.start(q0)
+        monitor.begin()
+        for _ in range(10):
+            sim.command(q0)
+            sim.step(100)
+            assert monitor.update(sim.configuration()) is None
+        figures = monitor.summary()["talos"]
+        # nothing holds it but its feet: it settles onto the floor 1 mm below its soles and stays
+        assert figures["base_drop"] < 0.005 and figures["foot_slip_mm"] < 1.0 and figures["com_margin"] > 0.05
+
+
+def _moved(scene, q: np.ndarray, dz: float = 0.0, dx: float = 0.0) -> np.ndarray:
+    out = q.copy()
+    i = scene.roots["talos"].idx_q
+    out[i + 2] += dz
+    out[i] += dx
+    return out
+
+
+def test_the_monitor_names_a_fall_and_a_slipping_foot(talos):
+    monitor = StanceMonitor.of(talos)
+    q0 = talos.q_init
+    monitor.start(q0)
+    monitor.begin()
+    assert monitor.update(q0) is None
+    fell = monitor.update(_moved(talos, q0, dz=-0.2))
+    assert fell is not None and fell.reason == "fall" and "sank 20 cm" in fell.message and fell.task == "com:talos"
+    monitor.begin()
+    slid = monitor.update(_moved(talos, q0, dx=0.01))  # the whole robot 1 cm along: both feet slid
+    assert slid is not None and slid.reason == "foot_slip" and slid.task == "foot:talos/left_sole_link"
+
+
+def test_the_monitor_measures_the_com_margin_and_names_a_com_outside(talos):
+    monitor = StanceMonitor.of(talos)
+    q0 = talos.q_init
+    monitor.start(q0)
+    monitor.begin()
+    monitor.update(q0)
+    b = talos.balance["talos"]
+    margin = monitor.summary()["talos"]["com_margin"]
+    assert margin == pytest.approx(float(np.min(b.offsets + b.margin - b.normals @ _com_in_foot(talos, q0))))
+    # the body pitched forward about the ankles (the root turned, the feet kept flat is not
+    # needed here: the monitor reads the CoM in the first foot's frame)
+    q = q0.copy()
+    leg = [talos.model.getJointId(f"talos/leg_{s}_5_joint") for s in ("left", "right")]
+    for j in leg:
+        q[talos.model.joints[j].idx_q] -= 0.4
+    lost = monitor.update(q)
+    assert lost is not None and lost.reason == "balance" and "left the support polygon" in lost.message
+
+
+def _com_in_foot(scene, q):
+    from manipulation.constraints.com import subtree_com
+
+    data = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, data, q)
+    b = scene.balance["talos"]
+    return data.oMf[b.foot_frames[0]].actInv(subtree_com(scene.model, scene.model.createData(), q, b.root_joint))[:2]
+
+
+def _a_talos_plan(scene):
+    """A plan of talos_box: the sequence planner solves it 3 times in 5 (docs/robots.md),
+    and its time budgets make a seed's outcome depend on the machine's load, so the first
+    of a few seeds that plans (execution, not planning, is what is tested here)."""
+    for seed in (0, 1, 2, 3):
+        try:
+            return run_planner(scene, "sequence", seed, 150.0)
+        except PlanningFailed:
+            continue
+    pytest.fail("talos_box did not plan with seeds 0 to 3")
+
+
+@pytest.mark.slow
+def test_talos_box_moves_the_box_keeping_its_balance(talos):
+    plan = _a_talos_plan(talos)
+    report, _ = execute(talos, plan, classify(graph_of("talos_box"), talos, plan), ExecutionOptions(vision=False))
+    assert report.failure is None, report.failure
+    box = report.objects["box"]
+    assert box.position_error < POSITION_TOLERANCE and box.angle_error < ANGLE_TOLERANCE and report.success
+    for seg in report.segments:
+        figures = seg.roots["talos"]
+        assert figures["com_margin"] > 0.01 and figures["foot_slip_mm"] < 2.0 and figures["foot_tilt_deg"] < 1.0
+
+
+def test_a_head_camera_on_the_standing_robot_finds_the_box_marker(tmp_path):
+    """talos_box with a camera declared on the URDF's head optical frame (6 cm ahead of it:
+    the frame lies inside the head's collision shell, which renders black) and the head
+    locked looking down to the right: the box's marker is found where it is."""
+    import yaml
+
+    from manipulation.scene import build_scene
+    from manipulation.spec import load_problem
+    from manipulation.vision.camera import Intrinsics
+    from manipulation.vision.detection import MarkerDetector
+    from tests.execution.conftest import PROBLEMS
+
+    data = yaml.safe_load((PROBLEMS / "talos_box.yaml").read_text())
+    data["robots"]["talos"]["locked_joints"].update({"head_1_joint": 0.78, "head_2_joint": -0.5})
+    data["cameras"] = {"head": {"parent": "talos/rgbd_rgb_optical_frame", "pose": {"xyz": [0, 0, 0.06]},
+                                "resolution": [640, 480], "fovy": 1.2}}
+    path = tmp_path / "talos_head.yaml"
+    path.write_text(yaml.safe_dump(data))
+    scene = build_scene(load_problem(path))
+    mj = build_mujoco_model(scene)
+    with Simulator(mj) as sim:
+        sim.step(50)  # standing on its own feet
+        detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(sim.model, mj.camera_ids["head"]))
+        seen = detector.detect(sim.render("head"), sim.camera_pose("head"))
+        truth = sim.object_pose("box") * scene.model.frames[scene.markers["box/top"].frame_id].placement
+        assert set(seen) == {"box/top"}
+        assert np.linalg.norm(seen["box/top"].world_marker.translation - truth.translation) < 0.005
+
+
+def test_a_free_flyer_that_does_not_stand_is_refused(tmp_path):
+    import yaml
+
+    from manipulation.scene import build_scene
+    from manipulation.simulation.mjcf import FloatingRootNotSimulated
+    from manipulation.spec import load_problem
+    from tests.execution.conftest import PROBLEMS
+
+    data = yaml.safe_load((PROBLEMS / "talos_box.yaml").read_text())
+    del data["robots"]["talos"]["balance"]
+    path = tmp_path / "talos_floating.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(FloatingRootNotSimulated, match="free-flyer root but no 'balance'"):
+        build_mujoco_model(build_scene(load_problem(path)))
