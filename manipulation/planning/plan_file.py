@@ -225,7 +225,10 @@ def not_unit(scene: "Scene", q: np.ndarray) -> str | None:
     for joint in scene.model.joints[1:]:
         if joint.nq == joint.nv:
             continue
-        unit = slice(joint.idx_q + 3, joint.idx_q + 7) if joint.nq == 7 else slice(joint.idx_q, joint.idx_q + joint.nq)
+        # a free-flyer ends with its quaternion, a planar root (x, y, cos, sin) and a
+        # continuous joint (cos, sin) with their angle's pair
+        end = joint.idx_q + joint.nq
+        unit = slice(end - 4, end) if joint.nq == 7 else slice(end - 2, end)
         norm = float(np.linalg.norm(q[unit]))
         if abs(norm - 1) > NORM_TOLERANCE:
             return f"{', '.join(names[unit])} have norm {norm:.6g}, and they are a unit quaternion (or cos, sin)"

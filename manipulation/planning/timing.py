@@ -64,7 +64,7 @@ def parameterize(model: pin.Model, waypoints: np.ndarray, robot: slice, limits: 
     if len(waypoints) < 2:
         return waypoints.copy(), np.zeros(len(waypoints))
     deltas = np.array([pin.difference(model, a, b) for a, b in zip(waypoints[:-1], waypoints[1:])])
-    rv = np.arange(model.nv)[_tangent_slice(model, robot)]
+    rv = np.arange(model.nv)[tangent_slice(model, robot)]
     lengths = np.linalg.norm(deltas[:, rv], axis=1)
     keep = lengths > 1e-12
     if not keep.any():
@@ -99,7 +99,7 @@ def parameterize(model: pin.Model, waypoints: np.ndarray, robot: slice, limits: 
     return np.array(out_q), np.array(out_t)
 
 
-def _tangent_slice(model: pin.Model, robot: slice) -> slice:
+def tangent_slice(model: pin.Model, robot: slice) -> slice:
     """Tangent columns of the robot joints (the configuration slots ``robot`` are 1-dof joints)."""
     first = robot.stop
     for j in model.joints[1:]:
@@ -133,7 +133,7 @@ def _sample_piece(model, qa, qb, length, w0, w1, cap, accel, dt):
 
 def limits_of(model: pin.Model, robot: slice, velocity_scale: float, max_acceleration: float) -> Limits:
     """The problem's limits on the robot joints: ``model.velocityLimit`` scaled, one acceleration."""
-    cols = _tangent_slice(model, robot)
+    cols = tangent_slice(model, robot)
     v = np.asarray(model.velocityLimit[cols], dtype=float) * velocity_scale
     v = np.where(np.isfinite(v) & (v > 0), v, 1.0)
     return Limits(v, np.full(len(v), float(max_acceleration)))

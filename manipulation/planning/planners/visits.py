@@ -26,13 +26,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from manipulation.constraints import Comparison, ConstraintSet, ExplicitLockedJoint, Implicit, pregrasp
 from manipulation.graph import PreGrasp, Transition
 from manipulation.graph.tasks import VisitTarget, visit_targets
 from manipulation.planning.plan_file import Segment
 from manipulation.planning.problem import PlanningProblem
-from manipulation.planning.timing import limits_of
+from manipulation.planning.timing import limits_of, tangent_slice
 from manipulation.planning.tour import shortest_order, transit_estimate
 
 REACH_ATTEMPTS = 30  # stand-off projections per handle (the first from home)
@@ -97,8 +98,12 @@ def transit_costs(pp: PlanningProblem, standoffs: list[np.ndarray]) -> np.ndarra
     p = pp.settings
     robots = pp.scene.robot_slice()
     limits = limits_of(pp.model, robots, p.max_velocity_scale, p.max_acceleration)
-    stops = [q[robots] for q in standoffs] + [pp.q_start[robots]]
-    return np.array([[transit_estimate(a, b, limits) for b in stops] for a in stops])
+    # the displacement on the joints' Lie groups: a planar root's (cos, sin) pair is one
+    # yaw velocity, and the limits are per tangent column
+    cols = tangent_slice(pp.model, robots)
+    stops = list(standoffs) + [pp.q_start]
+    zero = np.zeros(cols.stop - cols.start)
+    return np.array([[transit_estimate(zero, pin.difference(pp.model, a, b)[cols], limits) for b in stops] for a in stops])
 
 
 # ---------------------------------------------------------------------------- reach
