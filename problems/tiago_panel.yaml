@@ -78,6 +78,7 @@ cameras:
     pose: {xyz: [-0.5, 0, 2.0], quat: [0.63125579, -0.63125579, 0.31861595, -0.31861595]}
     resolution: [1280, 960]
     fovy: 0.8
+planner: {max_acceleration: 0.5}  # the base and the light arm track gentle moves within a millimetre
 workspace: {lower: [-1.0, -2.0, 0.0], upper: [2.0, 2.0, 2.0]}
 init:
   roots: {tiago: {xyz: [0, 0, 0]}}

@@ -8,7 +8,9 @@ rewritten before MuJoCo parses it: every mesh filename becomes an absolute path,
 in a format MuJoCo cannot decode is replaced by its STL conversion (``meshes.py``), and a ``<mujoco><compiler fusestatic="false"/>`` element
 keeps one MuJoCo body per link, so body frames equal pinocchio's link frames. Inertias that
 break the triangle inequality are balanced and massless links get 0.1 g (Romeo, PR2): once a
-floating root gives them a degree of freedom MuJoCo refuses them otherwise.
+floating root gives them a degree of freedom MuJoCo refuses them otherwise. An inertia
+tensor whose products of inertia make it indefinite (TIAGo's antennas, rounded to a few
+digits of 1e-8 kg m^2) keeps its diagonal only, which MuJoCo then balances.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from manipulation.errors import ProblemError
 from manipulation.simulation.meshes import mujoco_mesh
@@ -40,12 +43,29 @@ def prepared_urdf(urdf: Path, where: str, within: Path | None = None) -> str:
     for mesh in root.iter("mesh"):
         if "filename" in mesh.attrib:
             mesh.set("filename", _resolved_mesh(mesh.get("filename", ""), urdf, where, within or urdf.parent))
+    for inertia in root.iter("inertia"):
+        _drop_indefinite_products(inertia)
     for old in root.findall("mujoco"):
         root.remove(old)
     extension = ET.SubElement(root, "mujoco")
     ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", strippath="false", angle="radian",
                   balanceinertia="true", boundmass="1e-4", boundinertia="1e-8")
     return ET.tostring(root, encoding="unicode")
+
+
+PRODUCTS = ("ixy", "ixz", "iyz")
+
+
+def _drop_indefinite_products(inertia: ET.Element) -> None:
+    """Zero the products of inertia of a tensor that has a negative eigenvalue with them."""
+    try:
+        v = {k: float(inertia.get(k, "0")) for k in ("ixx", "iyy", "izz", *PRODUCTS)}
+    except ValueError:
+        return  # MuJoCo's parser names the bad number
+    tensor = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
+    if np.linalg.eigvalsh(tensor)[0] < 0:
+        for k in PRODUCTS:
+            inertia.set(k, "0")
 
 
 def urdf_spec(urdf: Path, where: str, within: Path | None = None) -> mujoco.MjSpec:
