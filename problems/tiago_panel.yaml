@@ -1,11 +1,17 @@
+# Tiago on its planar base drills 6 holes in a 3 m panel held by a fixture: two groups of
+# three, 2.4 m apart, wider than the arm's reach, so the base drives between them. The
+# panel is where the model says only to within centimetres: its ArUco markers let the
+# fixed camera behind the robot localize it before the holes are visited.
 name: tiago_panel
 robots:
   tiago:
     urdf: package://example-robot-data/robots/tiago_description/robots/tiago.urdf
-    srdf: tiago.srdf  # none in example-robot-data: see its header
+    srdf: tiago.srdf  # none in example-robot-data: the adjacent pairs, see its header
     root_joint: planar
     root_bounds: {x: [-0.5, 0.6], y: [-1.8, 1.8]}
     root_velocity: {linear: 0.5, angular: 0.8}
+    # the head, the wheels (the base is driven as a planar joint) and the fingers held; the
+    # torso and the 7 arm joints plan with the base
     locked_joints:
       head_1_joint: 0
       head_2_joint: 0
@@ -49,15 +55,18 @@ robots:
       hand_thumb_joint: 0
 grippers:
   tiago/drill:
+    # the drill's tip 30 cm out of the flange, past the hand; x (the approach) along the
+    # flange's x. The bit is not collision geometry.
     link: arm_tool_link
     pose: {xyz: [0.3, 0, 0]}
 objects:
   panel:
-    movable: false
+    movable: false  # on its fixture: the drill touches it, never carries it
     shape: {type: box, size: [0.02, 3.0, 0.5]}
     mass: 8.0
     color: [0.75, 0.78, 0.8, 1]
     handles:
+      # each hole's frame at the bottom of the hole, x into the panel; 5 cm stand-off
       left_1: {pose: {xyz: [0.0, 1.3, 0.08]}, clearance: 0.05, symmetry: {free_rotation: x}}
       left_2: {pose: {xyz: [0.0, 1.1, 0.08]}, clearance: 0.05, symmetry: {free_rotation: x}}
       left_3: {pose: {xyz: [0.0, 1.2, -0.08]}, clearance: 0.05, symmetry: {free_rotation: x}}
@@ -74,7 +83,7 @@ environment:
     pose: {xyz: [1.0, 0, 0.31]}
     color: [0.3, 0.3, 0.35, 1]
 cameras:
-  scene:
+  scene:  # behind the robot, 2 m up, looking at the panel's centre
     pose: {xyz: [-0.5, 0, 2.0], quat: [0.63125579, -0.63125579, 0.31861595, -0.31861595]}
     resolution: [1280, 960]
     fovy: 0.8
