@@ -46,3 +46,15 @@ def test_a_missing_mesh_is_a_located_error(tmp_path):
       <collision><geometry><mesh filename="meshes/none.stl"/></geometry></collision></link></robot>""")
     with pytest.raises(ProblemError, match="none.stl"):
         prepared_urdf(urdf, "robots.thing")
+
+
+def test_an_indefinite_inertia_keeps_its_diagonal_and_tiago_compiles():
+    # TIAGo's antennas: products of inertia larger than the moments (a negative eigenvalue)
+    tiago = resolve_uri("package://example-robot-data/robots/tiago_description/robots/tiago.urdf", Path("."))
+    root = ET.fromstring(prepared_urdf(tiago, "tiago"))
+    antenna = next(link for link in root.iter("link") if link.get("name") == "base_antenna_left_link")
+    inertia = antenna.find("inertial/inertia")
+    assert inertia.get("ixy") == "0" and float(inertia.get("ixx")) == pytest.approx(2.371e-08)
+    arm = next(link for link in root.iter("link") if link.get("name") == "arm_1_link").find("inertial/inertia")
+    assert float(arm.get("ixy")) != 0.0  # a definite tensor is kept whole
+    assert urdf_spec(tiago, "tiago").compile() is not None

@@ -82,3 +82,14 @@ def test_transit_costs_take_the_base_yaw_on_its_group() -> None:
     a = pp.settings.max_acceleration
     assert cost[0, 1] >= min(np.pi / v + v / a, 2 * np.sqrt(np.pi / a)) - 1e-9
     assert cost.shape == (2, 2) and cost[0, 0] == 0.0
+
+
+def test_the_plan_file_check_takes_a_planar_root_as_x_y_cos_sin() -> None:
+    from manipulation.planning.plan_file import not_unit
+
+    scene = scene_of("tiago_panel")
+    q = scene.q_init.copy()
+    q[:2] = (0.6, -1.2)  # x, y far from the origin: no norm to keep
+    assert not_unit(scene, q) is None
+    q[2:4] = (0.9, 0.0)
+    assert "tiago/root_joint/cos, tiago/root_joint/sin have norm 0.9" in not_unit(scene, q)
