@@ -9,14 +9,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from manipulation.execution import ExecutionOptions, Perturbation, classify, execute, failure_error
+from manipulation.execution import Perturbation, failure_error
 from manipulation.execution.bench import _hole_summary
 from manipulation.execution.localization import fixed_parts_with_markers, localize
 from manipulation.execution.plot import plot_trace
 from manipulation.execution.executor import Trace
 from manipulation.execution.report import HoleResult, hole_error
 
-from .conftest import graph_of, scene_of
+from .conftest import drilled_with_and_without_vision, scene_of
 
 PLATE = "ur10_plate"
 MOVED = Perturbation("plate", 0.03, -0.02, np.radians(6.0))
@@ -96,17 +96,6 @@ def test_plot_has_a_panel_of_the_holes(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_every_hole_within_1mm_with_vision_and_missed_open_loop() -> None:
-    from manipulation.planning.planner import plan as run_planner
-
-    scene = scene_of(PLATE)
-    plan = run_planner(scene, "sequence", 0, 60)
-    roles = classify(graph_of(PLATE), scene, plan)
-    seen, _ = execute(scene, plan, roles, ExecutionOptions(vision=True, perturbations=(MOVED,)))
-    assert seen.success, seen.failure
-    assert len(seen.holes) == 8 and all(h.within_tolerance for h in seen.holes.values())
-    assert seen.localization[0]["moved_from_model_m"] > 0.03 and seen.replan_s is not None
-    blind, _ = execute(scene, plan, roles, ExecutionOptions(vision=False, perturbations=(MOVED,)))
-    assert not blind.success
-    assert sum(h.within_tolerance for h in blind.holes.values()) == 0
+    _, blind = drilled_with_and_without_vision(PLATE, MOVED, 8)
     msg = str(failure_error(blind))
     assert blind.failure is None and "'plate/hole_1' was reached" in msg and "1 mm and 1 deg" in msg
