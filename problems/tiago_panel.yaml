@@ -1,7 +1,7 @@
 # Tiago on its planar base drills 6 holes in a 3 m panel held by a fixture: two groups of
 # three, 2.4 m apart, wider than the arm's reach, so the base drives between them. The
 # panel is where the model says only to within centimetres: its ArUco markers let the
-# fixed camera behind the robot localize it before the holes are visited.
+# fixed cameras behind the robot localize it before the holes are visited.
 name: tiago_panel
 robots:
   tiago:
@@ -75,8 +75,8 @@ objects:
       right_3: {pose: {xyz: [0.0, -1.2, -0.08]}, clearance: 0.05, symmetry: {free_rotation: x}}
     markers:
       centre: {dictionary: DICT_4X4_50, id: 3, size: 0.1, pose: {xyz: [-0.0101, 0, -0.1], quat: [0.5, -0.5, -0.5, 0.5]}}
-      left: {dictionary: DICT_4X4_50, id: 4, size: 0.08, pose: {xyz: [-0.0101, 0.6, -0.15], quat: [0.5, -0.5, -0.5, 0.5]}}
-      right: {dictionary: DICT_4X4_50, id: 5, size: 0.08, pose: {xyz: [-0.0101, -0.6, -0.15], quat: [0.5, -0.5, -0.5, 0.5]}}
+      left: {dictionary: DICT_4X4_50, id: 4, size: 0.08, pose: {xyz: [-0.0101, 1.0, -0.18], quat: [0.5, -0.5, -0.5, 0.5]}}
+      right: {dictionary: DICT_4X4_50, id: 5, size: 0.08, pose: {xyz: [-0.0101, -1.0, -0.18], quat: [0.5, -0.5, -0.5, 0.5]}}
 environment:
   stand:  # the fixture's post under the panel
     shape: {type: box, size: [0.08, 0.08, 0.62]}
@@ -85,6 +85,14 @@ environment:
 cameras:
   scene:  # behind the robot, 2 m up, looking at the panel's centre
     pose: {xyz: [-0.5, 0, 2.0], quat: [0.63125579, -0.63125579, 0.31861595, -0.31861595]}
+    resolution: [1280, 960]
+    fovy: 1.0
+  left:  # behind the robot, facing the left group of holes
+    pose: {xyz: [-0.30, 0.84, 1.80], quat: [0.70293736, -0.53362801, 0.28432668, -0.37453778]}
+    resolution: [1280, 960]
+    fovy: 0.8
+  right:  # behind the robot, facing the right group of holes
+    pose: {xyz: [-0.30, -0.84, 1.80], quat: [-0.53362801, 0.70293736, -0.37453778, 0.28432668]}
     resolution: [1280, 960]
     fovy: 0.8
 planner: {max_acceleration: 0.5}  # the base and the light arm track gentle moves within a millimetre
