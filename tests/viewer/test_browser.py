@@ -116,16 +116,21 @@ def browser():
 @pytest.mark.slow
 def test_the_robot_is_drawn_and_the_timeline_moves_the_state(browser, ur3_plan: Path) -> None:
     with served(ur3_plan) as (proc, url):
-        page = _open(browser, url)
         # the meshes stream in after the page is up: on a loaded machine two equal shots
         # of a half-drawn (or empty) scene came before the robot. Wait for the scene to
-        # differ from its first shot (at most the timeout, if it was whole already).
-        first = _scene_shot(page)
-        drawn = _scene_when(page, lambda shot: changed_fraction(shot, first) > 0.02, timeout_s=20.0)
-        page.get_by_text("show", exact=True).click()
-        robots = page.locator("label", has_text="robots").first
-        robots.click()  # hide the robot: the empty table is left
-        without_robot = _scene_when(page, lambda shot: changed_fraction(shot, drawn) > 0.01)
+        # differ from its first shot (at most the timeout, if it was whole already), and
+        # on a machine loaded enough that the robot was still not drawn, load the page again.
+        for attempt in range(2):
+            page = _open(browser, url)
+            first = _scene_shot(page)
+            drawn = _scene_when(page, lambda shot: changed_fraction(shot, first) > 0.02, timeout_s=20.0 + 20.0 * attempt)
+            page.get_by_text("show", exact=True).click()
+            robots = page.locator("label", has_text="robots").first
+            robots.click()  # hide the robot: the empty table is left
+            without_robot = _scene_when(page, lambda shot: changed_fraction(shot, drawn) > 0.01)
+            if changed_fraction(drawn, without_robot) > 0.01:
+                break
+            page.close()
         assert changed_fraction(drawn, without_robot) > 0.01
         robots.click()
         back = _scene_when(page, lambda shot: changed_fraction(shot, drawn) < 1e-3)
