@@ -304,6 +304,15 @@ class Camera(Closed):
     rate: PositiveFloat = Field(default=30.0, description="frames per second")
 
 
+def _regular_expression(v: str) -> str:
+    """``v`` if it compiles as a regular expression (a rule's pattern)."""
+    try:
+        re.compile(v)
+    except re.error as e:
+        raise ValueError(f"not a regular expression: {e}") from None
+    return v
+
+
 class Rule(Closed):
     """Whether grippers matching ``gripper`` may grasp handles matching ``handle`` (full-match regular
     expressions). Rules are tried in order; the first that matches decides; no match means allowed."""
@@ -315,11 +324,7 @@ class Rule(Closed):
     @field_validator("gripper", "handle")
     @classmethod
     def _regex(cls, v: str) -> str:
-        try:
-            re.compile(v)
-        except re.error as e:
-            raise ValueError(f"not a regular expression: {e}") from None
-        return v
+        return _regular_expression(v)
 
 
 class PlacementRule(Closed):
@@ -335,11 +340,7 @@ class PlacementRule(Closed):
     @field_validator("object", "support")
     @classmethod
     def _regex(cls, v: str) -> str:
-        try:
-            re.compile(v)
-        except re.error as e:
-            raise ValueError(f"not a regular expression: {e}") from None
-        return v
+        return _regular_expression(v)
 
 
 StatePattern = dict[str, str]
