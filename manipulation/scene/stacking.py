@@ -46,9 +46,11 @@ def _world(data: pin.Data, s: ContactSurface) -> tuple[np.ndarray, np.ndarray]:
 def _in_support_frame(vertices: np.ndarray, sv: np.ndarray, sn: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``vertices`` and the support's polygon in 2D coordinates of the support's plane,
     and the heights of ``vertices`` above it."""
-    u = sv[1] - sv[0]
-    u = u - (u @ sn) * sn
-    u /= np.linalg.norm(u)
+    # the in-plane axis along the longest edge: repeated vertices make a zero-length one
+    edges = np.roll(sv, -1, axis=0) - sv
+    edges = edges - np.outer(edges @ sn, sn)
+    u = edges[int(np.argmax(np.linalg.norm(edges, axis=1)))]
+    u = u / np.linalg.norm(u)
     v = np.cross(sn, u)
     o = sv[0]
     flat = lambda p: np.stack([(p - o) @ u, (p - o) @ v], axis=1)  # noqa: E731
@@ -58,7 +60,10 @@ def _in_support_frame(vertices: np.ndarray, sv: np.ndarray, sn: np.ndarray) -> t
 def _outside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Per point, how far it lies outside the convex counter-clockwise ``polygon`` (0 inside)."""
     edges = np.roll(polygon, -1, axis=0) - polygon
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1)[:, None]
+    length = np.linalg.norm(edges, axis=1)
+    keep = length > 0.0  # a repeated vertex makes an edge with no direction: it bounds nothing
+    polygon, edges, length = polygon[keep], edges[keep], length[keep]
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / length[:, None]
     return np.maximum(0.0, ((points[:, None, :] - polygon[None, :, :]) * normals[None]).sum(-1).max(axis=1))
 
 
