@@ -88,6 +88,22 @@ def write_json_atomic(path: str | Path, obj: Any) -> None:
     write_atomic(path, json_text(obj))
 
 
+def read_json(path: Path, error: type[ManipError], what: str, origin: str) -> Any:
+    """The JSON value in ``path``, or ``error`` naming ``path`` when it is missing,
+    unreadable, not JSON or nested too deep to parse. ``what`` names the file ("plan file")
+    and ``origin`` says what writes one, the fix in each message."""
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{path}: no such {what}. {origin}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise error(f"{path}: not a JSON {what} ({e}). {origin}") from None
+    except RecursionError:
+        raise error(f"{path}: not a {what}: its JSON nests thousands of levels deep. {origin}") from None
+    except OSError as e:
+        raise error(f"{path}: cannot read the {what} ({e.__class__.__name__}: {e.strerror or e}).") from None
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

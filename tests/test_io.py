@@ -35,3 +35,19 @@ def test_json_text_keeps_arrays_of_numbers_on_one_line_and_strings_intact():
     assert json.loads(text) == doc
     assert '[0.5, -1e-05, null]' in text and '"a [1,\\n2] b"' in text
     assert len(text.splitlines()) == 12  # braces, 4 keys, the 2 rows of q and the 2 names
+
+
+@pytest.mark.parametrize("content, words", [
+    (None, "no such report file"),
+    ("{not json", "not a JSON report file"),
+    ("[" * 100_000 + "]" * 100_000, "nests thousands of levels deep"),
+])
+def test_read_json_names_the_file_and_the_fix(tmp_path: Path, content: str | None, words: str) -> None:
+    from manipulation.execution.report_file import ReportFileError, read_report
+
+    path = tmp_path / "report.json"
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(ReportFileError) as e:
+        read_report(path)
+    assert words in str(e.value) and str(path) in str(e.value) and "manip execute" in str(e.value)

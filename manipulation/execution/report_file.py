@@ -7,7 +7,6 @@ sparsely (``q_t``, ``q``)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from manipulation.errors import ManipError
 from manipulation.execution.report import REPORT_FORMAT
+from manipulation.io import read_json
 
 
 class ReportFileError(ManipError):
@@ -108,12 +108,7 @@ def _floats(values: list[float | None]) -> np.ndarray:
 def read_report(path: str | Path) -> ReportFile:
     """The report at ``path``; :class:`ReportFileError` naming what is wrong otherwise."""
     path = Path(path)
-    try:
-        raw = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise ReportFileError(f"{path}: no such report file. Write one with 'manip execute PLAN -o {path.name}'.") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ReportFileError(f"{path}: not a JSON report file ({e}). Reports are written by 'manip execute -o'.") from None
+    raw = read_json(path, ReportFileError, "report file", f"Write one with 'manip execute PLAN -o {path.name}'.")
     if not isinstance(raw, dict) or raw.get("format") != REPORT_FORMAT:
         found = raw.get("format") if isinstance(raw, dict) else type(raw).__name__
         raise ReportFileError(f"{path}: report format '{found}' is not '{REPORT_FORMAT}'. Reports are written by 'manip execute -o'.")

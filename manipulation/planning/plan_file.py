@@ -22,7 +22,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from manipulation.errors import ManipError
-from manipulation.io import write_atomic
+from manipulation.io import read_json, write_atomic
 
 if TYPE_CHECKING:
     from manipulation.graph import ConstraintGraph
@@ -250,16 +250,7 @@ def outside_limits(scene: "Scene", q: np.ndarray) -> str | None:
 def read_plan(path: str | Path) -> Plan:
     """Read a plan file back; :class:`PlanFileError` naming what is wrong otherwise."""
     path = Path(path)
-    try:
-        raw = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise PlanFileError(f"{path}: no such plan file. Write one with 'manip plan PROBLEM -o {path.name}'.") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise PlanFileError(f"{path}: not a JSON plan file ({e}). Plan files are written by 'manip plan'.") from None
-    except RecursionError:
-        raise PlanFileError(f"{path}: not a plan file: its JSON nests thousands of levels deep. Plan files are written by 'manip plan'.") from None
-    except OSError as e:
-        raise PlanFileError(f"{path}: cannot read the plan file ({e.__class__.__name__}: {e.strerror or e}).") from None
+    raw = read_json(path, PlanFileError, "plan file", f"Write one with 'manip plan PROBLEM -o {path.name}'.")
     if isinstance(raw, dict) and raw.get("format") not in (None, FORMAT):
         raise PlanFileError(f"{path}: plan format '{raw.get('format')}' is not supported (this version reads '{FORMAT}'). Re-plan with this version of manip.")
     try:

@@ -4,12 +4,12 @@ names and reads too)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 from manipulation.errors import ManipError
 from manipulation.execution.report import REPORT_FORMAT
+from manipulation.io import read_json
 from manipulation.execution.report_file import ReportFile, read_report
 from manipulation.graph import ConstraintGraph, compile_graph
 from manipulation.planning.plan_file import FORMAT as PLAN_FORMAT
@@ -38,13 +38,8 @@ class ViewInput:
 
 
 def _json_format(path: Path) -> str | None:
-    try:
-        raw = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise ViewInputError(f"{path}: no such file. Give a problem (.yaml), a plan (from 'manip plan -o') "
-                             "or an execution report (from 'manip execute -o').") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ViewInputError(f"{path}: not JSON ({e}); 'manip view' shows a problem (.yaml), a plan or an execution report.") from None
+    raw = read_json(path, ViewInputError, "file", "Give a problem (.yaml), a plan (from 'manip plan -o') "
+                    "or an execution report (from 'manip execute -o').")
     return raw.get("format") if isinstance(raw, dict) else None
 
 

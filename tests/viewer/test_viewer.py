@@ -88,7 +88,7 @@ def test_export_writes_a_page_that_embeds_the_recording(ur3_plan: Path, tmp_path
 
 
 @pytest.mark.parametrize("content, message", [
-    ("not json", "not JSON"),
+    ("not json", "not a JSON file"),
     ('{"format": "manip-bench/1"}', "none that 'manip view' shows"),
     ('{"format": "manip-execution-report/1"}', "invalid report file"),
 ])
