@@ -83,7 +83,8 @@ def _info_text(s: dict) -> str:
         for j, v in d["locked"].items():
             out.append(f"  {j}  locked at {v:g}")
     for n, o in s["objects"].items():
-        out.append(f"object {n}: mass {o['mass']:g} kg")
+        fixed = "" if o["movable"] else ", fixed in place (movable: false)"
+        out.append(f"object {n}: mass {o['mass']:g} kg{fixed}")
     if s["environment"]:
         out.append(f"environment: {', '.join(s['environment'])}")
     out.append("")

@@ -51,7 +51,8 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
         "nq": scene.nq,
         "nv": scene.nv,
         "robots": robots,
-        "objects": {n: {"q": [o.idx_q, o.idx_q + 7], "mass": o.mass} for n, o in scene.objects.items()},
+        "objects": {n: {"q": [o.idx_q, o.idx_q + 7], "mass": o.mass, "movable": scene.problem.objects[n].movable}
+                    for n, o in scene.objects.items()},
         "environment": list(scene.problem.environment),
         "grippers": {n: {"link": g.link, "clearance": g.clearance,
                          "hold": g.hold if isinstance(g.hold, str) else {"fingers": list(g.hold.joints)}}

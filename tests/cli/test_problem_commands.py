@@ -20,6 +20,12 @@ def test_info_json_describes_ur3_box_table(capsys) -> None:
     assert set(info["contact_surfaces"]) == {"box/bottom", "table/top"}
     assert info["collisions"] == {"init": [], "goal": []}
     assert info["collision_pairs"] > 0
+    assert info["objects"]["box"]["movable"] is True
+
+
+def test_info_text_says_which_objects_are_fixed_in_place(capsys) -> None:
+    assert main(["info", str(PROBLEMS / "tiago_panel.yaml")]) == 0
+    assert "object panel: mass 8 kg, fixed in place (movable: false)" in capsys.readouterr().out
 
 
 def test_info_text_names_collisions(tmp_path: Path, capsys) -> None:
