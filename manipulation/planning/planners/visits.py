@@ -38,7 +38,7 @@ from manipulation.planning.tour import shortest_order, transit_estimate
 
 REACH_ATTEMPTS = 30  # stand-off projections per handle (the first from home)
 INSERTION_STEP = 0.005  # m between two insertion samples
-TRANSIT_BUDGET = 3.0  # s of RRTConnect per transit
+TRANSIT_BUDGET = 3.0  # s of RRTConnect per transit, at least
 
 
 @dataclass(frozen=True)
@@ -77,12 +77,21 @@ def plan_visits(pp: PlanningProblem, progress=None) -> list[Segment]:
     order = visit_order(pp, reaches)
     segments: list[Segment] = []
     q = pp.q_start
-    for k in order:
-        segments += visit_segments(pp, reaches[k], q)
+    home = pp.scene.problem.goal.return_home
+    for i, k in enumerate(order):
+        segments += visit_segments(pp, reaches[k], q, transit_budget(pp, len(order) - i + home))
         q = reaches[k].standoff
-    if pp.scene.problem.goal.return_home:
-        segments += _transit_home(pp, q)
+    if home:
+        segments += _transit_home(pp, q, transit_budget(pp, 1))
     return segments
+
+
+def transit_budget(pp: PlanningProblem, transits_left: int) -> float:
+    """Seconds of RRTConnect for the next transit: an equal share of the time left to the
+    plan among the transits still to plan, and at least :data:`TRANSIT_BUDGET`. A transit
+    has no alternative (every handle must be visited), so a long one, from a start far from
+    the part, may use the time the others did not need."""
+    return max(TRANSIT_BUDGET, pp.time_left() / max(1, transits_left))
 
 
 def visit_order(pp: PlanningProblem, reaches: list[Reach]) -> list[int]:
@@ -212,14 +221,15 @@ def _on_axis(pp: PlanningProblem, target: VisitTarget, clearance: float, standof
 
 
 # ---------------------------------------------------------------------------- motions
-def visit_segments(pp: PlanningProblem, r: Reach, q: np.ndarray) -> list[Segment]:
-    """Transit from ``q``, insertion, dwell, retraction, exit of the stand-off."""
+def visit_segments(pp: PlanningProblem, r: Reach, q: np.ndarray, budget: float = TRANSIT_BUDGET) -> list[Segment]:
+    """Transit from ``q`` (at most ``budget`` s of RRTConnect), insertion, dwell,
+    retraction, exit of the stand-off."""
     to_standoff, insert = (pp.graph.transition(n) for n in r.grasp.chain)
     retract, leave = (pp.graph.transition(n) for n in r.release.chain)
-    transit = pp.connect(to_standoff.name, q, r.standoff, TRANSIT_BUDGET)
+    transit = pp.connect(to_standoff.name, q, r.standoff, budget)
     if transit is None:
         raise pp.failed(f"no collision-free transit to the stand-off of '{r.target.handle}' within "
-                        f"{TRANSIT_BUDGET:g} s of RRTConnect")
+                        f"{budget:.3g} s of RRTConnect; give the plan more time (planner.timeout or --timeout) or start nearer the part")
     dwell = next(t for t in pp.graph.out_transitions(r.grasp.target) if t.is_loop)
     still = np.zeros(1)
     return [
@@ -235,11 +245,12 @@ def _segment(t: Transition, path: np.ndarray) -> Segment:
     return Segment(t.name, t.source, t.target, path, np.zeros(len(path)))
 
 
-def _transit_home(pp: PlanningProblem, q: np.ndarray) -> list[Segment]:
+def _transit_home(pp: PlanningProblem, q: np.ndarray, budget: float) -> list[Segment]:
     loop = next(t for t in pp.graph.out_transitions(pp.start_state) if t.is_loop)
-    path = pp.connect(loop.name, q, pp.q_start, TRANSIT_BUDGET)
+    path = pp.connect(loop.name, q, pp.q_start, budget)
     if path is None:
-        raise pp.failed(f"no collision-free transit home within {TRANSIT_BUDGET:g} s of RRTConnect")
+        raise pp.failed(f"no collision-free transit home within {budget:.3g} s of RRTConnect; "
+                        "give the plan more time (planner.timeout or --timeout)")
     return [_segment(loop, path)]
 
 

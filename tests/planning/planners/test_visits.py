@@ -114,3 +114,20 @@ def test_unreachable_holes_are_named_with_their_reason_after_the_others(problem_
     assert "2 of the 8 handles" in msg
     assert "'plate/hole_4' by 'ur10/drill': out of reach" in msg
     assert "'plate/hole_8' by 'ur10/drill': in collision at the stand-off" in msg and "clamp" in msg
+
+
+class _Clock:
+    def __init__(self, left: float) -> None:
+        self.left = left
+
+    def time_left(self) -> float:
+        return self.left
+
+
+def test_a_transit_gets_its_share_of_the_time_left_and_never_less_than_the_floor() -> None:
+    from manipulation.planning.planners.visits import TRANSIT_BUDGET, transit_budget
+
+    assert transit_budget(_Clock(60.0), 4) == 15.0
+    assert transit_budget(_Clock(60.0), 1) == 60.0
+    assert transit_budget(_Clock(5.0), 4) == TRANSIT_BUDGET
+    assert transit_budget(_Clock(60.0), 0) == 60.0
