@@ -73,15 +73,16 @@ def state_sequences(pp: PlanningProblem, max_length: int) -> Iterator[list[Step]
                       and t.weight > 0 and not t.name.endswith("_ls")]
              for s in graph.main_states}
     must_move = _objects_to_move(pp)
+    must_regrasp = _grasps_to_redo(pp)
     queue: deque[tuple[str, tuple[Transition, ...]]] = deque([(pp.start_state, ())])
     while queue:
         state, seq = queue.popleft()
-        if state == pp.goal_state and _moves_all(pp, seq, must_move):
+        if state == pp.goal_state and _moves_all(pp, seq, must_move) and _regrasps_all(seq, must_regrasp):
             yield _steps(pp, seq)
         if len(seq) >= max_length:
             continue
         for t in edges.get(state, ()):
-            if seq and _same_object_again(pp, seq, t):
+            if seq and _same_object_again(pp, seq, t) and tuple(t.grasp) not in must_regrasp:
                 continue
             queue.append((t.target, seq + (t,)))
 
@@ -105,6 +106,34 @@ def _objects_to_move(pp: PlanningProblem) -> set[str]:
     return out
 
 
+def _grasps_to_redo(pp: PlanningProblem) -> set[tuple[str, str]]:
+    """Grasps that the start and the goal state both hold with the handle at two poses in
+    its gripper (a symmetric handle turned about its free axis: a placard spun about its
+    pole): no motion of the state changes that pose, so the sequence must let go of the
+    grasp and take it again."""
+    start = set(pp.graph.state(pp.start_state).grasps)
+    out = set()
+    data = pp.model.createData()
+    for g, h in pp.graph.state(pp.goal_state).grasps:
+        if (g, h) in start:
+            gripper, handle = pp.scene.grippers[g].frame_id, pp.scene.handles[h].frame_id
+            poses = []
+            for q in (pp.q_start, pp.q_goal):
+                pin.framesForwardKinematics(pp.model, data, q)
+                poses.append(data.oMf[gripper].actInv(data.oMf[handle]))
+            if np.max(np.abs(pin.log6(poses[0].actInv(poses[1])).vector)) > 1e-3:
+                out.add((g, h))
+    return out
+
+
+def _regrasps_all(seq: tuple[Transition, ...], must_regrasp: set[tuple[str, str]]) -> bool:
+    """Whether each grasp of ``must_regrasp`` is taken in ``seq`` and kept to its end."""
+    last: dict[tuple[str, str], str] = {}
+    for t in seq:
+        last[tuple(t.grasp)] = t.direction
+    return all(last.get(g) == "grasp" for g in must_regrasp)
+
+
 def _with_object(q: np.ndarray, source: np.ndarray, i: int) -> np.ndarray:
     out = q.copy()
     out[i:i + 7] = source[i:i + 7]
@@ -117,7 +146,8 @@ def _moves_all(pp: PlanningProblem, seq: tuple[Transition, ...], must_move: set[
 
 
 def _same_object_again(pp: PlanningProblem, seq: tuple[Transition, ...], t: Transition) -> bool:
-    """A grasp of the object just released by the same gripper undoes nothing useful."""
+    """A grasp of the object just released by the same gripper undoes nothing useful
+    (but for a grasp to be taken again at another pose, :func:`_grasps_to_redo`)."""
     last = seq[-1]
     return last.direction == "release" and t.direction == "grasp" and last.grasp == t.grasp
 
