@@ -37,7 +37,8 @@ PICK_ATTEMPTS = 25
 RELEASE_ATTEMPTS = 8
 UNREACHABLE_AFTER = 8  # attempts of a step that all fail its first projection before giving it up
 TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
-SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
+SHORT_BUDGET = 0.5
+GUESS_SPREAD = 4  # attempts before a waypoint's guess is drawn anywhere in the bounds  # s of RRTConnect per approach / lift motion
 
 
 class _Blocked(Exception):
@@ -252,11 +253,15 @@ class SequenceSolver:
             return None
         return self._motions(subs, [q] + waypoints)
 
-    def _guess(self, q: np.ndarray) -> np.ndarray:
+    def _guess(self, q: np.ndarray, attempt: int) -> np.ndarray:
         """Where a waypoint's projection starts when the current configuration did not do:
         the joints of the robot whose gripper the step uses drawn at random, the other
-        robots kept where earlier steps left them."""
-        return self.pp.random_robot(q, self._robot)
+        robots kept where earlier steps left them. Early attempts draw near ``q`` (a
+        fraction ``attempt / GUESS_SPREAD`` of the way to a uniform draw), as a waypoint
+        near where the robot is makes a short motion to it: a long one through a
+        closed-chain leaf (a standing robot) costs seconds of planning."""
+        far = self.pp.random_robot(q, self._robot)
+        return pin.interpolate(self.pp.model, q, far, min(1.0, attempt / GUESS_SPREAD))
 
     def _goal_rotation(self, step: Step) -> str | None:
         """The grasp complement (numerical name) of a symmetric handle that ``step``
@@ -284,7 +289,7 @@ class SequenceSolver:
             if cs.is_satisfied(previous):
                 out.append(previous.copy())
                 continue
-            guess = previous if i > 0 or attempt == 0 else self._guess(previous)
+            guess = previous if i > 0 or attempt == 0 else self._guess(previous, attempt)
             qi = pp.project(cs, guess, e.name)
             if qi is None:
                 return None
@@ -317,7 +322,7 @@ class SequenceSolver:
         # transfer's leaf): also those of objects riding on the released one (a magnet's)
         kept = {c.name: q for c in self.graph.state(state).constraints if isinstance(c, Grasp) and not all(c.mask)}
         cs = self.gc.waypoint(state, fixed={**kept, f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
-        guess = q if attempt == 0 else self._guess(q)
+        guess = q if attempt == 0 else self._guess(q, attempt)
         guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
         r = cs.project(guess)
         if not r.success:
