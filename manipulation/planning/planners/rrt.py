@@ -44,7 +44,7 @@ import pinocchio as pin
 from manipulation.graph import Transition
 from manipulation.planning.plan_file import Segment
 from manipulation.planning.problem import PlanningProblem
-from manipulation.planning.planners.sequence import SequenceSolver, Step
+from manipulation.planning.planners.sequence import SequenceSolver, Step, complement_name
 
 MAX_STEP = 1.0  # rad: q_rand is brought at most this far from q_near (robot joints)
 LEVEL_SET_PROBABILITY = 0.5
@@ -114,8 +114,12 @@ class _Extender(SequenceSolver):
         super().__init__(pp)
         self.q_rand: np.ndarray | None = None
         self.placement: np.ndarray | None = None
+        self.rotation: tuple[str, np.ndarray] | None = None
 
-    def _guess(self, q: np.ndarray) -> np.ndarray:
+    def _goal_rotation(self, step: Step) -> tuple[str, np.ndarray] | None:
+        return self.rotation
+
+    def _guess(self, q: np.ndarray, attempt: int) -> np.ndarray:
         out = q.copy()
         r = self.pp.scene.robot_slice()
         out[r] = self.q_rand[r]
@@ -273,8 +277,11 @@ class ManipulationRRT:
         ex.q_rand = q_rand
         ex.placement = None
         obj = pp.scene.handles[e.grasp[1]].object
+        ex.rotation = None
         if e.direction == "release":
             ex.placement = self._placement_from(other, obj, q_near, e.target)
+        elif pp.scene.handles[e.grasp[1]].is_partial:
+            ex.rotation = self._rotation_from(other, e)
         step = Step(e, obj, False)
         crossed = ex.cross(step, q_near, attempt=1)
         if crossed is None:
@@ -287,7 +294,22 @@ class ManipulationRRT:
                     return None, False
                 seg = seg.with_path(path)
             out.append(seg)
-        return out, ex.placement is not None
+        return out, ex.placement is not None or ex.rotation is not None
+
+    def _rotation_from(self, other: Tree, e: Transition) -> tuple[str, np.ndarray] | None:
+        """Half of the time, the complement of the grasp ``e`` takes (the turn of a
+        symmetric handle in its gripper) as a node of ``other`` holding that grasp has it,
+        that node drawn from those in ``e``'s target state when there are some: leaves of
+        the two trees meet only where their grasps agree too (a placard turned in the
+        hand is on another leaf), as for placements above."""
+        pp = self.pp
+        if pp.rng.random() >= LEVEL_SET_PROBABILITY:
+            return None
+        holding = [s.name for s in self.graph.states if not s.is_waypoint and tuple(e.grasp) in s.grasps]
+        ids = other.in_states([e.target]) or other.in_states(holding)
+        if not ids:
+            return None
+        return complement_name(e), other.nodes[ids[int(pp.rng.integers(len(ids)))]].q
 
     def _placement_from(self, other: Tree, obj: str, q: np.ndarray, target: str) -> np.ndarray | None:
         """A configuration like ``q`` with ``obj`` where a node of ``other`` placed it, or

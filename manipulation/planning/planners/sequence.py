@@ -263,27 +263,28 @@ class SequenceSolver:
         far = self.pp.random_robot(q, self._robot)
         return pin.interpolate(self.pp.model, q, far, min(1.0, attempt / GUESS_SPREAD))
 
-    def _goal_rotation(self, step: Step) -> str | None:
+    def _goal_rotation(self, step: Step) -> tuple[str, np.ndarray] | None:
         """The grasp complement (numerical name) of a symmetric handle that ``step``
-        grasps and the goal state still holds, with a goal pose for its object: the
-        rotation the goal gives the object in the gripper must be the one grasped (a
-        sphere on a magnet), since no later transition can turn it there."""
+        grasps and the goal state still holds, with a goal pose for its object, and the
+        goal configuration: the rotation the goal gives the object in the gripper must be
+        the one grasped (a sphere on a magnet), since no later transition can turn it there."""
         t, pp = step.transition, self.pp
         if not step.final_grasp or step.obj not in pp.scene.goal_objects or tuple(t.grasp) not in pp.graph.state(pp.goal_state).grasps:
             return None
         if pp.scene.handles[t.grasp[1]].is_partial:
-            return f"{t.grasp[0]} grasps {t.grasp[1]}/complement"
+            return complement_name(t), pp.q_goal
         return None
 
     def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int,
-                           goal_rotation: str | None = None) -> list[np.ndarray] | None:
+                           rotation: tuple[str, np.ndarray] | None = None) -> list[np.ndarray] | None:
         """Waypoints of the chain's targets, each on the leaf through the previous one;
-        with ``goal_rotation``, the pregrasp takes that grasp complement from the goal."""
+        with ``rotation`` (a grasp complement's name, a configuration), the pregrasp takes
+        that complement from that configuration."""
         pp = self.pp
         out, previous = [], q
         for i, e in enumerate(subs):
-            if i == 0 and goal_rotation is not None and len(subs) > 1:
-                cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={goal_rotation: pp.q_goal})
+            if i == 0 and rotation is not None and len(subs) > 1:
+                cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={rotation[0]: rotation[1]})
             else:
                 cs = self.gc.target(e.name, previous)
             if cs.is_satisfied(previous):
@@ -456,6 +457,11 @@ class SequenceSolver:
         if path is None or not pp.goal_reached(path[-1]):
             return None
         return [Segment(loop.name, loop.source, loop.target, path, np.zeros(len(path)))]
+
+
+def complement_name(t: Transition) -> str:
+    """The numerical name of the complement of the grasp that ``t`` takes or lets go."""
+    return f"{t.grasp[0]} grasps {t.grasp[1]}/complement"
 
 
 def _object_radius(pp: PlanningProblem, obj: str) -> float:
