@@ -1,5 +1,5 @@
 """Both planners with floating roots (pr2_boxes: a planar base) and standing robots
-(talos_box: free-flyer root, feet fixed, CoM over them): each plan checked by the
+(talos_box, romeo_placard: free-flyer root, feet fixed, CoM over them): each plan checked by the
 scene-only checker and by check-plan's, the base driving where it must, and the balance
 read directly from pinocchio's frames and CoM (no constraint code) at every sample."""
 
@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from manipulation.graph import compile_graph
 from manipulation.planning.planner import plan
 from manipulation.planning.validation.check import PlanChecker
 
@@ -46,9 +47,9 @@ def test_pr2_base_keeps_its_velocity_limits() -> None:
                 assert np.max(np.abs(v)) <= v_max * 1.01
 
 
-def _balance_errors(scene, q: np.ndarray, feet0: dict, com0: np.ndarray) -> float:
+def _balance_errors(scene, robot: str, q: np.ndarray, feet0: dict, com0: np.ndarray) -> float:
     model, data = scene.model, scene.model.createData()
-    info = scene.balance["talos"]
+    info = scene.balance[robot]
     pin.framesForwardKinematics(model, data, q)
     err = max(float(np.max(np.abs(pin.log6(feet0[f].inverse() * data.oMf[f]).vector))) for f in info.foot_frames)
     pin.centerOfMass(model, data, q, True)
@@ -56,11 +57,11 @@ def _balance_errors(scene, q: np.ndarray, feet0: dict, com0: np.ndarray) -> floa
     return max(err, float(np.max(np.abs(data.oMf[info.foot_frames[0]].actInv(com) - com0))))
 
 
-@pytest.mark.slow
-def test_talos_keeps_its_balance_along_the_plan() -> None:
-    scene, result = _valid_plan("talos_box", "sequence", timeout=120)
+def _worst_balance_error(scene, robot: str, result) -> float:
+    """Largest error of the feet's poses and of the CoM in the first foot's frame, against
+    the init's, over every waypoint and chord midpoint of the plan."""
     model, data = scene.model, scene.model.createData()
-    info = scene.balance["talos"]
+    info = scene.balance[robot]
     pin.framesForwardKinematics(model, data, scene.q_init)
     feet0 = {f: data.oMf[f].copy() for f in info.foot_frames}
     pin.centerOfMass(model, data, scene.q_init, True)
@@ -69,8 +70,33 @@ def test_talos_keeps_its_balance_along_the_plan() -> None:
     for s in result.segments:
         for a, b in zip(s.waypoints[:-1], s.waypoints[1:]):
             for u in (0.0, 0.5, 1.0):
-                worst = max(worst, _balance_errors(scene, pin.interpolate(model, a, b, u), feet0, com0))
-    assert worst < BALANCE_TOLERANCE
+                worst = max(worst, _balance_errors(scene, robot, pin.interpolate(model, a, b, u), feet0, com0))
+    return worst
+
+
+@pytest.mark.slow
+def test_talos_keeps_its_balance_along_the_plan() -> None:
+    scene, result = _valid_plan("talos_box", "sequence", timeout=120)
+    assert _worst_balance_error(scene, "talos", result) < BALANCE_TOLERANCE
     box = scene.objects["box"]
     final = result.segments[-1].waypoints[-1]
     np.testing.assert_allclose(final[box.idx_q:box.idx_q + 3], scene.q_goal[box.idx_q:box.idx_q + 3], atol=1e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("planner", ["sequence", "rrt"])
+def test_romeo_turns_the_placard_hand_over_hand_standing(planner: str) -> None:
+    """The placard is turned by pi about its pole, which no motion of a grasp's leaf
+    does: each hand lets go and grasps it again, the other holding it meanwhile (never
+    neither: the placard has no support), the feet and CoM kept along the way."""
+    scene, result = _valid_plan("romeo_placard", planner, timeout=150)
+    assert _worst_balance_error(scene, "romeo", result) < BALANCE_TOLERANCE
+    graph = compile_graph(scene)
+    held = [graph.state(s.from_state).grasps for s in result.segments] + [graph.state(result.segments[-1].to_state).grasps]
+    assert all(held)
+    released = {g for s in result.segments for g in set(graph.state(s.from_state).grasps) - set(graph.state(s.to_state).grasps)}
+    assert ("romeo/l_hand", "placard/low") in released  # the goal's grasp was let go and taken again
+    placard = scene.objects["placard"]
+    final = result.segments[-1].waypoints[-1]
+    turn = pin.XYZQUATToSE3(scene.q_init[placard.idx_q:placard.idx_q + 7]).rotation.T @ pin.XYZQUATToSE3(final[placard.idx_q:placard.idx_q + 7]).rotation
+    assert abs(np.linalg.norm(pin.log3(turn)) - np.pi) < 1e-2
