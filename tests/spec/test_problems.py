@@ -17,9 +17,9 @@ from manipulation.scene import Scene, build_scene
 from manipulation.spec import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
-BUNDLED = ("construction_set", "dual_arm_carry", "dual_arm_handover", "panda_box", "pr2_boxes", "romeo_placard",
+BUNDLED = ("construction_set", "dual_arm_carry", "dual_arm_handover", "panda_box", "pr2_boxes", "pr2_two_hand", "romeo_placard",
            "talos_box", "tiago_panel", "ur10_plate", "ur3_box_table", "ur3_spheres", "ur3_tower", "ur3_tower_unstack")
-HELD_THROUGHOUT = ("dual_arm_carry", "romeo_placard")  # objects without contact surfaces, in the grippers at init and goal
+HELD_THROUGHOUT = ("dual_arm_carry", "pr2_two_hand", "romeo_placard")  # objects without contact surfaces, in the grippers at init and goal
 FIXED_PARTS = ("tiago_panel", "ur10_plate")  # parts that are not movable: on a fixture, no contact surface
 
 

@@ -36,6 +36,23 @@ def test_pr2_drives_its_base_to_the_other_table(planner: str) -> None:
     np.testing.assert_allclose(unit, 1.0, atol=1e-9)  # (cos, sin) of the yaw, as pinocchio's SE(2)
 
 
+@pytest.mark.parametrize("planner", ["sequence", "rrt"])
+def test_pr2_carries_the_panel_with_both_grippers_around_the_pillar(planner: str) -> None:
+    """A closed chain (arm, panel, arm) on a driving base: both grasps held at every
+    sample (``dense_problems``), the base driving 2 m, off the straight line that runs
+    the panel into the pillar."""
+    scene, result = _valid_plan("pr2_two_hand", planner, timeout=60)
+    graph = compile_graph(scene)
+    assert {len(graph.state(s.from_state).grasps) for s in result.segments} == {2}
+    root = scene.roots["pr2"]
+    xy = np.array([w[root.idx_q:root.idx_q + 2] for s in result.segments for w in s.waypoints])
+    assert np.ptp(xy[:, 1]) > 1.9
+    pillar = scene.problem.environment["pillar"].pose.xyz
+    panel = scene.objects["panel"]
+    passing = [w for s in result.segments for w in s.waypoints if abs(w[panel.idx_q + 1] - pillar[1]) < 0.05]
+    assert passing and all(abs(w[panel.idx_q] - pillar[0]) > 0.12 + 0.03 for w in passing)
+
+
 def test_pr2_base_keeps_its_velocity_limits() -> None:
     scene, result = _valid_plan("pr2_boxes", "sequence", timeout=60)
     root = scene.roots["pr2"]
