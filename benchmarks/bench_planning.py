@@ -74,7 +74,7 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--problems", nargs="+", default=["ur3_box_table", "ur3_spheres", "panda_box", "dual_arm_handover", "dual_arm_carry",
                                                          "ur3_tower", "ur3_tower_unstack", "construction_set",
-                                                         "pr2_boxes", "talos_box", "romeo_placard"])
+                                                         "pr2_boxes", "pr2_two_hand", "talos_box", "romeo_placard"])
     ap.add_argument("--planners", nargs="+", default=["sequence", "rrt"])
     ap.add_argument("--hpp-peer", type=Path, default=default_peer(), help="folder of the HPP peer scripts")
     ap.add_argument("--no-hpp", action="store_true")
