@@ -15,8 +15,10 @@ them (``manipulation.planning.numerical``); each configuration is projected with
 ``graph.applyStateConstraints`` from Python).
 
 HPP runs when ``--hpp-venv`` (or ``$HPP_VENV``) and ``--hpp-dir`` (or ``$HPP_PEER_DIR``, the
-folder of ``bench_hpp_projection.py``) are given, on ur3_spheres only (the peer's only
-projection problem): the configurations go to it as an ``.npy`` file. With ``--rounds R``
+folder of ``bench_hpp_projection.py``) are given, on ur3_spheres (the peer's script) and
+romeo_placard (``hpp/bench_hpp_romeo_projection.py``, on the peer's problem script): the
+configurations go to it as an ``.npy`` file, with the joint layout for romeo (HPP keeps the
+finger joints this project removes). With ``--rounds R``
 HPP and this project alternate R times and each keeps, per state, its best median and p95
 (the least disturbed round of a shared machine).
 
@@ -46,7 +48,11 @@ from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-HPP_PROBLEMS = ("ur3_spheres",)
+HPP_PROBLEMS = ("ur3_spheres", "romeo_placard")
+# the HPP script of each problem, and whether it lives in the peer's folder (else in
+# benchmarks/hpp/, run in the peer's folder: it imports the peer's problem script)
+HPP_SCRIPTS = {"ur3_spheres": "bench_hpp_projection.py",
+               "romeo_placard": str(Path(__file__).resolve().parent / "hpp" / "bench_hpp_romeo_projection.py")}
 
 
 def shoot_ur3_spheres(rng: np.random.Generator, scene) -> np.ndarray:
@@ -109,9 +115,16 @@ def time_states(sets: dict, Q: np.ndarray) -> dict[str, dict]:
     return out
 
 
-def run_hpp(venv: str, folder: str, configs: Path) -> dict[str, dict]:
+def joint_layout(scene) -> list[list]:
+    """``[name, idx_q, nq]`` of every joint: what HPP's side maps the values by."""
+    return [[scene.model.names[i], j.idx_q, j.nq] for i, j in enumerate(scene.model.joints) if i > 0]
+
+
+def run_hpp(venv: str, folder: str, problem: str, configs: Path, joints: Path) -> dict[str, dict]:
     """HPP's projection of the configurations in ``configs``, per state."""
-    cmd = [str(Path(venv) / "bin" / "python"), "bench_hpp_projection.py", "--configs", str(configs)]
+    cmd = [str(Path(venv) / "bin" / "python"), HPP_SCRIPTS[problem], "--configs", str(configs)]
+    if problem != "ur3_spheres":
+        cmd += ["--joints", str(joints)]
     done = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, check=True)
     out = {}
     for line in done.stdout.splitlines():
@@ -144,10 +157,12 @@ def bench_problem(problem: str, a: argparse.Namespace, hpp: tuple[str, str] | No
         path = Path(a.save_configs or tmp) / f"{problem}.npy"
         path.parent.mkdir(parents=True, exist_ok=True)
         np.save(path, Q)
+        joints = path.with_suffix(".joints.json")
+        joints.write_text(json.dumps(joint_layout(scene)))
         ours, theirs = [], []
         for _ in range(a.rounds):
             if hpp and problem in HPP_PROBLEMS:
-                theirs.append(run_hpp(*hpp, path))
+                theirs.append(run_hpp(*hpp, problem, path, joints))
             ours.append(time_states(sets, Q))
     ours = best(ours)
     theirs = best(theirs) if theirs else {}
