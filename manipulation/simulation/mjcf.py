@@ -325,6 +325,8 @@ def _add_object(spec: mujoco.MjSpec, scene: Scene, name: str, obj: m.Object) -> 
     if obj.urdf is not None:
         body = _urdf_body(scene.loaded, obj.urdf, ("objects", name, "urdf"), name, spec.worldbody.add_frame(), f"{name}/")
         geoms = body.find_all(mujoco.mjtObj.mjOBJ_GEOM)
+        if "mass" in obj.model_fields_set:
+            _set_mass(body, obj.mass)
     else:
         body = spec.worldbody.add_body(name=f"{name}/base_link")
         g = _add_shape(body, obj.shape, scene.loaded, ("objects", name, "shape"), spec, f"{name}/shape")
@@ -336,6 +338,14 @@ def _add_object(spec: mujoco.MjSpec, scene: Scene, name: str, obj: m.Object) -> 
         g.condim, g.friction, g.priority = OBJECT_CONDIM, OBJECT_FRICTION, 1
         g.solref, g.solimp = OBJECT_SOLREF, OBJECT_SOLIMP
         g.rgba = obj.color
+
+
+def _set_mass(body, mass: float) -> None:
+    """The problem's ``mass`` for an object from a URDF: its inertia scaled with it (the
+    same shape of mass, another density), as the planner's CoM ignores objects anyway."""
+    if body.mass > 0:
+        body.inertia = np.asarray(body.inertia) * (mass / body.mass)
+    body.mass = mass
 
 
 def _add_environment(spec: mujoco.MjSpec, scene: Scene, name: str, env: m.EnvironmentBody) -> None:

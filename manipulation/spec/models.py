@@ -279,7 +279,8 @@ class ObjectGripper(Closed):
 class Object(Body):
     """A rigid object: a free-flyer in the composite robot."""
 
-    mass: PositiveFloat = 0.1
+    mass: PositiveFloat = Field(default=0.1, description="kg, in simulation; given for an object from a URDF, it replaces "
+                                                         "the URDF's mass (its inertia scaled alike)")
     handles: dict[Name, Handle] = Field(default_factory=dict)
     movable: bool = Field(
         default=True, description="false: the object keeps its init pose in every state (a part on a fixture): a grasp "
