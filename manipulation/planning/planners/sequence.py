@@ -235,7 +235,9 @@ class SequenceSolver:
                     return None, piece.step
                 seg = seg.with_path(path)
             out.append(seg)
-        final = self._to_goal(out[-1].waypoints[-1] if out else pp.q_start)
+        # with no step before it, nothing could be re-drawn if it failed: the whole time left
+        budget = TRANSIT_BUDGET if pieces else pp.time_left()
+        final = self._to_goal(out[-1].waypoints[-1] if out else pp.q_start, budget)
         if final is None:
             return None, pieces[-1].step if pieces else -1
         return out + final, -1
@@ -438,7 +440,7 @@ class SequenceSolver:
             segments.append((Segment(e.name, e.source, e.target, path, np.zeros(len(path))), pending))
         return segments
 
-    def _to_goal(self, q: np.ndarray) -> list[Segment] | None:
+    def _to_goal(self, q: np.ndarray, budget: float) -> list[Segment] | None:
         """The last transit to the robots' goal joints when the goal gives them."""
         pp = self.pp
         if not pp.scene.goal_configures_robots:
@@ -453,7 +455,7 @@ class SequenceSolver:
         target = pp.constraints.path(loop.name, q).apply_explicit(target)
         if not pp.validator.is_free(target):
             return None
-        path = pp.connect(loop.name, q, target, TRANSIT_BUDGET)
+        path = pp.connect(loop.name, q, target, budget)
         if path is None or not pp.goal_reached(path[-1]):
             return None
         return [Segment(loop.name, loop.source, loop.target, path, np.zeros(len(path)))]
