@@ -36,7 +36,7 @@ and must be free here.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -90,6 +90,8 @@ class JointServo:
     joint: str
     position: int
     velocity: int
+    inertia: float = 0.0  # what its gains are tuned on (kg m^2 or kg) with no payload
+    bandwidth: float = 0.0  # rad/s: kp = inertia bandwidth^2, kv = 2 inertia bandwidth
 
 
 @dataclass(frozen=True)
@@ -494,23 +496,32 @@ def _standing_loads(scene: Scene) -> dict[str, float]:
     return out
 
 
-def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...], loads: dict[str, float]) -> None:
+def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...],
+                 loads: dict[str, float]) -> tuple[JointServo, ...]:
     """Gains of a critically damped servo of bandwidth ``SERVO_BANDWIDTH`` on each joint's
     inertia at the initial configuration: kp = I w^2, kv = 2 I w (a standing robot's legs:
-    the load they carry, at ``STANDING_BANDWIDTH``)."""
+    the load they carry, at ``STANDING_BANDWIDTH``); the servos with what they are tuned on."""
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)
+    tuned = []
     for s in servos:
         dof = model.jnt_dofadr[model.actuator_trnid[s.position, 0]]
         inertia, w = M[dof, dof], SERVO_BANDWIDTH
         if s.joint in loads:
             inertia, w = max(inertia, loads[s.joint]), STANDING_BANDWIDTH
-        kp, kv = inertia * w ** 2, 2.0 * inertia * w
-        model.actuator_gainprm[s.position, 0], model.actuator_biasprm[s.position, 1:3] = kp, (-kp, 0.0)
-        model.actuator_gainprm[s.velocity, 0], model.actuator_biasprm[s.velocity, 1:3] = kv, (0.0, -kv)
+        set_servo_gains(model, s, inertia, w)
+        tuned.append(replace(s, inertia=float(inertia), bandwidth=float(w)))
+    return tuple(tuned)
+
+
+def set_servo_gains(model: mujoco.MjModel, s: JointServo, inertia: float, w: float) -> None:
+    """kp = I w^2, kv = 2 I w on the position and velocity actuators of ``s``."""
+    kp, kv = inertia * w ** 2, 2.0 * inertia * w
+    model.actuator_gainprm[s.position, 0], model.actuator_biasprm[s.position, 1:3] = kp, (-kp, 0.0)
+    model.actuator_gainprm[s.velocity, 0], model.actuator_biasprm[s.velocity, 1:3] = kv, (0.0, -kv)
 
 
 def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: dict[str, str]) -> dict[str, int]:
@@ -573,7 +584,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
     bases = {f"{n}/root_joint": se3(r.base) for n, r in scene.problem.robots.items() if n in scene.roots}
     layout = configuration_map(scene.layout, model, scene.nq, scene.nv, bases)
     qpos = _initial_qpos(model, layout, scene)
-    _tune_servos(model, qpos, servos, _standing_loads(scene))
+    servos = _tune_servos(model, qpos, servos, _standing_loads(scene))
     return MujocoScene(
         model=model,
         layout=layout,

@@ -20,7 +20,7 @@ import pinocchio as pin  # noqa: E402
 
 from manipulation.errors import ProblemError  # noqa: E402
 from manipulation.simulation.layout import planar_base_velocity  # noqa: E402
-from manipulation.simulation.mjcf import MARKER_GROUP, OPENCV_TO_MUJOCO_CAMERA, MujocoScene  # noqa: E402
+from manipulation.simulation.mjcf import MARKER_GROUP, OPENCV_TO_MUJOCO_CAMERA, MujocoScene, set_servo_gains  # noqa: E402
 
 
 HOLD_REACH = 0.03  # m: closed fingers this close to a handle hold what it belongs to
@@ -58,6 +58,7 @@ class Simulator:
         self._vel_act = np.array([s.velocity for s in servos], dtype=int)
         self._servo_q, self._servo_v, self._circle = self._servo_indices()
         self._has_circle = bool(self._circle.any())
+        self._servo_joint = np.array([int(self.model.actuator_trnid[s.position, 0]) for s in mj.servos], dtype=int)
         self.reset(q)
 
     def _servo_indices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -96,6 +97,7 @@ class Simulator:
             self.data.ctrl[pos], self.data.ctrl[vel] = self.data.qpos[r.adr_q + k], 0.0
         for f in self.mj.fingers.values():
             self.data.ctrl[list(f.actuators)] = f.open
+        self._tune_for_payloads()
 
     def configuration(self) -> np.ndarray:
         """The simulated configuration in our layout (robots and objects)."""
@@ -146,6 +148,7 @@ class Simulator:
             self.close_fingers(gripper)
         else:
             self.activate_weld(gripper, handle)
+            self._tune_for_payloads()
 
     def release(self, gripper: str) -> None:
         """Let go: welds of ``gripper`` off, or its fingers open."""
@@ -155,6 +158,42 @@ class Simulator:
             for (g, _), eq in self.mj.welds.items():
                 if g == gripper:
                     self.data.eq_active[eq] = 0
+            self._tune_for_payloads()
+
+    def _tune_for_payloads(self) -> None:
+        r"""The servos' gains on the inertia they move now: the joints that carry a gripper
+        holding an object by its weld also turn that object, which the robot's mass
+        matrix the servos were tuned on does not hold (a robot's controller switches to its
+        payload's gains at the grasp). Joint j with axis :math:`a` through :math:`p`
+        (world) moves an object of mass :math:`m`, CoM :math:`c` and central inertia
+        :math:`I_c` with :math:`m \lVert a \times (c - p) \rVert^2 + a^T I_c a`; kp and kv
+        keep each servo's bandwidth."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        extra = np.zeros(len(self._servo_joint))
+        for eq in self.mj.welds.values():
+            if not d.eq_active[eq]:
+                continue
+            link, obj = int(m.eq_obj1id[eq]), int(m.eq_obj2id[eq])
+            carried = self._joints_above(link)
+            mass, com = float(m.body_mass[obj]), d.xipos[obj]
+            R = d.ximat[obj].reshape(3, 3)
+            central = R @ np.diag(m.body_inertia[obj]) @ R.T
+            for k, j in enumerate(self._servo_joint):
+                if j in carried and m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
+                    a = d.xaxis[j]
+                    extra[k] += mass * float(np.sum(np.cross(a, com - d.xanchor[j]) ** 2)) + float(a @ central @ a)
+        for s, more in zip(self.mj.servos, extra):
+            if s.bandwidth > 0:  # a servo the model was built with (not one tuned by hand)
+                set_servo_gains(m, s, s.inertia + more, s.bandwidth)
+
+    def _joints_above(self, body: int) -> set[int]:
+        """The joints between ``body`` and the world."""
+        m, out = self.model, set()
+        while body > 0:
+            out.update(range(m.body_jntadr[body], m.body_jntadr[body] + m.body_jntnum[body]))
+            body = int(m.body_parentid[body])
+        return out
 
     def activate_weld(self, gripper: str, handle: str) -> None:
         """Turn on the weld of ``gripper`` with the object of ``handle``, at their current

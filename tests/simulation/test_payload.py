@@ -1,0 +1,52 @@
+"""What a held object weighs: a URDF object takes the problem's mass, and the servos of
+the joints carrying a gripper that holds an object by its weld are tuned on the object
+too (back to the robot's own inertia at the release)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from manipulation.simulation import Simulator
+
+from .conftest import compiled
+
+
+def _gains(sim: Simulator) -> np.ndarray:
+    return np.array([sim.model.actuator_gainprm[s.position, 0] for s in sim.mj.servos])
+
+
+def test_a_weld_grasp_stiffens_the_servos_that_carry_the_object_until_the_release() -> None:
+    scene, mj = compiled("ur3_box_table")
+    with Simulator(mj) as sim:
+        free = _gains(sim)
+        sim.grasp("ur3/gripper", "box/handle")
+        held = _gains(sim)
+        # every UR3 joint carries the gripper; the box (0.1 kg, tens of cm out) adds to each
+        assert np.all(held > free)
+        sim.release("ur3/gripper")
+        np.testing.assert_allclose(_gains(sim), free)
+        sim.grasp("ur3/gripper", "box/handle")
+        sim.reset()
+        np.testing.assert_allclose(_gains(sim), free)
+
+
+@pytest.mark.slow
+def test_romeo_stands_and_holds_the_placard_under_its_servos() -> None:
+    """The placard takes romeo_placard's 0.5 kg (its URDF says 5 kg), the left arm holds it
+    where it is for a second, and Romeo keeps its feet."""
+    scene, mj = compiled("romeo_placard")
+    placard = scene.objects["placard"]
+    body = mj.object_bodies["placard"]
+    assert mj.model.body_mass[body] == pytest.approx(0.5)
+    with Simulator(mj) as sim:
+        q0 = sim.configuration()
+        sim.grasp("romeo/l_hand", "placard/low")
+        for _ in range(5):
+            sim.command(q0)
+            sim.step(100)
+        q = sim.configuration()
+        arm = scene.robot_slice()
+        assert np.max(np.abs(q[arm][7:] - q0[arm][7:])) < 0.02  # rad: the joints, root aside
+        assert abs(q[placard.idx_q + 2] - q0[placard.idx_q + 2]) < 0.01
+        assert abs(q[2] - q0[2]) < 0.005  # the root: settled on the floor 1-2 mm below, no fall
