@@ -36,7 +36,7 @@ and must be free here.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -90,6 +90,8 @@ class JointServo:
     joint: str
     position: int
     velocity: int
+    inertia: float = 0.0  # what its gains are tuned on (kg m^2 or kg) with no payload
+    bandwidth: float = 0.0  # rad/s: kp = inertia bandwidth^2, kv = 2 inertia bandwidth
 
 
 @dataclass(frozen=True)
@@ -325,6 +327,8 @@ def _add_object(spec: mujoco.MjSpec, scene: Scene, name: str, obj: m.Object) -> 
     if obj.urdf is not None:
         body = _urdf_body(scene.loaded, obj.urdf, ("objects", name, "urdf"), name, spec.worldbody.add_frame(), f"{name}/")
         geoms = body.find_all(mujoco.mjtObj.mjOBJ_GEOM)
+        if "mass" in obj.model_fields_set:
+            _set_mass(body, obj.mass)
     else:
         body = spec.worldbody.add_body(name=f"{name}/base_link")
         g = _add_shape(body, obj.shape, scene.loaded, ("objects", name, "shape"), spec, f"{name}/shape")
@@ -336,6 +340,14 @@ def _add_object(spec: mujoco.MjSpec, scene: Scene, name: str, obj: m.Object) -> 
         g.condim, g.friction, g.priority = OBJECT_CONDIM, OBJECT_FRICTION, 1
         g.solref, g.solimp = OBJECT_SOLREF, OBJECT_SOLIMP
         g.rgba = obj.color
+
+
+def _set_mass(body, mass: float) -> None:
+    """The problem's ``mass`` for an object from a URDF: its inertia scaled with it (the
+    same shape of mass, another density), as the planner's CoM ignores objects anyway."""
+    if body.mass > 0:
+        body.inertia = np.asarray(body.inertia) * (mass / body.mass)
+    body.mass = mass
 
 
 def _add_environment(spec: mujoco.MjSpec, scene: Scene, name: str, env: m.EnvironmentBody) -> None:
@@ -484,23 +496,32 @@ def _standing_loads(scene: Scene) -> dict[str, float]:
     return out
 
 
-def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...], loads: dict[str, float]) -> None:
+def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...],
+                 loads: dict[str, float]) -> tuple[JointServo, ...]:
     """Gains of a critically damped servo of bandwidth ``SERVO_BANDWIDTH`` on each joint's
     inertia at the initial configuration: kp = I w^2, kv = 2 I w (a standing robot's legs:
-    the load they carry, at ``STANDING_BANDWIDTH``)."""
+    the load they carry, at ``STANDING_BANDWIDTH``); the servos with what they are tuned on."""
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)
+    tuned = []
     for s in servos:
         dof = model.jnt_dofadr[model.actuator_trnid[s.position, 0]]
         inertia, w = M[dof, dof], SERVO_BANDWIDTH
         if s.joint in loads:
             inertia, w = max(inertia, loads[s.joint]), STANDING_BANDWIDTH
-        kp, kv = inertia * w ** 2, 2.0 * inertia * w
-        model.actuator_gainprm[s.position, 0], model.actuator_biasprm[s.position, 1:3] = kp, (-kp, 0.0)
-        model.actuator_gainprm[s.velocity, 0], model.actuator_biasprm[s.velocity, 1:3] = kv, (0.0, -kv)
+        set_servo_gains(model, s, inertia, w)
+        tuned.append(replace(s, inertia=float(inertia), bandwidth=float(w)))
+    return tuple(tuned)
+
+
+def set_servo_gains(model: mujoco.MjModel, s: JointServo, inertia: float, w: float) -> None:
+    """kp = I w^2, kv = 2 I w on the position and velocity actuators of ``s``."""
+    kp, kv = inertia * w ** 2, 2.0 * inertia * w
+    model.actuator_gainprm[s.position, 0], model.actuator_biasprm[s.position, 1:3] = kp, (-kp, 0.0)
+    model.actuator_gainprm[s.velocity, 0], model.actuator_biasprm[s.velocity, 1:3] = kv, (0.0, -kv)
 
 
 def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: dict[str, str]) -> dict[str, int]:
@@ -563,7 +584,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
     bases = {f"{n}/root_joint": se3(r.base) for n, r in scene.problem.robots.items() if n in scene.roots}
     layout = configuration_map(scene.layout, model, scene.nq, scene.nv, bases)
     qpos = _initial_qpos(model, layout, scene)
-    _tune_servos(model, qpos, servos, _standing_loads(scene))
+    servos = _tune_servos(model, qpos, servos, _standing_loads(scene))
     return MujocoScene(
         model=model,
         layout=layout,

@@ -37,7 +37,8 @@ PICK_ATTEMPTS = 25
 RELEASE_ATTEMPTS = 8
 UNREACHABLE_AFTER = 8  # attempts of a step that all fail its first projection before giving it up
 TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
-SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
+SHORT_BUDGET = 0.5
+GUESS_SPREAD = 4  # attempts before a waypoint's guess is drawn anywhere in the bounds  # s of RRTConnect per approach / lift motion
 
 
 class _Blocked(Exception):
@@ -73,15 +74,16 @@ def state_sequences(pp: PlanningProblem, max_length: int) -> Iterator[list[Step]
                       and t.weight > 0 and not t.name.endswith("_ls")]
              for s in graph.main_states}
     must_move = _objects_to_move(pp)
+    must_regrasp = _grasps_to_redo(pp)
     queue: deque[tuple[str, tuple[Transition, ...]]] = deque([(pp.start_state, ())])
     while queue:
         state, seq = queue.popleft()
-        if state == pp.goal_state and _moves_all(pp, seq, must_move):
+        if state == pp.goal_state and _moves_all(pp, seq, must_move) and _regrasps_all(seq, must_regrasp):
             yield _steps(pp, seq)
         if len(seq) >= max_length:
             continue
         for t in edges.get(state, ()):
-            if seq and _same_object_again(pp, seq, t):
+            if seq and _same_object_again(pp, seq, t) and tuple(t.grasp) not in must_regrasp:
                 continue
             queue.append((t.target, seq + (t,)))
 
@@ -105,6 +107,34 @@ def _objects_to_move(pp: PlanningProblem) -> set[str]:
     return out
 
 
+def _grasps_to_redo(pp: PlanningProblem) -> set[tuple[str, str]]:
+    """Grasps that the start and the goal state both hold with the handle at two poses in
+    its gripper (a symmetric handle turned about its free axis: a placard spun about its
+    pole): no motion of the state changes that pose, so the sequence must let go of the
+    grasp and take it again."""
+    start = set(pp.graph.state(pp.start_state).grasps)
+    out = set()
+    data = pp.model.createData()
+    for g, h in pp.graph.state(pp.goal_state).grasps:
+        if (g, h) in start:
+            gripper, handle = pp.scene.grippers[g].frame_id, pp.scene.handles[h].frame_id
+            poses = []
+            for q in (pp.q_start, pp.q_goal):
+                pin.framesForwardKinematics(pp.model, data, q)
+                poses.append(data.oMf[gripper].actInv(data.oMf[handle]))
+            if np.max(np.abs(pin.log6(poses[0].actInv(poses[1])).vector)) > 1e-3:
+                out.add((g, h))
+    return out
+
+
+def _regrasps_all(seq: tuple[Transition, ...], must_regrasp: set[tuple[str, str]]) -> bool:
+    """Whether each grasp of ``must_regrasp`` is taken in ``seq`` and kept to its end."""
+    last: dict[tuple[str, str], str] = {}
+    for t in seq:
+        last[tuple(t.grasp)] = t.direction
+    return all(last.get(g) == "grasp" for g in must_regrasp)
+
+
 def _with_object(q: np.ndarray, source: np.ndarray, i: int) -> np.ndarray:
     out = q.copy()
     out[i:i + 7] = source[i:i + 7]
@@ -117,7 +147,8 @@ def _moves_all(pp: PlanningProblem, seq: tuple[Transition, ...], must_move: set[
 
 
 def _same_object_again(pp: PlanningProblem, seq: tuple[Transition, ...], t: Transition) -> bool:
-    """A grasp of the object just released by the same gripper undoes nothing useful."""
+    """A grasp of the object just released by the same gripper undoes nothing useful
+    (but for a grasp to be taken again at another pose, :func:`_grasps_to_redo`)."""
     last = seq[-1]
     return last.direction == "release" and t.direction == "grasp" and last.grasp == t.grasp
 
@@ -204,7 +235,9 @@ class SequenceSolver:
                     return None, piece.step
                 seg = seg.with_path(path)
             out.append(seg)
-        final = self._to_goal(out[-1].waypoints[-1] if out else pp.q_start)
+        # with no step before it, nothing could be re-drawn if it failed: the whole time left
+        budget = TRANSIT_BUDGET if pieces else pp.time_left()
+        final = self._to_goal(out[-1].waypoints[-1] if out else pp.q_start, budget)
         if final is None:
             return None, pieces[-1].step if pieces else -1
         return out + final, -1
@@ -222,39 +255,44 @@ class SequenceSolver:
             return None
         return self._motions(subs, [q] + waypoints)
 
-    def _guess(self, q: np.ndarray) -> np.ndarray:
+    def _guess(self, q: np.ndarray, attempt: int) -> np.ndarray:
         """Where a waypoint's projection starts when the current configuration did not do:
         the joints of the robot whose gripper the step uses drawn at random, the other
-        robots kept where earlier steps left them."""
-        return self.pp.random_robot(q, self._robot)
+        robots kept where earlier steps left them. Early attempts draw near ``q`` (a
+        fraction ``attempt / GUESS_SPREAD`` of the way to a uniform draw), as a waypoint
+        near where the robot is makes a short motion to it: a long one through a
+        closed-chain leaf (a standing robot) costs seconds of planning."""
+        far = self.pp.random_robot(q, self._robot)
+        return pin.interpolate(self.pp.model, q, far, min(1.0, attempt / GUESS_SPREAD))
 
-    def _goal_rotation(self, step: Step) -> str | None:
+    def _goal_rotation(self, step: Step) -> tuple[str, np.ndarray] | None:
         """The grasp complement (numerical name) of a symmetric handle that ``step``
-        grasps and the goal state still holds, with a goal pose for its object: the
-        rotation the goal gives the object in the gripper must be the one grasped (a
-        sphere on a magnet), since no later transition can turn it there."""
+        grasps and the goal state still holds, with a goal pose for its object, and the
+        goal configuration: the rotation the goal gives the object in the gripper must be
+        the one grasped (a sphere on a magnet), since no later transition can turn it there."""
         t, pp = step.transition, self.pp
         if not step.final_grasp or step.obj not in pp.scene.goal_objects or tuple(t.grasp) not in pp.graph.state(pp.goal_state).grasps:
             return None
         if pp.scene.handles[t.grasp[1]].is_partial:
-            return f"{t.grasp[0]} grasps {t.grasp[1]}/complement"
+            return complement_name(t), pp.q_goal
         return None
 
     def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int,
-                           goal_rotation: str | None = None) -> list[np.ndarray] | None:
+                           rotation: tuple[str, np.ndarray] | None = None) -> list[np.ndarray] | None:
         """Waypoints of the chain's targets, each on the leaf through the previous one;
-        with ``goal_rotation``, the pregrasp takes that grasp complement from the goal."""
+        with ``rotation`` (a grasp complement's name, a configuration), the pregrasp takes
+        that complement from that configuration."""
         pp = self.pp
         out, previous = [], q
         for i, e in enumerate(subs):
-            if i == 0 and goal_rotation is not None and len(subs) > 1:
-                cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={goal_rotation: pp.q_goal})
+            if i == 0 and rotation is not None and len(subs) > 1:
+                cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={rotation[0]: rotation[1]})
             else:
                 cs = self.gc.target(e.name, previous)
             if cs.is_satisfied(previous):
                 out.append(previous.copy())
                 continue
-            guess = previous if i > 0 or attempt == 0 else self._guess(previous)
+            guess = previous if i > 0 or attempt == 0 else self._guess(previous, attempt)
             qi = pp.project(cs, guess, e.name)
             if qi is None:
                 return None
@@ -287,7 +325,7 @@ class SequenceSolver:
         # transfer's leaf): also those of objects riding on the released one (a magnet's)
         kept = {c.name: q for c in self.graph.state(state).constraints if isinstance(c, Grasp) and not all(c.mask)}
         cs = self.gc.waypoint(state, fixed={**kept, f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
-        guess = q if attempt == 0 else self._guess(q)
+        guess = q if attempt == 0 else self._guess(q, attempt)
         guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
         r = cs.project(guess)
         if not r.success:
@@ -402,7 +440,7 @@ class SequenceSolver:
             segments.append((Segment(e.name, e.source, e.target, path, np.zeros(len(path))), pending))
         return segments
 
-    def _to_goal(self, q: np.ndarray) -> list[Segment] | None:
+    def _to_goal(self, q: np.ndarray, budget: float) -> list[Segment] | None:
         """The last transit to the robots' goal joints when the goal gives them."""
         pp = self.pp
         if not pp.scene.goal_configures_robots:
@@ -417,10 +455,15 @@ class SequenceSolver:
         target = pp.constraints.path(loop.name, q).apply_explicit(target)
         if not pp.validator.is_free(target):
             return None
-        path = pp.connect(loop.name, q, target, TRANSIT_BUDGET)
+        path = pp.connect(loop.name, q, target, budget)
         if path is None or not pp.goal_reached(path[-1]):
             return None
         return [Segment(loop.name, loop.source, loop.target, path, np.zeros(len(path)))]
+
+
+def complement_name(t: Transition) -> str:
+    """The numerical name of the complement of the grasp that ``t`` takes or lets go."""
+    return f"{t.grasp[0]} grasps {t.grasp[1]}/complement"
 
 
 def _object_radius(pp: PlanningProblem, obj: str) -> float:
