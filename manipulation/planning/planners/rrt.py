@@ -50,6 +50,8 @@ MAX_STEP = 1.0  # rad: q_rand is brought at most this far from q_near (robot joi
 LEVEL_SET_PROBABILITY = 0.5
 FOCUS_PROBABILITY = 0.25  # of extending a node that shares a placement with the other tree
 CONNECT_CANDIDATES = 4
+MATCHING_BUDGET = 0.5  # s of leaf planning for the transit of an extension that matches the other tree
+CROSS_CANDIDATES = 2  # nodes of the other tree tried across a waypoint transition, per new node
 OBJECT_WEIGHT = 0.3  # of an object's coordinates against a joint's (rad) in the nearest-node distance
 SHORTCUT_ATTEMPTS = 5  # per segment of the found path: a tree's branches are already short moves
 
@@ -94,9 +96,16 @@ class Tree:
         others = np.asarray(self._leaves[state])
         return [ids[k] for k in np.flatnonzero(np.max(np.abs(others - leaf), axis=1) <= tolerance)]
 
-    def nearest(self, q: np.ndarray, weights: np.ndarray) -> int:
-        d = (np.asarray(self._qs) - q) * weights
-        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+    def states(self) -> list[str]:
+        """The states the tree has nodes in, in the order it reached them."""
+        return list(self._by_state)
+
+    def nearest(self, q: np.ndarray, weights: np.ndarray, state: str | None = None) -> int:
+        """The node nearest to ``q`` (weighted distance), among those in ``state`` if given."""
+        ids = self._by_state[state] if state is not None else range(len(self._qs))
+        qs = np.asarray(self._qs)[ids] if state is not None else np.asarray(self._qs)
+        d = (qs - q) * weights
+        return int(ids[int(np.argmin(np.einsum("ij,ij->i", d, d)))])
 
     def branch(self, i: int) -> list[Segment]:
         """Segments from the root to node ``i``."""
@@ -114,12 +123,16 @@ class _Extender(SequenceSolver):
         super().__init__(pp)
         self.q_rand: np.ndarray | None = None
         self.placement: np.ndarray | None = None
+        self.rotation: tuple[str, np.ndarray] | None = None
 
     def _guess(self, q: np.ndarray) -> np.ndarray:
         out = q.copy()
         r = self.pp.scene.robot_slice()
         out[r] = self.q_rand[r]
         return out
+
+    def _rotation_source(self, step: Step) -> tuple[str, np.ndarray] | None:
+        return self.rotation
 
     def _placement_source(self, step: Step, q: np.ndarray, attempt: int) -> np.ndarray | None:
         if self.placement is not None:
@@ -138,6 +151,9 @@ class ManipulationRRT:
         self._other_object_slots = {o: np.array([k for p in pp.scene.objects.values() if p is not pp.scene.objects[o]
                                                  for k in range(p.idx_q, p.idx_q + 7)], dtype=int) for o in pp.scene.objects}
         self._placing = {o: [s.name for s in self.graph.states if o in s.placed] for o in pp.scene.objects}
+        self._holding = {tuple(g): [s.name for s in self.graph.states if tuple(g) in s.grasps]
+                         for t in self.graph.transitions if t.grasp is not None for g in [t.grasp]}
+        self._chains = [t for t in self.graph.transitions if t.is_waypoint_transition and not t.name.endswith("_ls")]
 
     def _goal_root(self) -> np.ndarray | None:
         pp = self.pp
@@ -165,18 +181,20 @@ class ManipulationRRT:
         while True:
             pp.check_time()
             pp.diagnostics.iterations += 1
+            q_rand = self._shoot()
             for k in (0, 1):
                 tree, other = trees[k], trees[1 - k]
-                i_new = self._extend(tree, other)
-                if i_new is None:
-                    continue
-                node = tree.nodes[i_new]
-                pp.diagnostics.nodes += 1
-                pp.diagnostics.reached(node.state, self._depth(tree, i_new) if k == 0 else 0)
-                hit = self._connect(tree, i_new, other)
-                if hit is not None:
-                    a, b, link = hit
-                    return self._path(trees, a, b, link) if k == 0 else self._path(trees, b, a, [self._reversed(s) for s in reversed(link)])
+                for state in tree.states():
+                    i_new = self._extend(tree, other, q_rand.copy(), state)
+                    if i_new is None:
+                        continue
+                    node = tree.nodes[i_new]
+                    pp.diagnostics.nodes += 1
+                    pp.diagnostics.reached(node.state, self._depth(tree, i_new) if k == 0 else 0)
+                    hit = self._connect(tree, i_new, other)
+                    if hit is not None:
+                        a, b, link = hit
+                        return self._path(trees, a, b, link) if k == 0 else self._path(trees, b, a, self._reversed_all(link))
             if progress is not None and pp.diagnostics.iterations % 10 == 0:
                 progress(pp.diagnostics)
 
@@ -188,10 +206,11 @@ class ManipulationRRT:
         return d
 
     # -- extension ---------------------------------------------------------------------------
-    def _extend(self, tree: Tree, other: Tree) -> int | None:
+    def _extend(self, tree: Tree, other: Tree, q_rand: np.ndarray, state: str) -> int | None:
+        """The new node of ``tree`` grown from its node in ``state`` nearest to ``q_rand``
+        along a transition drawn from that state, or ``None``."""
         pp = self.pp
-        q_rand = self._shoot()
-        i_near = self._near(tree, q_rand)
+        i_near = self._near(tree, q_rand, state)
         near = tree.nodes[i_near]
         r = pp.scene.robot_slice()
         step = q_rand[r] - near.q[r]
@@ -207,18 +226,23 @@ class ManipulationRRT:
         else:
             segments, level_set = self._extend_chain(e, near.q, q_rand, other)
             obj = pp.scene.handles[e.grasp[1]].object
-            met = met | {obj} if level_set else met - {obj}
+            if segments is not None and segments[-1].to_state != near.state:
+                met = met | {obj} if level_set else met - {obj}
         if segments is None:
             return None
         return tree.add(self._node(segments[-1].waypoints[-1], segments[-1].to_state, i_near, tuple(segments), met))
 
-    def _near(self, tree: Tree, q_rand: np.ndarray) -> int:
-        """The node to extend: now and then one that meets the other tree halfway (a
-        level-set release put an object where the other tree has it; one more matching
-        move can bring both onto one leaf), otherwise the nearest to ``q_rand``."""
-        if tree.meeting and self.pp.rng.random() < FOCUS_PROBABILITY:
-            return tree.meeting[int(self.pp.rng.integers(len(tree.meeting)))]
-        return tree.nearest(q_rand, self.weights)
+    def _near(self, tree: Tree, q_rand: np.ndarray, state: str) -> int:
+        """The node of ``state`` to extend: now and then one that meets the other tree
+        halfway (a level-set release put an object where the other tree has it; one more
+        matching move can bring both onto one leaf), otherwise the nearest to ``q_rand``."""
+        meeting = [j for j in tree.meeting if tree.nodes[j].state == state]
+        if meeting and self.pp.rng.random() < FOCUS_PROBABILITY:
+            return meeting[int(self.pp.rng.integers(len(meeting)))]
+        return tree.nearest(q_rand, self.weights, state)
+
+    def _loop_of(self, state: str) -> Transition | None:
+        return next((t for t in self.graph.out_transitions(state) if t.is_loop), None)
 
     def _node(self, q: np.ndarray, state: str, parent: int, segments: tuple[Segment, ...],
               met: frozenset[str] = frozenset()) -> Node:
@@ -243,8 +267,6 @@ class ManipulationRRT:
         return out[int(self.pp.rng.choice(len(out), p=w / w.sum()))]
 
     def _extend_loop(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray) -> list[Segment] | None:
-        from manipulation.planning.leaves.base import LeafMotion
-
         pp = self.pp
         cs = pp.constraints.path(e.name, q_near)
         guess = q_near.copy()
@@ -252,6 +274,15 @@ class ManipulationRRT:
         target = pp.project(cs, guess, e.name) if cs.implicit else cs.apply_explicit(guess)
         if target is None:
             return None
+        return self._toward(e, q_near, target)
+
+    def _toward(self, e: Transition, q_near: np.ndarray, target: np.ndarray) -> list[Segment] | None:
+        """The valid prefix of the straight move along loop ``e`` from ``q_near`` to
+        ``target`` (on its leaf), as one segment; ``None`` when it is too short."""
+        from manipulation.planning.leaves.base import LeafMotion
+
+        pp = self.pp
+        cs = pp.constraints.path(e.name, q_near)
         motion = LeafMotion.of(cs, q_near, pp.settings.projection_step, pp.yaw_bounds)
         path = motion.straight(q_near, target)
         if path is None:
@@ -271,23 +302,43 @@ class ManipulationRRT:
         release put the object where ``other`` has it (a level-set release)."""
         pp, ex = self.pp, self.extender
         ex.q_rand = q_rand
-        ex.placement = None
+        ex.placement, ex.rotation = None, None
         obj = pp.scene.handles[e.grasp[1]].object
         if e.direction == "release":
             ex.placement = self._placement_from(other, obj, q_near, e.target)
+        else:
+            ex.rotation = self._rotation_from(other, e)
         step = Step(e, obj, False)
         crossed = ex.cross(step, q_near, attempt=1)
         if crossed is None:
             return None, False
+        matching = ex.placement is not None or ex.rotation is not None
+        # an extension that brings a leaf parameter onto the other tree's is rare and worth
+        # a planned transit: an RRT extension otherwise moves straight
+        segments = self._straight_pending(crossed, MATCHING_BUDGET if matching else 0.0)
+        if segments is None and crossed[0][1]:
+            # the move to the first waypoint is blocked: its valid part stays in the tree,
+            # a node of the same state nearer that waypoint (HPP keeps the valid part of
+            # an extension whatever transition it follows)
+            loop = self._loop_of(e.source)
+            first = crossed[0][0].waypoints[-1]
+            if loop is not None and pp.constraints.path(loop.name, q_near).is_satisfied(first, 10 * pp.settings.error_threshold):
+                return self._toward(loop, q_near, first), False
+        return segments, matching
+
+    def _straight_pending(self, crossed: list[tuple[Segment, bool]], budget: float = 0.0) -> list[Segment] | None:
+        """The segments of a crossed chain, the long motion left as its two ends made the
+        straight move on its leaf or, with a ``budget`` (s), planned on it; ``None`` when
+        it fails."""
         out = []
         for seg, pending in crossed:
             if pending:
-                path = pp.connect(seg.transition, seg.waypoints[0], seg.waypoints[1], plan_budget=0.0)
+                path = self.pp.connect(seg.transition, seg.waypoints[0], seg.waypoints[1], plan_budget=budget)
                 if path is None:
-                    return None, False
+                    return None
                 seg = seg.with_path(path)
             out.append(seg)
-        return out, ex.placement is not None
+        return out
 
     def _placement_from(self, other: Tree, obj: str, q: np.ndarray, target: str) -> np.ndarray | None:
         """A configuration like ``q`` with ``obj`` where a node of ``other`` placed it, or
@@ -315,6 +366,24 @@ class ManipulationRRT:
         out[i:i + 7] = pose
         return out
 
+    def _rotation_from(self, other: Tree, e: Transition) -> tuple[str, np.ndarray] | None:
+        """Half of the time, for the grasp of a symmetric handle (its rotation about the
+        free axes is a leaf parameter from the grasp on): the rotation a node of ``other``
+        holding the same grasp has, one per leaf of ``other``, each as likely; ``None``
+        otherwise (the rotation follows from the approach). A position-only magnet
+        grasps a sphere at one relative rotation per leaf, and the trees' leaves agree
+        only where both take the same one, as a level-set release for a placement."""
+        pp = self.pp
+        if not pp.scene.handles[e.grasp[1]].is_partial or pp.rng.random() >= LEVEL_SET_PROBABILITY:
+            return None
+        holding = other.in_states(self._holding[tuple(e.grasp)])
+        if not holding:
+            return None
+        # one node per distinct leaf: the nodes of a leaf share the rotation
+        firsts = list({(other.nodes[j].state, tuple(np.round(other.nodes[j].leaf, 6))): j for j in reversed(holding)}.values())
+        j = firsts[int(pp.rng.integers(len(firsts)))]
+        return f"{e.grasp[0]} grasps {e.grasp[1]}/complement", other.nodes[j].q
+
     def _same_others(self, other: Tree, state: str, obj: str, q: np.ndarray) -> list[int]:
         """Nodes of ``other`` in ``state`` with every object but ``obj`` where ``q`` has it."""
         ids = other.in_states([state])
@@ -327,7 +396,16 @@ class ManipulationRRT:
     # -- connection --------------------------------------------------------------------------
     def _connect(self, tree: Tree, i: int, other: Tree, only: list[int] | None = None):
         """``(i, j, segments)``: node ``i`` of ``tree`` joined to node ``j`` of ``other`` by a
-        straight move on their shared leaf; ``None`` when no candidate is valid."""
+        straight move on their shared leaf or, failing that (and unless ``only`` restricts
+        the candidates), across one waypoint transition between their states (HPP's
+        ``connect`` over the edges from one state to the other); ``None`` when no
+        candidate is valid."""
+        hit = self._connect_on_leaf(tree, i, other, only)
+        if hit is None and only is None:
+            hit = self._connect_across(tree, i, other)
+        return hit
+
+    def _connect_on_leaf(self, tree: Tree, i: int, other: Tree, only: list[int] | None):
         pp = self.pp
         node = tree.nodes[i]
         loop = next((t for t in self.graph.out_transitions(node.state) if t.is_loop), None)
@@ -343,11 +421,79 @@ class ManipulationRRT:
                 return i, j, [Segment(loop.name, loop.source, loop.target, path, np.zeros(len(path)))]
         return None
 
+    def _connect_across(self, tree: Tree, i: int, other: Tree):
+        """Node ``i`` joined to a node of ``other`` in a neighbouring state by the chain of
+        one waypoint transition. A chain from state :math:`s_a` (configuration
+        :math:`q_a`) to :math:`s_b` (:math:`q_b`) stays on the leaf its first
+        sub-transition has through :math:`q_a`: only the nodes :math:`q_b` on that leaf
+        are candidates (cheap to test); its waypoints are then projected from
+        :math:`q_b`, each on the leaf through the previous one, and the last one must
+        reach :math:`q_b` on its own leaf. A chain into the node's state is solved from
+        the other node and reversed."""
+        node = tree.nodes[i]
+        there = set(other.states())
+        tried = 0
+        for t in self._chains:
+            if t.source == node.state and t.target in there:
+                forward = True
+            elif t.target == node.state and t.source in there:
+                forward = False
+            else:
+                continue
+            ids = other.in_states([t.target if forward else t.source])
+            for j in self._on_chain_leaf(t, node.q, other, ids, forward):
+                if tried == CROSS_CANDIDATES:
+                    return None
+                tried += 1
+                qa, qb = (node.q, other.nodes[j].q) if forward else (other.nodes[j].q, node.q)
+                link = self._chain_between(t, qa, qb)
+                if link is not None:
+                    return i, j, link if forward else self._reversed_all(link)
+        return None
+
+    def _on_chain_leaf(self, t: Transition, q: np.ndarray, other: Tree, ids: list[int], forward: bool) -> list[int]:
+        """Nodes ``ids`` of ``other`` that share with ``q`` the leaf of ``t``'s first
+        sub-transition (taken through the chain's start), nearest first."""
+        pp = self.pp
+        tolerance = 10 * pp.settings.error_threshold
+        first = t.chain[0]
+        if forward:
+            cs = pp.constraints.path(first, q)
+            ok = [j for j in ids if cs.is_satisfied(other.nodes[j].q, tolerance)]
+        else:
+            ok = [j for j in ids if pp.constraints.path(first, other.nodes[j].q).is_satisfied(q, tolerance)]
+        ok.sort(key=lambda j: float(pin.distance(pp.model, q, other.nodes[j].q)))
+        return ok
+
+    def _chain_between(self, t: Transition, qa: np.ndarray, qb: np.ndarray) -> list[Segment] | None:
+        """The segments of waypoint transition ``t`` from ``qa`` to ``qb``, straight moves
+        on their leaves, or ``None``."""
+        pp, ex = self.pp, self.extender
+        subs = [self.graph.transition(n) for n in t.chain]
+        tolerance = 10 * pp.settings.error_threshold
+        waypoints, previous = [], qa
+        for e in subs[:-1]:
+            cs = pp.constraints.target(e.name, previous)
+            w = qb.copy() if cs.is_satisfied(qb, tolerance) else pp.project(cs, qb, e.name)
+            if w is None or not ex.visibility.accepts(e.target, w):
+                return None
+            waypoints.append(w)
+            previous = w
+        if not pp.constraints.path(subs[-1].name, previous).is_satisfied(qb, tolerance):
+            return None
+        gripper = pp.scene.grippers[t.grasp[0]]
+        ex._robot = None if gripper.on_object else gripper.robot
+        crossed = ex._motions(subs, [qa] + waypoints + [qb])
+        return None if crossed is None else self._straight_pending(crossed)
+
+    def _reversed_all(self, link: list[Segment]) -> list[Segment]:
+        """``link`` travelled backwards."""
+        return [self._reversed(s) for s in reversed(link)]
+
     def _path(self, trees: tuple[Tree, Tree], a: int, b: int, link: list[Segment]) -> list[Segment]:
         """Start tree to node ``a``, ``link``, then node ``b`` of the goal tree back to its root."""
         start = trees[0].branch(a)
-        back = [self._reversed(s) for s in reversed(trees[1].branch(b))]
-        return start + link + back
+        return start + link + self._reversed_all(trees[1].branch(b))
 
     def _reversed(self, s: Segment) -> Segment:
         name = self.reverse.get(s.transition, s.transition)

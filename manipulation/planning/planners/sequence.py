@@ -217,7 +217,7 @@ class SequenceSolver:
         self._robot = None if gripper.on_object else gripper.robot
         subs = [self.graph.transition(n) for n in t.chain]
         waypoints = self._release_waypoints(step, subs, q, attempt) if t.direction == "release" \
-            else self._forward_waypoints(subs, q, attempt, self._goal_rotation(step))
+            else self._forward_waypoints(subs, q, attempt, self._rotation_source(step))
         if waypoints is None or not all(self.visibility.accepts(e.target, qi) for e, qi in zip(subs, waypoints)):
             return None
         return self._motions(subs, [q] + waypoints)
@@ -227,6 +227,12 @@ class SequenceSolver:
         the joints of the robot whose gripper the step uses drawn at random, the other
         robots kept where earlier steps left them."""
         return self.pp.random_robot(q, self._robot)
+
+    def _rotation_source(self, step: Step) -> tuple[str, np.ndarray] | None:
+        """The grasp complement that ``step``'s grasp must take, with the configuration its
+        right-hand side is read from: the goal's (:meth:`_goal_rotation`)."""
+        name = self._goal_rotation(step)
+        return None if name is None else (name, self.pp.q_goal)
 
     def _goal_rotation(self, step: Step) -> str | None:
         """The grasp complement (numerical name) of a symmetric handle that ``step``
@@ -241,14 +247,15 @@ class SequenceSolver:
         return None
 
     def _forward_waypoints(self, subs: list[Transition], q: np.ndarray, attempt: int,
-                           goal_rotation: str | None = None) -> list[np.ndarray] | None:
+                           rotation: tuple[str, np.ndarray] | None = None) -> list[np.ndarray] | None:
         """Waypoints of the chain's targets, each on the leaf through the previous one;
-        with ``goal_rotation``, the pregrasp takes that grasp complement from the goal."""
+        with ``rotation`` (a grasp complement's numerical name, a configuration), the
+        pregrasp takes that complement from that configuration."""
         pp = self.pp
         out, previous = [], q
         for i, e in enumerate(subs):
-            if i == 0 and goal_rotation is not None and len(subs) > 1:
-                cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={goal_rotation: pp.q_goal})
+            if i == 0 and rotation is not None and len(subs) > 1:
+                cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={rotation[0]: rotation[1]})
             else:
                 cs = self.gc.target(e.name, previous)
             if cs.is_satisfied(previous):
