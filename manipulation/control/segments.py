@@ -44,9 +44,10 @@ class SegmentFrames:
     kind: str
     gripper: str | None = None
     handle: str | None = None
-    holder: str | None = None  # another gripper holding the handle's object
+    holder: str | None = None  # the robot gripper holding the handle's object, itself or through a magnet
     surface: str | None = None  # put, lift: the object's contact surface ...
     support: str | None = None  # ... and the environment's
+    carrier: str | None = None  # the robot gripper holding the object that carries ``gripper`` (a magnet's)
 
 
 def segment_frames(scene, graph: ConstraintGraph, transition: str, waypoints: np.ndarray) -> SegmentFrames:
@@ -58,6 +59,8 @@ def segment_frames(scene, graph: ConstraintGraph, transition: str, waypoints: np
     gripper, handle = t.grasp
     ends = (graph.state(t.source).waypoint, graph.state(t.target).waypoint)
     holder = _holder(scene, graph, t)
+    grasps = graph.state(t.containing).grasps
+    carrier = robot_carrier(scene, grasps, scene.grippers[gripper].robot, gripper) if scene.grippers[gripper].on_object else None
     if not t.is_sub_transition:  # a whole waypoint transition given as one segment
         kind = t.direction
     else:
@@ -67,10 +70,12 @@ def segment_frames(scene, graph: ConstraintGraph, transition: str, waypoints: np
     if kind in ("put", "lift"):
         # put ends on the support, lift starts on it
         surface, support = _contact(scene, graph, t, waypoints[-1] if kind == "put" else waypoints[0])
-        return SegmentFrames(kind, gripper, handle, None, surface, support)
+        return SegmentFrames(kind, gripper, handle, None, surface, support, carrier=carrier)
     if kind == "transfer":
         return SegmentFrames(kind)
-    return SegmentFrames(kind, gripper, handle, holder)
+    robot_holder = holder if holder is None or not scene.grippers[holder].on_object \
+        else robot_carrier(scene, grasps, scene.handles[handle].object, gripper)
+    return SegmentFrames(kind, gripper, handle, robot_holder, carrier=carrier)
 
 
 def segment_stack(scene, graph: ConstraintGraph, segment, start_time: float = 0.0,
@@ -79,7 +84,8 @@ def segment_stack(scene, graph: ConstraintGraph, segment, start_time: float = 0.
     from the segment's start), run from ``start_time``."""
     frames = segment_frames(scene, graph, segment.transition, np.asarray(segment.waypoints))
     return stack_for_segment(scene, frames.kind, (segment.times, segment.waypoints), gripper=frames.gripper,
-                             handle=frames.handle, holder=frames.holder, surface=frames.surface, support=frames.support,
+                             handle=frames.handle, holder=frames.holder, carrier=frames.carrier,
+                             surface=frames.surface, support=frames.support,
                              settings=settings, start_time=start_time, name=name or segment.transition)
 
 
@@ -91,6 +97,21 @@ def _holder(scene, graph: ConstraintGraph, t: Transition) -> str | None:
     for g, h in graph.state(t.containing).grasps:
         if g != gripper and scene.handles[h].object == obj:
             return g
+    return None
+
+
+def robot_carrier(scene, grasps, obj: str, exclude: str | None = None) -> str | None:
+    """The robot gripper that holds ``obj`` among ``grasps`` (but ``exclude``), directly or
+    through grippers carried by objects (a sphere on a magnet of a cylinder in a hand);
+    ``None`` when no robot holds it (it lies, or rests on what lies)."""
+    seen = set()
+    while obj not in seen:
+        seen.add(obj)
+        holders = [g for g, h in grasps if g != exclude and scene.handles[h].object == obj]
+        robot = next((g for g in holders if not scene.grippers[g].on_object), None)
+        if robot is not None or not holders:
+            return robot
+        obj = scene.grippers[holders[0]].robot
     return None
 
 

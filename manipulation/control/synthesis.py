@@ -72,7 +72,7 @@ ReferenceAdapter = Callable[[PlannedRelativePose, TaskFrame, TaskFrame], object]
 
 def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, settings: ControllerSettings, *,
                     gripper: str | None = None, handle: str | None = None, holder: str | None = None,
-                    surface: str | None = None, support: str | None = None,
+                    carrier: str | None = None, surface: str | None = None, support: str | None = None,
                     adapt_reference: ReferenceAdapter | None = None, name: str | None = None) -> RelativePoseTask | None:
     """The transition task of a segment, or ``None`` for transit, and for transfer unless
     it ends on a placement (``surface`` on ``support``). Its reference is the relative pose
@@ -81,7 +81,9 @@ def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, s
     if kind == "transit" or (kind == "transfer" and surface is None):
         return None
     g = _named(scene.grippers, gripper, "gripper", kind)
-    frame_a, mask = TaskFrame(g.name, g.frame_id), (True,) * 6
+    # a magnet moves with the robot gripper holding its object (``carrier``)
+    c = _named(scene.grippers, carrier, "gripper carrying the gripper", kind) if carrier is not None else None
+    frame_a, mask = TaskFrame(g.name, g.frame_id, c.frame_id, c.name) if c else TaskFrame(g.name, g.frame_id), (True,) * 6
     if kind in ("grasp", "release"):
         frame_b, mask = _handle_frame(scene, handle, holder, kind), scene.handles[handle].mask
     elif kind == "handover":
@@ -93,7 +95,8 @@ def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, s
     else:  # put, lift, a transfer ending on a placement: the held object's surface on the support
         obj = _named(scene.surfaces, surface, "object contact surface", kind)
         env = _named(scene.surfaces, support, "environment contact surface", kind)
-        frame_a, frame_b = TaskFrame(env.name, env.frame_id), TaskFrame(obj.name, obj.frame_id, g.frame_id, g.name)
+        holding = c or g
+        frame_a, frame_b = TaskFrame(env.name, env.frame_id), TaskFrame(obj.name, obj.frame_id, holding.frame_id, holding.name)
     reference = PlannedRelativePose.along(trajectory, frame_a.frame_id, frame_b.frame_id)
     if adapt_reference is not None:
         reference = adapt_reference(reference, frame_a, frame_b)
@@ -121,7 +124,7 @@ def system_levels(scene, nv: int, trajectory: JointTrajectory, settings: Control
 
 
 def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = None, handle: str | None = None,
-                      holder: str | None = None, surface: str | None = None, support: str | None = None,
+                      holder: str | None = None, carrier: str | None = None, surface: str | None = None, support: str | None = None,
                       settings: ControllerSettings | None = None, start_time: float = 0.0, name: str | None = None,
                       adapt_reference: ReferenceAdapter | None = None) -> TaskStack:
     """The task stack of one segment of the plan.
@@ -148,7 +151,7 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     limits = JointLimits.from_model(scene.model, nv, 1.0 / settings.rate)
     levels = list(system_levels(scene, nv, traj, settings))
     task = transition_task(scene, kind, traj, gain_from_settings(settings.transition_gain, settings.adaptive_gain), settings,
-                           gripper=gripper, handle=handle, holder=holder, surface=surface, support=support,
+                           gripper=gripper, handle=handle, holder=holder, carrier=carrier, surface=surface, support=support,
                            adapt_reference=adapt_reference, name=given)
     if task is not None:
         levels.append(Level("transition", (task,)))

@@ -47,7 +47,8 @@ class SegmentRole:
     ``gripper``/``handle``/``obj``: the grasp the transition changes; ``other_gripper``:
     the gripper that holds the same object meanwhile (handover); ``surface``/``support``:
     the object's and the environment's contact surfaces of a lift, transfer or put;
-    ``action``: what the gripper does (``grasp`` at the end, ``release`` at the start)."""
+    ``action``: what the gripper does (``grasp`` at the end, ``release`` at the start);
+    ``carrier``: the robot gripper that moves ``gripper`` when an object carries it."""
 
     index: int
     transition: str
@@ -59,6 +60,7 @@ class SegmentRole:
     surface: str | None = None
     support: str | None = None
     action: Action | None = None
+    carrier: str | None = None
 
 
 def classify(graph: ConstraintGraph, scene, plan) -> tuple[SegmentRole, ...]:
@@ -93,4 +95,4 @@ def _role(k: int, t, ends: tuple[str | None, str | None], f, scene) -> SegmentRo
         action = "release"
     gripper, handle = t.grasp if t.grasp is not None else (f.gripper, f.handle)
     obj = scene.handles[handle].object if handle is not None else None
-    return SegmentRole(k, t.name, kind, gripper, handle, obj, f.holder, f.surface, f.support, action)
+    return SegmentRole(k, t.name, kind, gripper, handle, obj, f.holder, f.surface, f.support, action, f.carrier)

@@ -38,7 +38,7 @@ def segment_stack(scene, role: SegmentRole, trajectory: JointTrajectory, q: np.n
             return OffsetReference(reference, start_offset(scene, reference, a, b, q, trajectory.start), fade)
 
     return stack_for_segment(scene, role.kind, trajectory, gripper=role.gripper, handle=role.handle,
-                             holder=role.other_gripper, surface=role.surface, support=role.support,
+                             holder=role.other_gripper, carrier=role.carrier, surface=role.surface, support=role.support,
                              settings=settings, name=f"{role.index}:{role.transition}", adapt_reference=adapt)
 
 

@@ -24,13 +24,19 @@ What the model holds, and why:
 * no support under an object's contact polygons: an object stacked on another rests on
   it by the real contact of their geometries (the polygon of a cube's top is its face),
   so that a stack can topple, slide or be knocked over as it would; a support solid
-  would also follow the lower object and hold the upper one where its geometry is not.
+  would also follow the lower object and hold the upper one where its geometry is not;
+* a foot on an object whose contact polygon lies beyond its geometry (hpp_benchmark's
+  construction set places a 1 cm thick cylinder and a 4 cm sphere 2.5 cm above their
+  polygons): the solid between the polygon and the geometry, on the object's body
+  (``_add_feet``), so that the object rests where the problem says it does instead of
+  falling short of its placement; a polygon on the geometry (a cube's bottom) has none.
 
 Contact filtering: robots do not collide with themselves or each other (the planner
 checks that), everything else does: robot (type 1, affinity 2), object (2, 3),
-environment (2, 1). Supports touch objects only (0, 2): the planner's collision model does
-not have them, so a robot passing between a polygon and the solid below it is free there
-and must be free here.
+environment (10, 1). Supports touch objects only (4, 2), feet the environment and the
+supports only (0, 12): the planner's collision model has neither, so a robot passing
+between a polygon and the solid below it, or a sphere brought to a magnet across where a
+foot would be, is free there and must be free here.
 """
 
 from __future__ import annotations
@@ -57,8 +63,11 @@ from manipulation.vision.markers import marker_plate  # noqa: E402
 
 ROBOT_CONTACT = (1, 2)  # contype, conaffinity
 OBJECT_CONTACT = (2, 3)
-ENVIRONMENT_CONTACT = (2, 1)
-SUPPORT_CONTACT = (0, 2)  # objects (affinity 3) touch it; robots (type 1, affinity 2) do not
+ENVIRONMENT_CONTACT = (2 | 8, 1)  # type 8: what feet touch besides supports
+SUPPORT_CONTACT = (4, 2)  # objects (affinity 3) touch it, feet (affinity 12) too; robots (type 1, affinity 2) do not
+FOOT_CONTACT = (0, 4 | 8)  # the environment (type 10) and supports (4) touch it; robots (1) and objects (2) do not
+FOOT_MIN_GAP = 1e-3  # m between a polygon and its object's geometry below which no foot is needed
+FOOT_OVERLAP = 1e-3  # m a foot reaches into its object's geometry (one body: they never collide)
 SUPPORT_THICKNESS = 0.005  # m behind each environment contact polygon
 SUPPORT_GROUP = 3  # a geom group the renderers leave out: the supports are not in the images
 MARKER_GROUP = 1  # marker plates: drawn by the default visual options
@@ -378,6 +387,45 @@ def _add_supports(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str]]:
     return out
 
 
+def foot_gap(scene: Scene, surface: ContactSurface) -> float:
+    """How far ``surface``'s polygon lies beyond its object's collision geometry along
+    its outward normal :math:`n`: :math:`n \cdot p - \max_{x \in G} n \cdot x`, the
+    geometry :math:`G` bounded by the local boxes of its parts (exact for a box or a
+    sphere seen along an axis), all in the object's joint frame."""
+    body = scene.model.frames[surface.frame_id].placement
+    normal = body.rotation @ surface.normal
+    plane = float(normal @ (body.rotation @ surface.vertices[0] + body.translation))
+    extent = -np.inf
+    for go in scene.geom.geometryObjects:
+        if go.parentJoint != surface.joint_id:
+            continue
+        go.geometry.computeLocalAABB()
+        lo, hi = np.asarray(go.geometry.aabb_local.min_), np.asarray(go.geometry.aabb_local.max_)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        world = corners @ go.placement.rotation.T + go.placement.translation
+        extent = max(extent, float(np.max(world @ normal)))
+    return plane - extent if np.isfinite(extent) else 0.0
+
+
+def _add_feet(spec: mujoco.MjSpec, scene: Scene) -> None:
+    """A solid between each object contact polygon and its object's geometry, where they
+    are apart: the polygon extruded into the object by the gap (and ``FOOT_OVERLAP``)."""
+    for sname, surface in scene.surfaces.items():
+        if not surface.on_object:
+            continue
+        gap = foot_gap(scene, surface)
+        if gap < FOOT_MIN_GAP:
+            continue
+        # the object's body frame in MuJoCo is its root link, the pinocchio joint frame
+        prism = support_prism(surface, scene.model.frames[surface.frame_id].placement, gap + FOOT_OVERLAP)
+        mesh = spec.add_mesh(name=f"{sname}/foot_mesh", uservert=prism.ravel().tolist())
+        g = _body_of(spec, surface.owner).add_geom(name=f"{sname}/foot", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name)
+        _set_contact(g, FOOT_CONTACT)
+        g.condim, g.friction, g.priority = OBJECT_CONDIM, OBJECT_FRICTION, 1
+        g.solref, g.solimp = OBJECT_SOLREF, OBJECT_SOLIMP
+        g.group, g.rgba, g.density = SUPPORT_GROUP, [0.5, 0.5, 0.5, 0.3], 0.0  # massless: the object keeps its own mass
+
+
 def _body_of(spec: mujoco.MjSpec, owner: str):
     """The body of an object or environment body (its root link)."""
     for name in (f"{owner}/base_link", f"{owner}/root_joint"):
@@ -541,6 +589,7 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
     for name, env in scene.problem.environment.items():
         _add_environment(spec, scene, name, env)
     support_names = _add_supports(spec, scene)
+    _add_feet(spec, scene)
     _stiffen_soles(spec, scene)
     _add_locks(spec, scene)
     servo_names = _add_servos(spec, scene)

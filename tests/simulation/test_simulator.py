@@ -127,17 +127,11 @@ def test_set_object_pose_perturbs_the_object():
     assert np.linalg.norm(sim.object_pose("box").translation - pose.translation) < 2e-3  # it rests there
 
 
-# problems that copy a benchmark whose placements are not physical
-FLOATING = {"construction_set": "hpp_benchmark's hand-written placement (z = 0.025) holds the 2 cm spheres 5 mm "
-                                "above the ground (docs/execution.md)"}
-
-
 def test_objects_rest_where_the_problem_places_them(bundled):
     # a contact surface is where objects rest; the solid below may stand lower (HPP's
     # ground of ur3_spheres: 1 cm, the tables: 1 mm): the supports hold them at the polygon
+    # (construction_set's objects stand on feet: their polygons lie below their geometry)
     scene, mj = bundled
-    if scene.problem.name in FLOATING:
-        pytest.skip(FLOATING[scene.problem.name])
     held = {scene.handles[h].object for _, h in grasps_at(scene, scene.q_init)}
     loose = [o for o in scene.objects if o not in held]
     if not loose:
