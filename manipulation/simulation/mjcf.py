@@ -388,7 +388,7 @@ def _add_supports(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str]]:
 
 
 def foot_gap(scene: Scene, surface: ContactSurface) -> float:
-    """How far ``surface``'s polygon lies beyond its object's collision geometry along
+    r"""How far ``surface``'s polygon lies beyond its object's collision geometry along
     its outward normal :math:`n`: :math:`n \cdot p - \max_{x \in G} n \cdot x`, the
     geometry :math:`G` bounded by the local boxes of its parts (exact for a box or a
     sphere seen along an axis), all in the object's joint frame."""

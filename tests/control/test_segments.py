@@ -46,6 +46,20 @@ def test_a_second_gripper_makes_a_handover(dual):
     assert (frames.kind, frames.holder) == ("release", "left/gripper")
 
 
+def test_a_magnet_moves_with_the_arm_holding_its_object():
+    # an object's pose is an input to the controller (its Jacobian in the joints is zero):
+    # a magnet's task frame is carried by the robot gripper holding its cylinder, and a
+    # sphere on a magnet by the arm holding that cylinder
+    from tests.control.conftest import scene_of
+
+    scene = scene_of("construction_set")
+    graph = compile_graph(scene)
+    frames = segment_frames(scene, graph, "cylinder0/magnet0 > sphere0/magnet | 0-0:1-4_01", scene.q_init[None])
+    assert (frames.kind, frames.gripper, frames.holder, frames.carrier) == ("handover", "cylinder0/magnet0", "r0/gripper", "r1/gripper")
+    frames = segment_frames(scene, graph, "r0/gripper > sphere1/handle | 1-4:2-1:3-3_01", scene.q_init[None])
+    assert (frames.gripper, frames.holder, frames.carrier) == ("r0/gripper", "r1/gripper", None)
+
+
 PLAN_KINDS = {
     "ur3_box_table": ["grasp", "grasp", "lift", "transfer", "transfer", "put", "release", "release"],
     "panda_box": ["grasp", "grasp", "lift", "transfer", "transfer", "put", "release", "release", "transit"],

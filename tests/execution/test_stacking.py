@@ -29,3 +29,15 @@ def test_the_cubes_end_where_the_goal_stacks_them(name: str) -> None:
     for obj, result in report.objects.items():  # each cube within 5 mm and 3 degrees of its goal
         assert not result.dropped and result.position_error < POSITION and result.angle_error < ANGLE, (obj, result)
     assert report.success
+
+
+@pytest.mark.slow
+def test_the_construction_set_ends_assembled() -> None:
+    # the magnets weld their spheres when their grasps close (not before: a weld needs the
+    # sphere at the magnet); the objects otherwise stand on their feet (docs/execution.md)
+    scene, plan = scene_of("construction_set"), plan_of("construction_set", 0)
+    report, _ = execute(scene, plan, classify(graph_of("construction_set"), scene, plan), ExecutionOptions(vision=False))
+    assert report.failure is None, report.failure
+    for obj, result in report.objects.items():  # each within 2 mm and 1 degree of its goal
+        assert not result.dropped and result.position_error < 0.002 and result.angle_error < np.deg2rad(1.0), (obj, result)
+    assert report.success

@@ -10,7 +10,7 @@ import pytest
 from manipulation.scene import build_scene
 from manipulation.scene.frames import ContactSurface, FingerHold
 from manipulation.simulation import Simulator, build_mujoco_model
-from manipulation.simulation.mjcf import SUPPORT_THICKNESS, support_prism
+from manipulation.simulation.mjcf import SUPPORT_THICKNESS, foot_gap, support_prism
 from manipulation.spec.loader import parse_problem
 from tests.simulation.conftest import PROBLEMS, compiled
 
@@ -165,6 +165,44 @@ def test_supports_touch_objects_and_not_robots(bundled):
         # solid below it is free there, and must be free here
         assert not any(_geoms_collide(model, support, g) for g in robot_geoms)
         assert not mujoco.MjvOption().geomgroup[model.geom_group[support]]  # not in the images
+
+
+def _feet(mj) -> dict[str, int]:
+    model = mj.model
+    return {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g): g for g in range(model.ngeom)
+            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").endswith("/foot")}
+
+
+def test_a_polygon_below_its_object_gets_a_foot_that_only_the_ground_touches():
+    # construction_set's placement (hpp_benchmark's) keeps every frame 2.5 cm above the
+    # polygon: the 4 cm sphere stands 5 mm, the 1 cm thick cylinder 2 cm above it
+    scene, mj = compiled("construction_set")
+    gaps = {n: foot_gap(scene, s) for n, s in scene.surfaces.items() if s.on_object}
+    assert gaps["sphere0/bottom"] == pytest.approx(0.005, abs=1e-6) and gaps["cylinder0/bottom"] == pytest.approx(0.02, abs=1e-6)
+    feet, model = _feet(mj), mj.model
+    assert set(feet) == {f"{n}/foot" for n in gaps}
+    body = lambda g: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]).split("/")[0]
+    colliding = [g for g in range(model.ngeom) if model.geom_contype[g] + model.geom_conaffinity[g] and g not in feet.values()]
+    for name, foot in feet.items():
+        assert body(foot) == name.split("/")[0]  # on the object's body: it moves with it
+        for g in colliding:  # the ground and its support; no robot, no object (a sphere on a magnet crosses a foot)
+            assert _geoms_collide(model, foot, g) == (body(g) == "ground" or g in mj.supports.values()), mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g)
+    # the feet carry no mass: each object weighs what it weighs without them
+    import manipulation.simulation.mjcf as mjcf
+    try:
+        mjcf.FOOT_MIN_GAP, min_gap = np.inf, mjcf.FOOT_MIN_GAP
+        bare = build_mujoco_model(scene)
+    finally:
+        mjcf.FOOT_MIN_GAP = min_gap
+    assert _feet(bare) == {}
+    for o in scene.objects:
+        assert model.body_mass[mj.object_bodies[o]] == pytest.approx(bare.model.body_mass[bare.object_bodies[o]])
+
+
+def test_a_polygon_on_its_object_has_no_foot():
+    scene, mj = compiled("ur3_tower")  # the cubes' polygons are their faces
+    assert all(abs(foot_gap(scene, s)) < 1e-6 for s in scene.surfaces.values() if s.on_object)
+    assert _feet(mj) == {}
 
 
 def test_a_support_prism_stands_behind_its_polygon_whatever_its_normal():

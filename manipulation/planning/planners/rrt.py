@@ -160,9 +160,11 @@ class ManipulationRRT:
         q = pp.q_goal.copy()
         if not pp.scene.goal_configures_robots:
             q[pp.scene.robot_slice()] = pp.q_start[pp.scene.robot_slice()]
+        loop = self._loop_of(pp.goal_state)
+        validator = pp.validator_for(loop.name) if loop is not None else pp.validator
         for _ in range(100):
             r = pp.constraints.state(pp.goal_state).project(q)
-            if r.success and pp.validator.is_free(r.q) and pp.goal_reached(r.q):
+            if r.success and validator.is_free(r.q) and pp.goal_reached(r.q):
                 return r.q
             q = pp.random_robot(pp.q_goal)
         return None

@@ -302,7 +302,7 @@ class SequenceSolver:
             return None
         # reachable: what collides may be a body an earlier step placed (another arm)
         self._anchors_solved += 1
-        if not pp.validator.is_free(r.q):
+        if not pp.validator_for(e.name).is_free(r.q):
             pp.diagnostics.collision_failures[e.name] += 1
             return None
         q_anchor = r.q
@@ -422,7 +422,7 @@ class SequenceSolver:
         target[r] = pp.q_goal[r]
         # what the grippers hold goes with them
         target = pp.constraints.path(loop.name, q).apply_explicit(target)
-        if not pp.validator.is_free(target):
+        if not pp.validator_for(loop.name).is_free(target):
             return None
         path = pp.connect(loop.name, q, target, TRANSIT_BUDGET)
         if path is None or not pp.goal_reached(path[-1]):

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.validation.clearance import MarginViews
+from manipulation.planning.validation.clearance import MarginViews, grasp_contact_pairs
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.plan_file import Plan, outside_limits
 from manipulation.planning.validation.segment import SegmentValidator
@@ -56,6 +56,7 @@ class PlanChecker:
         self.constraints = GraphConstraints.of(scene, self.graph)
         self.validator = SegmentValidator(scene, scene.problem.planner.collision_step)
         self._with_margin = MarginViews(scene, self.graph, self.validator)
+        self._grasp_contacts: dict[str, np.ndarray] = {}
         self.tolerance = 2 * scene.problem.planner.error_threshold if tolerance is None else tolerance
         self.data = scene.model.createData()
 
@@ -133,10 +134,21 @@ class PlanChecker:
                     return f
         return None
 
+    def _touching_at_grasp(self, transition: str, contact) -> bool:
+        """Whether ``contact`` joins a held object to its gripper's body at an end of
+        ``transition`` (not a collision: ``clearance.grasp_contact_pairs``)."""
+        if transition not in self._grasp_contacts:
+            self._grasp_contacts[transition] = grasp_contact_pairs(self.scene, self.graph, self.graph.transition(transition))
+        geom = self.scene.geom
+        ia, ib = geom.getGeometryId(contact.geometry_a), geom.getGeometryId(contact.geometry_b)
+        k = geom.findCollisionPair(pin.CollisionPair(min(ia, ib), max(ia, ib)))
+        return bool(self._grasp_contacts[transition][k])
+
     def _sample(self, k, transition, where, q, cs, held, reference) -> Failure | None:
         if not self.validator.is_free(q):
-            pairs = "; ".join(str(c) for c in self.validator.checker.contacts(q))
-            return Failure(k, transition, where, f"collision: {pairs}")
+            contacts = [c for c in self.validator.checker.contacts(q) if not self._touching_at_grasp(transition, c)]
+            if contacts:
+                return Failure(k, transition, where, "collision: " + "; ".join(str(c) for c in contacts))
         view = self._with_margin(transition)
         short = view.closest_pair(q) if view is not self.validator else None
         if short is not None:

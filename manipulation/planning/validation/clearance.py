@@ -16,6 +16,12 @@ a held object and the link of the gripper holding it (its fingers included: the 
 joints are locked while planning), or two grippers holding the same object. Their
 distance never changes along the leaf, so a margin would only refuse the leaf itself
 (a placed object is 1 mm or less from its support): their margin is zero too.
+
+A held object and the body of its gripper (the link carrying a robot's gripper, the
+object carrying a magnet) are not checked at all where the grasp holds, nor on the
+approach that ends at it and the retreat that starts there: the handle may put the
+object against that body (a magnet's sphere on its cylinder), as a placement puts an
+object on its support (:func:`grasp_contact_pairs`).
 """
 
 from __future__ import annotations
@@ -82,12 +88,26 @@ def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: 
     grasp, lift and release moves."""
     pairs = scene.geom.collisionPairs
     t = graph.transition(transition)
+    touching = grasp_contact_pairs(scene, graph, t)
     if margin <= 0.0 or not is_free_motion(scene, graph, t):
-        return np.zeros(len(pairs))
+        return np.where(touching, -np.inf, 0.0)
     groups = rigid_groups(scene, graph, t.containing)
     joints = [go.parentJoint for go in scene.geom.geometryObjects]
     rigid = np.array([groups[joints[p.first]] == groups[joints[p.second]] for p in pairs], dtype=bool)
-    return np.where(rigid, 0.0, float(margin))
+    return np.where(touching, -np.inf, np.where(rigid, 0.0, float(margin)))
+
+
+def grasp_contact_pairs(scene: Scene, graph: ConstraintGraph, t: Transition) -> np.ndarray:
+    """Per collision pair, whether it joins an object to the body of a gripper that holds
+    it at an end of ``t`` (the link carrying a robot's gripper, the object carrying a
+    magnet): they may touch at the grasp, as a placed object its support, so the pair is
+    not checked there (margin ``-inf``, HPP's constrained relative motion). At both ends:
+    the approach ends at the grasp, the retreat starts there."""
+    held = set(graph.state(t.source).grasps) | set(graph.state(t.target).grasps)
+    joints = {tuple(sorted((scene.objects[scene.handles[h].object].joint_id,
+                            int(scene.model.frames[scene.grippers[g].frame_id].parentJoint)))) for g, h in held}
+    parents = [go.parentJoint for go in scene.geom.geometryObjects]
+    return np.array([tuple(sorted((parents[p.first], parents[p.second]))) in joints for p in scene.geom.collisionPairs], dtype=bool)
 
 
 class MarginViews:

@@ -199,16 +199,16 @@ class SegmentValidator:
         apart (module docstring); ``self`` when every margin is zero. The view has its own
         collision data (the margins live on the collision requests) and shares the rest."""
         margins = np.asarray(margins, dtype=float)
-        if margins.shape != self.margins.shape or (margins < 0).any():
-            raise ValueError(f"margins must be {self.margins.size} non-negative distances, one per collision pair")
-        if not (margins > 0).any():
+        if margins.shape != self.margins.shape or ((margins < 0) & np.isfinite(margins)).any():
+            raise ValueError(f"margins must be {self.margins.size} non-negative distances (or -inf: not checked), one per collision pair")
+        if not (margins > 0).any() and np.isfinite(margins).all():
             return self
         key = margins.tobytes()
         if key not in self._views:  # the transitions of one state share their margins
             view = copy.copy(self)
             view.margins = margins
             view.checker = _checker_with_margins(self.checker, margins)
-            view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, 0.0))
+            view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, np.minimum(margins, 0.0)))
             self._views[key] = view
         return self._views[key]
 
@@ -341,13 +341,17 @@ class ContinuousValidator(SegmentValidator):
         self.distance_queries = 0
         self.pair_distances = 0  # pairs measured, all queries together
         self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
+        self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
         if view is not self and view._margin is self._margin:  # a new view: its own distance results
             assert isinstance(view, ContinuousValidator)
             view._results = [view.checker.gdata.distanceResults[int(k)] for k in self._pairs]
-            view._margin = view.margins[self._pairs]
+            margin = view.margins[self._pairs]
+            # a pair switched off (margin -inf) is never measured: infinitely far
+            view._off = np.flatnonzero(~np.isfinite(margin))
+            view._margin = np.where(np.isfinite(margin), margin, 0.0)
         return view
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
@@ -355,7 +359,10 @@ class ContinuousValidator(SegmentValidator):
         self.pair_distances += len(self._results)
         c = self.checker
         pin.computeDistances(c.model, c.data, c.geom, c.gdata, q)
-        return np.array([r.min_distance for r in self._results])
+        d = np.array([r.min_distance for r in self._results])
+        if self._off.size:
+            d[self._off] = np.inf
+        return d
 
     def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray) -> np.ndarray:
         """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
@@ -451,11 +458,12 @@ class ContinuousValidator(SegmentValidator):
 
 def _checker_with_margins(checker: CollisionChecker, margins: np.ndarray) -> CollisionChecker:
     """A checker of the same scene and active pairs that reports pair ``k`` in collision
-    when its geometries are less than ``margins[k]`` apart."""
+    when its geometries are less than ``margins[k]`` apart; a pair of margin ``-inf`` is
+    switched off (two bodies that touch by design, a held object and its gripper's body)."""
     out = CollisionChecker(checker.scene)
-    out.set_active_pairs(np.asarray(checker.gdata.activeCollisionPairs, dtype=bool))
+    out.set_active_pairs(np.asarray(checker.gdata.activeCollisionPairs, dtype=bool) & np.isfinite(margins))
     for req, m in zip(out.gdata.collisionRequests, margins):
-        req.security_margin = float(m)
+        req.security_margin = float(m) if np.isfinite(m) else 0.0
     return out
 
 

@@ -44,10 +44,13 @@ def test_tower_is_unstacked_from_the_top() -> None:
 
 
 @pytest.mark.slow
-def test_construction_set_is_assembled() -> None:
-    # hpp_benchmark's construction-set, its 2 cm security margin included
+@pytest.mark.parametrize("planner", ["sequence", "rrt"])
+def test_construction_set_is_assembled(planner: str) -> None:
+    # hpp_benchmark's construction-set, its 2 cm security margin included; the rrt's trees
+    # meet only where a magnet took the other tree's rotation of its sphere, or across a
+    # magnet's grasp (the leaves of the states past it differ by that rotation)
     scene = scene_of("construction_set")
-    result = plan(scene, "sequence", seed=0, timeout=120)
+    result = plan(scene, planner, seed=0, timeout=180)
     assert dense_problems(scene, result) == []
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
     assert result.segments[-1].to_state == "cylinder0/magnet0 grasps sphere0/magnet : cylinder0/magnet1 grasps sphere1/magnet"

@@ -39,13 +39,15 @@ def test_pairs_rigid_on_the_leaf_keep_no_margin() -> None:
     joints = [go.parentJoint for go in scene.geom.geometryObjects]
     cp = scene.geom.collisionPairs
     on_wrist = [k for k in bar_left if {joints[cp[k].first], joints[cp[k].second]} & left_wrist]
-    assert on_wrist and np.all(transfer[on_wrist] == 0.0)  # held bar and the hand holding it (fingers included)
+    # held bar and the hand holding it: not checked (they may touch at the grasp)
+    assert on_wrist and np.all(transfer[on_wrist] == -np.inf)
     assert np.all(transfer[bar_right] == 0.01) and np.all(transfer[bar_tables] == 0.01)
     assert np.all(transit[bar_tables] == 0.0)  # the placed bar and the tables are both still
     arm = [k for k in bar_left if joints[cp[k].first] > 0 and joints[cp[k].second] > 0]  # the base is still too
     assert arm and np.all(transit[arm] == 0.01)
     assert np.all(transit[[k for k in bar_left if k not in arm]] == 0.0)
-    assert np.all(pair_margins(scene, graph, "left/gripper > bar/left_end | f_12", 0.01) == 0.0)
+    approach = pair_margins(scene, graph, "left/gripper > bar/left_end | f_12", 0.01)
+    assert np.all(approach[on_wrist] == -np.inf) and np.all(np.delete(approach, on_wrist) == 0.0)
     assert np.all(pair_margins(scene, graph, "Loop | f", 0.0) == 0.0)
 
 
