@@ -13,7 +13,8 @@ import pinocchio as pin
 
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.validation.clearance import MarginViews
+from manipulation.graph.checks import grasps_at
+from manipulation.planning.validation.clearance import MarginViews, is_grasp_contact
 from manipulation.planning.leaves.closed_chain import plan_in_closed_chain_leaf
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaves.base import LeafMotion
@@ -100,8 +101,10 @@ class PlanningProblem:
         start_state, q_start = _state_of(scene, graph, gc, scene.q_init, "init", compare=None)
         compare = _goal_slots(scene)
         goal_state, q_goal = _state_of(scene, graph, gc, scene.q_goal, "goal", compare=compare)
-        if not exact.is_free(q_start):
-            raise BadStartOrGoal(_collision_message(exact, q_start, "init"))
+        held = graph.state(start_state).grasps
+        contacts = [c for c in exact.checker.contacts(q_start) if not is_grasp_contact(scene, held, c)]
+        if contacts:
+            raise BadStartOrGoal(_collision_message(exact, q_start, "init", contacts))
         # plan with convex hulls unless they make the start collide (a concave part in use)
         validator = setup.hulls if setup.hulls.is_free(q_start) else exact
         pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
@@ -346,8 +349,10 @@ def _refuse_collisions(scene: Scene, validator: SegmentValidator) -> None:
         raise BadStartOrGoal(f"fixed bodies collide with each other: {'; '.join(validator.static_contacts)}. "
                              "Move the robot base or the environment bodies apart.")
     for which, q in (("init", scene.q_init), ("goal", scene.q_goal)):
+        held = grasps_at(scene, q)  # a held object may touch its gripper's body
         contacts = [c for c in validator.checker.contacts(q)
-                    if (which == "init" or _goal_contact(scene, c)) and not resting_contact(scene, q, c)]
+                    if (which == "init" or _goal_contact(scene, c)) and not resting_contact(scene, q, c)
+                    and not is_grasp_contact(scene, held, c)]
         if contacts:
             raise BadStartOrGoal(_collision_message(validator, q, which, contacts))
 

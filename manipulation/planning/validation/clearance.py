@@ -103,11 +103,24 @@ def grasp_contact_pairs(scene: Scene, graph: ConstraintGraph, t: Transition) -> 
     magnet): they may touch at the grasp, as a placed object its support, so the pair is
     not checked there (margin ``-inf``, HPP's constrained relative motion). At both ends:
     the approach ends at the grasp, the retreat starts there."""
-    held = set(graph.state(t.source).grasps) | set(graph.state(t.target).grasps)
-    joints = {tuple(sorted((scene.objects[scene.handles[h].object].joint_id,
-                            int(scene.model.frames[scene.grippers[g].frame_id].parentJoint)))) for g, h in held}
+    joints = _held_joint_pairs(scene, set(graph.state(t.source).grasps) | set(graph.state(t.target).grasps))
     parents = [go.parentJoint for go in scene.geom.geometryObjects]
     return np.array([tuple(sorted((parents[p.first], parents[p.second]))) in joints for p in scene.geom.collisionPairs], dtype=bool)
+
+
+def is_grasp_contact(scene: Scene, grasps, contact) -> bool:
+    """Whether ``contact`` (a :class:`~manipulation.scene.collision.Contact`) joins an
+    object to the body of a gripper that holds it in ``grasps`` (not a collision)."""
+    geom = scene.geom
+    a = geom.geometryObjects[geom.getGeometryId(contact.geometry_a)].parentJoint
+    b = geom.geometryObjects[geom.getGeometryId(contact.geometry_b)].parentJoint
+    return tuple(sorted((a, b))) in _held_joint_pairs(scene, grasps)
+
+
+def _held_joint_pairs(scene: Scene, grasps) -> set[tuple[int, int]]:
+    """(object joint, gripper body joint), sorted, of every grasp of ``grasps``."""
+    return {tuple(sorted((scene.objects[scene.handles[h].object].joint_id,
+                          int(scene.model.frames[scene.grippers[g].frame_id].parentJoint)))) for g, h in grasps}
 
 
 class MarginViews:

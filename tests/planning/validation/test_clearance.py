@@ -69,3 +69,55 @@ def test_an_init_closer_than_the_margin_is_refused_with_the_pair() -> None:
     with pytest.raises(BadStartOrGoal, match=r"closer than planner.security_margin \(0.2 m\): .* <-> .* m apart"):
         PlanningProblem.of(scene, 0, 10.0)
     PlanningProblem.of(with_security_margin(scene, 0.01), 0, 10.0)
+
+
+def _variant(tmp_path, name: str, *changes: tuple[str, str]):
+    from manipulation.scene import build_scene
+    from manipulation.spec import load_problem
+
+    from ..conftest import PROBLEMS
+
+    text = (PROBLEMS / f"{name}.yaml").read_text()
+    for old, new in changes:
+        assert old in text
+        text = text.replace(old, new, 1)
+    path = tmp_path / f"{name}_touching.yaml"
+    path.write_text(text)
+    return build_scene(load_problem(path))
+
+
+def _touching_at_grasp(scene, state: str, q, holder: str, held: str) -> None:
+    """At ``q`` (in ``state``) the held object and its gripper's body touch: a collision
+    for the bare checker, none for the state's validator and the plan checker."""
+    graph = compile_graph(scene)
+    pp = PlanningProblem.of(scene, 0, 10.0, graph)
+    r = pp.constraints.state(state).project(q)
+    assert r.success
+    contacts = pp.validator.checker.contacts(r.q)
+    assert contacts and all({c.owner_a, c.owner_b} == {holder, held} for c in contacts), contacts
+    loop = next(t for t in graph.out_transitions(state) if t.is_loop)
+    assert pp.validator_for(loop.name).is_free(r.q)
+    assert pp.validator_for(loop.name).is_valid_path(np.array([r.q, r.q]))
+    return r.q
+
+
+def test_a_robot_gripper_may_touch_the_object_it_holds(tmp_path) -> None:
+    # the handle 8 mm off centre: a pad of the UR3's tool link sinks 0.5 mm into the box it holds
+    scene = _variant(tmp_path, "ur3_box_table", ("        pose: {quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}",
+                                                 "        pose: {xyz: [0, 0.008, 0], quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}"))
+    _touching_at_grasp(scene, "ur3/gripper grasps box/handle", scene.q_init, "ur3", "box")
+    result = plan(scene, "sequence", seed=0, timeout=60)  # the pick and place, through the grasp
+    assert [str(f) for f in PlanChecker(scene).failures(result)] == []
+
+
+def test_a_magnet_may_touch_the_sphere_it_holds(tmp_path) -> None:
+    # magnet0 2.5 mm nearer the cylinder's centre: the sphere on it sinks 0.5 mm into the cylinder
+    scene = _variant(tmp_path, "construction_set", ("    color: [0.2, 0.4, 0.9, 1.0]\n",
+                                                    "    color: [0.2, 0.4, 0.9, 1.0]\n    grippers: {magnet0: {pose: {xyz: [-0.0595, 0, 0]}}}\n"),
+                     ("sphere0: {xyz: [-0.06202136144745322,", "sphere0: {xyz: [-0.05952136144745322,"))
+    state = "r1/gripper grasps cylinder0/handle : cylinder0/magnet0 grasps sphere0/magnet"
+    q = _touching_at_grasp(scene, state, scene.q_goal, "cylinder0", "sphere0")
+    # touching is allowed only where the magnet holds the sphere: elsewhere it is a collision
+    graph = compile_graph(scene)
+    free_loop = next(t for t in graph.out_transitions("free") if t.is_loop)
+    assert not PlanningProblem.of(scene, 0, 10.0, graph).validator_for(free_loop.name).is_free(q)
