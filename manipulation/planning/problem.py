@@ -310,7 +310,7 @@ def _state_of(scene: Scene, graph: ConstraintGraph, gc: GraphConstraints, q: np.
         if r.success and moved <= STATE_TOLERANCE:
             return state.name, r.q
         errors = {n: float(np.linalg.norm(e)) for n, e in cs.errors(q).items()}
-        errors.update(_explicit_errors(scene, cs, q, r.q))
+        errors.update(explicit_errors(scene, cs, q, r.q))
         if best is None or moved < best[0]:
             best = (moved, state.name, errors)
     _, name, errors = best
@@ -338,7 +338,7 @@ def _same_hemisphere(scene: Scene, q: np.ndarray, p: np.ndarray) -> np.ndarray:
     return out
 
 
-def _explicit_errors(scene: Scene, cs, q: np.ndarray, projected: np.ndarray) -> dict[str, float]:
+def explicit_errors(scene: Scene, cs, q: np.ndarray, projected: np.ndarray) -> dict[str, float]:
     """How far the projection moved the output of each explicit constraint (its error)."""
     d = pin.difference(scene.model, q, projected)
     return {e.name: float(np.linalg.norm(d[e.out_v])) for e in cs.explicit}

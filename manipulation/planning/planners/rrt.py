@@ -43,7 +43,7 @@ import pinocchio as pin
 
 from manipulation.graph import Transition
 from manipulation.planning.plan_file import Segment
-from manipulation.planning.problem import PlanningProblem
+from manipulation.planning.problem import PlanningProblem, explicit_errors
 from manipulation.planning.planners.sequence import SequenceSolver, Step
 
 MAX_STEP = 1.0  # rad: q_rand is brought at most this far from q_near (robot joints)
@@ -454,18 +454,23 @@ class ManipulationRRT:
         return None
 
     def _on_chain_leaf(self, t: Transition, q: np.ndarray, other: Tree, ids: list[int], forward: bool) -> list[int]:
-        """Nodes ``ids`` of ``other`` that share with ``q`` the leaf of ``t``'s first
-        sub-transition (taken through the chain's start), nearest first."""
+        """Nodes ``ids`` of ``other`` that share with ``q`` what the whole chain ``t`` keeps:
+        the constraints of its first sub-transition's leaf (through the chain's start)
+        that its last sub-transition has too (a placement the chain lifts the object from
+        is not among them), nearest first."""
         pp = self.pp
-        tolerance = 10 * pp.settings.error_threshold
-        first = t.chain[0]
-        if forward:
-            cs = pp.constraints.path(first, q)
-            ok = [j for j in ids if cs.is_satisfied(other.nodes[j].q, tolerance)]
-        else:
-            ok = [j for j in ids if pp.constraints.path(first, other.nodes[j].q).is_satisfied(q, tolerance)]
+        ok = [j for j in ids if (self._keeps_chain_leaf(t, q, other.nodes[j].q) if forward
+                                 else self._keeps_chain_leaf(t, other.nodes[j].q, q))]
         ok.sort(key=lambda j: float(pin.distance(pp.model, q, other.nodes[j].q)))
         return ok
+
+    def _keeps_chain_leaf(self, t: Transition, qa: np.ndarray, qb: np.ndarray) -> bool:
+        pp = self.pp
+        first = pp.constraints.path(t.chain[0], qa)
+        kept = set(first.names) & set(pp.constraints.path(t.chain[-1], qa).names)
+        errors = {n: float(np.max(np.abs(e), initial=0.0)) for n, e in first.errors(qb).items()}
+        errors.update(explicit_errors(pp.scene, first, qb, first.apply_explicit(qb)))
+        return all(errors.get(n, 0.0) <= 10 * pp.settings.error_threshold for n in kept)
 
     def _chain_between(self, t: Transition, qa: np.ndarray, qb: np.ndarray) -> list[Segment] | None:
         """The segments of waypoint transition ``t`` from ``qa`` to ``qb``, straight moves
