@@ -13,7 +13,8 @@ import pinocchio as pin
 
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.validation.clearance import MarginViews
+from manipulation.graph.checks import grasps_at
+from manipulation.planning.validation.clearance import MarginViews, is_grasp_contact
 from manipulation.planning.leaves.closed_chain import plan_in_closed_chain_leaf
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaves.base import LeafMotion
@@ -100,8 +101,10 @@ class PlanningProblem:
         start_state, q_start = _state_of(scene, graph, gc, scene.q_init, "init", compare=None)
         compare = _goal_slots(scene)
         goal_state, q_goal = _state_of(scene, graph, gc, scene.q_goal, "goal", compare=compare)
-        if not exact.is_free(q_start):
-            raise BadStartOrGoal(_collision_message(exact, q_start, "init"))
+        held = graph.state(start_state).grasps
+        contacts = [c for c in exact.checker.contacts(q_start) if not is_grasp_contact(scene, held, c)]
+        if contacts:
+            raise BadStartOrGoal(_collision_message(exact, q_start, "init", contacts))
         # plan with convex hulls unless they make the start collide (a concave part in use)
         validator = setup.hulls if setup.hulls.is_free(q_start) else exact
         pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
@@ -307,7 +310,7 @@ def _state_of(scene: Scene, graph: ConstraintGraph, gc: GraphConstraints, q: np.
         if r.success and moved <= STATE_TOLERANCE:
             return state.name, r.q
         errors = {n: float(np.linalg.norm(e)) for n, e in cs.errors(q).items()}
-        errors.update(_explicit_errors(scene, cs, q, r.q))
+        errors.update(explicit_errors(scene, cs, q, r.q))
         if best is None or moved < best[0]:
             best = (moved, state.name, errors)
     _, name, errors = best
@@ -335,7 +338,7 @@ def _same_hemisphere(scene: Scene, q: np.ndarray, p: np.ndarray) -> np.ndarray:
     return out
 
 
-def _explicit_errors(scene: Scene, cs, q: np.ndarray, projected: np.ndarray) -> dict[str, float]:
+def explicit_errors(scene: Scene, cs, q: np.ndarray, projected: np.ndarray) -> dict[str, float]:
     """How far the projection moved the output of each explicit constraint (its error)."""
     d = pin.difference(scene.model, q, projected)
     return {e.name: float(np.linalg.norm(d[e.out_v])) for e in cs.explicit}
@@ -346,8 +349,10 @@ def _refuse_collisions(scene: Scene, validator: SegmentValidator) -> None:
         raise BadStartOrGoal(f"fixed bodies collide with each other: {'; '.join(validator.static_contacts)}. "
                              "Move the robot base or the environment bodies apart.")
     for which, q in (("init", scene.q_init), ("goal", scene.q_goal)):
+        held = grasps_at(scene, q)  # a held object may touch its gripper's body
         contacts = [c for c in validator.checker.contacts(q)
-                    if (which == "init" or _goal_contact(scene, c)) and not resting_contact(scene, q, c)]
+                    if (which == "init" or _goal_contact(scene, c)) and not resting_contact(scene, q, c)
+                    and not is_grasp_contact(scene, held, c)]
         if contacts:
             raise BadStartOrGoal(_collision_message(validator, q, which, contacts))
 

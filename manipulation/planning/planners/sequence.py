@@ -37,8 +37,8 @@ PICK_ATTEMPTS = 25
 RELEASE_ATTEMPTS = 8
 UNREACHABLE_AFTER = 8  # attempts of a step that all fail its first projection before giving it up
 TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
-SHORT_BUDGET = 0.5
-GUESS_SPREAD = 4  # attempts before a waypoint's guess is drawn anywhere in the bounds  # s of RRTConnect per approach / lift motion
+SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
+GUESS_SPREAD = 4  # attempts before a waypoint's guess is drawn anywhere in the bounds
 
 
 class _Blocked(Exception):
@@ -333,7 +333,7 @@ class SequenceSolver:
             return None
         # reachable: what collides may be a body an earlier step placed (another arm)
         self._anchors_solved += 1
-        if not pp.validator.is_free(r.q):
+        if not pp.validator_for(e.name).is_free(r.q):
             pp.diagnostics.collision_failures[e.name] += 1
             return None
         q_anchor = r.q
@@ -453,7 +453,7 @@ class SequenceSolver:
         target[r] = pp.q_goal[r]
         # what the grippers hold goes with them
         target = pp.constraints.path(loop.name, q).apply_explicit(target)
-        if not pp.validator.is_free(target):
+        if not pp.validator_for(loop.name).is_free(target):
             return None
         path = pp.connect(loop.name, q, target, budget)
         if path is None or not pp.goal_reached(path[-1]):
