@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.validation.clearance import MarginViews, grasp_contact_pairs
+from manipulation.planning.validation.clearance import MarginViews, grasp_contact_margins
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.plan_file import Plan, outside_limits
 from manipulation.planning.validation.segment import SegmentValidator
@@ -135,14 +135,15 @@ class PlanChecker:
         return None
 
     def _touching_at_grasp(self, transition: str, contact) -> bool:
-        """Whether ``contact`` joins a held object to its gripper's body at an end of
-        ``transition`` (not a collision: ``clearance.grasp_contact_pairs``)."""
+        """Whether ``contact`` joins a held object to its gripper's body where the grasp
+        puts them in contact, at an end of ``transition`` (not a collision:
+        ``clearance.grasp_contact_margins``)."""
         if transition not in self._grasp_contacts:
-            self._grasp_contacts[transition] = grasp_contact_pairs(self.scene, self.graph, self.graph.transition(transition))
+            self._grasp_contacts[transition] = grasp_contact_margins(self.scene, self.graph, self.graph.transition(transition))
         geom = self.scene.geom
         ia, ib = geom.getGeometryId(contact.geometry_a), geom.getGeometryId(contact.geometry_b)
         k = geom.findCollisionPair(pin.CollisionPair(min(ia, ib), max(ia, ib)))
-        return bool(self._grasp_contacts[transition][k])
+        return bool(self._grasp_contacts[transition][k] == -np.inf)
 
     def _sample(self, k, transition, where, q, cs, held, reference) -> Failure | None:
         if not self.validator.is_free(q):

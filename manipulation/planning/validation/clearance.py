@@ -18,15 +18,20 @@ distance never changes along the leaf, so a margin would only refuse the leaf it
 (a placed object is 1 mm or less from its support): their margin is zero too.
 
 A held object and the body of its gripper (the link carrying a robot's gripper, the
-object carrying a magnet) are not checked at all where the grasp holds, nor on the
-approach that ends at it and the retreat that starts there: the handle may put the
-object against that body (a magnet's sphere on its cylinder), as a placement puts an
-object on its support (:func:`grasp_contact_pairs`).
+object carrying a magnet) may touch at the grasp: the handle may put the object against
+that body (a pad pressed on a box, a magnet's sphere on its cylinder), as a placement
+puts an object on its support. Whether they do is a matter of geometry alone (the grasp
+fixes the object's pose in the gripper), found once per grasp
+(:func:`touches_at_grasp`). For such a grasp the pair is not checked where the grasp
+holds, nor on the approach that ends at it and the retreat that starts there
+(:func:`grasp_contact_margins`); for a grasp that leaves them apart it is checked as any
+other pair, so that a retreat cannot sweep the gripper through the object it let go of.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from manipulation.graph import ConstraintGraph, Transition
 from manipulation.planning.validation.segment import SegmentValidator
@@ -88,24 +93,46 @@ def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: 
     grasp, lift and release moves."""
     pairs = scene.geom.collisionPairs
     t = graph.transition(transition)
-    touching = grasp_contact_pairs(scene, graph, t)
+    touching = grasp_contact_margins(scene, graph, t)
     if margin <= 0.0 or not is_free_motion(scene, graph, t):
-        return np.where(touching, -np.inf, 0.0)
+        return np.where(np.isnan(touching), 0.0, touching)
     groups = rigid_groups(scene, graph, t.containing)
     joints = [go.parentJoint for go in scene.geom.geometryObjects]
     rigid = np.array([groups[joints[p.first]] == groups[joints[p.second]] for p in pairs], dtype=bool)
-    return np.where(touching, -np.inf, np.where(rigid, 0.0, float(margin)))
+    return np.where(np.isnan(touching), np.where(rigid, 0.0, float(margin)), touching)
 
 
-def grasp_contact_pairs(scene: Scene, graph: ConstraintGraph, t: Transition) -> np.ndarray:
-    """Per collision pair, whether it joins an object to the body of a gripper that holds
-    it at an end of ``t`` (the link carrying a robot's gripper, the object carrying a
-    magnet): they may touch at the grasp, as a placed object its support, so the pair is
-    not checked there (margin ``-inf``, HPP's constrained relative motion). At both ends:
-    the approach ends at the grasp, the retreat starts there."""
-    joints = _held_joint_pairs(scene, set(graph.state(t.source).grasps) | set(graph.state(t.target).grasps))
+def grasp_contact_margins(scene: Scene, graph: ConstraintGraph, t: Transition) -> np.ndarray:
+    """Per collision pair, ``-inf`` (not checked, HPP's constrained relative motion) for an
+    object and the body of a gripper that holds it at an end of ``t`` (the link carrying
+    a robot's gripper, the object carrying a magnet) when the grasp puts them in contact
+    (:func:`touches_at_grasp`): at both ends, since the approach ends at the grasp and
+    the retreat starts there; NaN for every other pair (module docstring)."""
+    held = set(graph.state(t.source).grasps) | set(graph.state(t.target).grasps)
+    joints = _held_joint_pairs(scene, [g for g in held if touches_at_grasp(scene, *g)])
     parents = [go.parentJoint for go in scene.geom.geometryObjects]
-    return np.array([tuple(sorted((parents[p.first], parents[p.second]))) in joints for p in scene.geom.collisionPairs], dtype=bool)
+    keys = [tuple(sorted((parents[p.first], parents[p.second]))) for p in scene.geom.collisionPairs]
+    return np.array([-np.inf if k in joints else np.nan for k in keys])
+
+
+def touches_at_grasp(scene: Scene, gripper: str, handle: str) -> bool:
+    """Whether the grasp of ``handle`` by ``gripper`` puts the handle's object in contact
+    with the gripper's body: the object placed where the grasp has it (the handle's frame
+    on the gripper's, the carriers as at the init), their collision pairs tested."""
+    model, geom = scene.model, scene.geom
+    g, h = scene.grippers[gripper], scene.handles[handle]
+    obj = scene.objects[h.object]
+    q = scene.q_init.copy()
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    q[obj.idx_q:obj.idx_q + 7] = pin.SE3ToXYZQUAT(data.oMf[g.frame_id] * h.placement.inverse())
+    gdata = pin.GeometryData(geom)
+    pin.updateGeometryPlacements(model, data, geom, gdata, q)
+    body = int(model.frames[g.frame_id].parentJoint)
+    pairs = _held_joint_pairs(scene, [(gripper, handle)])
+    parents = [go.parentJoint for go in geom.geometryObjects]
+    return any(pin.computeCollision(geom, gdata, k) for k, p in enumerate(geom.collisionPairs)
+               if tuple(sorted((parents[p.first], parents[p.second]))) in pairs and body != obj.joint_id)
 
 
 def is_grasp_contact(scene: Scene, grasps, contact) -> bool:

@@ -3,7 +3,7 @@ import pytest
 
 from manipulation.graph import compile_graph
 from manipulation.planning.validation.check import PlanChecker
-from manipulation.planning.validation.clearance import is_free_motion, pair_margins, with_security_margin
+from manipulation.planning.validation.clearance import is_free_motion, pair_margins, touches_at_grasp, with_security_margin
 from manipulation.planning.planner import plan
 from manipulation.planning.problem import BadStartOrGoal, PlanningProblem
 from ..conftest import scene_of
@@ -39,28 +39,34 @@ def test_pairs_rigid_on_the_leaf_keep_no_margin() -> None:
     joints = [go.parentJoint for go in scene.geom.geometryObjects]
     cp = scene.geom.collisionPairs
     on_wrist = [k for k in bar_left if {joints[cp[k].first], joints[cp[k].second]} & left_wrist]
-    # held bar and the hand holding it: not checked (they may touch at the grasp)
-    assert on_wrist and np.all(transfer[on_wrist] == -np.inf)
+    # held bar and the hand holding it: rigid on the leaf, checked with no margin (the
+    # grasp leaves them apart: touches_at_grasp)
+    assert on_wrist and np.all(transfer[on_wrist] == 0.0)
     assert np.all(transfer[bar_right] == 0.01) and np.all(transfer[bar_tables] == 0.01)
     assert np.all(transit[bar_tables] == 0.0)  # the placed bar and the tables are both still
     arm = [k for k in bar_left if joints[cp[k].first] > 0 and joints[cp[k].second] > 0]  # the base is still too
     assert arm and np.all(transit[arm] == 0.01)
     assert np.all(transit[[k for k in bar_left if k not in arm]] == 0.0)
     approach = pair_margins(scene, graph, "left/gripper > bar/left_end | f_12", 0.01)
-    assert np.all(approach[on_wrist] == -np.inf) and np.all(np.delete(approach, on_wrist) == 0.0)
+    assert np.all(approach == 0.0)
     assert np.all(pair_margins(scene, graph, "Loop | f", 0.0) == 0.0)
 
 
 def test_check_plan_names_the_pair_closer_than_the_margin() -> None:
-    # seed 3 of ur3_spheres planned without a margin carries a sphere 9.8 mm from the other
+    # ur3_spheres planned without a margin: a seed whose plan carries a sphere closer
+    # than 1 cm to the other (seed 3 did, 9.8 mm, before the waypoint guesses changed)
     scene = scene_of("ur3_spheres")
-    result = plan(with_security_margin(scene, 0.0), "sequence", 3, 60)
+    checker = PlanChecker(with_security_margin(scene, 0.01))
+    for seed in range(1, 31):
+        result = plan(with_security_margin(scene, 0.0), "sequence", seed, 60)
+        failures = checker.failures(result)
+        if failures:
+            break
     assert PlanChecker(with_security_margin(scene, 0.0)).failures(result) == []
-    failures = PlanChecker(with_security_margin(scene, 0.01)).failures(result)
     assert len(failures) == 1 and "closer than the security margin (0.01 m)" in failures[0].what
     assert "sphere" in failures[0].what and " m apart" in failures[0].what
     # planned with it, the same seed keeps it
-    assert PlanChecker(with_security_margin(scene, 0.01)).failures(plan(with_security_margin(scene, 0.01), "sequence", 3, 60)) == []
+    assert checker.failures(plan(with_security_margin(scene, 0.01), "sequence", seed, 60)) == []
 
 
 def test_an_init_closer_than_the_margin_is_refused_with_the_pair() -> None:
@@ -106,6 +112,8 @@ def test_a_robot_gripper_may_touch_the_object_it_holds(tmp_path) -> None:
     scene = _variant(tmp_path, "ur3_box_table", ("        pose: {quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}",
                                                  "        pose: {xyz: [0, 0.008, 0], quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}"))
     _touching_at_grasp(scene, "ur3/gripper grasps box/handle", scene.q_init, "ur3", "box")
+    assert touches_at_grasp(scene, "ur3/gripper", "box/handle")
+    assert not touches_at_grasp(scene_of("ur3_box_table"), "ur3/gripper", "box/handle")
     result = plan(scene, "sequence", seed=0, timeout=60)  # the pick and place, through the grasp
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
 
