@@ -1,21 +1,25 @@
 r"""The ``rrt`` planner: the manipulation RRT of the method (HPP's M-RRT), two trees.
 
 One tree grows from the start, one from a goal configuration (the goal's object poses,
-the robot where the goal puts it or anywhere collision-free). Each iteration, for each
-tree:
+the robot where the goal puts it or anywhere collision-free). Each iteration draws
+:math:`q_{rand}` (robot joints in their bounds), then, for each tree and each state the
+tree has nodes in (HPP's ``oneStep``: a tree deep in the graph keeps growing there):
 
-1. :math:`q_{rand}` = a random configuration (robot joints in their bounds);
-2. :math:`q_{near}` = the nearest node or, a quarter of the time, a node that meets the
-   other tree halfway (below);
-3. a transition :math:`e` leaving the state of :math:`q_{near}`, drawn by weight (the loop of
-   the state counts as weight 1: a transit or transfer inside the leaf);
-4. :math:`q_{proj}` = :math:`q_{rand}` projected on the leaf of :math:`e` through
+1. :math:`q_{near}` = the nearest node of that state or, a quarter of the time, a node
+   of it that meets the other tree halfway (below);
+2. a transition :math:`e` leaving the state, drawn by weight (the loop of the state counts
+   as weight 1: a transit or transfer inside the leaf);
+3. :math:`q_{proj}` = :math:`q_{rand}` projected on the leaf of :math:`e` through
    :math:`q_{near}` (for a waypoint transition: each waypoint in turn, as the ``sequence``
    planner does);
-5. extend: the straight move on the leaf, collision-checked; a loop keeps its valid
-   prefix, a waypoint transition must be valid as a whole;
-6. insert the new node, then try to connect it to the nodes of the other tree that
-   share its leaf (same state, same right-hand sides): a straight move on that leaf.
+4. extend: the straight move on the leaf, collision-checked; a loop keeps its valid
+   prefix; a waypoint transition must be valid as a whole, but when its move to the first
+   waypoint is blocked, the valid part of that move stays (a node of the same state);
+5. insert the new node, then try to connect it to the other tree: to the nodes that share
+   its leaf (same state, same right-hand sides) by a straight move, else across one
+   waypoint transition to a node of a neighbouring state that lies on what the chain
+   keeps of the leaf through the new node (HPP's ``connect`` over the edges between two
+   states): the chain's waypoints projected from that node, straight moves between them.
 
 Leaves of the two trees meet only where both trees put every object at the same pose,
 which random placements never do. A release therefore places its object (HPP's
@@ -23,12 +27,18 @@ level-set edges):
 
 - where a node of the other tree has it, when that node is in the release's target
   state with every other object where :math:`q_{near}` has them: the new node lies on
-  that node's leaf and step 6 can join the trees at once;
+  that node's leaf and step 5 can join the trees at once;
 - otherwise, half of the time, at one of the distinct poses the other tree placed the
   object at (the new node *meets the other tree halfway*: one object agrees; the nodes
-  that keep such an object in place are extended preferentially in step 2, so that the
+  that keep such an object in place are extended preferentially in step 1, so that the
   next matching release follows soon);
 - otherwise where the sequence planner would put it (near where it is).
+
+The grasp of a symmetric handle fixes, from then on, the rotation the handle has about
+its free axes (a sphere on a position-only magnet): half of such grasps take the rotation
+of a node of the other tree holding the same grasp. A matching extension (placement or
+rotation from the other tree) plans its transit on the leaf for ``MATCHING_BUDGET`` s when
+the straight move fails.
 
 The trees meet when a connection is valid; the path is the start tree's branch, the
 connection and the goal tree's branch reversed (each sub-transition by its reverse).
