@@ -102,7 +102,7 @@ class PlanningProblem:
         compare = _goal_slots(scene)
         goal_state, q_goal = _state_of(scene, graph, gc, scene.q_goal, "goal", compare=compare)
         held = graph.state(start_state).grasps
-        contacts = [c for c in exact.checker.contacts(q_start) if not is_grasp_contact(scene, held, c)]
+        contacts = [c for c in exact.checker.contacts(q_start) if not is_grasp_contact(scene, held, c, exact.checker, q_start)]
         if contacts:
             raise BadStartOrGoal(_collision_message(exact, q_start, "init", contacts))
         # plan with convex hulls unless they make the start collide (a concave part in use)
@@ -352,7 +352,7 @@ def _refuse_collisions(scene: Scene, validator: SegmentValidator) -> None:
         held = grasps_at(scene, q)  # a held object may touch its gripper's body
         contacts = [c for c in validator.checker.contacts(q)
                     if (which == "init" or _goal_contact(scene, c)) and not resting_contact(scene, q, c)
-                    and not is_grasp_contact(scene, held, c)]
+                    and not is_grasp_contact(scene, held, c, validator.checker, q)]
         if contacts:
             raise BadStartOrGoal(_collision_message(validator, q, which, contacts))
 

@@ -49,6 +49,13 @@ class CollisionChecker:
                 out.append(k)
         return out
 
+    def pair_distance(self, q: np.ndarray, geometry_a: str, geometry_b: str) -> float:
+        """Signed distance of two geometries at ``q`` (negative: their overlap)."""
+        ia, ib = self.geom.getGeometryId(geometry_a), self.geom.getGeometryId(geometry_b)
+        k = self.geom.findCollisionPair(pin.CollisionPair(min(ia, ib), max(ia, ib)))
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata, q)
+        return float(pin.computeDistance(self.geom, self.gdata, k).min_distance)
+
     def is_collision_free(self, q: np.ndarray) -> bool:
         return not pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, True)
 

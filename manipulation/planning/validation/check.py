@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.graph import ConstraintGraph, compile_graph
-from manipulation.planning.validation.clearance import MarginViews, grasp_contact_pairs
+from manipulation.planning.validation.clearance import GRASP_CONTACT, MarginViews, grasp_contact_pairs
 from manipulation.planning.numerical import GraphConstraints
 from manipulation.planning.plan_file import Plan, outside_limits
 from manipulation.planning.validation.segment import SegmentValidator
@@ -134,19 +134,21 @@ class PlanChecker:
                     return f
         return None
 
-    def _touching_at_grasp(self, transition: str, contact) -> bool:
+    def _touching_at_grasp(self, transition: str, contact, q: np.ndarray) -> bool:
         """Whether ``contact`` joins a held object to its gripper's body at an end of
-        ``transition`` (not a collision: ``clearance.grasp_contact_pairs``)."""
+        ``transition``, overlapping by ``GRASP_CONTACT`` at most (not a collision:
+        ``clearance.grasp_contact_pairs``)."""
         if transition not in self._grasp_contacts:
             self._grasp_contacts[transition] = grasp_contact_pairs(self.scene, self.graph, self.graph.transition(transition))
         geom = self.scene.geom
         ia, ib = geom.getGeometryId(contact.geometry_a), geom.getGeometryId(contact.geometry_b)
         k = geom.findCollisionPair(pin.CollisionPair(min(ia, ib), max(ia, ib)))
-        return bool(self._grasp_contacts[transition][k])
+        return bool(self._grasp_contacts[transition][k]) and \
+            self.validator.checker.pair_distance(q, contact.geometry_a, contact.geometry_b) >= -GRASP_CONTACT
 
     def _sample(self, k, transition, where, q, cs, held, reference) -> Failure | None:
         if not self.validator.is_free(q):
-            contacts = [c for c in self.validator.checker.contacts(q) if not self._touching_at_grasp(transition, c)]
+            contacts = [c for c in self.validator.checker.contacts(q) if not self._touching_at_grasp(transition, c, q)]
             if contacts:
                 return Failure(k, transition, where, "collision: " + "; ".join(str(c) for c in contacts))
         view = self._with_margin(transition)

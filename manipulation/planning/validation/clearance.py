@@ -18,10 +18,10 @@ distance never changes along the leaf, so a margin would only refuse the leaf it
 (a placed object is 1 mm or less from its support): their margin is zero too.
 
 A held object and the body of its gripper (the link carrying a robot's gripper, the
-object carrying a magnet) are not checked at all where the grasp holds, nor on the
-approach that ends at it and the retreat that starts there: the handle may put the
-object against that body (a magnet's sphere on its cylinder), as a placement puts an
-object on its support (:func:`grasp_contact_pairs`).
+object carrying a magnet) may touch, overlapping by ``GRASP_CONTACT`` at most, where the
+grasp holds and on the approach that ends at it and the retreat that starts there (a
+negative margin): the handle may put the object against that body (a magnet's sphere on
+its cylinder), as a placement puts an object on its support (:func:`grasp_contact_pairs`).
 """
 
 from __future__ import annotations
@@ -31,6 +31,8 @@ import numpy as np
 from manipulation.graph import ConstraintGraph, Transition
 from manipulation.planning.validation.segment import SegmentValidator
 from manipulation.scene import Scene
+
+GRASP_CONTACT = 1e-3  # m a held object may overlap its gripper's body (touching, with the solver's slack)
 
 
 def rigid_groups(scene: Scene, graph: ConstraintGraph, state: str) -> np.ndarray:
@@ -90,31 +92,35 @@ def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: 
     t = graph.transition(transition)
     touching = grasp_contact_pairs(scene, graph, t)
     if margin <= 0.0 or not is_free_motion(scene, graph, t):
-        return np.where(touching, -np.inf, 0.0)
+        return np.where(touching, -GRASP_CONTACT, 0.0)
     groups = rigid_groups(scene, graph, t.containing)
     joints = [go.parentJoint for go in scene.geom.geometryObjects]
     rigid = np.array([groups[joints[p.first]] == groups[joints[p.second]] for p in pairs], dtype=bool)
-    return np.where(touching, -np.inf, np.where(rigid, 0.0, float(margin)))
+    return np.where(touching, -GRASP_CONTACT, np.where(rigid, 0.0, float(margin)))
 
 
 def grasp_contact_pairs(scene: Scene, graph: ConstraintGraph, t: Transition) -> np.ndarray:
     """Per collision pair, whether it joins an object to the body of a gripper that holds
     it at an end of ``t`` (the link carrying a robot's gripper, the object carrying a
-    magnet): they may touch at the grasp, as a placed object its support, so the pair is
-    not checked there (margin ``-inf``, HPP's constrained relative motion). At both ends:
-    the approach ends at the grasp, the retreat starts there."""
+    magnet): they may touch at the grasp, as a placed object its support, so the pair
+    may overlap by ``GRASP_CONTACT`` there (a negative margin). At both ends: the approach
+    ends at the grasp, the retreat starts there. A handle that sinks the gripper's body
+    deeper into the object is still a collision."""
     joints = _held_joint_pairs(scene, set(graph.state(t.source).grasps) | set(graph.state(t.target).grasps))
     parents = [go.parentJoint for go in scene.geom.geometryObjects]
     return np.array([tuple(sorted((parents[p.first], parents[p.second]))) in joints for p in scene.geom.collisionPairs], dtype=bool)
 
 
-def is_grasp_contact(scene: Scene, grasps, contact) -> bool:
-    """Whether ``contact`` (a :class:`~manipulation.scene.collision.Contact`) joins an
-    object to the body of a gripper that holds it in ``grasps`` (not a collision)."""
+def is_grasp_contact(scene: Scene, grasps, contact, checker, q: np.ndarray) -> bool:
+    """Whether ``contact`` (a :class:`~manipulation.scene.collision.Contact` at ``q``)
+    joins an object to the body of a gripper that holds it in ``grasps``, overlapping it
+    by ``GRASP_CONTACT`` at most (``checker`` measures it): no collision."""
     geom = scene.geom
     a = geom.geometryObjects[geom.getGeometryId(contact.geometry_a)].parentJoint
     b = geom.geometryObjects[geom.getGeometryId(contact.geometry_b)].parentJoint
-    return tuple(sorted((a, b))) in _held_joint_pairs(scene, grasps)
+    if tuple(sorted((a, b))) not in _held_joint_pairs(scene, grasps):
+        return False
+    return checker.pair_distance(q, contact.geometry_a, contact.geometry_b) >= -GRASP_CONTACT
 
 
 def _held_joint_pairs(scene: Scene, grasps) -> set[tuple[int, int]]:

@@ -199,16 +199,16 @@ class SegmentValidator:
         apart (module docstring); ``self`` when every margin is zero. The view has its own
         collision data (the margins live on the collision requests) and shares the rest."""
         margins = np.asarray(margins, dtype=float)
-        if margins.shape != self.margins.shape or ((margins < 0) & np.isfinite(margins)).any():
-            raise ValueError(f"margins must be {self.margins.size} non-negative distances (or -inf: not checked), one per collision pair")
-        if not (margins > 0).any() and np.isfinite(margins).all():
+        if margins.shape != self.margins.shape or not np.isfinite(margins).all():
+            raise ValueError(f"margins must be {self.margins.size} distances, one per collision pair")
+        if not margins.any():
             return self
         key = margins.tobytes()
         if key not in self._views:  # the transitions of one state share their margins
             view = copy.copy(self)
             view.margins = margins
             view.checker = _checker_with_margins(self.checker, margins)
-            view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, np.minimum(margins, 0.0)))
+            view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, margins))
             self._views[key] = view
         return self._views[key]
 
@@ -341,17 +341,18 @@ class ContinuousValidator(SegmentValidator):
         self.distance_queries = 0
         self.pair_distances = 0  # pairs measured, all queries together
         self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
-        self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
+        self._strict: np.ndarray | None = None  # pairs that must not touch, when some may (positions)
+        self._off = np.zeros(0, dtype=int)  # pairs a view switched off (positions, ``_unchecked``)
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
         if view is not self and view._margin is self._margin:  # a new view: its own distance results
             assert isinstance(view, ContinuousValidator)
             view._results = [view.checker.gdata.distanceResults[int(k)] for k in self._pairs]
-            margin = view.margins[self._pairs]
-            # a pair switched off (margin -inf) is never measured: infinitely far
-            view._off = np.flatnonzero(~np.isfinite(margin))
-            view._margin = np.where(np.isfinite(margin), margin, 0.0)
+            view._margin = view.margins[self._pairs]
+            # a pair that may touch (negative margin) is measured against it, not against 0
+            view._strict = np.flatnonzero(view._margin >= 0) if (view._margin < 0).any() else None
+            view._off = np.flatnonzero(_unchecked(self.scene.geom, view.margins)[self._pairs])
         return view
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
@@ -360,7 +361,7 @@ class ContinuousValidator(SegmentValidator):
         c = self.checker
         pin.computeDistances(c.model, c.data, c.geom, c.gdata, q)
         d = np.array([r.min_distance for r in self._results])
-        if self._off.size:
+        if self._off.size:  # switched off in this view: never measured
             d[self._off] = np.inf
         return d
 
@@ -419,7 +420,7 @@ class ContinuousValidator(SegmentValidator):
             if d is None:
                 d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s))
                 fresh = True
-                if _min(d, initial=np.inf) <= 0.0 or _min(d - margin, initial=np.inf) < 0.0:
+                if self._violates(d, margin):
                     return False, None
             if closing_moving is None:
                 return True, d
@@ -433,13 +434,20 @@ class ContinuousValidator(SegmentValidator):
                     stale = moving[steps < 1.0 - s]
                     d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale)
                     fresh = True
-                    if _min(d[stale]) <= 0.0 or _min(d[stale] - margin[stale]) < 0.0:
+                    if self._violates(d[stale], margin[stale]):
                         return False, None
                     continue
                 # close to contact: a distance buys little motion, plain checks are cheaper
                 return self._discrete_rest(q0, q1, s, discrete, certified), None
             s += certified
             d, fresh = d - closing * certified, False
+
+    def _violates(self, d: np.ndarray, margin: np.ndarray) -> bool:
+        """Whether distances ``d`` break their ``margin``: below it, or touching (``<= 0``)
+        where the margin is not negative (a negative one lets the pair touch)."""
+        if self._strict is None:
+            return _min(d, initial=np.inf) <= 0.0 or _min(d - margin, initial=np.inf) < 0.0
+        return bool(np.any((d < margin) | ((margin >= 0.0) & (d <= 0.0))))
 
     def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float, certified: float) -> bool:
         """Samples from ``s`` (whose distances were measured, certifying ``[s, s +
@@ -458,13 +466,24 @@ class ContinuousValidator(SegmentValidator):
 
 def _checker_with_margins(checker: CollisionChecker, margins: np.ndarray) -> CollisionChecker:
     """A checker of the same scene and active pairs that reports pair ``k`` in collision
-    when its geometries are less than ``margins[k]`` apart; a pair of margin ``-inf`` is
-    switched off (two bodies that touch by design, a held object and its gripper's body)."""
+    when its geometries are less than ``margins[k]`` apart (a negative margin: when they
+    overlap by more than it, two bodies that may touch). coal takes no negative margin
+    on a mesh: such a pair is switched off (:func:`_unchecked`)."""
     out = CollisionChecker(checker.scene)
-    out.set_active_pairs(np.asarray(checker.gdata.activeCollisionPairs, dtype=bool) & np.isfinite(margins))
-    for req, m in zip(out.gdata.collisionRequests, margins):
-        req.security_margin = float(m) if np.isfinite(m) else 0.0
+    off = _unchecked(checker.scene.geom, margins)
+    out.set_active_pairs(np.asarray(checker.gdata.activeCollisionPairs, dtype=bool) & ~off)
+    for req, m, o in zip(out.gdata.collisionRequests, margins, off):
+        req.security_margin = 0.0 if o else float(m)
     return out
+
+
+def _unchecked(geom: pin.GeometryModel, margins: np.ndarray) -> np.ndarray:
+    """Pairs of negative margin with a mesh (a BVH) among their geometries: coal cannot
+    test them against a negative margin, nor give a mesh a signed distance."""
+    def mesh(i: int) -> bool:
+        return isinstance(geom.geometryObjects[i].geometry, coal.BVHModelBase)
+
+    return np.array([m < 0 and (mesh(p.first) or mesh(p.second)) for m, p in zip(margins, geom.collisionPairs)], dtype=bool)
 
 
 @functools.lru_cache(maxsize=4096)

@@ -3,7 +3,7 @@ import pytest
 
 from manipulation.graph import compile_graph
 from manipulation.planning.validation.check import PlanChecker
-from manipulation.planning.validation.clearance import is_free_motion, pair_margins, with_security_margin
+from manipulation.planning.validation.clearance import GRASP_CONTACT, is_free_motion, pair_margins, with_security_margin
 from manipulation.planning.planner import plan
 from manipulation.planning.problem import BadStartOrGoal, PlanningProblem
 from ..conftest import scene_of
@@ -39,15 +39,15 @@ def test_pairs_rigid_on_the_leaf_keep_no_margin() -> None:
     joints = [go.parentJoint for go in scene.geom.geometryObjects]
     cp = scene.geom.collisionPairs
     on_wrist = [k for k in bar_left if {joints[cp[k].first], joints[cp[k].second]} & left_wrist]
-    # held bar and the hand holding it: not checked (they may touch at the grasp)
-    assert on_wrist and np.all(transfer[on_wrist] == -np.inf)
+    # held bar and the hand holding it: they may touch at the grasp (a negative margin)
+    assert on_wrist and np.all(transfer[on_wrist] == -GRASP_CONTACT)
     assert np.all(transfer[bar_right] == 0.01) and np.all(transfer[bar_tables] == 0.01)
     assert np.all(transit[bar_tables] == 0.0)  # the placed bar and the tables are both still
     arm = [k for k in bar_left if joints[cp[k].first] > 0 and joints[cp[k].second] > 0]  # the base is still too
     assert arm and np.all(transit[arm] == 0.01)
     assert np.all(transit[[k for k in bar_left if k not in arm]] == 0.0)
     approach = pair_margins(scene, graph, "left/gripper > bar/left_end | f_12", 0.01)
-    assert np.all(approach[on_wrist] == -np.inf) and np.all(np.delete(approach, on_wrist) == 0.0)
+    assert np.all(approach[on_wrist] == -GRASP_CONTACT) and np.all(np.delete(approach, on_wrist) == 0.0)
     assert np.all(pair_margins(scene, graph, "Loop | f", 0.0) == 0.0)
 
 
@@ -101,13 +101,21 @@ def _touching_at_grasp(scene, state: str, q, holder: str, held: str) -> None:
     return r.q
 
 
-def test_a_robot_gripper_may_touch_the_object_it_holds(tmp_path) -> None:
+def test_a_robot_gripper_may_touch_the_object_it_holds_not_sink_into_it(tmp_path) -> None:
     # the handle 8 mm off centre: a pad of the UR3's tool link sinks 0.5 mm into the box it holds
     scene = _variant(tmp_path, "ur3_box_table", ("        pose: {quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}",
                                                  "        pose: {xyz: [0, 0.008, 0], quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}"))
     _touching_at_grasp(scene, "ur3/gripper grasps box/handle", scene.q_init, "ur3", "box")
     result = plan(scene, "sequence", seed=0, timeout=60)  # the pick and place, through the grasp
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
+    # 10 mm off centre: the pad sinks 2.5 mm, a collision still (a handle inside the box)
+    deep = _variant(tmp_path, "ur3_box_table", ("        pose: {quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}",
+                                                "        pose: {xyz: [0, 0.010, 0], quat: [0, 0.7071067811865476, 0, 0.7071067811865476]}"))
+    graph = compile_graph(deep)
+    pp = PlanningProblem.of(deep, 0, 10.0, graph)
+    r = pp.constraints.state("ur3/gripper grasps box/handle").project(deep.q_init)
+    loop = next(t for t in graph.out_transitions("ur3/gripper grasps box/handle") if t.is_loop)
+    assert r.success and not pp.validator_for(loop.name).is_free(r.q)
 
 
 def test_a_magnet_may_touch_the_sphere_it_holds(tmp_path) -> None:
