@@ -14,7 +14,7 @@ import pinocchio as pin
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
 from manipulation.planning.validation.clearance import MarginViews
-from manipulation.planning.leaves.closed_chain import plan_in_closed_chain_leaf
+from manipulation.planning.leaves.closed_chain import plan_in_closed_chain_leaf, rigid_drift
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaves.base import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
@@ -211,8 +211,7 @@ class PlanningProblem:
             self.diagnostics.projection_failures[transition] += 1
             return None
         motion = LeafMotion.of(cs, qa, self.settings.projection_step, self.yaw_bounds)
-        rigid = self.rigid_pairs(transition) if motion.reduced is not None else frozenset()
-        validator = self.validator_for(transition)
+        validator, rigid = self.leaf_validator(transition, motion)
         straight = motion.straight(qa, qb)
         if straight is not None and validator.is_valid_path(straight, check_start=False, rigid=rigid):
             return straight
@@ -224,7 +223,8 @@ class PlanningProblem:
             # a closed chain (implicit constraints left): the constrained RRTConnect, which
             # shortens its path itself (its chords refined on the leaf)
             robots = self.scene.robot_slice()
-            path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, budget, np.arange(robots.start, robots.stop))
+            path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, budget, np.arange(robots.start, robots.stop),
+                                              rigid)
         elif self.settings.leaf_planner == "ompl":
             path = plan_in_reduced_leaf_ompl(motion.reduced, qa, qb, validator, budget, rigid=rigid)
         else:
@@ -242,6 +242,16 @@ class PlanningProblem:
         if self._margin_views is None:
             self._margin_views = MarginViews(self.scene, self.graph, self.validator)
         return self._margin_views(transition)
+
+    def leaf_validator(self, transition: str, motion: LeafMotion) -> tuple[SegmentValidator, frozenset[int]]:
+        """The validator of paths of ``motion`` along ``transition`` and the collision pairs
+        that keep their relative pose there (:meth:`rigid_pairs`): on a closed chain their
+        drift along a chord is the refined chords' (``closed_chain.rigid_drift``), on an
+        explicit leaf the lifted chords' (the validator's default)."""
+        validator, rigid = self.validator_for(transition), self.rigid_pairs(transition)
+        if motion.reduced is None:
+            validator = validator.with_rigid_drift(rigid_drift(motion.constraints, validator, rigid))
+        return validator, rigid
 
     def rigid_pairs(self, transition: str) -> frozenset[int]:
         """Collision pairs of a held object and the link of the gripper holding it, along

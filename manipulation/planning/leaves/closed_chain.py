@@ -51,6 +51,8 @@ RANGE = 0.5
 """Largest joint distance (rad) one extension moves toward a sample (OMPL's range)."""
 REFINEMENTS = 4
 """How many times a chord may be halved before its midpoint is on the leaf."""
+CHORD_DRIFT = 4.0
+"""Safety factor of :func:`rigid_drift` over the leading-order bound (2.25)."""
 
 
 @dataclass
@@ -197,6 +199,27 @@ class ClosedChainRRT:
         a, b = (i_new, j) if grow == 0 else (j, i_new)
         start, goal = trees[0].branch(a), trees[1].branch(b)
         return np.vstack([start, goal[::-1][1:]])
+
+
+def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: frozenset[int]) -> float:
+    r"""Bound (m) on how much the collision pairs ``rigid`` (a held object and the link of a
+    gripper holding it) close along one chord of a path on the leaf, for
+    ``validator.with_rigid_drift``: their distance then certifies a chord from one
+    query instead of the sum of their motions (a closed chain moves the object with both
+    arms, yet keeps it in both grippers).
+
+    On the leaf the two bodies keep their relative pose; off it, their relative pose
+    differs from the leaf's by the residual :math:`e` of the constraints (the grasp's
+    pose error :math:`[t, \log_3 R]`, or the object's root minus its substituted pose),
+    which moves a point at most :math:`\lVert e \rVert (1 + \rho)`, :math:`\rho` the
+    lever arm (``validator.rigid_reach``). Along a chord refined by
+    :func:`chord_on_leaf` the residual is at most the leaf's threshold :math:`\tau` at
+    both ends and at the midpoint; to leading order it is quadratic in the chord's
+    parameter, and a quadratic bounded by :math:`\tau` at 0, 1/2 and 1 is bounded by
+    :math:`1.25\,\tau` on [0, 1], so the relative pose changes by at most
+    :math:`2.25\,\tau` from either end: :data:`CHORD_DRIFT` :math:`\tau (1 + \rho)`."""
+    tau = constraints.settings.error_threshold
+    return CHORD_DRIFT * tau * (1.0 + validator.rigid_reach(rigid))
 
 
 def chord_on_leaf(constraints: ConstraintSet, a: np.ndarray, b: np.ndarray, depth: int = REFINEMENTS) -> np.ndarray | None:

@@ -257,8 +257,8 @@ class ManipulationRRT:
         if path is None:
             pp.diagnostics.projection_failures[e.name] += 1
             return None
-        rigid = pp.rigid_pairs(e.name) if motion.reduced is not None else frozenset()
-        kept = path[:_valid_prefix(pp.validator_for(e.name), path, rigid) + 1]
+        validator, rigid = pp.leaf_validator(e.name, motion)
+        kept = path[:_valid_prefix(validator, path, rigid) + 1]
         if len(kept) < len(path):
             pp.diagnostics.collision_failures[e.name] += 1
         if len(kept) < 2 or pin.distance(pp.model, kept[0], kept[-1]) < 1e-3:
@@ -403,7 +403,7 @@ def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]
         if len(s.waypoints) > 2:
             cs = pp.constraints.path(s.transition, s.waypoints[0])
             motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step, pp.yaw_bounds)
-            rigid = pp.rigid_pairs(s.transition) if motion.reduced is not None else frozenset()
-            s = s.with_path(shortcut(s.waypoints, motion, pp.validator_for(s.transition), pp.rng, attempts=SHORTCUT_ATTEMPTS, rigid=rigid))
+            validator, rigid = pp.leaf_validator(s.transition, motion)
+            s = s.with_path(shortcut(s.waypoints, motion, validator, pp.rng, attempts=SHORTCUT_ATTEMPTS, rigid=rigid))
         result.append(s)
     return result

@@ -173,6 +173,12 @@ class PairBound:
         return self.lin @ lin + self.ang @ ang, self.bound.of_speeds(lin, ang)
 
 
+RIGID_DRIFT = 1e-4
+"""Bound (m) on how much a held object moves relative to its gripper along one chord of a
+lifted path: the chord deviates from the leaf by at most 2.5e-5 at its midpoint
+(``leaf.ReducedLeaf``), with a margin for rotation times the object's size."""
+
+
 class SegmentValidator:
     """Collision checks of configurations and of straight segments between them.
 
@@ -193,6 +199,7 @@ class SegmentValidator:
         self.sampler = self.checker
         self._views: dict[bytes, SegmentValidator] = {}  # shared with the views
         self.checks = 0
+        self.rigid_drift = RIGID_DRIFT  # see ContinuousValidator (sampling needs no hint)
 
     def with_margin(self, margins: np.ndarray) -> "SegmentValidator":
         """A view of this validator that keeps collision pair ``k`` at least ``margins[k]``
@@ -211,6 +218,27 @@ class SegmentValidator:
             view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, 0.0))
             self._views[key] = view
         return self._views[key]
+
+    def with_rigid_drift(self, drift: float) -> "SegmentValidator":
+        """A view of this validator whose ``rigid`` pairs close by at most ``drift`` (m)
+        along one piece, for paths whose chords deviate from their leaf by more than a
+        lifted path's (a closed chain's refined chords: ``closed_chain.rigid_drift``)."""
+        if drift == self.rigid_drift:
+            return self
+        view = copy.copy(self)
+        view.rigid_drift = float(drift)
+        return view
+
+    def rigid_reach(self, rigid: frozenset[int]) -> float:
+        """The largest distance of a point of a geometry of the ``rigid`` pairs from its
+        own joint's origin, both geometries of a pair summed (the lever arm by which a
+        relative rotation of the two bodies moves their closest points)."""
+        geom, radius = self.scene.geom, self.bound._radius
+        reach = 0.0
+        for k in rigid:
+            p = geom.collisionPairs[k]
+            reach = max(reach, sum(float(radius[g, geom.geometryObjects[g].parentJoint]) for g in (p.first, p.second)))
+        return reach
 
     def closest_pair(self, q: np.ndarray) -> tuple[str, float] | None:
         """The pair of geometries closest to its margin at ``q`` among those that violate it
@@ -299,10 +327,6 @@ DISTANCE_PAYS = 4.0
 certifies at least this many discrete steps."""
 
 
-RIGID_DRIFT = 1e-4
-"""Bound (m) on how much a held object moves relative to its gripper along one chord of a
-lifted path: the chord deviates from the leaf by at most 2.5e-5 at its midpoint
-(``leaf.ReducedLeaf``), with a margin for rotation times the object's size."""
 
 
 class ContinuousValidator(SegmentValidator):
@@ -395,7 +419,7 @@ class ContinuousValidator(SegmentValidator):
         """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at ``q0``."""
         closing, per_geometry = self._closing(pin.difference(self.model, q0, q1))
         if held.size:
-            closing[held] = np.minimum(closing[held], RIGID_DRIFT)
+            closing[held] = np.minimum(closing[held], self.rigid_drift)
         # ufunc reductions: the ndarray methods add ~1 us of Python each, in the inner loop
         total = float(_max(per_geometry, initial=0.0))
         if total <= 0.0:
