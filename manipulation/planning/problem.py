@@ -14,7 +14,7 @@ import pinocchio as pin
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
 from manipulation.planning.validation.clearance import MarginViews
-from manipulation.planning.leaves.closed_chain import plan_in_closed_chain_leaf, rigid_drift
+from manipulation.planning.leaves.closed_chain import closed_chain_iterations, plan_in_closed_chain_leaf, rigid_drift
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaves.base import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
@@ -204,7 +204,8 @@ class PlanningProblem:
     def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0) -> np.ndarray | None:
         """Waypoints of a valid path along ``transition`` from ``qa`` to ``qb`` (``qb`` on
         the leaf through ``qa``): the straight move if valid, else (``plan_budget`` > 0)
-        RRTConnect in the leaf for at most that many seconds, shortened by shortcuts."""
+        RRTConnect in the leaf for at most that many seconds (on a closed chain, as many
+        iterations as ``closed_chain_iterations`` gives it), shortened by shortcuts."""
         self.check_time()
         cs = self.constraints.path(transition, qa)
         if not cs.is_satisfied(qb, 10 * cs.settings.error_threshold):
@@ -221,10 +222,12 @@ class PlanningProblem:
         budget = min(plan_budget, max(0.0, self.time_left()))
         if motion.reduced is None:
             # a closed chain (implicit constraints left): the constrained RRTConnect, which
-            # shortens its path itself (its chords refined on the leaf)
+            # shortens its path itself (its chords refined on the leaf); it counts
+            # iterations, so that a seed plans the same path on any machine, and stops at
+            # the plan's deadline only to fail
             robots = self.scene.robot_slice()
-            path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, budget, np.arange(robots.start, robots.stop),
-                                              rigid)
+            path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, closed_chain_iterations(plan_budget),
+                                              np.arange(robots.start, robots.stop), rigid, self.deadline)
         elif self.settings.leaf_planner == "ompl":
             path = plan_in_reduced_leaf_ompl(motion.reduced, qa, qb, validator, budget, rigid=rigid)
         else:

@@ -19,7 +19,8 @@ only through the leaf's own projector, as CBiRRT (Berenson et al., 2009) and OMP
   becomes a node;
 - **connect** (RRTConnect's CONNECT): the other tree extends greedily toward that node,
   piece after piece, until it reaches it (the trees meet) or stops short;
-- the trees swap roles every iteration, until they meet or the time budget is spent.
+- the trees swap roles every iteration, until they meet or the iteration budget is
+  spent (an iteration: one sample, its extension and the other tree's connect).
 
 Every chord between consecutive waypoints joins two projected samples at most
 ``2 projection_step`` apart (the projector's jump bound), so that the straight
@@ -31,11 +32,14 @@ get there is cut off like a colliding one. The path found is the start tree's br
 and the goal tree's branch reversed; ``shortcut.py`` then shortens it with the same
 projected straight moves (``leaf.LeafMotion``), whose chords are refined the same way.
 
-Same generator state, same path: the clock only decides when to give up.
+Same generator state, same path: the budget counts iterations, not seconds, so that a
+loaded machine plans what a quiet one does; the deadline is a safety limit that only turns
+a search still running into a failure, never into another path.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -51,6 +55,10 @@ RANGE = 0.5
 """Largest joint distance (rad) one extension moves toward a sample (OMPL's range)."""
 REFINEMENTS = 4
 """How many times a chord may be halved before its midpoint is on the leaf."""
+ITERATIONS_PER_SECOND = 40.0
+"""Iteration budget per second of a motion's planning budget (``PlanningProblem.connect``):
+about what a quiet machine runs on the two-arm problems, where most searches meet
+within 30 iterations."""
 CHORD_DRIFT = 4.0
 """Safety factor of :func:`rigid_drift` over the leading-order bound (2.25)."""
 
@@ -103,6 +111,8 @@ class ClosedChainRRT:
     rigid: frozenset[int] = frozenset()
     extensions: int = 0
     """Extensions tried in the last :meth:`plan` (for diagnostics and tests)."""
+    iterations: int = 0
+    """Iterations run in the last :meth:`plan`."""
 
     def __post_init__(self) -> None:
         self.slots = np.asarray(self.slots, dtype=int)
@@ -115,18 +125,21 @@ class ClosedChainRRT:
     def model(self) -> pin.Model:
         return self.constraints.model
 
-    def plan(self, qa: np.ndarray, qb: np.ndarray, timeout: float) -> np.ndarray | None:
+    def plan(self, qa: np.ndarray, qb: np.ndarray, iterations: int, deadline: float = math.inf) -> np.ndarray | None:
         """Waypoints of a collision-free path on the leaf from ``qa`` to ``qb`` (both on
-        it, both ends exact), or ``None`` when the trees have not met within ``timeout``
-        seconds."""
-        deadline = time.monotonic() + timeout
+        it, both ends exact), or ``None`` when the trees have not met within
+        ``iterations`` iterations or when the clock (``time.monotonic``) passes
+        ``deadline`` first."""
         qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
         trees = (_Tree(), _Tree())
         trees[0].add(qa, -1, qa[None, :], self.slots)
         trees[1].add(qb, -1, qb[None, :], self.slots)
-        self.extensions = 0
+        self.extensions = self.iterations = 0
         grow, other = 0, 1
-        while time.monotonic() < deadline:
+        for _ in range(iterations):
+            if time.monotonic() > deadline:
+                return None
+            self.iterations += 1
             target = self._sample(qa)
             if target is not None:
                 i_new, _ = self._extend(trees[grow], trees[grow].nearest(target[self.slots]), target, self.range)
@@ -151,7 +164,7 @@ class ClosedChainRRT:
         """Extend ``tree`` from its node nearest ``target`` toward it, piece after piece
         (each at most ``range`` long), until it gets there or stops short."""
         i = tree.nearest(target[self.slots])
-        while time.monotonic() < deadline:
+        while time.monotonic() <= deadline:
             j, reached = self._extend(tree, i, target, self.range)
             if j is None:
                 return i, False
@@ -255,16 +268,23 @@ def chords_on_leaf(constraints: ConstraintSet, waypoints: np.ndarray) -> np.ndar
 
 
 def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
-                              rng: np.random.Generator, timeout: float, slots: np.ndarray,
-                              rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
+                              rng: np.random.Generator, iterations: int, slots: np.ndarray,
+                              rigid: frozenset[int] = frozenset(), deadline: float = math.inf) -> np.ndarray | None:
     """Waypoints of a valid path from ``qa`` to ``qb`` on the closed-chain leaf of
     ``motion`` (:class:`ClosedChainRRT`, then ``shortcut.py``), or ``None`` when the
-    trees have not met within ``timeout`` seconds."""
-    if timeout <= 0:
+    trees have not met within ``iterations`` iterations (or before ``deadline``, a safety
+    limit). ``validator``: the leaf's (``PlanningProblem.leaf_validator``)."""
+    if iterations <= 0:
         return None
     planner = ClosedChainRRT(motion.constraints, validator, rng, slots, motion.projection_step, rigid=rigid)
-    path = planner.plan(qa, qb, timeout)
+    path = planner.plan(qa, qb, iterations, deadline)
     return None if path is None else shortened(path, motion, validator, rng, rigid)
+
+
+def closed_chain_iterations(budget: float) -> int:
+    """The iteration budget of a closed-chain search given ``budget`` seconds of planning
+    (:data:`ITERATIONS_PER_SECOND`)."""
+    return int(math.ceil(ITERATIONS_PER_SECOND * budget))
 
 
 def shortened(path: np.ndarray, motion: LeafMotion, validator: SegmentValidator, rng: np.random.Generator,

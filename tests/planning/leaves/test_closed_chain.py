@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.planning.validation.check import PlanChecker
+from manipulation.planning.leaves import closed_chain
 from manipulation.planning.leaves.closed_chain import ClosedChainRRT, shortened
 from manipulation.planning.leaves.base import LeafMotion
 from manipulation.planning.plan_file import Plan, Segment, file_sha256
@@ -41,8 +42,13 @@ def _motion(pp: PlanningProblem) -> LeafMotion:
 
 
 def _planner(pp: PlanningProblem) -> ClosedChainRRT:
-    r = pp.scene.robot_slice()
-    return ClosedChainRRT(_motion(pp).constraints, pp.validator, pp.rng, np.arange(r.start, r.stop), pp.settings.projection_step)
+    """The planner as ``PlanningProblem.connect`` makes it: the loop's validator, the bar
+    and the grippers holding it certified by their distance (``closed_chain.rigid_drift``)."""
+    r, motion = pp.scene.robot_slice(), _motion(pp)
+    validator, rigid = pp.leaf_validator(_loop(pp), motion)
+    assert rigid and validator.rigid_drift > 0
+    return ClosedChainRRT(motion.constraints, validator, pp.rng, np.arange(r.start, r.stop), pp.settings.projection_step,
+                          rigid=rigid)
 
 
 def _as_plan(pp: PlanningProblem, path: np.ndarray) -> Plan:
@@ -86,7 +92,7 @@ def test_the_planner_lifts_the_bar_over_the_wall() -> None:
 def test_shortcuts_shorten_a_projected_path_and_keep_it_valid() -> None:
     pp = _problem(seed=1)
     planner, motion = _planner(pp), _motion(pp)
-    raw = planner.plan(pp.q_start, pp.q_goal, 20.0)
+    raw = planner.plan(pp.q_start, pp.q_goal, 500)
     assert raw is not None and planner.extensions > 1
     short = shortened(raw, motion, pp.validator, pp.rng)
     assert motion.length(short) < motion.length(raw)
@@ -94,25 +100,30 @@ def test_shortcuts_shorten_a_projected_path_and_keep_it_valid() -> None:
     assert dense_problems(pp.scene, _as_plan(pp, short)) == []
 
 
-def test_same_seed_same_path() -> None:
+def test_same_seed_same_path(monkeypatch) -> None:
     paths = []
     for _ in range(2):
         pp = _problem(seed=3)
         paths.append(pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=20.0))
     assert paths[0] is not None and np.array_equal(paths[0], paths[1])
+    # a machine 1000 times slower plans the same path: the budget counts iterations
+    clock = iter(np.arange(0.0, 1e9, 1.0))
+    monkeypatch.setattr(closed_chain.time, "monotonic", lambda: float(next(clock)))
+    pp = _problem(seed=3)
+    pp.deadline = np.inf
+    assert np.array_equal(pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=20.0), paths[0])
 
 
-def test_the_time_budget_is_honoured(problem_variant) -> None:
+def test_the_iteration_budget_and_the_deadline_are_honoured(problem_variant) -> None:
     # a wall 2 m high: the chain cannot get the bar over it
     tall = problem_variant(PROBLEM, ("size: [0.3, 0.04, 0.12]}\n    pose: {xyz: [0.4, 0.0, 0.06]}",
                                      "size: [0.3, 0.04, 2.0]}\n    pose: {xyz: [0.4, 0.0, 1.0]}"))
     pp = _problem(scene=build_scene(load_problem(tall)))
     planner = _planner(pp)
-    t0 = time.monotonic()
-    assert planner.plan(pp.q_start, pp.q_goal, 0.5) is None
-    elapsed = time.monotonic() - t0
-    assert 0.5 <= elapsed < 0.8 and planner.extensions > 0
-    t0 = time.monotonic()
-    assert pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=0.3) is None
-    assert time.monotonic() - t0 < 0.6
+    assert planner.plan(pp.q_start, pp.q_goal, 5) is None
+    assert planner.iterations == 5 and planner.extensions > 0
+    # the deadline only fails: a passed one stops the search before its first iteration
+    assert planner.plan(pp.q_start, pp.q_goal, 1000, deadline=time.monotonic()) is None
+    assert planner.iterations == 0
+    assert pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=0.1) is None
     assert pp.diagnostics.collision_failures[_loop(pp)] == 1
