@@ -75,10 +75,12 @@ class ProgressiveProjector:
         # progress is measured on the free coordinates: those follow the straight path,
         # an explicit output (an object following the arm) need not approach its end pose
         to_goal_history, step_history = [self._free_distance(q0, goal)], []
+        levels = None  # at the last sample, from its projection
         for k in range(1, n + 1):
             t = k / n
             target = pin.interpolate(model, q0, q1, t)
-            res = cs.project(self._toward(samples[-1], target), wrap_angles=False)
+            res = cs.project(self._toward(samples[-1], target, levels), wrap_angles=False)
+            levels = res.levels
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")
             jump = float(pin.distance(model, samples[-1], res.q))
@@ -107,16 +109,18 @@ class ProgressiveProjector:
         cs = self.constraints
         return float(np.linalg.norm(cs.free_tangent(a, pin.difference(cs.model, a, b))))
 
-    def _toward(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+    def _toward(self, q: np.ndarray, target: np.ndarray, levels: list | None = None) -> np.ndarray:
         r"""The Newton guess for the next sample: from the previous sample ``q`` towards
         ``target`` along the leaf's tangent space, :math:`q \oplus (I - J^+ J)(target
         \ominus q)` (HPP's ``projectOnKernel``): aiming at the straight path's own point,
-        not adding its increments, keeps the samples from drifting along the leaf."""
+        not adding its increments, keeps the samples from drifting along the leaf.
+        ``levels``: the constraints' levels at ``q`` when its projection returned them."""
         cs = self.constraints
         if not cs.implicit:
             return target  # substitution alone puts it on the leaf
         d = cs.free_tangent(q, pin.difference(cs.model, q, target))
-        levels = cs.levels(q, jacobian=True)
+        if levels is None:
+            levels = cs.levels(q, jacobian=True)
         if levels:
             J = np.vstack([J for _, J in levels])
             if J.size:

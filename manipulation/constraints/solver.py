@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import re
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -75,6 +75,10 @@ class SolverResult:
     status: str
     """``"converged"``, ``"max_iterations"``, ``"stalled"`` (no descent at any damping) or
     ``"non_finite"`` (the constraints are not finite at the start)."""
+    levels: list | None = field(default=None, repr=False, compare=False)
+    """When converged, the levels (error, Jacobian) at ``q`` as ``NewtonProblem.levels``
+    gave them: a caller moving on from ``q`` along the leaf's tangent space (the path
+    projector) needs no evaluation of its own."""
 
 
 class NewtonProblem(Protocol):
@@ -244,7 +248,7 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
     for it in range(settings.max_iterations):
         norm2 = sum(norms)
         if norm2 <= threshold2:
-            return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged")
+            return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged", levels)
         if n_free == 0:
             return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
         k = _first_unsatisfied(norms, threshold2)
@@ -316,4 +320,4 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
     norm2 = sum(norms)
     success = norm2 <= threshold2
     status = "converged" if success else "max_iterations"
-    return SolverResult(success, q, float(np.sqrt(norm2)), settings.max_iterations, status)
+    return SolverResult(success, q, float(np.sqrt(norm2)), settings.max_iterations, status, levels if success else None)
