@@ -33,21 +33,17 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from hpp_common import (apply_settings, common_arguments, make_planner, project,  # noqa: E402
-                        reproducible, solve_runs)
+from hpp_common import (apply_margins, apply_settings, common_arguments, finish, load_ur3, main,  # noqa: E402
+                        project, reproducible)
 
 if __name__ == "__main__":
     reproducible()
 
 import argparse  # noqa: E402
-import time  # noqa: E402
 from math import pi  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-UR3_URDF = "package://example-robot-data/robots/ur_description/urdf/ur3_gripper.urdf"
-UR3_SRDF = "package://example-robot-data/robots/ur_description/srdf/ur3_gripper.srdf"
-ARM_BOUNDS = {"shoulder_pan_joint": [-pi, 4.0], "shoulder_lift_joint": [-pi, 0.0], "elbow_joint": [-2.6, 2.6]}
 WORKSPACE = [-0.4, 1.2, -0.6, 0.6, -0.1, 0.8]
 REST = [pi / 6, -pi / 2, pi / 2, 0.0, 0.0, 0.0]
 # a handle's frame as x y z qw qx qy qz (SRDF order); the YAML writes quaternions x y z w
@@ -118,16 +114,11 @@ def build(name: str, planner_kind: str, max_iter: int, timeout: float) -> dict:
     from pinocchio import SE3, Quaternion
     from pyhpp.manipulation import Device, Graph, Problem, urdf
     from pyhpp.manipulation.constraint_graph_factory import ConstraintGraphFactory, Rule
-    from pyhpp.manipulation.security_margins import SecurityMargins
 
     spec = PROBLEMS[name]
     robot = Device("dual-arm-" + name)
-    urdf.loadModel(robot, 0, "left", "anchor", UR3_URDF, UR3_SRDF, SE3.Identity())
-    urdf.loadModel(robot, 0, "right", "anchor", UR3_URDF, UR3_SRDF,
-                   SE3(Quaternion(0, 0, 0, 1), np.array([0.8, 0.0, 0.0])))  # (w, x, y, z): pi about z
-    for arm in ("left", "right"):
-        for joint, bounds in ARM_BOUNDS.items():
-            robot.setJointBounds(f"{arm}/{joint}", bounds)
+    load_ur3(robot, "left", SE3.Identity())
+    load_ur3(robot, "right", SE3(Quaternion(0, 0, 0, 1), np.array([0.8, 0.0, 0.0])))  # (w, x, y, z): pi about z
     urdf.loadModelFromString(robot, 0, "bar", "freeflyer", box_urdf("bar", [0.2, 0.04, 0.04], 0.1), bar_srdf(spec),
                              SE3.Identity())
     robot.setJointBounds("bar/root_joint", WORKSPACE + [-1.0001, 1.0001] * 4)
@@ -152,9 +143,7 @@ def build(name: str, planner_kind: str, max_iter: int, timeout: float) -> dict:
     rules.append(Rule(["left/gripper", "right/gripper"], ["^(bar/left_end)?$", "^(bar/right_end)?$"], True))
     factory.setRules(rules)
     factory.generate()
-    margins = SecurityMargins(problem, factory, ["left", "right", "bar"], robot)
-    margins.defaultMargin = spec["margin"]
-    margins.apply()
+    apply_margins(problem, factory, robot, ["left", "right", "bar"], spec["margin"])
     settings = apply_settings(problem, robot)
     graph.initialize()
 
@@ -163,31 +152,16 @@ def build(name: str, planner_kind: str, max_iter: int, timeout: float) -> dict:
         return project(graph, spec["state"], np.array(list(left) + list(right) + list(xyz) + [0, 0, 0, 1.0]))
 
     q_init, q_goal = configuration(spec["init"]), configuration(spec["goal"])
-    problem.initConfig(q_init)
-    problem.addGoalConfig(q_goal)
-    problem.constraintGraph(graph)
-    planner = make_planner(problem, planner_kind, max_iter, timeout)
-    for q, what in ((q_init, "init"), (q_goal, "goal")):
-        valid = problem.isConfigValid(q)
-        print(f"# {what}: state {graph.getStateFromConfiguration(q)!r}, valid {valid}")
-    return {"problem": problem, "graph": graph, "planner": planner, "q_init": q_init, "q_goal": q_goal,
-            "settings": settings, "model": robot.model()}
+    return finish(problem, graph, robot, planner_kind, max_iter, timeout, q_init, q_goal, settings)
 
 
-def main() -> None:
+def cli() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--problem", choices=sorted(PROBLEMS), required=True)
     common_arguments(ap)
     args = ap.parse_args()
-    t0 = time.perf_counter()
-    ctx = build(args.problem, args.planner, args.max_iter, args.timeout)
-    print(ctx["settings"])
-    print(f"# problem=dual_arm_{args.problem} planner={args.planner} setup={time.perf_counter() - t0:.3f}s "
-          f"PYTHONHASHSEED={os.environ.get('PYTHONHASHSEED')}")
-    solve_runs("dual_arm_" + args.problem, args.planner, ctx["planner"], ctx["problem"], ctx["graph"],
-               ctx["q_init"], ctx["q_goal"], args.seed, args.runs,
-               ctx["model"] if args.verify else None)
+    main("dual_arm_" + args.problem, lambda: build(args.problem, args.planner, args.max_iter, args.timeout), args)
 
 
 if __name__ == "__main__":
-    main()
+    cli()

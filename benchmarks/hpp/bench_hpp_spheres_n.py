@@ -21,22 +21,18 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from hpp_common import (apply_settings, common_arguments, comparison, make_planner,  # noqa: E402
-                        reproducible, solve_runs)
+from hpp_common import (apply_margins, apply_settings, common_arguments, comparison, finish,  # noqa: E402
+                        load_ur3, main, reproducible)
 
 if __name__ == "__main__":
     reproducible()
 
 import argparse  # noqa: E402
-import time  # noqa: E402
-from math import pi  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from spheres_layout import ARM, Z, goal_positions, init_positions  # noqa: E402
 
-UR3_URDF = "package://example-robot-data/robots/ur_description/urdf/ur3_gripper.urdf"
-UR3_SRDF = "package://example-robot-data/robots/ur_description/srdf/ur3_gripper.srdf"
 ENV = "package://hpp_environments/{}/construction_set/{}.{}"
 MARGIN = 0.01
 
@@ -69,10 +65,9 @@ def build(n: int, planner_kind: str, max_iter: int, timeout: float) -> dict:
     from pinocchio import SE3
     from pyhpp.manipulation import Device, Graph, Problem, urdf
     from pyhpp.manipulation.constraint_graph_factory import ConstraintGraphFactory
-    from pyhpp.manipulation.security_margins import SecurityMargins
 
     robot = Device(f"ur3-{n}-spheres")
-    urdf.loadModel(robot, 0, "ur3", "anchor", UR3_URDF, UR3_SRDF, SE3.Identity())
+    load_ur3(robot, "ur3", SE3.Identity())
     objects = [f"sphere{i}" for i in range(n)]
     for o in objects:
         urdf.loadModel(robot, 0, o, "freeflyer", ENV.format("urdf", "sphere", "urdf"), ENV.format("srdf", "sphere", "srdf"),
@@ -81,8 +76,6 @@ def build(n: int, planner_kind: str, max_iter: int, timeout: float) -> dict:
         robot.handles()[o + "/handle"].mask = [True, True, True, False, True, True]
     urdf.loadModel(robot, 0, "ground", "anchor", ENV.format("urdf", "ground", "urdf"), ENV.format("srdf", "ground", "srdf"),
                    SE3.Identity())
-    for joint, bounds in (("shoulder_pan_joint", [-pi, 4]), ("shoulder_lift_joint", [-pi, 0]), ("elbow_joint", [-2.6, 2.6])):
-        robot.setJointBounds("ur3/" + joint, bounds)
 
     problem = Problem(robot)
     graph = Graph("graph", robot, problem)
@@ -100,9 +93,7 @@ def build(n: int, planner_kind: str, max_iter: int, timeout: float) -> dict:
     for i, o in enumerate(objects):
         for name in (f"ur3/gripper > {o}/handle | f_23", f"ur3/gripper < {o}/handle | 0-{i}_32"):
             graph.addNumericalConstraintsToTransition(graph.getTransition(name), [constraints[f"place_{o}/complement"]])
-    margins = SecurityMargins(problem, factory, ["ur3", *objects], robot)
-    margins.defaultMargin = MARGIN
-    margins.apply()
+    apply_margins(problem, factory, robot, ["ur3", *objects], MARGIN)
     # the hand-written placements are no contact surfaces, so SecurityMargins cannot know
     # that a sphere lies on the ground: no margin there (as ours has none for a placed object)
     for t in graph.getTransitions():
@@ -115,30 +106,16 @@ def build(n: int, planner_kind: str, max_iter: int, timeout: float) -> dict:
         return np.array(ARM + sum((list(p) + [0, 0, 0, 1.0] for p in spots), []))
 
     q_init, q_goal = configuration(init_positions(n)), configuration(goal_positions(n))
-    problem.initConfig(q_init)
-    problem.addGoalConfig(q_goal)
-    problem.constraintGraph(graph)
-    planner = make_planner(problem, planner_kind, max_iter, timeout)
-    for q, what in ((q_init, "init"), (q_goal, "goal")):
-        print(f"# {what}: state {graph.getStateFromConfiguration(q)!r}, valid {problem.isConfigValid(q)}")
-    return {"problem": problem, "graph": graph, "planner": planner, "q_init": q_init, "q_goal": q_goal,
-            "settings": settings, "model": robot.model()}
+    return finish(problem, graph, robot, planner_kind, max_iter, timeout, q_init, q_goal, settings)
 
 
-def main() -> None:
+def cli() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, required=True, help="number of spheres")
     common_arguments(ap)
     args = ap.parse_args()
-    t0 = time.perf_counter()
-    ctx = build(args.n, args.planner, args.max_iter, args.timeout)
-    print(ctx["settings"])
-    print(f"# problem=ur3_{args.n}_spheres planner={args.planner} setup={time.perf_counter() - t0:.3f}s "
-          f"PYTHONHASHSEED={os.environ.get('PYTHONHASHSEED')}")
-    solve_runs(f"ur3_{args.n}_spheres", args.planner, ctx["planner"], ctx["problem"], ctx["graph"],
-               ctx["q_init"], ctx["q_goal"], args.seed, args.runs,
-               ctx["model"] if args.verify else None)
+    main(f"ur3_{args.n}_spheres", lambda: build(args.n, args.planner, args.max_iter, args.timeout), args)
 
 
 if __name__ == "__main__":
-    main()
+    cli()

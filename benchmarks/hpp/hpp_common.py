@@ -28,6 +28,11 @@ import sys
 import time
 
 WAYPOINT_SUFFIXES = ("_pregrasp", "_intersec", "_preplace")
+UR3_URDF = "package://example-robot-data/robots/ur_description/urdf/ur3_gripper.urdf"
+UR3_SRDF = "package://example-robot-data/robots/ur_description/srdf/ur3_gripper.srdf"
+UR3_BOUNDS = {"shoulder_pan_joint": [-3.141592653589793, 4.0], "shoulder_lift_joint": [-3.141592653589793, 0.0],
+              "elbow_joint": [-2.6, 2.6]}
+"""HPP's UR3 bounds (hpp_benchmark), which our problem files give too."""
 
 
 def reproducible(hash_seed: str = "0") -> None:
@@ -70,6 +75,53 @@ def apply_settings(problem, robot) -> str:
         problem.pathProjector(ProgressiveProjector(problem.distance(), problem.steeringMethod(), 0.01))
     return (f"# settings: {name} projector={type(problem.pathProjector()).__name__} "
             f"validation={type(problem.pathValidation()).__name__}")
+
+
+def load_ur3(robot, name: str, placement) -> None:
+    """A UR3 + gripper (example-robot-data) named ``name`` at ``placement`` (a pinocchio
+    SE3), anchored, with :data:`UR3_BOUNDS`."""
+    from pyhpp.manipulation import urdf
+
+    urdf.loadModel(robot, 0, name, "anchor", UR3_URDF, UR3_SRDF, placement)
+    for joint, bounds in UR3_BOUNDS.items():
+        robot.setJointBounds(f"{name}/{joint}", bounds)
+
+
+def apply_margins(problem, factory, robot, names, margin: float):
+    """pyhpp's ``SecurityMargins``: ``margin`` between the bodies of ``names`` on every
+    transition, 0 between a gripper and what it holds (and an object and its support)."""
+    from pyhpp.manipulation.security_margins import SecurityMargins
+
+    margins = SecurityMargins(problem, factory, list(names), robot)
+    margins.defaultMargin = margin
+    margins.apply()
+    return margins
+
+
+def finish(problem, graph, robot, planner_kind: str, max_iter: int, timeout: float, q_init, q_goal, settings: str) -> dict:
+    """Init and goal set, the graph handed to the problem, the planner made
+    (:func:`make_planner`); prints the state and validity of both ends and returns what
+    :func:`main` needs."""
+    problem.initConfig(q_init)
+    problem.addGoalConfig(q_goal)
+    problem.constraintGraph(graph)
+    planner = make_planner(problem, planner_kind, max_iter, timeout)
+    for q, what in ((q_init, "init"), (q_goal, "goal")):
+        print(f"# {what}: state {graph.getStateFromConfiguration(q)!r}, valid {problem.isConfigValid(q)}")
+    return {"problem": problem, "graph": graph, "planner": planner, "q_init": q_init, "q_goal": q_goal,
+            "settings": settings, "model": robot.model()}
+
+
+def main(name: str, build, args) -> None:
+    """Build the problem (``build()`` returns :func:`finish`'s dict), print the settings and
+    the set-up time, then :func:`solve_runs` with ``args`` (:func:`common_arguments`)."""
+    t0 = time.perf_counter()
+    ctx = build()
+    print(ctx["settings"])
+    print(f"# problem={name} planner={args.planner} setup={time.perf_counter() - t0:.3f}s "
+          f"PYTHONHASHSEED={os.environ.get('PYTHONHASHSEED')}")
+    solve_runs(name, args.planner, ctx["planner"], ctx["problem"], ctx["graph"], ctx["q_init"], ctx["q_goal"],
+               args.seed, args.runs, ctx["model"] if args.verify else None)
 
 
 def comparison(*names: str):
