@@ -236,7 +236,8 @@ class PlanningProblem:
             self.diagnostics.collision_failures[transition] += 1
             self.check_time()
             return None
-        return path if motion.reduced is None else shortcut(path, motion, validator, self.rng, rigid=rigid)
+        # its straight move was found invalid above: no shortcut tries it again
+        return path if motion.reduced is None else shortcut(path, motion, validator, self.rng, rigid=rigid, whole_first=False)
 
     def validator_for(self, transition: str) -> SegmentValidator:
         """The validator of paths along ``transition``: :attr:`validator` keeping

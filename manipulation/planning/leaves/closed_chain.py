@@ -197,14 +197,19 @@ class ClosedChainRRT:
 
     def _valid_prefix(self, waypoints: np.ndarray) -> tuple[np.ndarray, bool]:
         """The waypoints (refined chords included) up to the first chord that leaves the
-        leaf after refinement or collides, and whether that is all of them."""
-        out = [waypoints[0]]
+        leaf after refinement or collides, and whether that is all of them. The refined
+        chords are checked as one path (``validator.valid_prefix``: distances carry over
+        from chord to chord) and kept whole."""
+        out, ends = [waypoints[0]], [0]  # ends: index in ``out`` of each chord's end
         for b in waypoints[1:]:
             chord = chord_on_leaf(self.constraints, out[-1], b)
-            if chord is None or not self.validator.is_valid_path(chord, check_start=False, rigid=self.rigid):
-                return np.array(out), False
+            if chord is None:
+                break
             out.extend(chord[1:])
-        return np.array(out), True
+            ends.append(len(out) - 1)
+        valid = self.validator.valid_prefix(np.array(out), self.rigid)
+        kept = max(i for i, e in enumerate(ends) if e <= valid)
+        return np.array(out[:ends[kept] + 1]), kept == len(waypoints) - 1
 
     def _path(self, trees: tuple[_Tree, _Tree], grow: int, i_new: int, j: int) -> np.ndarray:
         """The start tree's branch, then the goal tree's branch reversed (they meet at the
@@ -278,7 +283,8 @@ def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray
         return None
     planner = ClosedChainRRT(motion.constraints, validator, rng, slots, motion.projection_step, rigid=rigid)
     path = planner.plan(qa, qb, iterations, deadline)
-    return None if path is None else shortened(path, motion, validator, rng, rigid)
+    # the straight move between the ends was tried first (``PlanningProblem.connect``)
+    return None if path is None else shortened(path, motion, validator, rng, rigid, whole_first=False)
 
 
 def closed_chain_iterations(budget: float) -> int:
@@ -288,11 +294,12 @@ def closed_chain_iterations(budget: float) -> int:
 
 
 def shortened(path: np.ndarray, motion: LeafMotion, validator: SegmentValidator, rng: np.random.Generator,
-              rigid: frozenset[int] = frozenset()) -> np.ndarray:
+              rigid: frozenset[int] = frozenset(), whole_first: bool = True) -> np.ndarray:
     """``path`` after random shortcuts (projected straight moves, ``shortcut.py``), its
     chords refined as the planner's are (:func:`chord_on_leaf`; a refined chord is
-    collision-checked again); ``path`` itself when a chord cannot be refined."""
-    short = shortcut(path, motion, validator, rng, rigid=rigid)
+    collision-checked again); ``path`` itself when a chord cannot be refined. ``whole_first``:
+    as ``shortcut``'s."""
+    short = shortcut(path, motion, validator, rng, rigid=rigid, whole_first=whole_first)
     out = [short[0]]
     for a, b in zip(short[:-1], short[1:]):
         chord = chord_on_leaf(motion.constraints, a, b)

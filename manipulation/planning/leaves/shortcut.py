@@ -12,17 +12,19 @@ from manipulation.planning.validation.segment import SegmentValidator
 
 
 def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
-             rng: np.random.Generator, attempts: int = 15, rigid: frozenset[int] = frozenset()) -> np.ndarray:
+             rng: np.random.Generator, attempts: int = 15, rigid: frozenset[int] = frozenset(),
+             whole_first: bool = True) -> np.ndarray:
     """The path after up to ``attempts`` random shortcuts (deterministic given ``rng``).
 
     The first attempt is the whole path (a straight move often suffices), then random
-    pairs of waypoints."""
+    pairs of waypoints; ``whole_first=False`` when the straight move between the ends is
+    known to be invalid (the caller planned because it was), so that no attempt repeats it."""
     path = np.asarray(waypoints, dtype=float)
     for k in range(attempts):
         n = len(path)
         if n <= 2:
             break
-        if k == 0:
+        if k == 0 and whole_first:
             i, j = 0, n - 1
         else:
             i, j = sorted(rng.choice(n, size=2, replace=False))

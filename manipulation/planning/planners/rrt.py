@@ -258,7 +258,7 @@ class ManipulationRRT:
             pp.diagnostics.projection_failures[e.name] += 1
             return None
         validator, rigid = pp.leaf_validator(e.name, motion)
-        kept = path[:_valid_prefix(validator, path, rigid) + 1]
+        kept = path[:validator.valid_prefix(path, rigid) + 1]
         if len(kept) < len(path):
             pp.diagnostics.collision_failures[e.name] += 1
         if len(kept) < 2 or pin.distance(pp.model, kept[0], kept[-1]) < 1e-3:
@@ -353,18 +353,6 @@ class ManipulationRRT:
         name = self.reverse.get(s.transition, s.transition)
         t = self.graph.transition(name)
         return Segment(name, t.source, t.target, s.waypoints[::-1].copy(), np.zeros(len(s.waypoints)))
-
-
-def _valid_prefix(validator, path: np.ndarray, rigid: frozenset[int]) -> int:
-    """Index of the last waypoint up to which ``path`` is valid (0: none of it): the whole
-    path checked first (distances carry over from piece to piece), piece by piece only
-    when it fails (an extension keeps its valid prefix)."""
-    if validator.is_valid_path(path, check_start=False, rigid=rigid):
-        return len(path) - 1
-    for k, (a, b) in enumerate(zip(path[:-1], path[1:])):
-        if not validator.is_valid_path(np.array([a, b]), check_start=False, rigid=rigid):
-            return k
-    return len(path) - 1
 
 
 def _reverse_names(pp: PlanningProblem) -> dict[str, str]:

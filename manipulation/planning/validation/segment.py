@@ -295,6 +295,16 @@ class SegmentValidator:
                 return k / n
         return None
 
+    def valid_prefix(self, waypoints: np.ndarray, rigid: frozenset[int] = frozenset()) -> int:
+        """How many leading pieces of the path are valid (``len(waypoints) - 1``: all of
+        them), each checked as ``is_valid_path(..., check_start=False)`` checks it: the
+        valid prefix an extension keeps."""
+        waypoints = np.asarray(waypoints)
+        for k, (a, b) in enumerate(zip(waypoints[:-1], waypoints[1:])):
+            if not self.is_valid_path(np.array([a, b]), check_start=False, rigid=rigid):
+                return k
+        return len(waypoints) - 1
+
     def is_valid_segment(self, q0: np.ndarray, q1: np.ndarray) -> bool:
         """Every sample after the start collision-free."""
         return self.is_valid_path(np.array([q0, q1]), check_start=False)
@@ -404,15 +414,21 @@ class ContinuousValidator(SegmentValidator):
         waypoints = np.asarray(waypoints)
         if check_start and not self.is_free(waypoints[0]):
             return False
+        return self.valid_prefix(waypoints, rigid) == len(waypoints) - 1
+
+    def valid_prefix(self, waypoints: np.ndarray, rigid: frozenset[int] = frozenset()) -> int:
+        """As :meth:`SegmentValidator.valid_prefix`, the distances left at the end of a
+        piece carried over to the next (one query certifies many short pieces)."""
+        waypoints = np.asarray(waypoints)
         carried = None
         held = self._held.get(rigid)
         if held is None:
             held = self._held[rigid] = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
-        for a, b in zip(waypoints[:-1], waypoints[1:]):
+        for k, (a, b) in enumerate(zip(waypoints[:-1], waypoints[1:])):
             ok, carried = self._piece_free(a, b, carried, held)
             if not ok:
-                return False
-        return True
+                return k
+        return len(waypoints) - 1
 
     def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None,
                     held: np.ndarray) -> tuple[bool, np.ndarray | None]:
