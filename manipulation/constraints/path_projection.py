@@ -124,9 +124,27 @@ class ProgressiveProjector:
         if levels:
             J = np.vstack([J for _, J in levels])
             if J.size:
-                d = d - np.linalg.lstsq(J, J @ d, rcond=1e-10)[0]
+                d = _on_kernel(J, d)
         return cs.step(q, d)
 
     @staticmethod
     def _prefix(samples: list[np.ndarray], fraction: float, reason: str) -> ProjectedPath:
         return ProjectedPath(np.array(samples), float(fraction), reason == "complete", reason)
+
+
+def _on_kernel(J: np.ndarray, d: np.ndarray) -> np.ndarray:
+    r""":math:`(I - J^+ J)\,d`, the orthogonal projection of ``d`` on the kernel of ``J``:
+    :math:`d - J^T (J J^T)^{-1} J d` for a wide ``J`` of full row rank (one small solve,
+    a tenth of ``lstsq``'s cost), checked (finite, no longer than ``d``, in the kernel),
+    else ``lstsq``'s minimum-norm solution (a singular or tall ``J``)."""
+    Jd = J @ d
+    if J.shape[0] < J.shape[1]:
+        try:
+            out = d - J.T @ np.linalg.solve(J @ J.T, Jd)
+        except np.linalg.LinAlgError:
+            out = None
+        if out is not None and np.isfinite(out).all():
+            scale = float(np.linalg.norm(d))
+            if np.linalg.norm(out) <= scale * (1.0 + 1e-9) + 1e-15 and np.linalg.norm(J @ out) <= 1e-9 * (1.0 + float(np.linalg.norm(Jd))):
+                return out
+    return d - np.linalg.lstsq(J, Jd, rcond=1e-10)[0]
