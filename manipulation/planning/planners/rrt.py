@@ -376,19 +376,26 @@ def plan_rrt(pp: PlanningProblem, progress=None) -> list[Segment]:
 
 
 def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]:
-    """Consecutive segments along one loop (one leaf) joined and shortened."""
+    """Consecutive segments along one loop (one leaf) joined and shortened. Every segment
+    of the trees is one straight move (lifted or projected on its leaf), which a shortcut
+    between its own waypoints shortens by next to nothing (the same straight line again;
+    on dual_arm_carry 6 mrad in all over 15 such segments of 4 plans): only the joined
+    ones are shortened."""
     from manipulation.planning.leaves.base import LeafMotion
     from manipulation.planning.leaves.shortcut import shortcut
 
     out: list[Segment] = []
+    moves: list[int] = []
     for s in segments:
         if out and out[-1].transition == s.transition and pp.graph.transition(s.transition).is_loop:
             out[-1] = out[-1].with_path(np.vstack([out[-1].waypoints, s.waypoints[1:]]))
+            moves[-1] += 1
         else:
             out.append(s)
+            moves.append(1)
     result = []
-    for s in out:
-        if len(s.waypoints) > 2:
+    for s, n in zip(out, moves):
+        if n > 1 and len(s.waypoints) > 2:
             cs = pp.constraints.path(s.transition, s.waypoints[0])
             motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step, pp.yaw_bounds)
             validator, rigid = pp.leaf_validator(s.transition, motion)
