@@ -332,6 +332,9 @@ class SegmentValidator:
 
 _min, _max = np.minimum.reduce, np.maximum.reduce
 
+QUICK_SAMPLES = 3
+"""Configurations of a path checked before its pieces (``ContinuousValidator._quick_reject``)."""
+
 DISTANCE_PAYS = 4.0
 """A distance query costs about 3.4 collision checks on convex hulls: worth it when it
 certifies at least this many discrete steps."""
@@ -414,7 +417,24 @@ class ContinuousValidator(SegmentValidator):
         waypoints = np.asarray(waypoints)
         if check_start and not self.is_free(waypoints[0]):
             return False
+        if self._quick_reject(waypoints):
+            return False
         return self.valid_prefix(waypoints, rigid) == len(waypoints) - 1
+
+    def _quick_reject(self, waypoints: np.ndarray) -> bool:
+        """Whether one of :data:`QUICK_SAMPLES` configurations in the middle of the path
+        (its middle waypoint, then the quarters; the midpoint of a single piece) is closer
+        than its margins: the path is then invalid whatever the distances say, found for a
+        few collision checks where the pieces before it would have cost queries (the
+        connections a planner tries fail more often than not)."""
+        n = len(waypoints)
+        if n < 2:
+            return False
+        if n == 2:
+            samples = [pin.interpolate(self.model, waypoints[0], waypoints[1], 0.5)]
+        else:
+            samples = [waypoints[k] for k in _bisection_order(n - 1)[2:2 + QUICK_SAMPLES]]
+        return not all(self.is_free(q) for q in samples)
 
     def valid_prefix(self, waypoints: np.ndarray, rigid: frozenset[int] = frozenset()) -> int:
         """As :meth:`SegmentValidator.valid_prefix`, the distances left at the end of a
