@@ -340,8 +340,6 @@ DISTANCE_PAYS = 4.0
 certifies at least this many discrete steps."""
 
 
-
-
 class ContinuousValidator(SegmentValidator):
     r"""Segments checked with distances, as HPP's continuous validation: at a sample where
     pair :math:`k` is :math:`d_k` apart, neither of its geometries can close that gap
