@@ -15,7 +15,7 @@ from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
 from manipulation.graph.checks import grasps_at
 from manipulation.planning.validation.clearance import MarginViews, is_grasp_contact
-from manipulation.planning.leaves.closed_chain import plan_in_closed_chain_leaf
+from manipulation.planning.leaves.closed_chain import closed_chain_iterations, plan_in_closed_chain_leaf, rigid_drift
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaves.base import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
@@ -207,15 +207,15 @@ class PlanningProblem:
     def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0) -> np.ndarray | None:
         """Waypoints of a valid path along ``transition`` from ``qa`` to ``qb`` (``qb`` on
         the leaf through ``qa``): the straight move if valid, else (``plan_budget`` > 0)
-        RRTConnect in the leaf for at most that many seconds, shortened by shortcuts."""
+        RRTConnect in the leaf for at most that many seconds (on a closed chain, as many
+        iterations as ``closed_chain_iterations`` gives it), shortened by shortcuts."""
         self.check_time()
         cs = self.constraints.path(transition, qa)
         if not cs.is_satisfied(qb, 10 * cs.settings.error_threshold):
             self.diagnostics.projection_failures[transition] += 1
             return None
         motion = LeafMotion.of(cs, qa, self.settings.projection_step, self.yaw_bounds)
-        rigid = self.rigid_pairs(transition) if motion.reduced is not None else frozenset()
-        validator = self.validator_for(transition)
+        validator, rigid = self.leaf_validator(transition, motion)
         straight = motion.straight(qa, qb)
         if straight is not None and validator.is_valid_path(straight, check_start=False, rigid=rigid):
             return straight
@@ -225,9 +225,12 @@ class PlanningProblem:
         budget = min(plan_budget, max(0.0, self.time_left()))
         if motion.reduced is None:
             # a closed chain (implicit constraints left): the constrained RRTConnect, which
-            # shortens its path itself (its chords refined on the leaf)
+            # shortens its path itself (its chords refined on the leaf); it counts
+            # iterations, so that a seed plans the same path on any machine, and stops at
+            # the plan's deadline only to fail
             robots = self.scene.robot_slice()
-            path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, budget, np.arange(robots.start, robots.stop))
+            path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, closed_chain_iterations(plan_budget),
+                                              np.arange(robots.start, robots.stop), rigid, self.deadline)
         elif self.settings.leaf_planner == "ompl":
             path = plan_in_reduced_leaf_ompl(motion.reduced, qa, qb, validator, budget, rigid=rigid)
         else:
@@ -236,7 +239,8 @@ class PlanningProblem:
             self.diagnostics.collision_failures[transition] += 1
             self.check_time()
             return None
-        return path if motion.reduced is None else shortcut(path, motion, validator, self.rng, rigid=rigid)
+        # its straight move was found invalid above: no shortcut tries it again
+        return path if motion.reduced is None else shortcut(path, motion, validator, self.rng, rigid=rigid, whole_first=False)
 
     def validator_for(self, transition: str) -> SegmentValidator:
         """The validator of paths along ``transition``: :attr:`validator` keeping
@@ -245,6 +249,16 @@ class PlanningProblem:
         if self._margin_views is None:
             self._margin_views = MarginViews(self.scene, self.graph, self.validator)
         return self._margin_views(transition)
+
+    def leaf_validator(self, transition: str, motion: LeafMotion) -> tuple[SegmentValidator, frozenset[int]]:
+        """The validator of paths of ``motion`` along ``transition`` and the collision pairs
+        that keep their relative pose there (:meth:`rigid_pairs`): on a closed chain their
+        drift along a chord is the refined chords' (``closed_chain.rigid_drift``), on an
+        explicit leaf the lifted chords' (the validator's default)."""
+        validator, rigid = self.validator_for(transition), self.rigid_pairs(transition)
+        if motion.reduced is None:
+            validator = validator.with_rigid_drift(rigid_drift(motion.constraints, validator, rigid))
+        return validator, rigid
 
     def rigid_pairs(self, transition: str) -> frozenset[int]:
         """Collision pairs of a held object and the link of the gripper holding it, along
