@@ -75,10 +75,12 @@ class ProgressiveProjector:
         # progress is measured on the free coordinates: those follow the straight path,
         # an explicit output (an object following the arm) need not approach its end pose
         to_goal_history, step_history = [self._free_distance(q0, goal)], []
+        levels = None  # at the last sample, from its projection
         for k in range(1, n + 1):
             t = k / n
             target = pin.interpolate(model, q0, q1, t)
-            res = cs.project(self._toward(samples[-1], target), wrap_angles=False)
+            res = cs.project(self._toward(samples[-1], target, levels), wrap_angles=False)
+            levels = res.levels
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")
             jump = float(pin.distance(model, samples[-1], res.q))
@@ -107,22 +109,42 @@ class ProgressiveProjector:
         cs = self.constraints
         return float(np.linalg.norm(cs.free_tangent(a, pin.difference(cs.model, a, b))))
 
-    def _toward(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+    def _toward(self, q: np.ndarray, target: np.ndarray, levels: list | None = None) -> np.ndarray:
         r"""The Newton guess for the next sample: from the previous sample ``q`` towards
         ``target`` along the leaf's tangent space, :math:`q \oplus (I - J^+ J)(target
         \ominus q)` (HPP's ``projectOnKernel``): aiming at the straight path's own point,
-        not adding its increments, keeps the samples from drifting along the leaf."""
+        not adding its increments, keeps the samples from drifting along the leaf.
+        ``levels``: the constraints' levels at ``q`` when its projection returned them."""
         cs = self.constraints
         if not cs.implicit:
             return target  # substitution alone puts it on the leaf
         d = cs.free_tangent(q, pin.difference(cs.model, q, target))
-        levels = cs.levels(q, jacobian=True)
+        if levels is None:
+            levels = cs.levels(q, jacobian=True)
         if levels:
             J = np.vstack([J for _, J in levels])
             if J.size:
-                d = d - np.linalg.lstsq(J, J @ d, rcond=1e-10)[0]
+                d = _on_kernel(J, d)
         return cs.step(q, d)
 
     @staticmethod
     def _prefix(samples: list[np.ndarray], fraction: float, reason: str) -> ProjectedPath:
         return ProjectedPath(np.array(samples), float(fraction), reason == "complete", reason)
+
+
+def _on_kernel(J: np.ndarray, d: np.ndarray) -> np.ndarray:
+    r""":math:`(I - J^+ J)\,d`, the orthogonal projection of ``d`` on the kernel of ``J``:
+    :math:`d - J^T (J J^T)^{-1} J d` for a wide ``J`` of full row rank (one small solve,
+    a tenth of ``lstsq``'s cost), checked (finite, no longer than ``d``, in the kernel),
+    else ``lstsq``'s minimum-norm solution (a singular or tall ``J``)."""
+    Jd = J @ d
+    if J.shape[0] < J.shape[1]:
+        try:
+            out = d - J.T @ np.linalg.solve(J @ J.T, Jd)
+        except np.linalg.LinAlgError:
+            out = None
+        if out is not None and np.isfinite(out).all():
+            scale = float(np.linalg.norm(d))
+            if np.linalg.norm(out) <= scale * (1.0 + 1e-9) + 1e-15 and np.linalg.norm(J @ out) <= 1e-9 * (1.0 + float(np.linalg.norm(Jd))):
+                return out
+    return d - np.linalg.lstsq(J, Jd, rcond=1e-10)[0]

@@ -300,8 +300,8 @@ class ManipulationRRT:
         if path is None:
             pp.diagnostics.projection_failures[e.name] += 1
             return None
-        rigid = pp.rigid_pairs(e.name) if motion.reduced is not None else frozenset()
-        kept = path[:_valid_prefix(pp.validator_for(e.name), path, rigid) + 1]
+        validator, rigid = pp.leaf_validator(e.name, motion)
+        kept = path[:validator.valid_prefix(path, rigid) + 1]
         if len(kept) < len(path):
             pp.diagnostics.collision_failures[e.name] += 1
         if len(kept) < 2 or pin.distance(pp.model, kept[0], kept[-1]) < 1e-3:
@@ -520,18 +520,6 @@ class ManipulationRRT:
         return Segment(name, t.source, t.target, s.waypoints[::-1].copy(), np.zeros(len(s.waypoints)))
 
 
-def _valid_prefix(validator, path: np.ndarray, rigid: frozenset[int]) -> int:
-    """Index of the last waypoint up to which ``path`` is valid (0: none of it): the whole
-    path checked first (distances carry over from piece to piece), piece by piece only
-    when it fails (an extension keeps its valid prefix)."""
-    if validator.is_valid_path(path, check_start=False, rigid=rigid):
-        return len(path) - 1
-    for k, (a, b) in enumerate(zip(path[:-1], path[1:])):
-        if not validator.is_valid_path(np.array([a, b]), check_start=False, rigid=rigid):
-            return k
-    return len(path) - 1
-
-
 def _reverse_names(pp: PlanningProblem) -> dict[str, str]:
     """Each sub-transition's reverse: the same leaf crossed the other way (``f_01`` of a
     grasp is ``_10`` of the matching release); loops are their own."""
@@ -553,22 +541,29 @@ def plan_rrt(pp: PlanningProblem, progress=None) -> list[Segment]:
 
 
 def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]:
-    """Consecutive segments along one loop (one leaf) joined and shortened."""
+    """Consecutive segments along one loop (one leaf) joined and shortened. Every segment
+    of the trees is one straight move (lifted or projected on its leaf), which a shortcut
+    between its own waypoints shortens by next to nothing (the same straight line again;
+    on dual_arm_carry 6 mrad in all over 15 such segments of 4 plans): only the joined
+    ones are shortened."""
     from manipulation.planning.leaves.base import LeafMotion
     from manipulation.planning.leaves.shortcut import shortcut
 
     out: list[Segment] = []
+    moves: list[int] = []
     for s in segments:
         if out and out[-1].transition == s.transition and pp.graph.transition(s.transition).is_loop:
             out[-1] = out[-1].with_path(np.vstack([out[-1].waypoints, s.waypoints[1:]]))
+            moves[-1] += 1
         else:
             out.append(s)
+            moves.append(1)
     result = []
-    for s in out:
-        if len(s.waypoints) > 2:
+    for s, n in zip(out, moves):
+        if n > 1 and len(s.waypoints) > 2:
             cs = pp.constraints.path(s.transition, s.waypoints[0])
             motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step, pp.yaw_bounds)
-            rigid = pp.rigid_pairs(s.transition) if motion.reduced is not None else frozenset()
-            s = s.with_path(shortcut(s.waypoints, motion, pp.validator_for(s.transition), pp.rng, attempts=SHORTCUT_ATTEMPTS, rigid=rigid))
+            validator, rigid = pp.leaf_validator(s.transition, motion)
+            s = s.with_path(shortcut(s.waypoints, motion, validator, pp.rng, attempts=SHORTCUT_ATTEMPTS, rigid=rigid))
         result.append(s)
     return result

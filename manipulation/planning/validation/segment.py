@@ -173,6 +173,12 @@ class PairBound:
         return self.lin @ lin + self.ang @ ang, self.bound.of_speeds(lin, ang)
 
 
+RIGID_DRIFT = 1e-4
+"""Bound (m) on how much a held object moves relative to its gripper along one chord of a
+lifted path: the chord deviates from the leaf by at most 2.5e-5 at its midpoint
+(``leaf.ReducedLeaf``), with a margin for rotation times the object's size."""
+
+
 class SegmentValidator:
     """Collision checks of configurations and of straight segments between them.
 
@@ -193,6 +199,7 @@ class SegmentValidator:
         self.sampler = self.checker
         self._views: dict[bytes, SegmentValidator] = {}  # shared with the views
         self.checks = 0
+        self.rigid_drift = RIGID_DRIFT  # see ContinuousValidator (sampling needs no hint)
 
     def with_margin(self, margins: np.ndarray) -> "SegmentValidator":
         """A view of this validator that keeps collision pair ``k`` at least ``margins[k]``
@@ -211,6 +218,27 @@ class SegmentValidator:
             view.sampler = _checker_with_margins(self.checker, np.where(margins > 0, margins + self.step, np.minimum(margins, 0.0)))
             self._views[key] = view
         return self._views[key]
+
+    def with_rigid_drift(self, drift: float) -> "SegmentValidator":
+        """A view of this validator whose ``rigid`` pairs close by at most ``drift`` (m)
+        along one piece, for paths whose chords deviate from their leaf by more than a
+        lifted path's (a closed chain's refined chords: ``closed_chain.rigid_drift``)."""
+        if drift == self.rigid_drift:
+            return self
+        view = copy.copy(self)
+        view.rigid_drift = float(drift)
+        return view
+
+    def rigid_reach(self, rigid: frozenset[int]) -> float:
+        """The largest distance of a point of a geometry of the ``rigid`` pairs from its
+        own joint's origin, both geometries of a pair summed (the lever arm by which a
+        relative rotation of the two bodies moves their closest points)."""
+        geom, radius = self.scene.geom, self.bound._radius
+        reach = 0.0
+        for k in rigid:
+            p = geom.collisionPairs[k]
+            reach = max(reach, sum(float(radius[g, geom.geometryObjects[g].parentJoint]) for g in (p.first, p.second)))
+        return reach
 
     def closest_pair(self, q: np.ndarray) -> tuple[str, float] | None:
         """The pair of geometries closest to its margin at ``q`` among those that violate it
@@ -267,6 +295,16 @@ class SegmentValidator:
                 return k / n
         return None
 
+    def valid_prefix(self, waypoints: np.ndarray, rigid: frozenset[int] = frozenset()) -> int:
+        """How many leading pieces of the path are valid (``len(waypoints) - 1``: all of
+        them), each checked as ``is_valid_path(..., check_start=False)`` checks it: the
+        valid prefix an extension keeps."""
+        waypoints = np.asarray(waypoints)
+        for k, (a, b) in enumerate(zip(waypoints[:-1], waypoints[1:])):
+            if not self.is_valid_path(np.array([a, b]), check_start=False, rigid=rigid):
+                return k
+        return len(waypoints) - 1
+
     def is_valid_segment(self, q0: np.ndarray, q1: np.ndarray) -> bool:
         """Every sample after the start collision-free."""
         return self.is_valid_path(np.array([q0, q1]), check_start=False)
@@ -294,15 +332,12 @@ class SegmentValidator:
 
 _min, _max = np.minimum.reduce, np.maximum.reduce
 
+QUICK_SAMPLES = 3
+"""Configurations of a path checked before its pieces (``ContinuousValidator._quick_reject``)."""
+
 DISTANCE_PAYS = 4.0
 """A distance query costs about 3.4 collision checks on convex hulls: worth it when it
 certifies at least this many discrete steps."""
-
-
-RIGID_DRIFT = 1e-4
-"""Bound (m) on how much a held object moves relative to its gripper along one chord of a
-lifted path: the chord deviates from the leaf by at most 2.5e-5 at its midpoint
-(``leaf.ReducedLeaf``), with a margin for rotation times the object's size."""
 
 
 class ContinuousValidator(SegmentValidator):
@@ -387,22 +422,45 @@ class ContinuousValidator(SegmentValidator):
         waypoints = np.asarray(waypoints)
         if check_start and not self.is_free(waypoints[0]):
             return False
+        if self._quick_reject(waypoints):
+            return False
+        return self.valid_prefix(waypoints, rigid) == len(waypoints) - 1
+
+    def _quick_reject(self, waypoints: np.ndarray) -> bool:
+        """Whether one of :data:`QUICK_SAMPLES` configurations in the middle of the path
+        (its middle waypoint, then the quarters; the midpoint of a single piece) is closer
+        than its margins: the path is then invalid whatever the distances say, found for a
+        few collision checks where the pieces before it would have cost queries (the
+        connections a planner tries fail more often than not)."""
+        n = len(waypoints)
+        if n < 2:
+            return False
+        if n == 2:
+            samples = [pin.interpolate(self.model, waypoints[0], waypoints[1], 0.5)]
+        else:
+            samples = [waypoints[k] for k in _bisection_order(n - 1)[2:2 + QUICK_SAMPLES]]
+        return not all(self.is_free(q) for q in samples)
+
+    def valid_prefix(self, waypoints: np.ndarray, rigid: frozenset[int] = frozenset()) -> int:
+        """As :meth:`SegmentValidator.valid_prefix`, the distances left at the end of a
+        piece carried over to the next (one query certifies many short pieces)."""
+        waypoints = np.asarray(waypoints)
         carried = None
         held = self._held.get(rigid)
         if held is None:
             held = self._held[rigid] = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
-        for a, b in zip(waypoints[:-1], waypoints[1:]):
+        for k, (a, b) in enumerate(zip(waypoints[:-1], waypoints[1:])):
             ok, carried = self._piece_free(a, b, carried, held)
             if not ok:
-                return False
-        return True
+                return k
+        return len(waypoints) - 1
 
     def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None,
                     held: np.ndarray) -> tuple[bool, np.ndarray | None]:
         """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at ``q0``."""
         closing, per_geometry = self._closing(pin.difference(self.model, q0, q1))
         if held.size:
-            closing[held] = np.minimum(closing[held], RIGID_DRIFT)
+            closing[held] = np.minimum(closing[held], self.rigid_drift)
         # ufunc reductions: the ndarray methods add ~1 us of Python each, in the inner loop
         total = float(_max(per_geometry, initial=0.0))
         if total <= 0.0:
