@@ -37,8 +37,8 @@ PICK_ATTEMPTS = 25
 RELEASE_ATTEMPTS = 8
 UNREACHABLE_AFTER = 8  # attempts of a step that all fail its first projection before giving it up
 TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
-SHORT_BUDGET = 0.5
-GUESS_SPREAD = 4  # attempts before a waypoint's guess is drawn anywhere in the bounds  # s of RRTConnect per approach / lift motion
+SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
+GUESS_SPREAD = 4  # attempts before a waypoint's guess is drawn anywhere in the bounds
 
 
 class _Blocked(Exception):
