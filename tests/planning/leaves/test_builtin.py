@@ -26,10 +26,10 @@ def _count_calls(monkeypatch, name: str, function) -> list:
 def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> None:
     calls = _count_calls(monkeypatch, "plan_in_reduced_leaf", plan_in_reduced_leaf)
     scene = scene_of("ur3_spheres").with_planner_settings(leaf_planner="builtin")
-    first = plan(scene, "sequence", 3, 60)
-    assert calls  # seed 3 needs RRTConnect in a leaf (its straight transfer collides)
-    plan(scene, "sequence", 1, 60)
-    again = plan(scene, "sequence", 3, 60)
+    first = plan(scene, "sequence", 1, 60)
+    assert calls  # seed 1 needs RRTConnect in a leaf (its straight transfer collides)
+    plan(scene, "sequence", 2, 60)
+    again = plan(scene, "sequence", 1, 60)
     assert len(first.segments) == len(again.segments)
     for a, b in zip(first.segments, again.segments):
         assert a.transition == b.transition and np.array_equal(a.waypoints, b.waypoints) and np.array_equal(a.times, b.times)
@@ -40,7 +40,7 @@ def test_default_leaf_planner_is_ompl(monkeypatch) -> None:
     calls = _count_calls(monkeypatch, "plan_in_reduced_leaf_ompl", plan_in_reduced_leaf_ompl)
     scene = scene_of("ur3_spheres")
     assert scene.problem.planner.leaf_planner == "ompl"
-    result = plan(scene, "sequence", 3, 60)
+    result = plan(scene, "sequence", 1, 60)
     assert calls
     assert dense_problems(scene, result) == []
 

@@ -50,15 +50,15 @@ def test_pairs_rigid_on_the_leaf_keep_no_margin() -> None:
 
 
 def test_check_plan_names_the_pair_closer_than_the_margin() -> None:
-    # seed 3 of ur3_spheres planned without a margin carries a sphere 9.8 mm from the other
+    # seed 1 of ur3_spheres planned without a margin carries a sphere closer than 1 cm to the other
     scene = scene_of("ur3_spheres")
-    result = plan(with_security_margin(scene, 0.0), "sequence", 3, 60)
+    result = plan(with_security_margin(scene, 0.0), "sequence", 1, 60)
     assert PlanChecker(with_security_margin(scene, 0.0)).failures(result) == []
     failures = PlanChecker(with_security_margin(scene, 0.01)).failures(result)
     assert len(failures) == 1 and "closer than the security margin (0.01 m)" in failures[0].what
     assert "sphere" in failures[0].what and " m apart" in failures[0].what
     # planned with it, the same seed keeps it
-    assert PlanChecker(with_security_margin(scene, 0.01)).failures(plan(with_security_margin(scene, 0.01), "sequence", 3, 60)) == []
+    assert PlanChecker(with_security_margin(scene, 0.01)).failures(plan(with_security_margin(scene, 0.01), "sequence", 1, 60)) == []
 
 
 def test_an_init_closer_than_the_margin_is_refused_with_the_pair() -> None:
