@@ -11,6 +11,8 @@ import pytest
 
 from manipulation.graph import compile_graph
 from manipulation.planning.planner import plan
+from manipulation.planning.planners.sequence import state_sequences
+from manipulation.planning.problem import PlanningProblem
 from manipulation.planning.validation.check import PlanChecker
 
 from ..conftest import dense_problems, scene_of
@@ -98,6 +100,20 @@ def test_talos_keeps_its_balance_along_the_plan() -> None:
     box = scene.objects["box"]
     final = result.segments[-1].waypoints[-1]
     np.testing.assert_allclose(final[box.idx_q:box.idx_q + 3], scene.q_goal[box.idx_q:box.idx_q + 3], atol=1e-3)
+
+
+def test_the_first_sequence_of_romeo_lets_go_of_the_turned_grasp_and_takes_it_again() -> None:
+    """The goal's grasp holds the placard turned by pi about its pole: the shortest
+    sequence (two steps) cannot change that, the first one searched passes it from hand to
+    hand and back; a problem whose goal grasps nothing turned keeps its short sequences."""
+    pp = PlanningProblem.of(scene_of("romeo_placard"), seed=0, timeout=30)
+    first = next(state_sequences(pp, 6))
+    assert [(s.transition.direction, tuple(s.transition.grasp)) for s in first] == [
+        ("grasp", ("romeo/r_hand", "placard/high")), ("release", ("romeo/l_hand", "placard/low")),
+        ("grasp", ("romeo/l_hand", "placard/low")), ("release", ("romeo/r_hand", "placard/high"))]
+    assert first[2].final_grasp
+    boxes = PlanningProblem.of(scene_of("pr2_boxes"), seed=0, timeout=30)
+    assert len(next(state_sequences(boxes, 6))) == 2
 
 
 @pytest.mark.slow
