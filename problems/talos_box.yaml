@@ -1,6 +1,7 @@
 # Talos stands on the floor, its feet fixed and its centre of mass kept above them, and
 # moves a 5 cm cube carrying an ArUco marker from one table to another, reaching across
-# with its right arm (as hpp_benchmark's pyrene problems, with static stability).
+# with its right arm (as hpp_benchmark's pyrene problems, with static stability). Its head
+# camera finds the marker, so that the cube is grasped where it is, not where the model says.
 name: talos_box
 robots:
   talos:
@@ -9,11 +10,12 @@ robots:
     root_joint: freeflyer
     root_bounds: {x: [-0.3, 0.3], y: [-0.3, 0.3], z: [0.8, 1.1]}
     balance: {feet: [left_sole_link, right_sole_link], mode: fixed_feet, com: relative}
-    # the head held, the grippers held open (-1 rad; 0 is closed); the left arm stays in
-    # its reference posture
+    # the head held bowed (near its 0.785 rad limit) and turned 0.25 rad to the right, so
+    # that its camera sees both tables; the grippers held open (-1 rad; 0 is closed); the
+    # left arm stays in its reference posture
     locked_joints:
-      head_1_joint: 0
-      head_2_joint: 0
+      head_1_joint: 0.78
+      head_2_joint: -0.25
       gripper_left_joint: -1.0
       gripper_right_joint: -1.0
       arm_left_1_joint: 0.25847
@@ -56,6 +58,19 @@ environment:
     color: [0.55, 0.4, 0.3, 1]
     contact_surfaces:
       top: {polygon: [[-0.18, -0.13, 0.021], [0.18, -0.13, 0.021], [0.18, 0.13, 0.021], [-0.18, 0.13, 0.021]]}
+cameras:
+  head:  # on the head's RGB-D optical frame, 6 cm ahead of it (the frame lies inside the
+    # head's collision shell, which renders black) and pitched 0.4 rad further down: the
+    # tables are 0.8 m below and ahead, the marker 60 px wide
+    parent: talos/rgbd_rgb_optical_frame
+    pose: {xyz: [0, 0, 0.06], rpy: [-0.4, 0, 0]}
+    resolution: [1280, 960]
+    fovy: 1.0
+execution:
+  # the hand hides the marker from the head camera in the last second of the approach
+  # and while it closes; the cube does not move until it is held, so its last estimate
+  # is kept meanwhile
+  hold_time: 3.0
 workspace: {lower: [-1, -1, 0], upper: [1, 1, 1.5]}
 rules:
   - {gripper: talos/left_gripper, allow: false}

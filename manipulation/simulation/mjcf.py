@@ -485,9 +485,17 @@ def _standing_loads(scene: Scene) -> dict[str, float]:
 
 
 def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointServo, ...], loads: dict[str, float]) -> None:
-    """Gains of a critically damped servo of bandwidth ``SERVO_BANDWIDTH`` on each joint's
+    r"""Gains of a critically damped servo of bandwidth ``SERVO_BANDWIDTH`` on each joint's
     inertia at the initial configuration: kp = I w^2, kv = 2 I w (a standing robot's legs:
-    the load they carry, at ``STANDING_BANDWIDTH``)."""
+    the load they carry, at ``STANDING_BANDWIDTH``).
+
+    A leg joint's armature is raised to at least :math:`h k_v` (h the timestep). The
+    implicit integrator moves the joint with the inertia :math:`M + h k_v`, but MuJoCo's
+    contact solver sizes the sole's forces against :math:`M` alone; on Talos' ankle
+    :math:`h k_v` = 6.7 kg m^2 against the foot's 0.13, and the soles, held by friction
+    forces a twentieth of what a friction coefficient of 1 allows, crept 1.5 mm during
+    talos_box (with the armature, 0.3 mm). The armature is the reflected inertia of the
+    geared motors; the body these joints carry (67 kg m^2 about an ankle) hardly feels it."""
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     mujoco.mj_forward(model, data)
@@ -498,6 +506,7 @@ def _tune_servos(model: mujoco.MjModel, qpos: np.ndarray, servos: tuple[JointSer
         inertia, w = M[dof, dof], SERVO_BANDWIDTH
         if s.joint in loads:
             inertia, w = max(inertia, loads[s.joint]), STANDING_BANDWIDTH
+            model.dof_armature[dof] = max(model.dof_armature[dof], model.opt.timestep * 2.0 * inertia * w)
         kp, kv = inertia * w ** 2, 2.0 * inertia * w
         model.actuator_gainprm[s.position, 0], model.actuator_biasprm[s.position, 1:3] = kp, (-kp, 0.0)
         model.actuator_gainprm[s.velocity, 0], model.actuator_biasprm[s.velocity, 1:3] = kv, (0.0, -kv)

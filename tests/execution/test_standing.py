@@ -106,7 +106,7 @@ def test_talos_box_moves_the_box_keeping_its_balance(talos):
     assert box.position_error < POSITION_TOLERANCE and box.angle_error < ANGLE_TOLERANCE and report.success
     for seg in report.segments:
         figures = seg.roots["talos"]
-        assert figures["com_margin"] > 0.01 and figures["foot_slip_mm"] < 2.0 and figures["foot_tilt_deg"] < 1.0
+        assert figures["com_margin"] > 0.01 and figures["foot_slip_mm"] < 1.0 and figures["foot_tilt_deg"] < 1.0
 
 
 def test_a_head_camera_on_the_standing_robot_finds_the_box_marker(tmp_path):
