@@ -2,7 +2,8 @@
 Panda of problems/panda_box.yaml, in closed loop at 500 Hz, box measured 2 cm off its plan;
 and on the Talos of problems/talos_box.yaml (feet, CoM inequality, grasp, posture: four
 levels over the 27 velocity variables of its base and unlocked joints), its posture pulled
-toward a lean its CoM inequality stops.
+toward a lean its CoM inequality stops; and on the same Talos with none of its joints
+locked (its 32 joints and its base: 38 velocity variables).
 
 Prints one JSON line per configuration: median and 99th percentile of the step time, as
 wall-clock time and as this thread's CPU time (the latter hardly moves when other
@@ -66,6 +67,18 @@ def talos_stack(scene):
     return stack_for_segment(scene, "grasp", traj, gripper="talos/right_gripper", handle="box/top")
 
 
+def unlocked(path: Path):
+    """The scene of ``path`` with no joint locked."""
+    import yaml
+
+    from manipulation.spec.loader import parse_problem
+
+    data = yaml.safe_load(path.read_text())
+    for robot in data["robots"].values():
+        robot.pop("locked_joints", None)
+    return build_scene(parse_problem(yaml.safe_dump(data), path))
+
+
 def run(scene, stack, solver: str, steps: int, problem: str = "panda_box") -> dict:
     ctrl = Controller.for_scene(scene, make_solver(solver))
     ctrl.set_stack(stack, 0.0)
@@ -75,7 +88,8 @@ def run(scene, stack, solver: str, steps: int, problem: str = "panda_box") -> di
     dv = np.zeros(scene.nv)
     nq, nv = ctrl.nq_robot, ctrl.nv
     for _ in range(steps):
-        start, start_cpu = time.perf_counter(), time.thread_time()
+        start_cpu = time.thread_time()  # first: the CPU clock costs tens of microseconds to read
+        start = time.perf_counter()
         out = ctrl.step(q[:nq], t, measured)
         times.append(time.perf_counter() - start)
         cpu.append(time.thread_time() - start_cpu)
@@ -89,6 +103,7 @@ def run(scene, stack, solver: str, steps: int, problem: str = "panda_box") -> di
             "median_ms": round(float(np.median(ms)), 4), "p99_ms": round(float(np.percentile(ms, 99)), 4),
             "max_ms": round(float(ms.max()), 4), "cpu_median_ms": round(float(np.median(cpu_ms)), 4),
             "cpu_p99_ms": round(float(np.percentile(cpu_ms, 99)), 4), "target_median_ms": 1.0 if problem == "panda_box" else 2.0,
+            "robot_joints": nv - sum(6 if r.kind == "freeflyer" else 3 for r in scene.roots.values()),
             "load_average": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(), "python": platform.python_version()}
 
 
@@ -101,9 +116,10 @@ def main() -> None:
     for stack in (grasp, with_balance(grasp)):
         for solver in ("hqp", "pinv"):
             print(json.dumps(run(scene, stack, solver, args.steps)), flush=True)
-    talos = build_scene(load_problem(PROBLEMS / "talos_box.yaml"))
-    for solver in ("hqp", "pinv"):
-        print(json.dumps(run(talos, talos_stack(talos), solver, args.steps, "talos_box")), flush=True)
+    for name, talos in (("talos_box", build_scene(load_problem(PROBLEMS / "talos_box.yaml"))),
+                        ("talos_box, no joint locked", unlocked(PROBLEMS / "talos_box.yaml"))):
+        for solver in ("hqp", "pinv"):
+            print(json.dumps(run(talos, talos_stack(talos), solver, args.steps, name)), flush=True)
 
 
 if __name__ == "__main__":

@@ -77,3 +77,17 @@ def test_the_com_stops_at_the_margin_while_the_feet_hold(talos, solver):
     # the posture got as far as balance let it: the base moved forward
     i = talos.roots["talos"].idx_q
     assert q[i] - talos.q_init[i] > 0.02
+
+
+def test_a_standing_robot_s_posture_takes_the_standing_gain(talos):
+    """Its posture moves its whole body over its feet: the gentler standing_posture_gain;
+    a robot that does not stand keeps posture_gain."""
+    from .conftest import scene_of
+
+    traj = JointTrajectory.constant(talos.model, talos.q_init, 0.0, 1.0)
+    posture = stack_for_segment(talos, "transit", traj).levels[-1].tasks[0]
+    settings = talos.problem.controller
+    assert posture.gain.value == settings.standing_posture_gain < settings.posture_gain
+    panda = scene_of("panda_box")
+    traj = JointTrajectory.constant(panda.model, panda.q_init, 0.0, 1.0)
+    assert stack_for_segment(panda, "transit", traj).levels[-1].tasks[0].gain.value == panda.problem.controller.posture_gain

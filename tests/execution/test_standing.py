@@ -99,43 +99,42 @@ def _a_talos_plan(scene):
 
 @pytest.mark.slow
 def test_talos_box_moves_the_box_keeping_its_balance(talos):
+    """The cube moved 2.5 cm and 0.2 rad off its model: with the head camera, it is grasped
+    where it is and put within 5 mm / 3 deg of the goal, the CoM 1 cm inside the soles'
+    polygon, the soles within 1 mm of where they stood; open loop, the grasp misses."""
+    from manipulation.execution.perturbation import Perturbation
+
     plan = _a_talos_plan(talos)
-    report, _ = execute(talos, plan, classify(graph_of("talos_box"), talos, plan), ExecutionOptions(vision=False))
+    roles = classify(graph_of("talos_box"), talos, plan)
+    moved = (Perturbation("box", 0.025, -0.02, 0.2),)
+    report, _ = execute(talos, plan, roles, ExecutionOptions(vision=True, perturbations=moved))
     assert report.failure is None, report.failure
     box = report.objects["box"]
     assert box.position_error < POSITION_TOLERANCE and box.angle_error < ANGLE_TOLERANCE and report.success
     for seg in report.segments:
         figures = seg.roots["talos"]
         assert figures["com_margin"] > 0.01 and figures["foot_slip_mm"] < 1.0 and figures["foot_tilt_deg"] < 1.0
+    blind, _ = execute(talos, plan, roles, ExecutionOptions(vision=False, perturbations=moved))
+    assert not blind.success and blind.failure.reason == "grasp_missed"
 
 
-def test_a_head_camera_on_the_standing_robot_finds_the_box_marker(tmp_path):
-    """talos_box with a camera declared on the URDF's head optical frame (6 cm ahead of it:
-    the frame lies inside the head's collision shell, which renders black) and the head
-    locked looking down to the right: the box's marker is found where it is."""
-    import yaml
-
-    from manipulation.scene import build_scene
-    from manipulation.spec import load_problem
+def test_the_head_camera_finds_the_box_marker_on_both_tables(talos):
+    """talos_box's head camera (on the RGB-D optical frame, the head bowed and turned to
+    the right) sees the cube's marker on either table, within 2 mm of where it is."""
     from manipulation.vision.camera import Intrinsics
     from manipulation.vision.detection import MarkerDetector
-    from tests.execution.conftest import PROBLEMS
 
-    data = yaml.safe_load((PROBLEMS / "talos_box.yaml").read_text())
-    data["robots"]["talos"]["locked_joints"].update({"head_1_joint": 0.78, "head_2_joint": -0.5})
-    data["cameras"] = {"head": {"parent": "talos/rgbd_rgb_optical_frame", "pose": {"xyz": [0, 0, 0.06]},
-                                "resolution": [640, 480], "fovy": 1.2}}
-    path = tmp_path / "talos_head.yaml"
-    path.write_text(yaml.safe_dump(data))
-    scene = build_scene(load_problem(path))
-    mj = build_mujoco_model(scene)
+    mj = build_mujoco_model(talos)
     with Simulator(mj) as sim:
         sim.step(50)  # standing on its own feet
-        detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(sim.model, mj.camera_ids["head"]))
-        seen = detector.detect(sim.render("head"), sim.camera_pose("head"))
-        truth = sim.object_pose("box") * scene.model.frames[scene.markers["box/top"].frame_id].placement
-        assert set(seen) == {"box/top"}
-        assert np.linalg.norm(seen["box/top"].world_marker.translation - truth.translation) < 0.005
+        detector = MarkerDetector(talos.markers.values(), Intrinsics.from_mujoco(sim.model, mj.camera_ids["head"]))
+        marker = talos.model.frames[talos.markers["box/top"].frame_id].placement
+        for xyz in ([0.48, -0.33, 0.805], [0.42, 0.13, 0.805]):  # beyond the 3 cm of a perturbation, table a then b
+            sim.set_object_pose("box", pin.SE3(pin.rpy.rpyToMatrix(0, 0, 0.26), np.array(xyz)))
+            sim.step(5)
+            seen = detector.detect(sim.render("head"), sim.camera_pose("head"))
+            assert set(seen) == {"box/top"}
+            assert np.linalg.norm(seen["box/top"].world_marker.translation - (sim.object_pose("box") * marker).translation) < 0.002
 
 
 def test_a_free_flyer_that_does_not_stand_is_refused(tmp_path):

@@ -175,3 +175,23 @@ def test_a_support_prism_stands_behind_its_polygon_whatever_its_normal():
     assert prism.shape == (8, 3)
     assert np.allclose(prism[:4], [turned.act(v) for v in wall.vertices])
     assert np.allclose(prism[4:] - prism[:4], [0, -0.01, 0])
+
+
+def test_a_standing_robot_s_legs_carry_at_least_h_kv_of_armature():
+    """MuJoCo's contact solver sizes the soles' forces against M, the implicit step moves
+    the joints with M + h kv: a leg's armature is at least h kv, the other joints keep theirs."""
+    from manipulation.simulation.mjcf import ARMATURE
+
+    scene, mj = compiled("talos_box")
+    m = mj.model
+    legs, others = 0, 0
+    for s in mj.servos:
+        dof = m.jnt_dofadr[m.actuator_trnid[s.position, 0]]
+        kv = m.actuator_gainprm[s.velocity, 0]
+        if "/leg_" in s.joint:
+            legs += 1
+            assert m.dof_armature[dof] >= m.opt.timestep * kv - 1e-9 > ARMATURE
+        else:
+            others += 1
+            assert m.dof_armature[dof] == pytest.approx(ARMATURE)
+    assert legs == 12 and others > 0

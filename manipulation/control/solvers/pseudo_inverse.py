@@ -9,18 +9,20 @@ import numpy as np
 from manipulation.control.solvers.base import LevelEquation, SolverResult, residuals
 
 
-def damped_pinv(A: np.ndarray, damping: float, rank_tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+def damped_pinv(A: np.ndarray, damping: float, rank_tol: float = 1e-9,
+                null_space: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     r"""Damped pseudo-inverse :math:`A^{+}_\mu = V\,\mathrm{diag}(\sigma_i / (\sigma_i^2 + \mu^2))\,U^T`
     and the orthogonal projector on the null space of A, from the undamped rank (so that
     the projector stays exact while the inverse is damped); singular values under
-    ``rank_tol`` (relative) count as zero."""
-    U, s, Vt = np.linalg.svd(A, full_matrices=True)
+    ``rank_tol`` (relative) count as zero. Without ``null_space`` (the last level of a
+    hierarchy), no projector (None) and the thin decomposition."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=null_space)
     rank = int(np.sum(s > rank_tol * max(1.0, s[0] if len(s) else 0.0)))
     # directions below the rank threshold are numerical noise of the projection, not
     # small singular values: inverting them, even damped, would amplify the noise
     inv = np.where(np.arange(len(s)) < rank, s / (s**2 + damping**2), 0.0)
     pinv = (Vt[: len(s)].T * inv) @ U[:, : len(s)].T
-    N = Vt[rank:].T @ Vt[rank:]
+    N = Vt[rank:].T @ Vt[rank:] if null_space else None
     return pinv, N
 
 
@@ -56,7 +58,9 @@ class PseudoInverseSolver:
               reference: np.ndarray | None = None) -> SolverResult:
         equalities = [lv for lv in levels if not lv.inequality]
         qdot = self._hierarchy(equalities, len(lower), reference)
-        if len(equalities) < len(levels):
+        # the inequality rows that solution violates, as equalities, and the hierarchy
+        # again (none violated: the same hierarchy, the same solution)
+        if len(equalities) < len(levels) and any(len(_active_rows(lv, qdot).v) for lv in levels if lv.inequality):
             qdot = self._hierarchy([_active_rows(lv, qdot) for lv in levels], len(lower), reference)
         qdot = np.clip(qdot, lower, upper)
         return SolverResult(qdot, residuals(levels, qdot), (0,) * len(levels), True)
@@ -64,14 +68,14 @@ class PseudoInverseSolver:
     def _hierarchy(self, levels: list[LevelEquation], n: int, reference: np.ndarray | None) -> np.ndarray:
         qdot = np.zeros(n) if reference is None else np.array(reference, dtype=float)
         N = np.eye(n)
-        for lv in levels:
-            if len(lv.v) == 0:
-                continue
+        levels = [lv for lv in levels if len(lv.v)]
+        for k, lv in enumerate(levels):
             JN = lv.J @ N
-            pinv, null_JN = damped_pinv(JN, self.damping)
+            last = k == len(levels) - 1
+            pinv, null_JN = damped_pinv(JN, self.damping, null_space=not last)
             qdot = qdot + pinv @ (lv.v - lv.J @ qdot)
-            # the null space of [J_1; ...; J_k] within that of the levels above
-            N = N @ null_JN
+            if not last:  # the null space of [J_1; ...; J_k] within that of the levels above
+                N = N @ null_JN
         return qdot
 
 
