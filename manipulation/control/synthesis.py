@@ -39,7 +39,9 @@ def posture_gain(scene, settings: ControllerSettings) -> float:
     """The posture level's gain: a standing robot's is ``standing_posture_gain``. At
     the default 8 /s, a Talos whose hand was freed at a release 0.15 rad from its planned
     posture (the cube grasped 3 cm and 0.2 rad off the plan) sent its base at 18 cm/s
-    within 40 ms, 90 N on its feet that slid 2.6 mm; at 2 /s, 0.3 mm."""
+    within 40 ms, 90 N on its feet that slid 2.6 mm; at 2 /s, 0.3 mm. Over 20 draws of
+    the cube (3 cm, 15 deg) on one plan, 19 succeeded at 2 /s (a foot slipped 5 mm once
+    as the turned cube was carried) and 20 at 1 /s."""
     return settings.standing_posture_gain if getattr(scene, "balance", None) else settings.posture_gain
 
 

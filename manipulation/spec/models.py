@@ -465,7 +465,7 @@ class ControllerSettings(Closed):
     solver: Literal["hqp", "pinv"] = "hqp"
     transition_gain: PositiveFloat = 4.0
     posture_gain: PositiveFloat = 8.0
-    standing_posture_gain: PositiveFloat = Field(default=2.0, description=(
+    standing_posture_gain: PositiveFloat = Field(default=1.0, description=(
         "posture gain of a robot that stands ('balance'): its posture moves its whole body over its feet, and an "
         "error that a segment's switch frees (after a grasp off the plan) must not throw its base about"))
     adaptive_gain: bool = True
