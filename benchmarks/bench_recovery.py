@@ -3,6 +3,7 @@
 run open loop, with vision, and with vision and recovery on the same draws.
 
 usage: python benchmarks/bench_recovery.py PROBLEM.yaml [--trials 5] [--first 0] [--modes open_loop,vision,recovery]
+                                          [--scenarios perturbed,pushed,dropped,hidden]
                                           [--seed 1] [--jobs 2] [-o OUT.jsonl]
        python benchmarks/bench_recovery.py --table OUT.jsonl...
 The first form prints one JSON line per trial (with its "scenario") and writes them to
@@ -27,7 +28,9 @@ SCENARIOS = {  # name -> (--perturb-range, --disturb-range)
 MODES = ("open_loop", "vision", "recovery")
 
 
-def run(problem: str, trials: int, first: int, seed: int, jobs: int, out: Path | None, modes: tuple[str, ...] = MODES) -> None:
+def run(problem: str, trials: int, first: int, seed: int, jobs: int, out: Path | None, modes: tuple[str, ...] = MODES,
+        scenarios: tuple[str, ...] = ()) -> None:
+    """``scenarios``: the first words of the scenarios to run (all if empty)."""
     from manipulation.simulation import build_mujoco_model  # noqa: F401  (first: sets MUJOCO_GL)
     from manipulation.execution import classify, parse_range
     from manipulation.execution.bench import draw_trials, trial_lines
@@ -44,6 +47,8 @@ def run(problem: str, trials: int, first: int, seed: int, jobs: int, out: Path |
     windows = segment_windows(scene, roles, plan)
     lines = []
     for name, (perturb, disturb) in SCENARIOS.items():
+        if scenarios and name.split()[0] not in scenarios:
+            continue
         shift, turn = parse_range(perturb)
         draws = draw_trials(scene.objects, trials, shift, turn, seed, modes,
                             tuple(parse_disturbance_range(d) for d in disturb), windows, first)
@@ -100,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trials", type=int, default=5)
     p.add_argument("--first", type=int, default=0, help="index of the first trial (trial k draws with seed + k)")
     p.add_argument("--modes", default=",".join(MODES), help="comma-separated among " + ", ".join(MODES))
+    p.add_argument("--scenarios", default="", help="comma-separated first words of the scenarios (default: all)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("-o", "--output", type=Path)
@@ -108,7 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.table:
         print(table(args.table))
     elif args.problem:
-        run(args.problem, args.trials, args.first, args.seed, args.jobs, args.output, tuple(args.modes.split(",")))
+        run(args.problem, args.trials, args.first, args.seed, args.jobs, args.output, tuple(args.modes.split(",")),
+            tuple(x for x in args.scenarios.split(",") if x))
     else:
         p.error("give a problem file, or --table with result files")
     return 0

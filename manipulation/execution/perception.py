@@ -6,7 +6,13 @@ filtered, and turned into object poses,
 A camera on a robot link is placed by forward kinematics on the simulated joints (what
 a real robot knows), a fixed one where the problem declares it. Only the objects a
 segment tracks are filtered, so the lost-marker policy applies to the markers the
-running transition task needs, not to an object lying out of view meanwhile."""
+running transition task needs, not to an object lying out of view meanwhile.
+
+A tracked marker not detected in any image while the robot's own body is on the line
+of sight of every camera that has it in view (``occlusion.py``) is known to be hidden:
+its filter holds the estimate without spending ``execution.hold_time`` (an arm reaching
+over a box hides its top marker from a fixed camera for as long as it takes). Hidden
+by anything else, the lost-marker policy applies."""
 
 from __future__ import annotations
 
@@ -17,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from manipulation.execution.occlusion import RobotOcclusion
 from manipulation.vision import FilterSettings, Intrinsics, MarkerDetector, PoseFilter
 
 VIEW_SLACK = 100  # pixels outside the image where an expected marker may still be seen
@@ -54,6 +61,7 @@ class Perception:
     estimates: dict[str, pin.SE3] = field(default_factory=dict)  # object -> last filtered pose (vision or hold)
     sources: dict[str, str] = field(default_factory=dict)  # object -> where its estimate comes from: vision, hold, model
     stats: PerceptionStats = field(default_factory=PerceptionStats)
+    occlusion: RobotOcclusion | None = None
     # (camera, time, image, observations) of every image rendered: a recording of the run
     on_image: Callable[[str, float, np.ndarray, dict], None] | None = None
 
@@ -69,7 +77,7 @@ class Perception:
             if mk.owner in scene.objects:
                 markers.setdefault(mk.owner, []).append((mk.name, scene.model.frames[mk.frame_id].placement.copy()))
         settings = FilterSettings.from_execution(scene.problem.execution)
-        return cls(scene, sim, settings, feeds, markers)
+        return cls(scene, sim, settings, feeds, markers, occlusion=RobotOcclusion(scene))
 
     def can_see(self, obj: str) -> bool:
         return bool(self.feeds) and obj in self.markers
@@ -92,6 +100,7 @@ class Perception:
             return {o: self.estimates[o] for o in tracked if o in self.estimates}
         seen: dict[str, pin.SE3] = {}
         best: dict[str, float] = {}
+        looked: list[tuple[CameraFeed, pin.SE3]] = []  # the cameras that rendered, where they were
         # where each marker should be: searched there first, in a window of the image
         expected = {name: self.estimates.get(obj, model_poses[obj]) * in_object
                     for obj in tracked for name, in_object in self.markers[obj]}
@@ -106,6 +115,7 @@ class Perception:
             image = self.sim.render(f.name)
             t1 = time.perf_counter()
             observations = f.detector.detect(image, T_wc, expected)
+            looked.append((f, T_wc))
             self.stats.frames += 1
             self.stats.render_s += t1 - t0
             self.stats.detect_s += time.perf_counter() - t1
@@ -118,7 +128,9 @@ class Perception:
             poses = []
             for name, in_object in self.markers[obj]:
                 model_marker = model_poses[obj] * in_object
-                estimate = self.filters.setdefault(name, PoseFilter(name, self.settings)).update(t, seen.get(name), model_marker)
+                hidden = name not in seen and self._robot_hides(data, looked, expected[name], name)
+                estimate = self.filters.setdefault(name, PoseFilter(name, self.settings)).update(
+                    t, seen.get(name), model_marker, explained=hidden)
                 if estimate.source != "model":
                     poses.append((estimate.pose * in_object.inverse(), estimate.source))
                     self.stats.detections += estimate.source == "vision"
@@ -130,3 +142,12 @@ class Perception:
                 self.estimates.pop(obj, None)
                 self.sources[obj] = "model"
         return {o: self.estimates[o] for o in tracked if o in self.estimates}
+
+    def _robot_hides(self, data: pin.Data, looked: list[tuple[CameraFeed, pin.SE3]], marker: pin.SE3, name: str) -> bool:
+        """Whether the robot is on the line of sight of every camera that rendered with the
+        marker expected at ``marker`` in its view (at least one)."""
+        if self.occlusion is None:
+            return False
+        size = self.scene.markers[name].size
+        in_view = [T for f, T in looked if f.detector.intrinsics.sees(T.actInv(marker.translation))]
+        return bool(in_view) and all(self.occlusion.hides(data, T, marker, size) for T in in_view)

@@ -13,6 +13,9 @@ moved (while occluded, say) and the estimate restarts from them.
 When the marker is not seen (``execution.marker_lost``):
 
 * ``hold``: the last estimate is kept for ``hold_time`` seconds, then :class:`MarkerLost`;
+  frames in which the caller knows why the marker cannot be seen (``explained``: the
+  robot's own body is on the line of sight) do not count: the estimate is held as long
+  as the robot hides the marker, and ``hold_time`` runs only while nothing does;
 * ``model``: the model's pose (what the plan believes) is used until the marker is seen;
 * ``stop``: :class:`MarkerLost` at once.
 
@@ -80,14 +83,18 @@ class PoseFilter:
     def reset(self) -> None:
         self._estimate: pin.SE3 | None = None
         self._last_seen: float | None = None
+        self._accounted: float | None = None  # last time the marker was seen, or known to be hidden
         self._candidates: list[pin.SE3] = []
 
-    def update(self, t: float, measured: pin.SE3 | None, model: pin.SE3) -> Estimate:
+    def update(self, t: float, measured: pin.SE3 | None, model: pin.SE3, explained: bool = False) -> Estimate:
         """The estimate at time ``t`` given this frame's measurement (None: not seen) and
-        the model's pose of the same marker. Raises :class:`MarkerLost` as the policy says."""
+        the model's pose of the same marker; ``explained``: not seen for a known reason
+        (module docstring). Raises :class:`MarkerLost` as the policy says."""
         if measured is not None and self._accept(measured):
-            self._last_seen = t
+            self._last_seen = self._accounted = t
             return Estimate(self._estimate.copy(), "vision", t)
+        if explained and measured is None and self._estimate is not None and self.settings.marker_lost == "hold":
+            self._accounted = t
         return self._lost(t, model)
 
     def _accept(self, measured: pin.SE3) -> bool:
@@ -117,10 +124,12 @@ class PoseFilter:
         if self._estimate is None or s.marker_lost == "model":
             return Estimate(model.copy(), "model", self._last_seen)
         unseen = t - self._last_seen
-        if s.marker_lost == "hold" and unseen <= s.hold_time:
+        if s.marker_lost == "hold" and t - self._accounted <= s.hold_time:
             return Estimate(self._estimate.copy(), "hold", self._last_seen)
         raise MarkerLost(
-            f"marker '{self.name}' has not been seen for {unseen:.2f} s (last seen at t = {self._last_seen:.2f} s) and "
+            f"marker '{self.name}' has not been seen for {unseen:.2f} s (last seen at t = {self._last_seen:.2f} s"
+            + (f", hidden by the robot until t = {self._accounted:.2f} s" if self._accounted > self._last_seen else "")
+            + ") and "
             f"execution.marker_lost is '{s.marker_lost}'"
             + (f" with hold_time {s.hold_time:g} s" if s.marker_lost == "hold" else "")
             + ". Keep the marker in the camera's view (an occluding gripper or a path leaving the field of view), "
