@@ -538,15 +538,17 @@ class Executor:
         self.sim.release(gripper)
         self.blender.reset()
 
-    def retreat(self, role: SegmentRole, target: np.ndarray) -> None:
-        """Back out along a joint-space line to the robot joints of ``target`` (a transit
-        segment of its own in the report)."""
+    def retreat(self, role: SegmentRole, waypoints: np.ndarray) -> None:
+        """Move the robot joints along ``waypoints`` (composite configurations whose robot
+        joints are followed, the first where the robot is; a transit segment of its own in
+        the report)."""
         from manipulation.planning.planner import time_segment
 
         q_now = self.sim.configuration()
-        q_to = q_now.copy()
-        q_to[: self._nq_robot] = target[: self._nq_robot]
-        seg = time_segment(self.scene, Segment(role.transition, "", "", np.array([q_now, q_to]), np.zeros(2)))
+        path = np.repeat(q_now[None, :], len(waypoints), axis=0)
+        path[:, : self._nq_robot] = np.asarray(waypoints)[:, : self._nq_robot]
+        path[0] = q_now
+        seg = time_segment(self.scene, Segment(role.transition, "", "", path, np.zeros(len(path))))
         back = SegmentRole(len(self.report.segments), role.transition, "transit")
         self._previous = None
         try:

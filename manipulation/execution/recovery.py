@@ -3,21 +3,24 @@ world stands in the constraint graph, plan again from there and go on.
 
 1. **Stop.** The robot holds still where it is; if it was in contact with an object it
    does not hold (a grasp segment, its fingers around the handle) it first backs out
-   to the segment's pregrasp along a joint-space line. A gripper whose grasp was lost
-   is opened: what it holds now is nothing.
+   to the segment's pregrasp. A gripper whose grasp was lost is opened: what it holds
+   now is nothing. Every move of the recovery (this one, and the way back to where the
+   run started) is checked first against the world as the robot believes it: the
+   joint-space line if none of its samples collides, else a path planned in the leaf
+   of the re-localized state, else the robot stays where it is.
 2. **Look.** The cameras watch every object not held, with fresh filters, until each
    has been seen at rest (:data:`OBSERVE_FRAMES` frames in a row within :data:`REST` of
    the previous one: a dropped box bounces and rolls first) or
    ``execution.recovery.observe_time`` has passed. If an object whose pose is in doubt (the alarm's, a dropped one) was not
-   seen (the arm above it hides it), the robot goes back along a joint-space line to
-   where the run started, from where the cameras saw the scene, and looks again. One
+   seen (the arm above it hides it), the robot goes back to where the run started, from where the cameras saw the scene, and looks again. One
    still unseen cannot be re-localized: the run stops.
 3. **Re-localize** (``manipulation.planning.relocalize``): the measured joints, the seen
    poses and the held objects where their grasps put them, projected on the closest
    state of the graph. None within tolerance: the goal can no longer be reached, and
    the run stops (exit 4) saying why.
 4. **Replan** from that configuration to the problem's goal with the plan's planner,
-   up to :data:`PLAN_TRIES` seeds within ``execution.recovery.planning_time`` in all;
+   up to :data:`PLAN_TRIES` seeds within ``execution.recovery.planning_time`` in all,
+   the last without ``planner.security_margin``;
    the robot keeps holding still in the simulation for as long as planning took.
 5. **Continue** with the new plan's segments, each with its own stack.
 
@@ -29,7 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -59,6 +62,7 @@ class RecoveryRecord:
     planning_s: float | None = None  # wall time of the replanning
     outcome: str = "failed"  # 'replanned', 'unreachable', 'not_seen', 'planning_failed'
     added_s: float = 0.0  # simulated time spent stopping, looking and planning
+    notes: list[str] = field(default_factory=list)  # what did not go as the recovery would have it
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -81,6 +85,8 @@ class Recovery:
         self.settings = executor.execution.recovery
         self._graph = None
         self._constraints: GraphConstraints | None = None
+        self._validator = None  # collision checks of the ways the robot moves while recovering
+        self._active: np.ndarray | None = None
         self.records: list[RecoveryRecord] = []
 
     # ------------------------------------------------------------------ monitors
@@ -108,7 +114,7 @@ class Recovery:
         except NotLocalized as e:
             self._give_up(record, role, "unreachable", "unreachable", f"{alarm.message}; {str(e).rstrip('.')}")
         record.state = located.state
-        plan, record.planning_s, error = self._replan(located.q, len(self.records))
+        plan, record.planning_s, error = self._replan(located.q, len(self.records), record)
         ex.hold_still(record.planning_s)  # the robot waits, still, for the planner
         if plan is None:
             self._give_up(record, role, "planning_failed", "planning_failed",
@@ -128,20 +134,83 @@ class Recovery:
             ex.let_go(alarm.gripper)
         ex.hold_still(0.0)
         if role.kind in RETREAT and role.action == "grasp":
-            ex.retreat(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float))
+            self._move_to(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float), record, role.obj)
         doubtful = {alarm.obj} if alarm.obj is not None else set()
         unseen = self._look(doubtful)
         home = np.asarray(ex.plan.segments[0].waypoints[0], dtype=float)
         robot = ex.scene.robot_slice()
         if unseen and np.max(np.abs(ex.sim.configuration()[robot] - home[robot]), initial=0.0) > HOME_REACHED:
-            ex.retreat(role, home)
-            unseen = self._look(doubtful)
+            if self._move_to(role, home, record):
+                unseen = self._look(doubtful)
         if unseen:
             self._give_up(record, role, "not_seen", "not_seen",
                           f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} within "
                           f"{self.settings.observe_time:g} s (execution.recovery.observe_time), so where it is is unknown "
                           "(fallen out of the cameras' view?) and the goal can no longer be reached from what the robot "
                           "knows. Give the scene a camera that sees the workspace, or raise observe_time")
+
+    def _move_to(self, role: SegmentRole, target: np.ndarray, record: RecoveryRecord, touching: str | None = None) -> bool:
+        """Move the robot to the joints of ``target`` along a collision-free way in the
+        world as the robot believes it (:meth:`_way`); stay put when there is none
+        (``record.notes`` says so). Whether it moved."""
+        way = self._way(target, touching)
+        if way is None:
+            record.notes.append("no collision-free way to the robot's configuration of "
+                                f"{'the pregrasp' if touching else 'the start'}: stayed where it was")
+            return False
+        self.ex.retreat(role, way)
+        return True
+
+    def _way(self, target: np.ndarray, touching: str | None) -> np.ndarray | None:
+        """Waypoints from where the robot is to the robot joints of ``target``, objects
+        where the robot believes them: the joint-space line if no sample of it collides
+        (``touching``: an object the hand is in contact with and backs away from, its pairs
+        with the robot left out), else a path planned by RRTConnect in the leaf of the
+        state the world is re-localized in (``execution.recovery.planning_time``), else None."""
+        ex = self.ex
+        q0 = ex.measured_configuration()
+        q1 = q0.copy()
+        robot = ex.scene.robot_slice()
+        q1[robot] = target[robot]
+        validator = self._line_validator(touching)
+        if validator.is_valid_path(np.array([q0, q1]), check_start=False):
+            return np.array([q0, q1])
+        from manipulation.planning.problem import PlanningProblem
+
+        try:
+            located = relocalize(ex.scene, self.graph, self.constraints, q0,
+                                 frozenset(g for g in ex.scene.grippers if g not in ex.grips))
+            loop = next(t for t in self.graph.out_transitions(located.state) if t.is_loop)
+            qa = located.q
+            qb = self.constraints.path(loop.name, qa).apply_explicit(np.concatenate([q1[robot], qa[robot.stop:]]))
+            pp = PlanningProblem.of(dataclasses.replace(ex.scene, q_init=qa), ex.plan.seed, self.settings.planning_time)
+            t0 = time.perf_counter()
+            path = pp.connect(loop.name, qa, qb, self.settings.planning_time)
+            ex.hold_still(time.perf_counter() - t0)  # the robot waits, still, for the planner
+        except (ManipError, StopIteration):
+            return None
+        return path
+
+    def _line_validator(self, touching: str | None):
+        """A collision checker of the scene for joint-space lines: every pair of a held
+        object left out (its pose in the configuration does not follow the hand), and
+        those of ``touching`` with the robot's bodies."""
+        from manipulation.planning.validation.segment import SegmentValidator
+
+        ex = self.ex
+        if self._validator is None:
+            self._validator = SegmentValidator(ex.scene, ex.scene.problem.planner.collision_step)
+            self._active = np.asarray(self._validator.checker.gdata.activeCollisionPairs, dtype=bool).copy()
+        v = self._validator
+        active = self._active.copy()
+        owners, kind = ex.scene.geometry_owner, ex.scene.owner_kind
+        skipped = {grip.obj for grip in ex.grips.values()}
+        for k, p in enumerate(ex.scene.geom.collisionPairs):
+            a, b = owners[p.first], owners[p.second]
+            if a in skipped or b in skipped or (touching in (a, b) and "robot" in (kind.get(a), kind.get(b))):
+                active[k] = False
+        v.checker.set_active_pairs(active)
+        return v
 
     def _give_up(self, record: RecoveryRecord, role: SegmentRole, outcome: str, reason: str, message: str) -> None:
         record.outcome, record.added_s = outcome, self.ex.t - record.t
@@ -194,22 +263,32 @@ class Recovery:
             ex.belief[o] = ex.perception.estimates[o]
         return sorted(o for o in doubtful if o not in seen and o not in held)
 
-    def _replan(self, q: np.ndarray, attempt: int):
+    def _replan(self, q: np.ndarray, attempt: int, record: RecoveryRecord):
         """(plan or None, planning wall time, why it failed): up to :data:`PLAN_TRIES`
         seeds within one ``planning_time`` budget (a sequence planner that fails fast
-        from an unusual start often succeeds with another seed)."""
+        from an unusual start often succeeds with another seed); the last without
+        ``planner.security_margin`` (a disturbed world may leave the robot only a folded
+        posture, whose own links pass closer than the margin: a plan that passes close
+        beats stopping; ``record.notes`` says so)."""
         from manipulation.planning.planner import plan as run_planner
 
         scene = dataclasses.replace(self.ex.scene, q_init=q)
+        margin = scene.problem.planner.security_margin
         t0 = time.perf_counter()
         error = ""
         for k in range(PLAN_TRIES):
             left = self.settings.planning_time - (time.perf_counter() - t0)
             if left <= 0:
                 break
+            close = k == PLAN_TRIES - 1 and margin > 0
             try:
                 seed = self.ex.plan.seed + attempt + k * (self.settings.max_attempts + 1)  # unique per (attempt, try)
-                return run_planner(scene, self.ex.plan.planner, seed, left), time.perf_counter() - t0, ""
+                plan = run_planner(scene.with_planner_settings(security_margin=0.0) if close else scene,
+                                   self.ex.plan.planner, seed, left)
+                if close:
+                    record.notes.append(f"planned without planner.security_margin ({margin:g} m): "
+                                        f"{k} tries with it failed")
+                return plan, time.perf_counter() - t0, ""
             except ManipError as e:
                 error = f"replanning failed ({k + 1} seeds in {time.perf_counter() - t0:.1f} s): {str(e).rstrip('.')}"
         return None, time.perf_counter() - t0, error
