@@ -174,6 +174,7 @@ class Executor:
         recover = self.execution.recover if options.recover is None else options.recover
         self.recovery = Recovery(self) if recover else None
         self.localized: set[str] = set()
+        self._recovering = False  # the recovery's own moves are running
         self.bases = BaseMonitor.of(scene, sim)
         self.stance = StanceMonitor.of(scene)
 
@@ -205,12 +206,14 @@ class Executor:
                 return self.data.oMf[self.scene.grippers[g].frame_id] * grip.offset
         return self.belief[obj]
 
-    def _composite(self, q_sim: np.ndarray, tracked: tuple[str, ...]) -> tuple[np.ndarray, dict[str, pin.SE3]]:
-        """The composite configuration the tasks see, and the measured object poses."""
+    def _composite(self, q_sim: np.ndarray, tracked: tuple[str, ...],
+                   watched: tuple[str, ...] = ()) -> tuple[np.ndarray, dict[str, pin.SE3]]:
+        """The composite configuration the tasks see, and the measured object poses
+        (``watched``: objects the monitor looks at, in ``perception.glimpses``)."""
         q = q_sim.copy()
         pin.framesForwardKinematics(self.scene.model, self.data, q)  # gripper and camera frames: robot joints only
         model = {o: self._model_pose(o) for o in self.scene.objects}
-        measured = self.perception.update(self.t, q, self.data, model, tracked) if self.perception is not None else {}
+        measured = self.perception.update(self.t, q, self.data, model, tracked, watched) if self.perception is not None else {}
         slots = {o: info.idx_q for o, info in self.scene.objects.items()}
         seen = self.blender.blend(slots, lambda o: model[o], measured, self.t)
         for o, info in self.scene.objects.items():
@@ -401,8 +404,9 @@ class Executor:
             for obj in tracked:
                 if obj not in self.perception.estimates:
                     self.perception.start_tracking(obj)
-        monitor = self.recovery.monitor(seg, tracked) if self.recovery is not None else None
-        q = self._sense(role, self.sim.configuration(), tracked, monitor)
+        watched = self._watched(tracked)
+        monitor = self.recovery.monitor(seg, tracked, watched) if self.recovery is not None else None
+        q = self._sense(role, self.sim.configuration(), tracked, monitor, watched)
         stack = segment_stack(self.scene, role, trajectory, q)
         self.controller.set_stack(stack, self.t)
         record = SegmentRecord(role.index, role.transition, role.kind, self.t, t0, trajectory.end)
@@ -418,7 +422,7 @@ class Executor:
             if self.t >= t0:
                 self._note_holds()
             self._check(role, q_sim)
-            q = self._sense(role, q_sim, tracked, monitor)
+            q = self._sense(role, q_sim, tracked, monitor, watched)
             if monitor is not None:
                 alarm = self._watch(monitor, tracked)
                 if alarm is not None:
@@ -444,11 +448,25 @@ class Executor:
         for obj in tracked:  # what was seen stays believed
             self.belief[obj] = self.scene.object_pose(q, obj)
 
-    def _sense(self, role: SegmentRole, q_sim: np.ndarray, tracked: tuple[str, ...], monitor) -> np.ndarray:
+    def _watched(self, tracked: tuple[str, ...]) -> tuple[str, ...]:
+        """With recovery on, the objects a segment's monitor watches beside the tracked
+        ones: every other object with a marker that nothing holds (what a camera sees of
+        them is compared with the plan); the others are watched afresh later."""
+        if self.recovery is None or self.perception is None or self._recovering:
+            return ()  # the recovery's own moves: it looks at the objects itself, afterwards
+        held = {grip.obj for grip in self.grips.values()}
+        watched = tuple(o for o in self.scene.objects if o not in tracked and o not in held and self.perception.can_see(o))
+        for o in self.scene.objects:
+            if o not in watched:
+                self.perception.forget_glimpses(o)
+        return watched
+
+    def _sense(self, role: SegmentRole, q_sim: np.ndarray, tracked: tuple[str, ...], monitor,
+               watched: tuple[str, ...] = ()) -> np.ndarray:
         """The composite configuration the tasks see; a marker lost as the policy says
         stops the run, or (recovery on) raises the alarm."""
         try:
-            return self._composite(q_sim, tracked)[0]
+            return self._composite(q_sim, tracked, watched)[0]
         except MarkerLost as e:
             if monitor is not None:
                 raise _Alarmed(Alarm("marker_lost", tracked[0] if tracked else None, None,
@@ -513,7 +531,8 @@ class Executor:
     def _watch(self, monitor, tracked: tuple[str, ...]) -> Alarm | None:
         """The monitor's verdict on this step's measurements (recovery.py)."""
         if self.perception is not None:
-            alarm = monitor.check_vision(self.perception.estimates, self.perception.sources)
+            alarm = monitor.check_vision(self.perception.estimates, self.perception.sources) \
+                or monitor.check_others(self.perception.glimpses)
             if alarm is not None:
                 return alarm
         settled = {g: (grip.handle, grip.obj, grip.fingers) for g, grip in self.grips.items() if grip.truth is not None}
@@ -551,10 +570,13 @@ class Executor:
         seg = time_segment(self.scene, Segment(role.transition, "", "", path, np.zeros(len(path))))
         back = SegmentRole(len(self.report.segments), role.transition, "transit")
         self._previous = None
+        self._recovering = True
         try:
             self._run_segment(back, seg)
         except _Alarmed as alarmed:  # a second alarm while recovering from the first: no recovery of a recovery
             self._fail(back, None, alarmed.alarm.cause, f"while backing out: {alarmed.alarm.message}")
+        finally:
+            self._recovering = False
 
     def measured_configuration(self) -> np.ndarray:
         """The joints as read, each object where the executor believes it (seen, held or left)."""

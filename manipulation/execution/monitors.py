@@ -16,6 +16,10 @@ robot measures (never the simulator's ground truth):
   they settled on the object (they close on air, or were opened), or a weld gripper's
   weld (its vacuum or magnet) reads off. A 1 mm squeeze is what holds panda_box's cube;
   5 mm is five times that and far below an open hand's travel.
+* **moved elsewhere**: an object the segment does not use (not tracked, not held)
+  whose marker a camera sees is seen farther than :data:`TUBE` from where the plan
+  puts it: something moved it (a push, another robot), and a later segment, or this
+  one's motion, would meet it where it was not planned.
 * **marker lost**: the filter raised :class:`~manipulation.vision.MarkerLost` (hidden
   longer than ``execution.hold_time``): the monitor turns it into an alarm.
 
@@ -64,7 +68,17 @@ class SegmentMonitor:
     during the segment."""
 
     planned: dict[str, pin.SE3]
+    others: dict[str, pin.SE3] = field(default_factory=dict)  # the objects watched, not tracked, as planned
     _last: dict[str, pin.SE3] = field(default_factory=dict)
+
+    def check_others(self, glimpses: dict[str, pin.SE3]) -> Alarm | None:
+        """Moved elsewhere (module docstring), from where the cameras last saw the
+        objects watched."""
+        for obj, planned in self.others.items():
+            if obj in glimpses and outside(d := pose_error(planned, glimpses[obj]), TUBE):
+                return Alarm("off_plan", obj, None, f"object '{obj}', which this segment does not use, is seen "
+                             f"{_describe(d)} from where the plan puts it (more than {_describe(TUBE)}): something moved it")
+        return None
 
     def check_vision(self, estimates: dict[str, pin.SE3], sources: dict[str, str]) -> Alarm | None:
         """Off plan or moved, from this step's filtered estimates of the tracked objects."""

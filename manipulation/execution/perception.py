@@ -16,6 +16,7 @@ by anything else, the lost-marker policy applies."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -62,6 +63,10 @@ class Perception:
     sources: dict[str, str] = field(default_factory=dict)  # object -> where its estimate comes from: vision, hold, model
     stats: PerceptionStats = field(default_factory=PerceptionStats)
     occlusion: RobotOcclusion | None = None
+    # objects watched, not tracked: where each was seen in the last frame that saw it
+    # (``update``'s ``watched``), their filters never losing a marker
+    glimpses: dict[str, pin.SE3] = field(default_factory=dict)
+    watch_filters: dict[str, PoseFilter] = field(default_factory=dict)
     # (camera, time, image, observations) of every image rendered: a recording of the run
     on_image: Callable[[str, float, np.ndarray, dict], None] | None = None
 
@@ -90,20 +95,23 @@ class Perception:
         self.sources[obj] = "model"
 
     def update(self, t: float, q: np.ndarray, data: pin.Data, model_poses: dict[str, pin.SE3],
-               tracked: tuple[str, ...]) -> dict[str, pin.SE3]:
+               tracked: tuple[str, ...], watched: tuple[str, ...] = ()) -> dict[str, pin.SE3]:
         """Object poses measured for the ``tracked`` objects (filtered; held while lost
         as the policy says), given the composite ``q`` whose kinematics are in ``data``.
-        Raises :class:`~manipulation.vision.MarkerLost` as the policy says."""
+        Raises :class:`~manipulation.vision.MarkerLost` as the policy says. ``watched``:
+        objects no task needs, looked for in the same images (:attr:`glimpses`: where a
+        frame saw them; not seeing them is no loss)."""
         due = [f for f in self.feeds if t + 1e-9 >= f.next_time]
         tracked = tuple(o for o in tracked if o in self.markers)
-        if not due or not tracked:
+        watched = tuple(o for o in watched if o in self.markers and o not in tracked)
+        if not due or not (tracked or watched):
             return {o: self.estimates[o] for o in tracked if o in self.estimates}
         seen: dict[str, pin.SE3] = {}
         best: dict[str, float] = {}
         looked: list[tuple[CameraFeed, pin.SE3]] = []  # the cameras that rendered, where they were
         # where each marker should be: searched there first, in a window of the image
         expected = {name: self.estimates.get(obj, model_poses[obj]) * in_object
-                    for obj in tracked for name, in_object in self.markers[obj]}
+                    for obj in tracked + watched for name, in_object in self.markers[obj]}
         for f in due:
             while f.next_time <= t + 1e-9:
                 f.next_time += f.period
@@ -141,7 +149,26 @@ class Perception:
             else:
                 self.estimates.pop(obj, None)
                 self.sources[obj] = "model"
+        if looked:
+            self._glimpse(t, watched, seen, model_poses)
         return {o: self.estimates[o] for o in tracked if o in self.estimates}
+
+    def _glimpse(self, t: float, watched: tuple[str, ...], seen: dict[str, pin.SE3], model_poses: dict[str, pin.SE3]) -> None:
+        """Where this frame saw each watched object (outliers gated as for the tracked ones)."""
+        quiet = dataclasses.replace(self.settings, marker_lost="model")
+        for obj in watched:
+            self.glimpses.pop(obj, None)
+            for name, in_object in self.markers[obj]:
+                f = self.watch_filters.setdefault(name, PoseFilter(name, quiet))
+                estimate = f.update(t, seen.get(name), model_poses[obj] * in_object)
+                if estimate.source == "vision":
+                    self.glimpses[obj] = estimate.pose * in_object.inverse()
+
+    def forget_glimpses(self, obj: str) -> None:
+        """``obj`` has moved as planned (grasped, carried, released): watch it afresh."""
+        self.glimpses.pop(obj, None)
+        for name, _ in self.markers.get(obj, []):
+            self.watch_filters.pop(name, None)
 
     def _robot_hides(self, data: pin.Data, looked: list[tuple[CameraFeed, pin.SE3]], marker: pin.SE3, name: str) -> bool:
         """Whether the robot is on the line of sight of every camera that rendered with the

@@ -90,10 +90,12 @@ class Recovery:
         self.records: list[RecoveryRecord] = []
 
     # ------------------------------------------------------------------ monitors
-    def monitor(self, seg, tracked: tuple[str, ...]) -> SegmentMonitor:
-        """The monitor of a segment: the tracked objects' poses as planned at its start."""
+    def monitor(self, seg, tracked: tuple[str, ...], watched: tuple[str, ...] = ()) -> SegmentMonitor:
+        """The monitor of a segment: the tracked and the watched objects' poses as planned
+        at its start."""
         q0 = np.asarray(seg.waypoints[0], dtype=float)
-        return SegmentMonitor({o: self.ex.scene.object_pose(q0, o) for o in tracked})
+        return SegmentMonitor({o: self.ex.scene.object_pose(q0, o) for o in tracked},
+                              {o: self.ex.scene.object_pose(q0, o) for o in watched})
 
     # ------------------------------------------------------------------ recovery
     def recover(self, alarm: Alarm, role: SegmentRole, seg) -> list[tuple[SegmentRole, Segment]]:
@@ -109,10 +111,19 @@ class Recovery:
                           "allows are spent")
         self._stop_and_look(alarm, role, seg, record)
         try:
-            located = relocalize(ex.scene, self.graph, self.constraints, ex.measured_configuration(),
-                                 frozenset(g for g in ex.scene.grippers if g not in ex.grips))
+            located = self._relocalize()
         except NotLocalized as e:
-            self._give_up(record, role, "unreachable", "unreachable", f"{alarm.message}; {str(e).rstrip('.')}")
+            # a box leaning on the open fingers, still sliding, is in no state yet: look
+            # again with the arm out of the way (where the run started)
+            if not self._go_home(role, record):
+                self._give_up(record, role, "unreachable", "unreachable", f"{alarm.message}; {str(e).rstrip('.')}")
+            record.notes.append(f"not re-localized at first ({str(e).split(': ', 1)[-1].split(' (re-localization')[0]}): "
+                                "looked again from the start")
+            self._look({alarm.obj} if alarm.obj is not None else set())
+            try:
+                located = self._relocalize()
+            except NotLocalized as e:
+                self._give_up(record, role, "unreachable", "unreachable", f"{alarm.message}; {str(e).rstrip('.')}")
         record.state = located.state
         plan, record.planning_s, error = self._replan(located.q, len(self.records), record)
         ex.hold_still(record.planning_s)  # the robot waits, still, for the planner
@@ -137,17 +148,29 @@ class Recovery:
             self._move_to(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float), record, role.obj)
         doubtful = {alarm.obj} if alarm.obj is not None else set()
         unseen = self._look(doubtful)
-        home = np.asarray(ex.plan.segments[0].waypoints[0], dtype=float)
-        robot = ex.scene.robot_slice()
-        if unseen and np.max(np.abs(ex.sim.configuration()[robot] - home[robot]), initial=0.0) > HOME_REACHED:
-            if self._move_to(role, home, record):
-                unseen = self._look(doubtful)
+        if unseen and self._go_home(role, record):
+            unseen = self._look(doubtful)
         if unseen:
             self._give_up(record, role, "not_seen", "not_seen",
                           f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} within "
                           f"{self.settings.observe_time:g} s (execution.recovery.observe_time), so where it is is unknown "
                           "(fallen out of the cameras' view?) and the goal can no longer be reached from what the robot "
                           "knows. Give the scene a camera that sees the workspace, or raise observe_time")
+
+    def _relocalize(self):
+        ex = self.ex
+        return relocalize(ex.scene, self.graph, self.constraints, ex.measured_configuration(),
+                          frozenset(g for g in ex.scene.grippers if g not in ex.grips))
+
+    def _go_home(self, role: SegmentRole, record: RecoveryRecord) -> bool:
+        """Move back to where the run started (from where the cameras saw the scene);
+        whether the robot is there now, and was not before."""
+        ex = self.ex
+        home = np.asarray(ex.plan.segments[0].waypoints[0], dtype=float)
+        robot = ex.scene.robot_slice()
+        if np.max(np.abs(ex.sim.configuration()[robot] - home[robot]), initial=0.0) <= HOME_REACHED:
+            return False
+        return self._move_to(role, home, record)
 
     def _move_to(self, role: SegmentRole, target: np.ndarray, record: RecoveryRecord, touching: str | None = None) -> bool:
         """Move the robot to the joints of ``target`` along a collision-free way in the
@@ -164,15 +187,14 @@ class Recovery:
     def _way(self, target: np.ndarray, touching: str | None) -> np.ndarray | None:
         """Waypoints from where the robot is to the robot joints of ``target``, objects
         where the robot believes them: the joint-space line if no sample of it collides
-        (``touching``: an object the hand is in contact with and backs away from, its pairs
-        with the robot left out), else a path planned by RRTConnect in the leaf of the
+        (:meth:`_line_validator`), else a path planned by RRTConnect in the leaf of the
         state the world is re-localized in (``execution.recovery.planning_time``), else None."""
         ex = self.ex
         q0 = ex.measured_configuration()
         q1 = q0.copy()
         robot = ex.scene.robot_slice()
         q1[robot] = target[robot]
-        validator = self._line_validator(touching)
+        validator = self._line_validator(touching, q0)
         if validator.is_valid_path(np.array([q0, q1]), check_start=False):
             return np.array([q0, q1])
         from manipulation.planning.problem import PlanningProblem
@@ -191,10 +213,11 @@ class Recovery:
             return None
         return path
 
-    def _line_validator(self, touching: str | None):
-        """A collision checker of the scene for joint-space lines: every pair of a held
-        object left out (its pose in the configuration does not follow the hand), and
-        those of ``touching`` with the robot's bodies."""
+    def _line_validator(self, touching: str | None, q0: np.ndarray):
+        """A collision checker of the scene for joint-space lines from ``q0``: every pair
+        of a held object left out (its pose in the configuration does not follow the
+        hand), those of ``touching`` with the robot's bodies, and those already in contact
+        at ``q0`` (a box leaning on the open fingers: the move is away from it)."""
         from manipulation.planning.validation.segment import SegmentValidator
 
         ex = self.ex
@@ -208,6 +231,12 @@ class Recovery:
         for k, p in enumerate(ex.scene.geom.collisionPairs):
             a, b = owners[p.first], owners[p.second]
             if a in skipped or b in skipped or (touching in (a, b) and "robot" in (kind.get(a), kind.get(b))):
+                active[k] = False
+        v.checker.set_active_pairs(active)
+        in_contact = {(c.geometry_a, c.geometry_b) for c in v.checker.contacts(q0)}
+        names = [g.name for g in ex.scene.geom.geometryObjects]
+        for k, p in enumerate(ex.scene.geom.collisionPairs):
+            if (names[p.first], names[p.second]) in in_contact or (names[p.second], names[p.first]) in in_contact:
                 active[k] = False
         v.checker.set_active_pairs(active)
         return v
