@@ -78,3 +78,12 @@ def test_a_bad_recovery_setting_is_located(problem_variant) -> None:
     with pytest.raises(ProblemError, match="max_attempts") as e:
         load_problem(path)
     assert f"{path.name}:" in str(e.value)
+
+
+@pytest.mark.slow
+def test_a_box_pushed_off_its_goal_after_the_release_is_seen_and_placed_again() -> None:
+    # the last segment, the way home, uses no object: the box is only watched
+    report, trace = run("box:push:0.06,0,0@segment=8")
+    assert_recovered(report, trace, "off_plan")
+    assert "does not use" in report.recoveries[0]["message"]
+    assert [s.kind for s in report.segments].count("grasp") == 2

@@ -56,6 +56,17 @@ def test_hold_keeps_the_last_estimate_then_stops():
         f.update(1.6, None, MODEL)
 
 
+def test_frames_that_know_why_the_marker_is_unseen_do_not_spend_the_hold_time():
+    f = PoseFilter("box/tag", FilterSettings(marker_lost="hold", hold_time=0.5))
+    f.update(1.0, TRUE, MODEL)
+    for k in range(1, 60):  # the robot's arm on the line of sight for 2 s
+        assert f.update(1.0 + 0.033 * k, None, MODEL, explained=True).source == "hold"
+    e = f.update(3.3, None, MODEL)  # the arm gone, still unseen: hold_time counts from there
+    assert e.source == "hold" and e.pose == TRUE and e.last_seen == 1.0
+    with pytest.raises(MarkerLost, match=r"not been seen for 2.90 s \(last seen at t = 1.00 s, hidden by the robot until"):
+        f.update(3.9, None, MODEL)
+
+
 def test_model_policy_falls_back_to_the_model_and_back_to_vision():
     f = PoseFilter("m", FilterSettings(marker_lost="model"))
     f.update(0.0, TRUE, MODEL)
