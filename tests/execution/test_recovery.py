@@ -4,6 +4,8 @@ and the box still reaches its goal; without recovery the same disturbance fails.
 
 from __future__ import annotations
 
+import numpy as np
+import pinocchio as pin
 import pytest
 
 from manipulation.errors import ProblemError
@@ -87,3 +89,22 @@ def test_a_box_pushed_off_its_goal_after_the_release_is_seen_and_placed_again() 
     assert_recovered(report, trace, "off_plan")
     assert "does not use" in report.recoveries[0]["message"]
     assert [s.kind for s in report.segments].count("grasp") == 2
+
+
+def test_a_move_of_the_recovery_goes_around_what_the_robot_believes_in_its_way() -> None:
+    scene, plan = scene_of("panda_box"), plan_of("panda_box")
+    grasp, place = np.array(plan.segments[1].waypoints[-1]), np.array(plan.segments[5].waypoints[-1])
+    mid = pin.interpolate(scene.model, grasp, place, 0.5)
+    data = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, data, mid)
+    hand = data.oMf[scene.grippers["panda/hand"].frame_id].translation
+    with Simulator(build_mujoco_model(scene)) as sim:
+        ex = Executor(scene, plan, classify(graph_of("panda_box"), scene, plan), sim, ExecutionOptions(vision=False, recover=True))
+        ex._start()
+        sim.reset(grasp)  # the hand low over the table, at the box's place
+        ex.belief["box"] = pin.SE3(np.eye(3), np.array([hand[0], hand[1], 0.025]))  # halfway, on the table
+        way = ex.recovery._way(place, None)
+        assert way is not None and len(way) > 2  # planned around the box
+        assert ex.recovery._line_validator(None, way[0]).is_valid_path(way, check_start=False)
+        ex.belief["box"] = pin.SE3(np.eye(3), np.array([0.7, -0.4, 0.025]))  # out of the way
+        assert len(ex.recovery._way(place, None)) == 2  # the joint-space line
