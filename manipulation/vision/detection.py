@@ -7,6 +7,12 @@ camera pose ``T_wc`` (the world pose of a fixed camera; forward kinematics of th
 measured joints for a wrist camera) the marker is at ``T_wm = T_wc T_cm``, and the body
 carrying it at ``T_wb = T_wm T_bm^-1`` where ``T_bm`` is the marker's pose on the body.
 
+A marker a few pixels per cell wide (a 32 mm marker seen from 0.7 m, foreshortened at
+40 deg: 2.5 pixels per cell) is often missed where it is in plain view; one expected in
+a window of at most :data:`SMALL` pixels and not found there is searched again in that
+window upsampled :data:`UPSAMPLE` times (bilinear), its corners mapped back,
+``x = (x' + 1/2)/f - 1/2`` in the pixel-centre convention.
+
 AprilTag corner refinement reports corners in the pixel-corner convention (the centre
 of the top-left pixel at (0.5, 0.5)), half a pixel off OpenCV's pixel-centre convention
 of K; the corners are shifted back before PnP.
@@ -33,6 +39,8 @@ _REFINEMENT = {
     "none": cv2.aruco.CORNER_REFINE_NONE,
 }
 _CORNER_OFFSET = {"apriltag": 0.5, "subpix": 0.0, "none": 0.0}  # pixels to subtract
+SMALL = 160  # pixels: a window this size at most (the marker about a fifth of it) is searched again upsampled
+UPSAMPLE = 2
 
 
 @dataclass(frozen=True)
@@ -92,6 +100,8 @@ class MarkerDetector:
             if window is not None:
                 x0, y0, x1, y1 = window
                 pixels = self.corners(gray[y0:y1, x0:x1]).get(name)
+                if pixels is None and max(x1 - x0, y1 - y0) <= SMALL:
+                    pixels = self._upsampled(gray[y0:y1, x0:x1]).get(name)
                 if pixels is not None:
                     found[name] = pixels + (x0, y0)
         if len(found) < len(self._by_name):
@@ -102,6 +112,12 @@ class MarkerDetector:
             if observation is not None:
                 out[name] = observation
         return out
+
+    def _upsampled(self, gray: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`corners` of ``gray`` upsampled :data:`UPSAMPLE` times, in ``gray``'s pixels."""
+        f = UPSAMPLE
+        big = cv2.resize(gray, None, fx=f, fy=f, interpolation=cv2.INTER_LINEAR)
+        return {name: (c + 0.5) / f - 0.5 for name, c in self.corners(big).items()}
 
     def _window(self, marker: str, T_cm: pin.SE3, shape: tuple[int, ...]) -> tuple[int, int, int, int] | None:
         """Pixel bounds (x0, y0, x1, y1) around the marker at ``T_cm``, with a margin of

@@ -110,3 +110,22 @@ def test_expected_poses_give_the_same_result_from_a_window():
     # a wrong belief (behind the camera, or elsewhere) falls back to the whole image
     for wrong in (T_wc * pin.SE3(np.eye(3), np.array([0.0, 0.0, -1.0])), pin.SE3(np.eye(3), np.array([0.5, 0.5, 0.0]))):
         assert np.allclose(detector.detect(image, T_wc, expected={"box/top": wrong})["box/top"].corners, full.corners)
+
+
+def test_a_small_oblique_marker_missed_in_the_image_is_found_upsampled_where_expected():
+    """A 32 mm marker 0.8 m away, 54 deg off its normal: about 2 pixels per cell across."""
+    scene, mj = marker_scene(size=0.032, distance=0.8, tilt=0.95)
+    detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["cam"]))
+    plain, found, errors = 0, 0, []
+    with Simulator(mj) as sim:
+        for placement in _random_placements(12, 0.03, 4):
+            sim.set_object_pose("box", placement)
+            image, T_wc = sim.render("cam"), sim.camera_pose("cam")
+            truth = true_marker_pose(scene, sim.configuration(), "box/tag")
+            plain += "box/tag" in detector.corners(image)
+            seen = detector.detect(image, T_wc, expected={"box/tag": truth}).get("box/tag")
+            if seen is not None:
+                found += 1
+                errors.append(pose_error(truth, seen.world_marker)[0])
+    assert plain <= 6 and found >= 10
+    assert max(errors) < 0.015
