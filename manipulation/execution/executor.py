@@ -231,9 +231,11 @@ class Executor:
         if g not in self.sim.mj.fingers:
             dp, da = self._handle_offset(g, h)
             if dp > WELD_REACH[0] or da > WELD_REACH[1]:
-                self._fail(role, None, "grasp_missed",
-                           f"grasp missed: when '{g}' closed, handle '{h}' was {1000 * dp:.1f} mm and {np.degrees(da):.1f} deg "
+                message = (f"grasp missed: when '{g}' closed, handle '{h}' was {1000 * dp:.1f} mm and {np.degrees(da):.1f} deg "
                            f"away from it (a weld needs {1000 * WELD_REACH[0]:.0f} mm and {np.degrees(WELD_REACH[1]):.0f} deg)")
+                if self.recovery is not None:  # a vacuum or magnet senses that it holds nothing
+                    raise _Alarmed(Alarm("grasp_missed", role.obj, g, message.replace("grasp missed: ", "the weld did not take: ")))
+                self._fail(role, None, "grasp_missed", message)
         self.sim.grasp(g, h)
         oMg = self.data.oMf[self.scene.grippers[g].frame_id]
         obj_pose = self.scene.object_pose(q, role.obj)

@@ -24,7 +24,9 @@ robot measures (never the simulator's ground truth):
   longer than ``execution.hold_time``): the monitor turns it into an alarm.
 
 A segment still not complete ``max_extra_time`` after its planned end (something blocks
-it) is an alarm too (``timeout``), raised by the executor.
+it) is an alarm too (``timeout``), raised by the executor, and so is a weld gripper that
+closes with no handle within its reach (``grasp_missed``: a vacuum or a magnet senses
+that it holds nothing).
 """
 
 from __future__ import annotations
@@ -45,7 +47,8 @@ FINGER_SLIP = 0.005  # m (or rad) a finger joint may move from where it settled 
 @dataclass(frozen=True)
 class Alarm:
     """Why a segment stopped: ``cause`` one of off_plan, moved, grasp_lost, marker_lost,
-    timeout (the executor's: a segment late by ``max_extra_time``)."""
+    timeout (the executor's: a segment late by ``max_extra_time``), grasp_missed (the
+    executor's: a weld that did not take)."""
 
     cause: str
     obj: str | None
