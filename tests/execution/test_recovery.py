@@ -11,6 +11,7 @@ import pytest
 from manipulation.errors import ProblemError
 from manipulation.execution import ExecutionOptions, Executor, classify, execute
 from manipulation.execution.disturbance import parse_disturbance
+from manipulation.execution.perturbation import Perturbation
 from manipulation.scene import build_scene
 from manipulation.simulation import Simulator, build_mujoco_model
 from manipulation.spec import load_problem
@@ -108,3 +109,11 @@ def test_a_move_of_the_recovery_goes_around_what_the_robot_believes_in_its_way()
         assert ex.recovery._line_validator(None, way[0]).is_valid_path(way, check_start=False)
         ex.belief["box"] = pin.SE3(np.eye(3), np.array([0.7, -0.4, 0.025]))  # out of the way
         assert len(ex.recovery._way(place, None)) == 2  # the joint-space line
+
+
+def test_a_weld_that_does_not_take_is_an_alarm_and_a_blind_robot_says_it_cannot_see() -> None:
+    scene, plan = scene_of("ur3_box_table"), plan_of("ur3_box_table")  # no camera: the box moved is not seen
+    options = ExecutionOptions(vision=True, recover=True, perturbations=(Perturbation("box", 0.03, 0.0, 0.0),))
+    report, _ = execute(scene, plan, classify(graph_of("ur3_box_table"), scene, plan), options)
+    assert [r["cause"] for r in report.recoveries] == ["grasp_missed"]
+    assert report.failure.reason == "not_seen" and "the weld did not take" in report.failure.message
