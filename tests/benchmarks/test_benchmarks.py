@@ -70,3 +70,17 @@ def test_hpp_dual_arm_geometry_is_the_yaml_one(name):
         assert list(config.objects["bar"].xyz) == xyz
         if config.robots:  # the handover's goal leaves the joints free; HPP's returns to the init posture
             assert (list(config.robots["left"]), list(config.robots["right"])) == (left, right)
+
+
+def test_the_ur3_recovery_problem_is_ur3_box_table_with_eyes():
+    """benchmarks/problems/ur3_box_table_camera.yaml adds a camera and a marker to the
+    bundled problem and changes nothing else: its plans are ur3_box_table's."""
+    from manipulation.spec import load_problem
+
+    bundled = load_problem(BENCH.parent / "problems" / "ur3_box_table.yaml").problem.model_dump()
+    seeing = load_problem(BENCH / "problems" / "ur3_box_table_camera.yaml").problem.model_dump()
+    assert seeing["cameras"] and seeing["objects"]["box"]["markers"] and not bundled["cameras"]
+    seeing["objects"]["box"]["markers"] = bundled["objects"]["box"]["markers"]
+    for key in ("name", "cameras"):
+        seeing.pop(key), bundled.pop(key)
+    assert seeing == bundled
