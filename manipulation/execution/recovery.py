@@ -158,6 +158,7 @@ class Recovery:
                           "knows. Give the scene a camera that sees the workspace, or raise observe_time")
 
     def _relocalize(self):
+        """The state the measured world is in (``planning/relocalize.py``)."""
         ex = self.ex
         return relocalize(ex.scene, self.graph, self.constraints, ex.measured_configuration(),
                           frozenset(g for g in ex.scene.grippers if g not in ex.grips))
@@ -200,8 +201,7 @@ class Recovery:
         from manipulation.planning.problem import PlanningProblem
 
         try:
-            located = relocalize(ex.scene, self.graph, self.constraints, q0,
-                                 frozenset(g for g in ex.scene.grippers if g not in ex.grips))
+            located = self._relocalize()
             loop = next(t for t in self.graph.out_transitions(located.state) if t.is_loop)
             qa = located.q
             qb = self.constraints.path(loop.name, qa).apply_explicit(np.concatenate([q1[robot], qa[robot.stop:]]))
