@@ -68,7 +68,7 @@ def run(problem: str, trials: int, first: int, seed: int, jobs: int, out: Path |
 
 def table(paths: list[str]) -> str:
     """Success per mode, the recoveries' causes and their median added time."""
-    rows = [json.loads(x) for p in paths for x in Path(p).read_text().splitlines() if x.strip()]
+    rows = [json.loads(x) for p in paths for x in Path(p).read_text().splitlines() if x.startswith("{")]
     rows = [r for r in rows if "scenario" in r]
     out = ["| problem | scenario | open loop | vision | vision + recovery | recoveries (cause: count) | median added time per recovery | failures with recovery |",
            "|---|---|---|---|---|---|---|---|"]

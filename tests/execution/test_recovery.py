@@ -18,9 +18,10 @@ from manipulation.spec import load_problem
 from tests.execution.conftest import graph_of, plan_of, scene_of
 
 
-def run(disturbance: str, recover: bool = True):
+def run(disturbance: str | None, recover: bool = True, perturbations: tuple = ()):
     scene, plan = scene_of("panda_box"), plan_of("panda_box")
-    options = ExecutionOptions(vision=True, recover=recover, disturbances=(parse_disturbance(disturbance, scene.objects),))
+    disturbances = (parse_disturbance(disturbance, scene.objects),) if disturbance else ()
+    options = ExecutionOptions(vision=True, recover=recover, disturbances=disturbances, perturbations=perturbations)
     report, trace = execute(scene, plan, classify(graph_of("panda_box"), scene, plan), options)
     return report, trace
 
@@ -32,13 +33,20 @@ def assert_recovered(report, trace, cause: str) -> None:
     assert record["outcome"] == "replanned" and record["state"] == "free"
     assert record["planning_s"] > 0 and record["added_s"] >= record["planning_s"] - 0.01
     assert trace.recoveries == [record["t"]]
-    assert len(report.disturbances) >= 1
+
+
+@pytest.mark.slow
+def test_a_box_far_from_where_the_plan_has_it_is_seen_at_once_and_replanned_for() -> None:
+    report, trace = run(None, perturbations=(Perturbation("box", 0.15, 0.1, 1.4),))  # 18 cm and 80 deg
+    assert_recovered(report, trace, "off_plan")
+    assert report.recoveries[0]["t"] < 0.1
 
 
 @pytest.mark.slow
 def test_a_push_during_the_approach_is_seen_and_replanned() -> None:
     report, trace = run("box:push:0.08,0.05,30deg@t=1.5")
     assert_recovered(report, trace, "moved")
+    assert len(report.disturbances) == 1
     assert report.recoveries[0]["t"] - 1.5 < 0.3  # a few camera frames after the push
 
 
