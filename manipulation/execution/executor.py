@@ -213,7 +213,10 @@ class Executor:
         q = q_sim.copy()
         pin.framesForwardKinematics(self.scene.model, self.data, q)  # gripper and camera frames: robot joints only
         model = {o: self._model_pose(o) for o in self.scene.objects}
-        measured = self.perception.update(self.t, q, self.data, model, tracked, watched) if self.perception is not None else {}
+        measured = {}
+        if self.perception is not None:
+            self.perception.held = {grip.obj for grip in self.grips.values()}
+            measured = self.perception.update(self.t, q, self.data, model, tracked, watched)
         slots = {o: info.idx_q for o, info in self.scene.objects.items()}
         seen = self.blender.blend(slots, lambda o: model[o], measured, self.t)
         for o, info in self.scene.objects.items():

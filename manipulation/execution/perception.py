@@ -28,6 +28,27 @@ from manipulation.execution.occlusion import RobotOcclusion
 from manipulation.vision import FilterSettings, Intrinsics, MarkerDetector, PoseFilter
 
 VIEW_SLACK = 100  # pixels outside the image where an expected marker may still be seen
+HEIGHT_GATE = 0.03  # m: a marker seen this close to the height the model gives it is taken to keep that height
+MIN_ELEVATION = 0.25  # rad: a line of sight flatter than this says little about height
+
+
+def along_the_ray_to_height(camera: np.ndarray, seen: pin.SE3, height: float) -> pin.SE3:
+    """``seen`` (a marker's world pose from one image) moved along the line of sight from
+    ``camera`` until its position is at ``height``; as seen when the ray is too flat or
+    the measured height is more than :data:`HEIGHT_GATE` from it.
+
+    The pose of a small marker from one image is least certain along the line of sight
+    (its distance comes from its apparent size: a 32 mm marker at 0.7 m is 26 pixels
+    wide, and 0.6 px on its corners is 1.7 cm of depth), far less across it. An object
+    that nobody holds rests where it is, on its support: its height is the model's, so
+    the position along the ray is taken where the ray meets that height,
+    :math:`p' = c + s\,(p - c)`, :math:`s = (h - c_z)/(p_z - c_z)`."""
+    p = seen.translation
+    d = p - camera
+    if abs(p[2] - height) > HEIGHT_GATE or abs(d[2]) < np.sin(MIN_ELEVATION) * np.linalg.norm(d):
+        return seen
+    s = (height - camera[2]) / d[2]
+    return pin.SE3(seen.rotation, camera + s * d)
 
 
 @dataclass
@@ -67,6 +88,7 @@ class Perception:
     # (``update``'s ``watched``), their filters never losing a marker
     glimpses: dict[str, pin.SE3] = field(default_factory=dict)
     watch_filters: dict[str, PoseFilter] = field(default_factory=dict)
+    held: set[str] = field(default_factory=set)  # objects a gripper holds (the executor keeps it up to date)
     # (camera, time, image, observations) of every image rendered: a recording of the run
     on_image: Callable[[str, float, np.ndarray, dict], None] | None = None
 
@@ -112,6 +134,9 @@ class Perception:
         # where each marker should be: searched there first, in a window of the image
         expected = {name: self.estimates.get(obj, model_poses[obj]) * in_object
                     for obj in tracked + watched for name, in_object in self.markers[obj]}
+        # what nobody holds keeps the height the model gives it (along_the_ray_to_height)
+        model_markers = {name: model_poses[obj] * in_object for obj in tracked + watched
+                         if obj not in self.held for name, in_object in self.markers[obj]}
         for f in due:
             while f.next_time <= t + 1e-9:
                 f.next_time += f.period
@@ -131,7 +156,10 @@ class Perception:
                 self.on_image(f.name, t, image, observations)
             for name, obs in observations.items():
                 if obs.distance < best.get(name, np.inf):
-                    seen[name], best[name] = obs.world_marker, obs.distance
+                    height = model_markers[name].translation[2] if name in model_markers else None
+                    seen[name] = obs.world_marker if height is None else \
+                        along_the_ray_to_height(T_wc.translation, obs.world_marker, height)
+                    best[name] = obs.distance
         for obj in tracked:
             poses = []
             for name, in_object in self.markers[obj]:

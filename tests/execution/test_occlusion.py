@@ -47,3 +47,19 @@ def test_the_robot_hides_a_marker_only_where_its_joints_put_it() -> None:
     assert occlusion.hides(data, camera, behind, 0.04)
     q[0] += 1.2  # the arm swung aside about its first joint
     assert not occlusion.hides(_at(scene, q), camera, behind, 0.04)
+
+
+def test_a_marker_seen_too_far_along_the_line_of_sight_is_brought_to_its_height() -> None:
+    from manipulation.execution.perception import along_the_ray_to_height
+
+    camera = np.array([0.8, 0.0, 0.45])
+    true = np.array([0.19, 0.004, 0.04])
+    seen = pin.SE3(pin.utils.rotate("z", 0.1), camera + 1.025 * (true - camera))  # 2.5 % too far: 1.9 cm
+    fixed = along_the_ray_to_height(camera, seen, 0.04)
+    assert np.linalg.norm(fixed.translation - true) < 1e-9 and np.allclose(fixed.rotation, seen.rotation)
+    # lifted (held, fallen on something): not on the model's support, left as seen
+    lifted = pin.SE3(np.eye(3), np.array([0.19, 0.0, 0.10]))
+    assert along_the_ray_to_height(camera, lifted, 0.04) == lifted
+    # a line of sight nearly level says little about height
+    level = pin.SE3(np.eye(3), np.array([0.19, 0.0, 0.44]))
+    assert along_the_ray_to_height(camera, level, 0.43) == level
