@@ -42,7 +42,7 @@ def along_the_ray_to_height(camera: np.ndarray, seen: pin.SE3, height: float) ->
     wide, and 0.6 px on its corners is 1.7 cm of depth), far less across it. An object
     that nobody holds rests where it is, on its support: its height is the model's, so
     the position along the ray is taken where the ray meets that height,
-    :math:`p' = c + s\,(p - c)`, :math:`s = (h - c_z)/(p_z - c_z)`."""
+    :math:`p' = c + s\\,(p - c)`, :math:`s = (h - c_z)/(p_z - c_z)`."""
     p = seen.translation
     d = p - camera
     if abs(p[2] - height) > HEIGHT_GATE or abs(d[2]) < np.sin(MIN_ELEVATION) * np.linalg.norm(d):
