@@ -85,7 +85,7 @@ def table(paths: list[str]) -> str:
             for r in rec:
                 for x in r["recoveries"]:
                     causes[x["cause"]] = causes.get(x["cause"], 0) + 1
-                    if x["outcome"] == "replanned":
+                    if x["outcome"] in ("replanned", "resumed"):
                         added.append(x["added_s"])
             failed: dict[str, int] = {}
             for r in rec:

@@ -333,7 +333,7 @@ class Executor:
                 try:
                     self._run_segment(role, seg)
                 except _Alarmed as alarmed:
-                    queue = self.recovery.recover(alarmed.alarm, role, seg)
+                    queue = self.recovery.recover(alarmed.alarm, role, seg, queue)
                     self._previous = None
             self._hold(self.execution.settle_time)
         except (_Stop, RecoveryStop) as stop:

@@ -72,6 +72,7 @@ class SegmentMonitor:
 
     planned: dict[str, pin.SE3]
     others: dict[str, pin.SE3] = field(default_factory=dict)  # the objects watched, not tracked, as planned
+    servoed: frozenset[str] = frozenset()  # objects whose distance from the plan the servo is left to absorb (no tube)
     _last: dict[str, pin.SE3] = field(default_factory=dict)
 
     def check_others(self, glimpses: dict[str, pin.SE3]) -> Alarm | None:
@@ -95,7 +96,7 @@ class SegmentMonitor:
                 return Alarm("moved", obj, None, f"object '{obj}' moved by {_describe(pose_error(last, seen))} between two "
                              f"frames while nothing held it (more than {_describe(JUMP)})")
             d = pose_error(planned, seen)
-            if outside(d, TUBE):
+            if obj not in self.servoed and outside(d, TUBE):
                 return Alarm("off_plan", obj, None, f"object '{obj}' is seen {_describe(d)} from where the plan puts it "
                              f"(the segment absorbs {_describe(TUBE)})")
         return None

@@ -20,7 +20,9 @@ world stands in the constraint graph, plan again from there and go on.
    the run stops (exit 4) saying why.
 4. **Replan** from that configuration to the problem's goal with the plan's planner,
    up to :data:`PLAN_TRIES` seeds within ``execution.recovery.planning_time`` in all,
-   the last without ``planner.security_margin``;
+   the last without ``planner.security_margin``; no plan for an object that moved while
+   nobody held it: the interrupted plan resumes, the servo left to absorb the
+   difference (once per object);
    the robot keeps holding still in the simulation for as long as planning took.
 5. **Continue** with the new plan's segments, each with its own stack.
 
@@ -49,6 +51,7 @@ OBSERVE_FRAMES = 3  # camera frames that see an object at rest before its filter
 REST = (0.003, np.radians(5.0))  # m, rad between two frames' estimates of an object at rest: a bouncing box moves more, a marker seen from afar jitters less
 PLAN_TRIES = 3  # seeds a replanning may try within its time budget
 HOME_REACHED = 0.01  # rad: the robot is already where the run started
+SERVOABLE = ("moved", "off_plan")  # alarms whose plan the servo may still carry out when no new one is found
 RETREAT = {"grasp": 0}  # segment kind -> the waypoint it backs out to: in contact with what it does not hold
 
 
@@ -60,7 +63,7 @@ class RecoveryRecord:
     message: str
     state: str | None = None  # the state re-localized
     planning_s: float | None = None  # wall time of the replanning
-    outcome: str = "failed"  # 'replanned', 'unreachable', 'not_seen', 'planning_failed'
+    outcome: str = "failed"  # 'replanned', 'resumed', 'unreachable', 'not_seen', 'planning_failed', 'exhausted'
     added_s: float = 0.0  # simulated time spent stopping, looking and planning
     notes: list[str] = field(default_factory=list)  # what did not go as the recovery would have it
 
@@ -85,6 +88,7 @@ class Recovery:
         self.settings = executor.execution.recovery
         self._graph = None
         self._constraints: GraphConstraints | None = None
+        self.servoed: set[str] = set()  # objects left to the servo after a replanning failed (_resume)
         self._validator = None  # collision checks of the ways the robot moves while recovering
         self._active: np.ndarray | None = None
         self.records: list[RecoveryRecord] = []
@@ -95,12 +99,12 @@ class Recovery:
         at its start."""
         q0 = np.asarray(seg.waypoints[0], dtype=float)
         return SegmentMonitor({o: self.ex.scene.object_pose(q0, o) for o in tracked},
-                              {o: self.ex.scene.object_pose(q0, o) for o in watched})
+                              {o: self.ex.scene.object_pose(q0, o) for o in watched}, frozenset(self.servoed))
 
     # ------------------------------------------------------------------ recovery
-    def recover(self, alarm: Alarm, role: SegmentRole, seg) -> list[tuple[SegmentRole, Segment]]:
-        """The segments to run next, from where the world is; :class:`RecoveryStop` when
-        the run cannot go on."""
+    def recover(self, alarm: Alarm, role: SegmentRole, seg, rest: list | None = None) -> list[tuple[SegmentRole, Segment]]:
+        """The segments to run next, from where the world is (``rest``: those the plan had
+        left after ``seg``); :class:`RecoveryStop` when the run cannot go on."""
         ex = self.ex
         record = RecoveryRecord(ex.t, role.index, alarm.cause, alarm.message)
         self.records.append(record)
@@ -127,6 +131,8 @@ class Recovery:
         record.state = located.state
         plan, record.planning_s, error = self._replan(located.q, len(self.records), record)
         ex.hold_still(record.planning_s)  # the robot waits, still, for the planner
+        if plan is None and alarm.cause in SERVOABLE and alarm.obj is not None and alarm.obj not in self.servoed:
+            return self._resume(record, role, seg, rest or [], alarm.obj, error)
         if plan is None:
             self._give_up(record, role, "planning_failed", "planning_failed",
                           f"{alarm.message}; re-localized in '{located.state}', but {error}")
@@ -136,6 +142,19 @@ class Recovery:
         offset = len(ex.report.segments)
         roles = classify(self.graph, ex.scene, plan)
         return [(dataclasses.replace(r, index=offset + k), s) for k, (r, s) in enumerate(zip(roles, plan.segments))]
+
+    def _resume(self, record: RecoveryRecord, role: SegmentRole, seg, rest: list, obj: str, error: str):
+        """No new plan for an object that moved while nobody held it: the interrupted
+        segment is run again from where the robot is, and the plan goes on, the servo
+        left to absorb how far ``obj`` is from the plan (no tube for it from now on; a
+        motion it cannot make ends in a ``timeout`` alarm)."""
+        ex = self.ex
+        self.servoed.add(obj)
+        record.outcome, record.added_s = "resumed", ex.t - record.t
+        record.notes.append(f"{error.split(': ', 1)[0]}: the interrupted plan resumed, the servo absorbing where '{obj}' is")
+        ex.trace.resumed.append(ex.t)
+        offset = len(ex.report.segments)
+        return [(dataclasses.replace(r, index=offset + k), s) for k, (r, s) in enumerate([(role, seg)] + list(rest))]
 
     def _stop_and_look(self, alarm: Alarm, role: SegmentRole, seg, record: RecoveryRecord) -> None:
         """Steps 1 and 2 of the module docstring: stop (or back out), then look until the

@@ -125,3 +125,13 @@ def test_a_weld_that_does_not_take_is_an_alarm_and_a_blind_robot_says_it_cannot_
     report, _ = execute(scene, plan, classify(graph_of("ur3_box_table"), scene, plan), options)
     assert [r["cause"] for r in report.recoveries] == ["grasp_missed"]
     assert report.failure.reason == "not_seen" and "the weld did not take" in report.failure.message
+
+
+@pytest.mark.slow
+def test_with_no_new_plan_for_a_pushed_box_the_interrupted_plan_resumes_on_the_servo(monkeypatch) -> None:
+    from manipulation.execution.recovery import Recovery
+
+    monkeypatch.setattr(Recovery, "_replan", lambda self, q, attempt, record: (None, 0.0, "replanning failed: none"))
+    report, _ = run("box:push:0.05,0.03,20deg@t=1.5")
+    assert report.success, report.failure
+    assert [(r["cause"], r["outcome"]) for r in report.recoveries] == [("moved", "resumed")]
