@@ -16,11 +16,17 @@ robot measures (never the simulator's ground truth):
   they settled on the object (they close on air, or were opened), or a weld gripper's
   weld (its vacuum or magnet) reads off. A 1 mm squeeze is what holds panda_box's cube;
   5 mm is five times that and far below an open hand's travel.
+* **moved elsewhere**: an object the segment does not use (not tracked, not held)
+  whose marker a camera sees is seen farther than :data:`TUBE` from where the plan
+  puts it: something moved it (a push, another robot), and a later segment, or this
+  one's motion, would meet it where it was not planned.
 * **marker lost**: the filter raised :class:`~manipulation.vision.MarkerLost` (hidden
   longer than ``execution.hold_time``): the monitor turns it into an alarm.
 
 A segment still not complete ``max_extra_time`` after its planned end (something blocks
-it) is an alarm too (``timeout``), raised by the executor.
+it) is an alarm too (``timeout``), raised by the executor, and so is a weld gripper that
+closes with no handle within its reach (``grasp_missed``: a vacuum or a magnet senses
+that it holds nothing).
 """
 
 from __future__ import annotations
@@ -41,7 +47,8 @@ FINGER_SLIP = 0.005  # m (or rad) a finger joint may move from where it settled 
 @dataclass(frozen=True)
 class Alarm:
     """Why a segment stopped: ``cause`` one of off_plan, moved, grasp_lost, marker_lost,
-    timeout (the executor's: a segment late by ``max_extra_time``)."""
+    timeout (the executor's: a segment late by ``max_extra_time``), grasp_missed (the
+    executor's: a weld that did not take)."""
 
     cause: str
     obj: str | None
@@ -64,7 +71,18 @@ class SegmentMonitor:
     during the segment."""
 
     planned: dict[str, pin.SE3]
+    others: dict[str, pin.SE3] = field(default_factory=dict)  # the objects watched, not tracked, as planned
+    servoed: frozenset[str] = frozenset()  # objects whose distance from the plan the servo is left to absorb (no tube)
     _last: dict[str, pin.SE3] = field(default_factory=dict)
+
+    def check_others(self, glimpses: dict[str, pin.SE3]) -> Alarm | None:
+        """Moved elsewhere (module docstring), from where the cameras last saw the
+        objects watched."""
+        for obj, planned in self.others.items():
+            if obj in glimpses and outside(d := pose_error(planned, glimpses[obj]), TUBE):
+                return Alarm("off_plan", obj, None, f"object '{obj}', which this segment does not use, is seen "
+                             f"{_describe(d)} from where the plan puts it (more than {_describe(TUBE)}): something moved it")
+        return None
 
     def check_vision(self, estimates: dict[str, pin.SE3], sources: dict[str, str]) -> Alarm | None:
         """Off plan or moved, from this step's filtered estimates of the tracked objects."""
@@ -78,7 +96,7 @@ class SegmentMonitor:
                 return Alarm("moved", obj, None, f"object '{obj}' moved by {_describe(pose_error(last, seen))} between two "
                              f"frames while nothing held it (more than {_describe(JUMP)})")
             d = pose_error(planned, seen)
-            if outside(d, TUBE):
+            if obj not in self.servoed and outside(d, TUBE):
                 return Alarm("off_plan", obj, None, f"object '{obj}' is seen {_describe(d)} from where the plan puts it "
                              f"(the segment absorbs {_describe(TUBE)})")
         return None

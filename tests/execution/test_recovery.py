@@ -4,20 +4,24 @@ and the box still reaches its goal; without recovery the same disturbance fails.
 
 from __future__ import annotations
 
+import numpy as np
+import pinocchio as pin
 import pytest
 
 from manipulation.errors import ProblemError
 from manipulation.execution import ExecutionOptions, Executor, classify, execute
 from manipulation.execution.disturbance import parse_disturbance
+from manipulation.execution.perturbation import Perturbation
 from manipulation.scene import build_scene
 from manipulation.simulation import Simulator, build_mujoco_model
 from manipulation.spec import load_problem
 from tests.execution.conftest import graph_of, plan_of, scene_of
 
 
-def run(disturbance: str, recover: bool = True):
+def run(disturbance: str | None, recover: bool = True, perturbations: tuple = ()):
     scene, plan = scene_of("panda_box"), plan_of("panda_box")
-    options = ExecutionOptions(vision=True, recover=recover, disturbances=(parse_disturbance(disturbance, scene.objects),))
+    disturbances = (parse_disturbance(disturbance, scene.objects),) if disturbance else ()
+    options = ExecutionOptions(vision=True, recover=recover, disturbances=disturbances, perturbations=perturbations)
     report, trace = execute(scene, plan, classify(graph_of("panda_box"), scene, plan), options)
     return report, trace
 
@@ -29,13 +33,20 @@ def assert_recovered(report, trace, cause: str) -> None:
     assert record["outcome"] == "replanned" and record["state"] == "free"
     assert record["planning_s"] > 0 and record["added_s"] >= record["planning_s"] - 0.01
     assert trace.recoveries == [record["t"]]
-    assert len(report.disturbances) >= 1
+
+
+@pytest.mark.slow
+def test_a_box_far_from_where_the_plan_has_it_is_seen_at_once_and_replanned_for() -> None:
+    report, trace = run(None, perturbations=(Perturbation("box", 0.15, 0.1, 1.4),))  # 18 cm and 80 deg
+    assert_recovered(report, trace, "off_plan")
+    assert report.recoveries[0]["t"] < 0.1
 
 
 @pytest.mark.slow
 def test_a_push_during_the_approach_is_seen_and_replanned() -> None:
     report, trace = run("box:push:0.08,0.05,30deg@t=1.5")
     assert_recovered(report, trace, "moved")
+    assert len(report.disturbances) == 1
     assert report.recoveries[0]["t"] - 1.5 < 0.3  # a few camera frames after the push
 
 
@@ -78,3 +89,49 @@ def test_a_bad_recovery_setting_is_located(problem_variant) -> None:
     with pytest.raises(ProblemError, match="max_attempts") as e:
         load_problem(path)
     assert f"{path.name}:" in str(e.value)
+
+
+@pytest.mark.slow
+def test_a_box_pushed_off_its_goal_after_the_release_is_seen_and_placed_again() -> None:
+    # the last segment, the way home, uses no object: the box is only watched
+    report, trace = run("box:push:0.06,0,0@segment=8")
+    assert_recovered(report, trace, "off_plan")
+    assert "does not use" in report.recoveries[0]["message"]
+    assert [s.kind for s in report.segments].count("grasp") == 2
+
+
+def test_a_move_of_the_recovery_goes_around_what_the_robot_believes_in_its_way() -> None:
+    scene, plan = scene_of("panda_box"), plan_of("panda_box")
+    grasp, place = np.array(plan.segments[1].waypoints[-1]), np.array(plan.segments[5].waypoints[-1])
+    mid = pin.interpolate(scene.model, grasp, place, 0.5)
+    data = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, data, mid)
+    hand = data.oMf[scene.grippers["panda/hand"].frame_id].translation
+    with Simulator(build_mujoco_model(scene)) as sim:
+        ex = Executor(scene, plan, classify(graph_of("panda_box"), scene, plan), sim, ExecutionOptions(vision=False, recover=True))
+        ex._start()
+        sim.reset(grasp)  # the hand low over the table, at the box's place
+        ex.belief["box"] = pin.SE3(np.eye(3), np.array([hand[0], hand[1], 0.025]))  # halfway, on the table
+        way = ex.recovery._way(place, None)
+        assert way is not None and len(way) > 2  # planned around the box
+        assert ex.recovery._line_validator(None, way[0]).is_valid_path(way, check_start=False)
+        ex.belief["box"] = pin.SE3(np.eye(3), np.array([0.7, -0.4, 0.025]))  # out of the way
+        assert len(ex.recovery._way(place, None)) == 2  # the joint-space line
+
+
+def test_a_weld_that_does_not_take_is_an_alarm_and_a_blind_robot_says_it_cannot_see() -> None:
+    scene, plan = scene_of("ur3_box_table"), plan_of("ur3_box_table")  # no camera: the box moved is not seen
+    options = ExecutionOptions(vision=True, recover=True, perturbations=(Perturbation("box", 0.03, 0.0, 0.0),))
+    report, _ = execute(scene, plan, classify(graph_of("ur3_box_table"), scene, plan), options)
+    assert [r["cause"] for r in report.recoveries] == ["grasp_missed"]
+    assert report.failure.reason == "not_seen" and "the weld did not take" in report.failure.message
+
+
+@pytest.mark.slow
+def test_with_no_new_plan_for_a_pushed_box_the_interrupted_plan_resumes_on_the_servo(monkeypatch) -> None:
+    from manipulation.execution.recovery import Recovery
+
+    monkeypatch.setattr(Recovery, "_replan", lambda self, q, attempt, record: (None, 0.0, "replanning failed: none"))
+    report, _ = run("box:push:0.05,0.03,20deg@t=1.5")
+    assert report.success, report.failure
+    assert [(r["cause"], r["outcome"]) for r in report.recoveries] == [("moved", "resumed")]
