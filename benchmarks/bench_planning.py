@@ -14,7 +14,10 @@ best; below 1 is faster).
                                         [--planners sequence rrt] [--hpp-peer DIR] [--no-hpp]
                                         [--security-margin M]
 
-Runs are in one process, seeds 1..runs; a run depends only on its seed.
+Runs are in one process, seeds 1..runs; a run depends only on its seed. With
+``--chunk K`` ours and HPP's alternate every K seeds, so that a change of the machine's
+load during the benchmark falls on both sides alike (the ratios of a loaded machine are
+otherwise those of two different loads).
 HPP: ``HPP_VENV`` (default ``~/.cache/manip-peers/hpp``) must hold the HPP venv; the
 scripts are ours (``benchmarks/hpp/``) or the HPP peer's (``--hpp-peer``), see
 ``hpp_runner.py``. M-RRT gets ``--timeout`` per run where its script takes one.
@@ -28,7 +31,7 @@ import statistics
 import time
 from pathlib import Path
 
-from hpp_runner import HppScript, compare, default_peer, hpp_both
+from hpp_runner import HPP_SETTINGS, HppScript, compare, default_peer, merged, run_hpp, with_best
 from manipulation.errors import ManipError
 from manipulation.planning.planner import plan
 from manipulation.scene import build_scene
@@ -47,25 +50,48 @@ HPP_SIDES = {
 }
 
 
-def ours(problem: str | Path, planner: str, runs: int, timeout: float, settings: dict | None = None) -> dict:
-    """A bundled problem's name or a problem file; ``settings``: planner settings
-    replacing the problem's (e.g. ``security_margin``)."""
+def ours(problem: str | Path, planner: str, runs: int, timeout: float, settings: dict | None = None,
+         first_seed: int = 1) -> dict:
+    """A bundled problem's name or a problem file, seeds ``first_seed`` on; ``settings``:
+    planner settings replacing the problem's (e.g. ``security_margin``)."""
     path = problem if isinstance(problem, Path) else PROBLEMS / f"{problem}.yaml"
     scene = build_scene(load_problem(path)).with_planner_settings(**(settings or {}))
     times, failures = [], []
-    for seed in range(1, runs + 1):
+    for seed in range(first_seed, first_seed + runs):
         t0 = time.monotonic()
         try:
             result = plan(scene, planner, seed, timeout)
             times.append(result.solve_s)
         except ManipError as e:
             failures.append({"seed": seed, "after_s": round(time.monotonic() - t0, 3), "error": str(e).split(".")[0]})
-    return {
-        "success": len(times), "runs": runs,
-        "median_s": round(statistics.median(times), 4) if times else None,
-        "max_s": round(max(times), 4) if times else None,
-        "failures": failures,
-    }
+    return {"success": len(times), "runs": runs, "times": times, "failures": failures, **_stats(times)}
+
+
+def _stats(times: list[float]) -> dict:
+    return {"median_s": round(statistics.median(times), 4) if times else None,
+            "max_s": round(max(times), 4) if times else None}
+
+
+def side_by_side(problem: str, planner: str, args, settings: dict) -> dict:
+    """Our row and HPP's for ``problem``, alternating every ``args.chunk`` seeds."""
+    chunk = args.chunk or args.runs
+    mine, theirs = [], {k: [] for k in HPP_SETTINGS}
+    side = None if args.no_hpp else HPP_SIDES.get(problem)
+    for first in range(1, args.runs + 1, chunk):
+        n = min(chunk, args.runs + 1 - first)
+        mine.append(ours(problem, planner, n, args.timeout, settings, first_seed=first))
+        if side is not None:
+            for k in HPP_SETTINGS:
+                theirs[k].append(run_hpp(side, planner, n, args.timeout, k, peer_dir=args.hpp_peer, first_seed=first))
+    times = [t for m in mine for t in m["times"]]
+    row = {"problem": problem, "planner": planner, "success": len(times), "runs": args.runs, **_stats(times),
+           "failures": [f for m in mine for f in m["failures"]]}
+    if side is not None:
+        row["hpp"] = with_best({k: merged(v) for k, v in theirs.items()})
+        row.update(compare(row, row["hpp"]))
+        for k in HPP_SETTINGS:
+            row["hpp"][k].pop("times", None)
+    return row
 
 
 def main() -> None:
@@ -81,15 +107,12 @@ def main() -> None:
     ap.add_argument("--security-margin", type=float, default=None, help="planner.security_margin (m); the problem's when omitted")
     ap.add_argument("--leaf-planner", choices=["ompl", "builtin"], default=None,
                     help="planner.leaf_planner; the problem's (ompl) when omitted")
+    ap.add_argument("--chunk", type=int, default=None, help="alternate ours and HPP's every CHUNK seeds (default: all ours, then HPP's)")
     args = ap.parse_args()
     settings = {k: v for k, v in (("security_margin", args.security_margin), ("leaf_planner", args.leaf_planner)) if v is not None}
     for problem in args.problems:
         for planner in args.planners:
-            row = {"problem": problem, "planner": planner, **ours(problem, planner, args.runs, args.timeout, settings)}
-            if not args.no_hpp and problem in HPP_SIDES:
-                row["hpp"] = hpp_both(HPP_SIDES[problem], planner, args.runs, args.timeout, peer_dir=args.hpp_peer)
-                row.update(compare(row, row["hpp"]))
-            print(json.dumps(row), flush=True)
+            print(json.dumps(side_by_side(problem, planner, args, settings)), flush=True)
 
 
 if __name__ == "__main__":

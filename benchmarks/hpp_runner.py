@@ -64,16 +64,17 @@ def parse_runs(text: str) -> tuple[list[dict], dict | None]:
 
 
 def run_hpp(side: HppScript, planner: str, runs: int, timeout: float, settings: str,
-            venv: Path | None = None, peer_dir: Path | None = None) -> dict:
-    """HPP's figures for ``planner`` (ours: ``sequence`` or ``rrt``) with ``settings``.
-    The process gets ``timeout`` per run (plus its set-up); runs it did not finish count
-    as failures."""
+            venv: Path | None = None, peer_dir: Path | None = None, first_seed: int = 1) -> dict:
+    """HPP's figures for ``planner`` (ours: ``sequence`` or ``rrt``) with ``settings``,
+    seeds ``first_seed`` on (``times``: the solve time of each successful run). The
+    process gets ``timeout`` per run (plus its set-up); runs it did not finish count as
+    failures."""
     venv, peer_dir = venv or default_venv(), peer_dir or default_peer()
     script = side.path(peer_dir)
     python = venv / "bin" / "python"
     if not python.exists() or not script.exists():
         return {"error": f"missing {python if not python.exists() else script}"}
-    cmd = [str(python), str(script), *side.args, "--seed", "1", "--runs", str(runs), "--planner", HPP_PLANNER[planner]]
+    cmd = [str(python), str(script), *side.args, "--seed", str(first_seed), "--runs", str(runs), "--planner", HPP_PLANNER[planner]]
     if planner == "rrt" and side.timeout_flag:
         cmd += [side.timeout_flag, str(timeout)]
     env = {**os.environ, "HPP_SETTINGS": settings}
@@ -90,6 +91,7 @@ def run_hpp(side: HppScript, planner: str, runs: int, timeout: float, settings: 
     if not done and not cut:
         return {"error": "no RUN line", "tail": out[-300:]}
     row = summarize(done + [{"success": False}] * (runs - len(done)))
+    row["times"] = [r["time_s"] for r in done if r.get("success")]
     if summary:
         row.update({k: summary[k] for k in ("n_states", "n_transitions") if k in summary})
     if cut:
@@ -101,8 +103,24 @@ def hpp_both(side: HppScript, planner: str, runs: int, timeout: float, **where) 
     """HPP under both settings, and which one we compare with: the faster median among
     those with the most successes (a user picks the faster tool that works)."""
     by = {s: run_hpp(side, planner, runs, timeout, s, **where) for s in HPP_SETTINGS}
+    return with_best(by)
+
+
+def with_best(by: dict[str, dict]) -> dict:
     best = best_settings(by)
     return {**by, "best": best} if best else by
+
+
+def merged(parts: list[dict]) -> dict:
+    """One row of HPP's figures from rows of consecutive seed chunks (``run_hpp``)."""
+    if any("error" in p for p in parts):
+        return next(p for p in parts if "error" in p)
+    times = [t for p in parts for t in p["times"]]
+    runs = sum(p["runs"] for p in parts)
+    row = summarize([{"success": True, "time_s": t} for t in times] + [{"success": False}] * (runs - len(times)))
+    row["times"] = times
+    row.update({k: parts[0][k] for k in ("n_states", "n_transitions") if k in parts[0]})
+    return row
 
 
 def best_settings(by: dict[str, dict]) -> str | None:
