@@ -51,6 +51,11 @@ def plan_in_reduced_leaf_ompl(leaf: ReducedLeaf, q0: np.ndarray, q1: np.ndarray,
     from ompl import base as ob, geometric as og, util as ou
 
     ou.setLogLevel(ou.LOG_ERROR)
+    x0, x1 = leaf.coordinates(q0), leaf.coordinates(q1)
+    if not (validator.is_free(leaf.lift(x0)) and validator.is_free(leaf.lift(x1))):
+        # an end out of the free space (closer than its margins): no path, which RRTConnect
+        # would only say on the terminal ("start tree could not be initialized")
+        return None
     n = leaf.dimension
     space = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
@@ -71,7 +76,6 @@ def plan_in_reduced_leaf_ompl(leaf: ReducedLeaf, q0: np.ndarray, q1: np.ndarray,
     si.setMotionValidator(LiftedMotion(si))
     si.setup()
     start, goal = space.allocState(), space.allocState()
-    x0, x1 = leaf.coordinates(q0), leaf.coordinates(q1)
     for i in range(n):
         start[i] = float(x0[i])
         goal[i] = float(x1[i])

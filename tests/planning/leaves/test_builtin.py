@@ -73,3 +73,20 @@ def test_rrt_connect_path_is_valid_and_follows_its_generator() -> None:
     assert pp.validator.is_valid_path(path)
     assert all(cs.residual(q) <= 10 * cs.settings.error_threshold for q in path)
     assert max(pin.distance(scene.model, a, b) for a, b in zip(path[:-1], path[1:])) <= 0.5 + 1e-9
+
+
+def test_ompl_leaf_with_an_end_in_collision_is_no_path_and_says_nothing(capfd) -> None:
+    scene = scene_of("ur3_spheres")
+    pp = PlanningProblem.of(scene, 0, 60.0)
+    loop = next(t for t in pp.graph.transitions if t.is_loop and t.source == pp.start_state)
+    cs = pp.constraints.path(loop.name, pp.q_start)
+    motion = LeafMotion.of(cs, pp.q_start, pp.settings.projection_step)
+    rng = np.random.default_rng(3)
+    while True:  # a goal in the leaf where the arm hits something
+        qb = motion.reduced.lift(motion.reduced.lower + rng.random(len(motion.reduced.slots)) * (motion.reduced.upper - motion.reduced.lower))
+        if not pp.validator.is_free(qb):
+            break
+    capfd.readouterr()
+    assert plan_in_reduced_leaf_ompl(motion.reduced, qb, pp.q_start, pp.validator, 1.0) is None
+    assert plan_in_reduced_leaf_ompl(motion.reduced, pp.q_start, qb, pp.validator, 1.0) is None
+    assert "RRTConnect" not in capfd.readouterr().err
