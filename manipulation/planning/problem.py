@@ -204,11 +204,13 @@ class PlanningProblem:
         return _moved(self.scene, self.q_goal, q, slots) <= STATE_TOLERANCE
 
     # -- motions inside one leaf ---------------------------------------------------------
-    def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0) -> np.ndarray | None:
+    def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0,
+                closed_chains: bool = True) -> np.ndarray | None:
         """Waypoints of a valid path along ``transition`` from ``qa`` to ``qb`` (``qb`` on
         the leaf through ``qa``): the straight move if valid, else (``plan_budget`` > 0)
         RRTConnect in the leaf for at most that many seconds (on a closed chain, as many
-        iterations as ``closed_chain_iterations`` gives it), shortened by shortcuts."""
+        iterations as ``closed_chain_iterations`` gives it, and only with
+        ``closed_chains``), shortened by shortcuts."""
         self.check_time()
         cs = self.constraints.path(transition, qa)
         if not cs.is_satisfied(qb, 10 * cs.settings.error_threshold):
@@ -219,7 +221,7 @@ class PlanningProblem:
         straight = motion.straight(qa, qb)
         if straight is not None and validator.is_valid_path(straight, check_start=False, rigid=rigid):
             return straight
-        if plan_budget <= 0:
+        if plan_budget <= 0 or (motion.reduced is None and not closed_chains):
             self.diagnostics.collision_failures[transition] += 1
             return None
         budget = min(plan_budget, max(0.0, self.time_left()))

@@ -341,11 +341,14 @@ class ManipulationRRT:
     def _straight_pending(self, crossed: list[tuple[Segment, bool]], budget: float = 0.0) -> list[Segment] | None:
         """The segments of a crossed chain, the long motion left as its two ends made the
         straight move on its leaf or, with a ``budget`` (s), planned on it; ``None`` when
-        it fails."""
+        it fails. A closed-chain leaf (two hands on one object, feet that stay put) is
+        never planned here: its search counts iterations that cost up to a second each on
+        a standing humanoid, and an extension is one of many."""
         out = []
         for seg, pending in crossed:
             if pending:
-                path = self.pp.connect(seg.transition, seg.waypoints[0], seg.waypoints[1], plan_budget=budget)
+                path = self.pp.connect(seg.transition, seg.waypoints[0], seg.waypoints[1], plan_budget=budget,
+                                       closed_chains=False)
                 if path is None:
                     return None
                 seg = seg.with_path(path)
