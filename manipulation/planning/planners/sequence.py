@@ -258,11 +258,16 @@ class SequenceSolver:
     def _guess(self, q: np.ndarray, attempt: int) -> np.ndarray:
         """Where a waypoint's projection starts when the current configuration did not do:
         the joints of the robot whose gripper the step uses drawn at random, the other
-        robots kept where earlier steps left them. Early attempts draw near ``q`` (a
-        fraction ``attempt / GUESS_SPREAD`` of the way to a uniform draw), as a waypoint
-        near where the robot is makes a short motion to it: a long one through a
-        closed-chain leaf (a standing robot) costs seconds of planning."""
+        robots kept where earlier steps left them. For a robot that keeps its balance,
+        early attempts draw near ``q`` (a fraction ``attempt / GUESS_SPREAD`` of the way
+        to a uniform draw), as a waypoint near where the robot is makes a short motion to
+        it: a long one through its closed-chain leaf (feet that stay put) costs seconds
+        of planning. Any other robot draws uniformly from the first: its motions are
+        cheap, and the spread of the guesses is what finds a waypoint in a cluttered
+        place (dual_arm_handover's seed 6 found none with nearby guesses)."""
         far = self.pp.random_robot(q, self._robot)
+        if self._robot not in self.pp.scene.balance:
+            return far
         return pin.interpolate(self.pp.model, q, far, min(1.0, attempt / GUESS_SPREAD))
 
     def _goal_rotation(self, step: Step) -> tuple[str, np.ndarray] | None:
