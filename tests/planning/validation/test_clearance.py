@@ -60,7 +60,7 @@ def test_check_plan_names_the_pair_closer_than_the_margin() -> None:
     for seed in range(1, 31):
         result = plan(with_security_margin(scene, 0.0), "sequence", seed, 60)
         failures = checker.failures(result)
-        if failures:
+        if failures and "sphere" in failures[0].what:
             break
     assert PlanChecker(with_security_margin(scene, 0.0)).failures(result) == []
     assert len(failures) == 1 and "closer than the security margin (0.01 m)" in failures[0].what
