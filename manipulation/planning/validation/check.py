@@ -139,7 +139,8 @@ class PlanChecker:
         puts them in contact, at an end of ``transition`` (not a collision:
         ``clearance.grasp_contact_margins``)."""
         if transition not in self._grasp_contacts:
-            self._grasp_contacts[transition] = grasp_contact_margins(self.scene, self.graph, self.graph.transition(transition))
+            self._grasp_contacts[transition] = grasp_contact_margins(self.scene, self.graph, self.graph.transition(transition),
+                                                                     self._with_margin.touches)
         geom = self.scene.geom
         ia, ib = geom.getGeometryId(contact.geometry_a), geom.getGeometryId(contact.geometry_b)
         k = geom.findCollisionPair(pin.CollisionPair(min(ia, ib), max(ia, ib)))

@@ -30,6 +30,9 @@ other pair, so that a retreat cannot sweep the gripper through the object it let
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 
@@ -86,14 +89,15 @@ def is_free_motion(scene: Scene, graph: ConstraintGraph, t: Transition) -> bool:
     return False
 
 
-def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: float) -> np.ndarray:
+def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: float,
+                 touches: Callable[[str, str], bool] | None = None) -> np.ndarray:
     """Per collision pair of ``scene.geom``, the distance a path along ``transition`` must
     keep: ``margin`` on a transit or transfer (:func:`is_free_motion`) for the pairs that
     move relative to each other on its leaf, zero for the others and on the approach,
-    grasp, lift and release moves."""
+    grasp, lift and release moves; ``touches``: as :func:`grasp_contact_margins`'s."""
     pairs = scene.geom.collisionPairs
     t = graph.transition(transition)
-    touching = grasp_contact_margins(scene, graph, t)
+    touching = grasp_contact_margins(scene, graph, t, touches)
     if margin <= 0.0 or not is_free_motion(scene, graph, t):
         return np.where(np.isnan(touching), 0.0, touching)
     groups = rigid_groups(scene, graph, t.containing)
@@ -102,17 +106,35 @@ def pair_margins(scene: Scene, graph: ConstraintGraph, transition: str, margin: 
     return np.where(np.isnan(touching), np.where(rigid, 0.0, float(margin)), touching)
 
 
-def grasp_contact_margins(scene: Scene, graph: ConstraintGraph, t: Transition) -> np.ndarray:
+def grasp_contact_margins(scene: Scene, graph: ConstraintGraph, t: Transition,
+                          touches: Callable[[str, str], bool] | None = None) -> np.ndarray:
     """Per collision pair, ``-inf`` (not checked, HPP's constrained relative motion) for an
     object and the body of a gripper that holds it at an end of ``t`` (the link carrying
     a robot's gripper, the object carrying a magnet) when the grasp puts them in contact
-    (:func:`touches_at_grasp`): at both ends, since the approach ends at the grasp and
-    the retreat starts there; NaN for every other pair (module docstring)."""
+    (``touches(gripper, handle)``, :func:`touches_at_grasp` by default; a
+    :class:`GraspContacts` answers each grasp once): at both ends, since the approach
+    ends at the grasp and the retreat starts there; NaN for every other pair (module
+    docstring)."""
+    touches = touches or functools.partial(touches_at_grasp, scene)
     held = set(graph.state(t.source).grasps) | set(graph.state(t.target).grasps)
-    joints = _held_joint_pairs(scene, [g for g in held if touches_at_grasp(scene, *g)])
+    joints = _held_joint_pairs(scene, [g for g in held if touches(*g)])
     parents = [go.parentJoint for go in scene.geom.geometryObjects]
     keys = [tuple(sorted((parents[p.first], parents[p.second]))) for p in scene.geom.collisionPairs]
     return np.array([-np.inf if k in joints else np.nan for k in keys])
+
+
+class GraspContacts:
+    """:func:`touches_at_grasp` of a scene, computed once per grasp (a few ms each on a
+    humanoid, asked for at every transition holding the grasp)."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self._known: dict[tuple[str, str], bool] = {}
+
+    def __call__(self, gripper: str, handle: str) -> bool:
+        if (gripper, handle) not in self._known:
+            self._known[gripper, handle] = touches_at_grasp(self.scene, gripper, handle)
+        return self._known[gripper, handle]
 
 
 def touches_at_grasp(scene: Scene, gripper: str, handle: str) -> bool:
@@ -157,11 +179,13 @@ class MarginViews:
 
     def __init__(self, scene: Scene, graph: ConstraintGraph, validator: SegmentValidator) -> None:
         self.scene, self.graph, self.validator = scene, graph, validator
+        self.touches = GraspContacts(scene)
         self._views: dict[str, SegmentValidator] = {}
 
     def __call__(self, transition: str) -> SegmentValidator:
         if transition not in self._views:
-            margins = pair_margins(self.scene, self.graph, transition, self.scene.problem.planner.security_margin)
+            margins = pair_margins(self.scene, self.graph, transition, self.scene.problem.planner.security_margin,
+                                   self.touches)
             self._views[transition] = self.validator.with_margin(margins)
         return self._views[transition]
 
