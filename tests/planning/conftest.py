@@ -110,3 +110,9 @@ def _resting_on(scene, data, obj: str) -> str | None:
             if nb[2] > 0.5 and na @ nb < -0.999 and abs((ca - vb[0]) @ nb) < 5e-4 and inside:
                 return b.owner
     return None
+
+
+def moves_of(scene, result, obj: str) -> dict[str, float]:
+    """Per segment of ``result``, how far ``obj``'s coordinates get from their init value."""
+    i = scene.objects[obj].idx_q
+    return {s.transition: float(np.max(np.abs(s.waypoints[:, i:i + 7] - scene.q_init[i:i + 7]))) for s in result.segments}

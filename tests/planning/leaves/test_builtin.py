@@ -53,19 +53,31 @@ def test_default_leaf_planner_is_ompl(monkeypatch) -> None:
     assert dense_problems(scene, result) == []
 
 
+def _start_leaf(scene):
+    """The planning problem, the start state's loop constraints and its leaf motion."""
+    pp = PlanningProblem.of(scene, 0, 60.0)
+    loop = next(t for t in pp.graph.transitions if t.is_loop and t.source == pp.start_state)
+    cs = pp.constraints.path(loop.name, pp.q_start)
+    return pp, cs, LeafMotion.of(cs, pp.q_start, pp.settings.projection_step)
+
+
+def _leaf_sample(pp, motion, seed: int, accept) -> np.ndarray:
+    """The first uniform sample of the leaf's box (lifted) that ``accept`` takes."""
+    rng, leaf = np.random.default_rng(seed), motion.reduced
+    while True:
+        q = leaf.lift(leaf.lower + rng.random(len(leaf.slots)) * (leaf.upper - leaf.lower))
+        if accept(q):
+            return q
+
+
 def test_rrt_connect_path_is_valid_and_follows_its_generator() -> None:
     """Around a sphere of ur3_spheres that blocks the straight move: every lifted piece of
     the path valid, the ends exact, the same generator state the same path."""
     scene = scene_of("ur3_spheres")
-    pp = PlanningProblem.of(scene, 0, 60.0)
-    loop = next(t for t in pp.graph.transitions if t.is_loop and t.source == pp.start_state)
-    cs = pp.constraints.path(loop.name, pp.q_start)
-    motion = LeafMotion.of(cs, pp.q_start, pp.settings.projection_step)
-    rng = np.random.default_rng(6)
-    while True:  # a free goal in the leaf that the straight move does not reach
-        qb = motion.reduced.lift(motion.reduced.lower + rng.random(len(motion.reduced.slots)) * (motion.reduced.upper - motion.reduced.lower))
-        if pp.validator.is_free(qb) and not pp.validator.is_valid_path(motion.straight(pp.q_start, qb), check_start=False):
-            break
+    pp, cs, motion = _start_leaf(scene)
+    # a free goal in the leaf that the straight move does not reach
+    qb = _leaf_sample(pp, motion, 6, lambda q: pp.validator.is_free(q) and not pp.validator.is_valid_path(
+        motion.straight(pp.q_start, q), check_start=False))
     paths = [plan_in_reduced_leaf(motion.reduced, pp.q_start, qb, pp.validator, np.random.default_rng(7), 20.0) for _ in range(2)]
     path = paths[0]
     assert path is not None and np.array_equal(path, paths[1])
@@ -76,16 +88,8 @@ def test_rrt_connect_path_is_valid_and_follows_its_generator() -> None:
 
 
 def test_ompl_leaf_with_an_end_in_collision_is_no_path_and_says_nothing(capfd) -> None:
-    scene = scene_of("ur3_spheres")
-    pp = PlanningProblem.of(scene, 0, 60.0)
-    loop = next(t for t in pp.graph.transitions if t.is_loop and t.source == pp.start_state)
-    cs = pp.constraints.path(loop.name, pp.q_start)
-    motion = LeafMotion.of(cs, pp.q_start, pp.settings.projection_step)
-    rng = np.random.default_rng(3)
-    while True:  # a goal in the leaf where the arm hits something
-        qb = motion.reduced.lift(motion.reduced.lower + rng.random(len(motion.reduced.slots)) * (motion.reduced.upper - motion.reduced.lower))
-        if not pp.validator.is_free(qb):
-            break
+    pp, _, motion = _start_leaf(scene_of("ur3_spheres"))
+    qb = _leaf_sample(pp, motion, 3, lambda q: not pp.validator.is_free(q))  # where the arm hits something
     capfd.readouterr()
     assert plan_in_reduced_leaf_ompl(motion.reduced, qb, pp.q_start, pp.validator, 1.0) is None
     assert plan_in_reduced_leaf_ompl(motion.reduced, pp.q_start, qb, pp.validator, 1.0) is None

@@ -16,7 +16,7 @@ from manipulation.planning.planners.visits import is_dwell, transit_costs
 from manipulation.planning.problem import PlanningProblem
 from manipulation.planning.validation.check import PlanChecker
 
-from ..conftest import scene_of
+from ..conftest import moves_of, scene_of
 
 HOLES = sorted(f"panel/{side}_{i}" for side in ("left", "right") for i in (1, 2, 3))
 
@@ -41,9 +41,7 @@ def test_plan_is_valid_and_returns_home() -> None:
 
 def test_the_panel_never_moves() -> None:
     scene, result = panel_plan()
-    i = scene.objects["panel"].idx_q
-    for s in result.segments:
-        assert np.max(np.abs(s.waypoints[:, i:i + 7] - scene.q_init[i:i + 7])) < 1e-9, s.transition
+    assert {t: d for t, d in moves_of(scene, result, "panel").items() if d >= 1e-9} == {}
 
 
 def test_every_hole_once_with_the_tool_on_it() -> None:

@@ -19,7 +19,7 @@ from manipulation.planning.validation.check import PlanChecker
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
-from ..conftest import scene_of
+from ..conftest import moves_of, scene_of
 
 HOLES = [f"plate/hole_{i}" for i in range(1, 9)]
 GIVEN = ("order: shortest", "order: given")
@@ -52,9 +52,7 @@ def test_plan_is_valid_and_returns_home() -> None:
 
 def test_the_part_never_moves() -> None:
     scene, result = plate_plan()
-    i = scene.objects["plate"].idx_q
-    for s in result.segments:
-        assert np.max(np.abs(s.waypoints[:, i:i + 7] - scene.q_init[i:i + 7])) < 1e-9, s.transition
+    assert {t: d for t, d in moves_of(scene, result, "plate").items() if d >= 1e-9} == {}
 
 
 def test_every_hole_once_tool_on_the_hole_at_the_bottom_for_the_dwell() -> None:
