@@ -27,11 +27,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 from pathlib import Path
 
-from hpp_runner import HPP_SETTINGS, HppScript, compare, default_peer, merged, run_hpp, with_best
+from hpp_runner import HPP_SETTINGS, HppScript, compare, default_peer, merged, run_hpp, time_stats, with_best
 from manipulation.errors import ManipError
 from manipulation.planning.planner import plan
 from manipulation.scene import build_scene
@@ -64,12 +63,7 @@ def ours(problem: str | Path, planner: str, runs: int, timeout: float, settings:
             times.append(result.solve_s)
         except ManipError as e:
             failures.append({"seed": seed, "after_s": round(time.monotonic() - t0, 3), "error": str(e).split(".")[0]})
-    return {"success": len(times), "runs": runs, "times": times, "failures": failures, **_stats(times)}
-
-
-def _stats(times: list[float]) -> dict:
-    return {"median_s": round(statistics.median(times), 4) if times else None,
-            "max_s": round(max(times), 4) if times else None}
+    return {"success": len(times), "runs": runs, "times": times, "failures": failures, **time_stats(times)}
 
 
 def side_by_side(problem: str, planner: str, args, settings: dict) -> dict:
@@ -84,7 +78,7 @@ def side_by_side(problem: str, planner: str, args, settings: dict) -> dict:
             for k in HPP_SETTINGS:
                 theirs[k].append(run_hpp(side, planner, n, args.timeout, k, peer_dir=args.hpp_peer, first_seed=first))
     times = [t for m in mine for t in m["times"]]
-    row = {"problem": problem, "planner": planner, "success": len(times), "runs": args.runs, **_stats(times),
+    row = {"problem": problem, "planner": planner, "success": len(times), "runs": args.runs, **time_stats(times),
            "failures": [f for m in mine for f in m["failures"]]}
     if side is not None:
         row["hpp"] = with_best({k: merged(v) for k, v in theirs.items()})

@@ -50,11 +50,15 @@ class HppScript:
         return (peer_dir if self.peer else OURS) / self.script
 
 
+def time_stats(times: list[float]) -> dict:
+    """Median and max of the successful runs' times (None when there is none)."""
+    return {"median_s": round(statistics.median(times), 4) if times else None,
+            "max_s": round(max(times), 4) if times else None}
+
+
 def summarize(runs: list[dict]) -> dict:
     times = [r["time_s"] for r in runs if r.get("success")]
-    return {"success": len(times), "runs": len(runs),
-            "median_s": round(statistics.median(times), 4) if times else None,
-            "max_s": round(max(times), 4) if times else None}
+    return {"success": len(times), "runs": len(runs), **time_stats(times)}
 
 
 def parse_runs(text: str) -> tuple[list[dict], dict | None]:
@@ -116,9 +120,7 @@ def merged(parts: list[dict]) -> dict:
     if any("error" in p for p in parts):
         return next(p for p in parts if "error" in p)
     times = [t for p in parts for t in p["times"]]
-    runs = sum(p["runs"] for p in parts)
-    row = summarize([{"success": True, "time_s": t} for t in times] + [{"success": False}] * (runs - len(times)))
-    row["times"] = times
+    row = {"success": len(times), "runs": sum(p["runs"] for p in parts), **time_stats(times), "times": times}
     row.update({k: parts[0][k] for k in ("n_states", "n_transitions") if k in parts[0]})
     return row
 
