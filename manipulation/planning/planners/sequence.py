@@ -15,12 +15,21 @@ r"""The ``sequence`` planner, in the spirit of HPP's StatesPathFinder.
 3. **Motions.** Between consecutive waypoints the path lies in one leaf: the straight
    move when it is valid, else RRTConnect in the leaf (``leaf_rrt.py``), shortened.
 4. **Backtracking.** A failed waypoint or motion re-draws the transition (a new guess,
-   a new placement) a few times, then backs up to the previous transition, then the
-   next sequence.
+   a new placement) a few times, then backs up to the previous transition.
+5. **Rounds.** The sequences share the search in rounds, as iterative deepening does:
+   round :math:`r` gives each sequence of at most :math:`L_0 + 2r` transitions
+   (:math:`L_0` the shortest) :math:`B \cdot 2^r` attempts of a waypoint transition,
+   each sequence starting afresh with new draws. The depth-first search of one
+   sequence grows exponentially with its length when a late step is hard or impossible
+   (a magnet that must pick a sphere up from the ground, which the arm holding its
+   cylinder cannot bring that low), so a sequence that is searched to its end before
+   the next starts can take the whole time limit from a feasible sequence one grasp
+   longer. A budget counted in attempts, not seconds, keeps "same seed, same plan".
 """
 
 from __future__ import annotations
 
+import itertools
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -39,11 +48,16 @@ UNREACHABLE_AFTER = 8  # attempts of a step that all fail its first projection b
 TRANSIT_BUDGET = 3.0  # s of RRTConnect per long motion
 SHORT_BUDGET = 0.5  # s of RRTConnect per approach / lift motion
 GUESS_SPREAD = 4  # attempts before a waypoint's guess is drawn anywhere in the bounds
+ROUND_BUDGET = 64  # attempts of a waypoint transition each sequence gets in the first round
 
 
 class _Blocked(Exception):
     """A goal placement is taken by a body that does not move before it: the sequence
     cannot succeed."""
+
+
+class _OutOfBudget(Exception):
+    """The sequence used its round's attempts (:func:`plan_sequence`)."""
 
 
 @dataclass(frozen=True)
@@ -176,11 +190,20 @@ class SequenceSolver:
         self._anchors_solved = 0
         self._firsts_solved = 0
         self._robot: str | None = None
+        self._attempts_left: float = np.inf
+        self.cut = False  # the last :meth:`solve` ran out of its attempts
 
-    def solve(self, steps: list[Step]) -> list[Segment] | None:
+    def solve(self, steps: list[Step], attempts: float = np.inf) -> list[Segment] | None:
+        """The plan along ``steps`` within ``attempts`` waypoint-transition attempts, or
+        ``None`` (then :attr:`cut` says whether it only ran out of attempts)."""
+        self._attempts_left = attempts
+        self.cut = False
         try:
             segments, _ = self._solve_from(steps, 0, self.pp.q_start, [])
         except _Blocked:
+            return None
+        except _OutOfBudget:
+            self.cut = True
             return None
         return segments
 
@@ -198,6 +221,9 @@ class SequenceSolver:
             if attempt >= UNREACHABLE_AFTER and self._firsts_solved == firsts_before and self._anchors_solved == anchors_before:
                 break  # no attempt even reached the first waypoint: the handle is out of reach from here
             pp.check_time()
+            if self._attempts_left <= 0:
+                raise _OutOfBudget()
+            self._attempts_left -= 1
             pp.diagnostics.iterations += 1
             pp.diagnostics.tried[step.transition.name] += 1
             if self.progress is not None:
@@ -213,11 +239,17 @@ class SequenceSolver:
                 return result, -1
             if failed < k:
                 return None, failed
-        if step.final_release and self._anchors_solved == anchors_before and self._fixed_grasp(step):
+        if step.final_release and self._places(step) and self._anchors_solved == anchors_before and self._fixed_grasp(step):
             # no attempt reached the goal placement (the projection failed, collisions
             # aside), and nothing an earlier step chose changes that: the grasp is full
             raise _Blocked()
         return None, k - 1
+
+    def _places(self, step: Step) -> bool:
+        """Whether ``step`` lets its object go onto a support (a placement it must reach),
+        rather than leaving it to another gripper (a sphere left on a magnet): only the
+        former has a goal placement that can be found out of reach."""
+        return any(isinstance(c, Placement) and c.object == step.obj for c in self.graph.state(step.transition.target).constraints)
 
     def _fixed_grasp(self, step: Step) -> bool:
         return all(self.pp.scene.handles[step.transition.grasp[1]].mask)
@@ -478,13 +510,41 @@ def _object_radius(pp: PlanningProblem, obj: str) -> float:
 
 
 def plan_sequence(pp: PlanningProblem, progress=None) -> list[Segment]:
-    """Segments from the start to the goal; raises ``Timeout`` (the caller reports it)."""
+    """Segments from the start to the goal, searched in rounds (module docstring); raises
+    ``Timeout`` (the caller reports it), or ``PlanningFailed`` once a round has searched
+    every sequence to its end without a plan."""
     solver = SequenceSolver(pp, progress)
     max_length = 4 * max(1, len(pp.scene.objects)) + 2
-    tried = 0
-    for steps in state_sequences(pp, max_length):
-        tried += 1
-        segments = solver.solve(steps)
-        if segments is not None:
-            return segments
-    raise pp.failed(f"no sequence of at most {max_length} grasps and releases led to the goal ({tried} tried)")
+    sequences = _Sequences(state_sequences(pp, max_length))
+    for r in itertools.count():
+        complete = sequences.up_to(sequences.shortest + 2 * r)
+        cut = False
+        # a sequence found blocked is tried again: the test is a cheap heuristic (a few
+        # projections that failed), and a later round's draws may pass it
+        for steps in sequences.found:
+            segments = solver.solve(steps, ROUND_BUDGET << r)
+            if segments is not None:
+                return segments
+            cut = cut or solver.cut
+        if complete and not cut:
+            break
+    raise pp.failed(f"no sequence of at most {max_length} grasps and releases led to the goal ({len(sequences.found)} tried)")
+
+
+class _Sequences:
+    """The state sequences of a search, shortest first, drawn from their generator as
+    the rounds admit longer ones."""
+
+    def __init__(self, source: Iterator[list[Step]]) -> None:
+        self._source = source
+        self._next = next(source, None)
+        self.shortest = len(self._next) if self._next is not None else 0
+        self.found: list[list[Step]] = []
+
+    def up_to(self, length: int) -> bool:
+        """Extend :attr:`found` with the sequences of at most ``length`` transitions;
+        whether every sequence has been found."""
+        while self._next is not None and len(self._next) <= length:
+            self.found.append(self._next)
+            self._next = next(self._source, None)
+        return self._next is None
