@@ -166,18 +166,20 @@ def supports_of(scene: Scene, obj: str, rules: Sequence[Rule | PlacementRule]) -
     return tuple(n for n in env + on_objects if support_allowed(rules, obj, n))
 
 
-def matches_pattern(pattern: StatePattern, grippers: Sequence[str], held: Sequence[str | None]) -> bool:
-    """Whether the grasps (per gripper, the handle it holds or None) are the set ``pattern``
-    describes: each gripper a key matches holds a handle its value matches, the others
-    hold nothing."""
-    for g, h in zip(grippers, held):
+def pattern_table(pattern: StatePattern, grippers: Sequence[str], handles: Sequence[str]) -> tuple[tuple[bool, ...], ...]:
+    """Per gripper, per what it holds (nothing, then each handle), whether ``pattern``
+    admits it: a gripper a key matches holds a handle its value matches (nothing matches
+    as the empty name), the others hold nothing. A set of grasps is the one the pattern
+    describes when every gripper's entry admits it; the regular expressions run once per
+    gripper and handle, not once per set of grasps the factory visits."""
+    out = []
+    for g in grippers:
         keys = [k for k in pattern if re.fullmatch(k, g)]
         if not keys:
-            if h is not None:
-                return False
-        elif not any(re.fullmatch(pattern[k], h or "") for k in keys):
-            return False
-    return True
+            out.append((True,) + (False,) * len(handles))
+        else:
+            out.append(tuple(any(re.fullmatch(pattern[k], h) for k in keys) for h in ("", *handles)))
+    return tuple(out)
 
 
 def deciding_rule(rules: Sequence[Rule], gripper: str, handle: str) -> int | None:
@@ -235,6 +237,9 @@ class _Compiler:
             tuple(grasp_allowed(inv.rules, g, h.name) and self.carrier[ig] != self.object_of[ih]
                   for ih, h in enumerate(inv.handles)) for ig, g in enumerate(inv.grippers)
         )
+        names = [h.name for h in inv.handles]
+        self.patterns = None if inv.states is None else [pattern_table(p, inv.grippers, names) for p in inv.states]
+        self._admissible: dict[Grasps, bool] = {}
 
     # ------------------------------------------------------------ constraints
     def grasp(self, ig: int, ih: int) -> Grasp:
@@ -279,6 +284,13 @@ class _Compiler:
         return any(ih is not None and self.object_of[ih] == io for ih in grasps)
 
     def admissible(self, grasps: Grasps) -> bool:
+        """Whether ``grasps`` is a state of the graph (asked for each set of grasps as
+        often as the factory's recursion reaches it: answered once)."""
+        if grasps not in self._admissible:
+            self._admissible[grasps] = self._is_admissible(grasps)
+        return self._admissible[grasps]
+
+    def _is_admissible(self, grasps: Grasps) -> bool:
         pairs = all(ih is None or self.pair_allowed[ig][ih] for ig, ih in enumerate(grasps))
         placed_or_held = all(self.inv.placeable(io) or self.held(grasps, io) or self.inv.objects[io] in self.inv.fixed
                              for io in range(len(self.inv.objects)))
@@ -299,10 +311,9 @@ class _Compiler:
 
     def listed(self, grasps: Grasps) -> bool:
         """Whether the grasps match one of the problem's ``states`` (always, when it has none)."""
-        if self.inv.states is None:
+        if self.patterns is None:
             return True
-        held = [None if ih is None else self.inv.handles[ih].name for ih in grasps]
-        return any(matches_pattern(p, self.inv.grippers, held) for p in self.inv.states)
+        return any(all(table[ig][0 if ih is None else ih + 1] for ig, ih in enumerate(grasps)) for table in self.patterns)
 
     def state_name(self, grasps: Grasps) -> str:
         parts = [f"{self.inv.grippers[ig]} grasps {self.inv.handles[ih].name}" for ig, ih in enumerate(grasps) if ih is not None]
