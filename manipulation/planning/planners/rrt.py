@@ -458,7 +458,7 @@ class ManipulationRRT:
             else:
                 continue
             ids = other.in_states([t.target if forward else t.source])
-            for j in self._on_chain_leaf(t, node.q, other, ids, forward):
+            for j in self._on_chain_leaf(t, node.q, other, ids):
                 if tried == CROSS_CANDIDATES:
                     return None
                 tried += 1
@@ -468,23 +468,28 @@ class ManipulationRRT:
                     return i, j, link if forward else self._reversed_all(link)
         return None
 
-    def _on_chain_leaf(self, t: Transition, q: np.ndarray, other: Tree, ids: list[int], forward: bool) -> list[int]:
+    def _on_chain_leaf(self, t: Transition, q: np.ndarray, other: Tree, ids: list[int]) -> list[int]:
         """Nodes ``ids`` of ``other`` that share with ``q`` what the whole chain ``t`` keeps:
         the constraints of its first sub-transition's leaf (through the chain's start)
         that its last sub-transition has too (a placement the chain lifts the object from
         is not among them), nearest first."""
         pp = self.pp
-        ok = [j for j in ids if (self._keeps_chain_leaf(t, q, other.nodes[j].q) if forward
-                                 else self._keeps_chain_leaf(t, other.nodes[j].q, q))]
+        if not ids:
+            return []
+        # the leaf is taken through q whichever end of the chain q is: two configurations
+        # share a leaf when each constraint's value is the same at both, a symmetric test,
+        # so one constraint set serves every candidate
+        first = pp.constraints.path(t.chain[0], q)
+        kept = set(first.names) & set(pp.constraints.path(t.chain[-1], q).names)
+        ok = [j for j in ids if self._on_leaf_of(first, kept, other.nodes[j].q)]
         ok.sort(key=lambda j: float(pin.distance(pp.model, q, other.nodes[j].q)))
         return ok
 
-    def _keeps_chain_leaf(self, t: Transition, qa: np.ndarray, qb: np.ndarray) -> bool:
+    def _on_leaf_of(self, cs, kept: set[str], q: np.ndarray) -> bool:
+        """Whether ``q`` satisfies the constraints ``kept`` of leaf ``cs``."""
         pp = self.pp
-        first = pp.constraints.path(t.chain[0], qa)
-        kept = set(first.names) & set(pp.constraints.path(t.chain[-1], qa).names)
-        errors = {n: float(np.max(np.abs(e), initial=0.0)) for n, e in first.errors(qb).items()}
-        errors.update(explicit_errors(pp.scene, first, qb, first.apply_explicit(qb)))
+        errors = {n: float(np.max(np.abs(e), initial=0.0)) for n, e in cs.errors(q).items()}
+        errors.update(explicit_errors(pp.scene, cs, q, cs.apply_explicit(q)))
         return all(errors.get(n, 0.0) <= 10 * pp.settings.error_threshold for n in kept)
 
     def _chain_between(self, t: Transition, qa: np.ndarray, qb: np.ndarray) -> list[Segment] | None:
