@@ -48,20 +48,23 @@ class _Setup:
     (every shape built), the exact and the convex-hull validators. Built once per scene
     and shared by its plans, as HPP builds its graph once for many ``solve()`` calls:
     0.1-0.35 s per plan on the bundled problems, several times the solve itself on the
-    small ones. Sharing is safe: planners copy constraint sets before setting their
+    small ones (and the margin views of each transition, 3 ms a plan on ur3_box_table).
+    Sharing is safe: planners copy constraint sets before setting their
     right-hand sides, and validators keep no state between queries but counters."""
 
     graph: ConstraintGraph
     constraints: GraphConstraints
     exact: SegmentValidator
     hulls: SegmentValidator
+    margin_views: dict[int, MarginViews]  # per validator (id): its views keeping the security margin
 
     @classmethod
     def of(cls, scene: Scene, graph: ConstraintGraph) -> "_Setup":
         gc = GraphConstraints.of(scene, graph)
         gc.warm_up()
         step = scene.problem.planner.collision_step
-        return cls(graph, gc, SegmentValidator(scene, step), ContinuousValidator(with_convex_hulls(scene), step))
+        exact, hulls = SegmentValidator(scene, step), ContinuousValidator(with_convex_hulls(scene), step)
+        return cls(graph, gc, exact, hulls, {id(v): MarginViews(scene, graph, v) for v in (exact, hulls)})
 
 
 _SETUPS: dict[int, _Setup] = {}
@@ -109,6 +112,8 @@ class PlanningProblem:
         validator = setup.hulls if setup.hulls.is_free(q_start) else exact
         pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
                  q_start, start_state, goal_state, q_goal)
+        # the margin of each transition is the scene's: its views are built once for every plan
+        pp._margin_views = setup.margin_views[id(validator)]
         pp._refuse_start_within_margin()
         return pp
 
