@@ -8,7 +8,8 @@ at the first sample that fails, that jumps (farther than ``jump_factor`` times t
 from the previous sample) or that makes no progress (over ``progress_window`` samples, not closer to the
 projected end by ``min_progress`` times the targets' motion: the leaf does not lead there,
 e.g. two inverse-kinematics branches of a rigid leaf). A path is complete when its last sample is the projected end
-(within ``end_tolerance``).
+(within ``end_tolerance``); the last sample is the projected end itself, when it is
+within the jump bound of the sample before.
 """
 
 from __future__ import annotations
@@ -79,7 +80,13 @@ class ProgressiveProjector:
         for k in range(1, n + 1):
             t = k / n
             target = pin.interpolate(model, q0, q1, t)
-            res = cs.project(self._toward(samples[-1], target, levels), wrap_angles=False)
+            if k == n and end.success:
+                # the last target is q1, projected above: Newton from the previous sample
+                # would land on the leaf near it, not on it (at a coarse step, farther than
+                # end_tolerance); the jump bound still decides whether the leaf leads there
+                res = end
+            else:
+                res = cs.project(self._toward(samples[-1], target, levels), wrap_angles=False)
             levels = res.levels
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")

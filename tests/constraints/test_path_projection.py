@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from manipulation.constraints import (
     ConstraintSet,
@@ -65,26 +66,36 @@ def test_transfer_path_object_follows_gripper(scene, rng):
     assert max(np.abs(g.value(q)).max() for q in path.waypoints) < 1e-9
 
 
-def test_implicit_grasp_path_is_projected_sample_by_sample(scene, rng):
+def implicit_grasp_moves(scene, rng, count: int = 8):
+    """``(leaf, start, end)``: the implicit grasp leaf and pairs of its points, the end one
+    a planner's extension would pick (a third of the way to a random sample)."""
     model = scene.model
     cs = ConstraintSet(model, [Implicit.equal_to_zero(grasp(model, scene.gripper, scene.handle))])
-    done = tried = 0
-    for _ in range(8):
+    for _ in range(count):
         r0 = cs.project(scene.random_q(rng))
-        # an end a planner's extension would pick: a third of the way to a random sample
         r1 = cs.project(pin.interpolate(model, r0.q, scene.random_q(rng), 0.3))
-        if not (r0.success and r1.success):
-            continue
+        if r0.success and r1.success:
+            yield cs, r0.q, r1.q
+
+
+@pytest.mark.parametrize("step", [0.05, 0.2])
+def test_implicit_grasp_path_is_projected_sample_by_sample(scene, rng, step):
+    """Each sample on the leaf, within the jump bound of the one before; the last one is
+    the projected end itself (at a step of 0.2, Newton from the previous sample lands on
+    the curved leaf a few millimetres from it)."""
+    model = scene.model
+    done = tried = 0
+    for cs, q0, q1 in implicit_grasp_moves(scene, rng):
         tried += 1
-        projector = ProgressiveProjector(cs, step=0.05)
-        path = projector.project(r0.q, r1.q)
+        projector = ProgressiveProjector(cs, step=step)
+        path = projector.project(q0, q1)
         assert_valid_prefix(cs, projector, path)
         # the interpolated straight path itself leaves the manifold between the ends
-        mid = pin.interpolate(model, r0.q, r1.q, 0.5)
-        assert not cs.is_satisfied(mid)
+        assert not cs.is_satisfied(pin.interpolate(model, q0, q1, 0.5))
         if path.success:
             done += 1
-            assert pin.distance(model, path.end, r1.q) <= projector.end_tolerance
+            assert pin.distance(model, path.end, q1) <= projector.end_tolerance
+            np.testing.assert_array_equal(path.end, cs.project(q1, wrap_angles=False).q)
     assert tried >= 5 and done >= 0.6 * tried
 
 

@@ -168,6 +168,10 @@ class LeafMotion:
     constraints: ConstraintSet
     reduced: ReducedLeaf | None
     projection_step: float = 0.05
+    refine_chords: bool = True
+    """On a closed chain, whether a projected move's chords are cut until their midpoints
+    are on the leaf (what a plan needs); a lazy search (``closed_chain.py``) moves
+    without, its path refined once at the end."""
 
     @classmethod
     def of(cls, constraints: ConstraintSet, template: np.ndarray, projection_step: float = 0.05,
@@ -192,7 +196,7 @@ class LeafMotion:
         w[-1] = qb  # the projected end is qb itself, up to the solver's threshold
         # the plan file means straight chords between the samples: each is cut until its
         # midpoint is on the leaf (a curved leaf, a whole body balancing, bends them away)
-        return chords_on_leaf(self.constraints, w)
+        return chords_on_leaf(self.constraints, w) if self.refine_chords else w
 
     def length(self, waypoints: np.ndarray) -> float:
         """Length in the coordinates the planner moves (the free joints when explicit)."""

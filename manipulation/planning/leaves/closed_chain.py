@@ -39,6 +39,7 @@ a search still running into a failure, never into another path.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -59,6 +60,8 @@ ITERATIONS_PER_SECOND = 40.0
 """Iteration budget per second of a motion's planning budget (``PlanningProblem.connect``):
 about what a quiet machine runs on the two-arm problems, where most searches meet
 within 30 iterations."""
+LAZY_STEPS = 4
+"""Projection steps of the lazy search's one (:func:`lazy_path`)."""
 CHORD_DRIFT = 4.0
 """Safety factor of :func:`rigid_drift` over the leading-order bound (2.25)."""
 
@@ -109,6 +112,9 @@ class ClosedChainRRT:
     projection_step: float = 0.05
     range: float = RANGE
     rigid: frozenset[int] = frozenset()
+    refine: bool = True
+    """Whether chords are refined on the leaf (:func:`chord_on_leaf`); the lazy search
+    (:func:`plan_in_closed_chain_leaf`) keeps them coarse."""
     extensions: int = 0
     """Extensions tried in the last :meth:`plan` (for diagnostics and tests)."""
     iterations: int = 0
@@ -202,7 +208,7 @@ class ClosedChainRRT:
         from chord to chord) and kept whole."""
         out, ends = [waypoints[0]], [0]  # ends: index in ``out`` of each chord's end
         for b in waypoints[1:]:
-            chord = chord_on_leaf(self.constraints, out[-1], b)
+            chord = chord_on_leaf(self.constraints, out[-1], b) if self.refine else (out[-1], b)
             if chord is None:
                 break
             out.extend(chord[1:])
@@ -276,15 +282,67 @@ def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray
                               rng: np.random.Generator, iterations: int, slots: np.ndarray,
                               rigid: frozenset[int] = frozenset(), deadline: float = math.inf) -> np.ndarray | None:
     """Waypoints of a valid path from ``qa`` to ``qb`` on the closed-chain leaf of
-    ``motion`` (:class:`ClosedChainRRT`, then ``shortcut.py``), or ``None`` when the
-    trees have not met within ``iterations`` iterations (or before ``deadline``, a safety
-    limit). ``validator``: the leaf's (``PlanningProblem.leaf_validator``)."""
+    ``motion``, or ``None`` when the trees have not met within ``iterations`` iterations
+    (or before ``deadline``, a safety limit). ``validator``: the leaf's
+    (``PlanningProblem.leaf_validator``).
+
+    Lazy first (:func:`lazy_path`): the search and its shortcuts move in steps of
+    :data:`LAZY_STEPS` projection steps with coarse chords, and only the path found is
+    projected finely, refined and checked with ``validator``; when that check fails, the
+    fine search (:class:`ClosedChainRRT`, then ``shortcut.py``) plans with the iterations
+    left."""
     if iterations <= 0:
         return None
+    path, used = lazy_path(motion, qa, qb, validator, rng, iterations, slots, rigid, deadline)
+    if path is not None or used >= iterations or time.monotonic() > deadline:
+        return path
     planner = ClosedChainRRT(motion.constraints, validator, rng, slots, motion.projection_step, rigid=rigid)
-    path = planner.plan(qa, qb, iterations, deadline)
+    path = planner.plan(qa, qb, iterations - used, deadline)
     # the straight move between the ends was tried first (``PlanningProblem.connect``)
     return None if path is None else shortened(path, motion, validator, rng, rigid, whole_first=False)
+
+
+def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
+              rng: np.random.Generator, iterations: int, slots: np.ndarray, rigid: frozenset[int] = frozenset(),
+              deadline: float = math.inf) -> tuple[np.ndarray | None, int]:
+    r"""``(path, iterations used)``: a lazy search of the closed-chain leaf. Most of a
+    search's projections go into extensions and shortcuts that the path found does not
+    keep, and at the fine step the leaf's curvature, not the step, decides how many
+    samples a chord needs; so the search (:class:`ClosedChainRRT`) and its shortcuts
+    project at :data:`LAZY_STEPS` times the step without refining chords, the pairs
+    ``rigid`` switched off (off the leaf, a coarse chord moves the bar against the fingers
+    holding it by its deviation, of a few millimetres). The path they find is then made
+    what a plan needs once: each coarse chord refined (:func:`densified`), the whole checked with ``validator`` and its rigid pairs.
+    ``path`` is ``None`` when the search fails or that check does (a coarse chord close
+    to an obstacle)."""
+    coarse = dataclasses.replace(motion, projection_step=LAZY_STEPS * motion.projection_step, refine_chords=False)
+    margins = validator.margins.copy()
+    margins[list(rigid)] = -np.inf
+    lazy = validator.with_margin(margins)
+    planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, refine=False)
+    path = planner.plan(qa, qb, iterations, deadline)
+    if path is None:
+        return None, planner.iterations
+    path = shortcut(path, coarse, lazy, rng, whole_first=False)
+    return densified(path, motion, validator, rigid), planner.iterations
+
+
+def densified(path: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
+              rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
+    """``path`` (on the leaf) with each chord cut at projected midpoints until it is on the
+    leaf (:func:`chord_on_leaf`: as many samples as the leaf's curvature asks, no more),
+    or where that jumps replaced by its projected straight move (``motion.straight``),
+    when the result is valid; ``None`` when a chord does neither or the result collides."""
+    out = [path[0]]
+    for a, b in zip(path[:-1], path[1:]):
+        w = chord_on_leaf(motion.constraints, a, b)
+        if w is None:
+            w = motion.straight(a, b)
+        if w is None:
+            return None
+        out.extend(w[1:])
+    dense = np.array(out)
+    return dense if validator.is_valid_path(dense, check_start=False, rigid=rigid) else None
 
 
 def closed_chain_iterations(budget: float) -> int:

@@ -100,6 +100,33 @@ def test_shortcuts_shorten_a_projected_path_and_keep_it_valid() -> None:
     assert dense_problems(pp.scene, _as_plan(pp, short)) == []
 
 
+def test_the_lazy_search_refines_its_path_once_and_falls_back_to_the_fine_one(monkeypatch) -> None:
+    pp = _problem(seed=2)
+    loop, motion = _loop(pp), _motion(pp)
+    validator, rigid = pp.leaf_validator(loop, motion)
+    r = pp.scene.robot_slice()
+    slots = np.arange(r.start, r.stop)
+    # the coarse path, refined: every chord's midpoint on the leaf, valid with the bar's
+    # pairs the lazy search switched off
+    path, used = closed_chain.lazy_path(motion, pp.q_start, pp.q_goal, validator, pp.rng, 120, slots, rigid)
+    assert path is not None and 0 < used <= 120
+    assert np.array_equal(path[0], pp.q_start) and np.array_equal(path[-1], pp.q_goal)
+    for a, b in zip(path[:-1], path[1:]):
+        assert motion.constraints.is_satisfied(pin.interpolate(pp.scene.model, a, b, 0.5))
+    assert validator.is_valid_path(path, rigid=rigid)
+    assert dense_problems(pp.scene, _as_plan(pp, path)) == []
+    # a refined path that collides: the fine search plans, with the iterations left
+    monkeypatch.setattr(closed_chain, "densified", lambda *args, **kwargs: None)
+    fine = []
+    plan = closed_chain.ClosedChainRRT.plan
+    monkeypatch.setattr(closed_chain.ClosedChainRRT, "plan",
+                        lambda self, qa, qb, iterations, deadline=np.inf: fine.append((self.refine, iterations)) or plan(self, qa, qb, iterations, deadline))
+    path = closed_chain.plan_in_closed_chain_leaf(motion, pp.q_start, pp.q_goal, validator, pp.rng, 120, slots, rigid)
+    assert path is not None and validator.is_valid_path(path, rigid=rigid)
+    assert [refine for refine, _ in fine] == [False, True] and fine[1][1] < 120
+    assert PlanChecker(pp.scene).failures(_as_plan(pp, path)) == []
+
+
 def test_same_seed_same_path(monkeypatch) -> None:
     paths = []
     for _ in range(2):
