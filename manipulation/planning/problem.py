@@ -89,7 +89,7 @@ class PlanningProblem:
     goal_state: str
     q_goal: np.ndarray
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
-    _rigid: dict[str, frozenset[int]] = field(default_factory=dict)
+    _rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
     _margin_views: MarginViews | None = None
     _joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
 
@@ -259,20 +259,40 @@ class PlanningProblem:
         explicit leaf the lifted chords' (the validator's default)."""
         validator, rigid = self.validator_for(transition), self.rigid_pairs(transition)
         if motion.reduced is None:
-            validator = validator.with_rigid_drift(rigid_drift(motion.constraints, validator, rigid))
+            validator = validator.with_rigid_drift(rigid_drift(motion.constraints, validator, rigid, self.rigid_span(transition)))
         return validator, rigid
 
     def rigid_pairs(self, transition: str) -> frozenset[int]:
-        """Collision pairs of a held object and the link of the gripper holding it, along
-        ``transition`` (their relative pose is constant on its leaves)."""
+        """Collision pairs of bodies whose relative pose is constant on the leaves of
+        ``transition``: a held object and the link of a gripper holding it, and the links of
+        two grippers holding the same object (a closed chain: both are bound to it)."""
+        return self._rigid_of(transition)[0]
+
+    def rigid_span(self, transition: str) -> float:
+        """Bound (m) on the distance between the joints of two gripper links that hold the
+        same object along ``transition`` (0 when none do): gripper frame to joint, handle to
+        object, both sides summed (the lever arm of the two grasps' errors, for
+        ``closed_chain.rigid_drift``)."""
+        return self._rigid_of(transition)[1]
+
+    def _rigid_of(self, transition: str) -> tuple[frozenset[int], float]:
         if transition not in self._rigid:
-            scene = self.scene
+            scene, model = self.scene, self.scene.model
             state = self.graph.state(self.graph.transition(transition).containing)
-            held = {(scene.objects[scene.handles[h].object].joint_id, int(scene.model.frames[scene.grippers[g].frame_id].parentJoint))
-                    for g, h in state.grasps}
-            joints = self._pair_joints()
-            pairs = {k for k, (ja, jb) in enumerate(joints) if (ja, jb) in held or (jb, ja) in held}
-            self._rigid[transition] = frozenset(pairs)
+            holders: dict[int, list[tuple[int, float]]] = {}  # object joint -> (gripper joint, its distance to the object)
+            for g, h in state.grasps:
+                handle, frame = scene.handles[h], model.frames[scene.grippers[g].frame_id]
+                reach = float(np.linalg.norm(frame.placement.translation) + np.linalg.norm(handle.placement.translation))
+                holders.setdefault(scene.objects[handle.object].joint_id, []).append((int(frame.parentJoint), reach))
+            held = {(o, j) for o, grips in holders.items() for j, _ in grips}
+            span = 0.0
+            for grips in holders.values():  # two grippers on one object: a closed chain
+                for i, (ja, ra) in enumerate(grips):
+                    for jb, rb in grips[i + 1:]:
+                        held.add((ja, jb))
+                        span = max(span, ra + rb)
+            pairs = {k for k, (ja, jb) in enumerate(self._pair_joints()) if (ja, jb) in held or (jb, ja) in held}
+            self._rigid[transition] = (frozenset(pairs), span)
         return self._rigid[transition]
 
     def _pair_joints(self) -> list[tuple[int, int]]:

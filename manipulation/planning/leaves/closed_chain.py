@@ -62,6 +62,10 @@ about what a quiet machine runs on the two-arm problems, where most searches mee
 within 30 iterations."""
 LAZY_STEPS = 4
 """Projection steps of the lazy search's one (:func:`lazy_path`)."""
+LAZY_DRIFT = 0.005
+"""The lazy search's guess (m) of how far a coarse chord moves the bodies bound together
+by the grasps relative to each other (its deviation from the leaf; the refined path is
+checked with the proven bound, :func:`rigid_drift`)."""
 CHORD_DRIFT = 4.0
 """Safety factor of :func:`rigid_drift` over the leading-order bound (2.25)."""
 
@@ -225,12 +229,12 @@ class ClosedChainRRT:
         return np.vstack([start, goal[::-1][1:]])
 
 
-def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: frozenset[int]) -> float:
+def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: frozenset[int], span: float = 0.0) -> float:
     r"""Bound (m) on how much the collision pairs ``rigid`` (a held object and the link of a
-    gripper holding it) close along one chord of a path on the leaf, for
-    ``validator.with_rigid_drift``: their distance then certifies a chord from one
-    query instead of the sum of their motions (a closed chain moves the object with both
-    arms, yet keeps it in both grippers).
+    gripper holding it, the links of two grippers holding one object) close along one
+    chord of a path on the leaf, for ``validator.with_rigid_drift``: their distance then
+    certifies a chord from one query instead of the sum of their motions (a closed chain
+    moves the object with both arms, yet keeps it in both grippers).
 
     On the leaf the two bodies keep their relative pose; off it, their relative pose
     differs from the leaf's by the residual :math:`e` of the constraints (the grasp's
@@ -241,9 +245,15 @@ def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: 
     both ends and at the midpoint; to leading order it is quadratic in the chord's
     parameter, and a quadratic bounded by :math:`\tau` at 0, 1/2 and 1 is bounded by
     :math:`1.25\,\tau` on [0, 1], so the relative pose changes by at most
-    :math:`2.25\,\tau` from either end: :data:`CHORD_DRIFT` :math:`\tau (1 + \rho)`."""
+    :math:`2.25\,\tau` from either end: :data:`CHORD_DRIFT` :math:`\tau (1 + \rho)`.
+    Two gripper links are bound through the object by both grasps: their errors add and
+    a rotation error acts over the distance between their joints too (at most ``span``,
+    ``PlanningProblem.rigid_span``): :math:`2\,` :data:`CHORD_DRIFT`
+    :math:`\tau (1 + \rho + \mathrm{span})` when ``span`` > 0."""
     tau = constraints.settings.error_threshold
-    return CHORD_DRIFT * tau * (1.0 + validator.rigid_reach(rigid))
+    reach = validator.rigid_reach(rigid)
+    one = CHORD_DRIFT * tau * (1.0 + reach)
+    return max(one, 2.0 * CHORD_DRIFT * tau * (1.0 + reach + span)) if span > 0.0 else one
 
 
 def chord_on_leaf(constraints: ConstraintSet, a: np.ndarray, b: np.ndarray, depth: int = REFINEMENTS) -> np.ndarray | None:
@@ -318,12 +328,12 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
     coarse = dataclasses.replace(motion, projection_step=LAZY_STEPS * motion.projection_step, refine_chords=False)
     margins = validator.margins.copy()
     margins[list(rigid)] = -np.inf
-    lazy = validator.with_margin(margins)
-    planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, refine=False)
+    lazy = validator.with_margin(margins).with_rigid_drift(LAZY_DRIFT)
+    planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, rigid=rigid, refine=False)
     path = planner.plan(qa, qb, iterations, deadline)
     if path is None:
         return None, planner.iterations
-    path = shortcut(path, coarse, lazy, rng, whole_first=False)
+    path = shortcut(path, coarse, lazy, rng, rigid=rigid, whole_first=False)
     return densified(path, motion, validator, rigid), planner.iterations
 
 

@@ -84,9 +84,7 @@ def _geometry_radii(model: pin.Model, geom: pin.GeometryModel) -> tuple[np.ndarr
     radius = np.zeros((n, model.njoints))
     offset = np.array([np.linalg.norm(model.jointPlacements[j].translation) for j in range(model.njoints)])
     for g, go in enumerate(geom.geometryObjects):
-        go.geometry.computeLocalAABB()
-        centre = go.placement.act(np.asarray(go.geometry.aabb_center))
-        reach = float(np.linalg.norm(centre) + go.geometry.aabb_radius)
+        reach = _own_reach(go)
         j = go.parentJoint
         while j > 0:
             supports[g, j] = True
@@ -94,6 +92,39 @@ def _geometry_radii(model: pin.Model, geom: pin.GeometryModel) -> tuple[np.ndarr
             reach += offset[j]
             j = model.parents[j]
     return supports, radius
+
+
+def _own_reach(go: pin.GeometryObject) -> float:
+    """Bound on the distance of the points of ``go`` from its joint's origin."""
+    go.geometry.computeLocalAABB()
+    return float(np.linalg.norm(go.placement.act(np.asarray(go.geometry.aabb_center))) + go.geometry.aabb_radius)
+
+
+def _ancestors(model: pin.Model, j: int) -> list[int]:
+    """``[j, parent of j, ..., 0]``."""
+    out = [j]
+    while j > 0:
+        j = model.parents[j]
+        out.append(j)
+    return out
+
+
+def rigid_clusters(joints: list[tuple[int, int]]) -> list[frozenset[int]]:
+    """The groups of joints that ``joints`` (pairs whose bodies keep their relative pose)
+    bind together, transitively (a held object and both grippers holding it)."""
+    root: dict[int, int] = {}
+
+    def find(j: int) -> int:
+        while root.setdefault(j, j) != j:
+            j = root[j]
+        return j
+
+    for a, b in joints:
+        root[find(a)] = find(b)
+    groups: dict[int, set[int]] = {}
+    for j in list(root):
+        groups.setdefault(find(j), set()).add(j)
+    return [frozenset(g) for g in groups.values()]
 
 
 def with_convex_hulls(scene: Scene) -> Scene:
@@ -124,6 +155,10 @@ class MotionBound:
             self._ang[j, b] = 1.0
         supports, radius = _geometry_radii(model, geom)
         self._supports, self._radius = supports.astype(float), radius
+        self._offset = np.array([np.linalg.norm(model.jointPlacements[j].translation) for j in range(model.njoints)])
+        self._rotary = np.array([j == 0 or model.joints[j].shortname() in _ROTARY for j in range(model.njoints)])
+        self._reach = np.array([_own_reach(go) for go in geom.geometryObjects])
+        self._joint_of = np.array([go.parentJoint for go in geom.geometryObjects], dtype=int)
 
     def joint_speeds(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per joint, the norms of the translational and rotational parts of ``v``."""
@@ -146,6 +181,30 @@ class MotionBound:
 
     def of_tangent(self, v: np.ndarray) -> float:
         return float(np.max(self.per_geometry(v), initial=0.0))
+
+    def about(self, g: int, c: int) -> tuple[np.ndarray, np.ndarray] | None:
+        r"""``(lin, ang)`` over the joints: how much geometry ``g`` moves relative to the
+        body of joint ``c``, :math:`\sum_j \lVert v_j^{lin} \rVert\, lin_j + \lVert
+        v_j^{ang} \rVert\, ang_j`, through the tree path between them: the joints above
+        ``g`` up to their common ancestor turn it with its radius, and those above ``c`` up
+        to it turn it (``c`` held still) about their origins, at most the chain of joint
+        offsets from ``g``'s joint away (plus ``g``'s bounding sphere). ``None`` when a
+        joint of that second kind is not revolute (a sliding one changes the chain's
+        length)."""
+        model, jg = self.model, int(self._joint_of[g])
+        above_g, above_c = _ancestors(model, jg), _ancestors(model, c)
+        common = next(j for j in above_g if j in set(above_c))
+        up, down = above_g[:above_g.index(common)], above_c[:above_c.index(common)]
+        if not self._rotary[down].all():
+            return None
+        lin, ang = np.zeros(model.njoints), np.zeros(model.njoints)
+        lin[up] = self._supports[g, up]
+        ang[up] = self._radius[g, up]
+        lever = self._reach[g] + float(self._offset[up].sum())
+        for j in reversed(down):  # from the common ancestor down to c
+            lever += self._offset[j]
+            ang[j] = lever
+        return lin, ang
 
     def __call__(self, q0: np.ndarray, q1: np.ndarray) -> float:
         return self.of_tangent(pin.difference(self.model, q0, q1))
@@ -376,6 +435,7 @@ class ContinuousValidator(SegmentValidator):
         self.distance_queries = 0
         self.pair_distances = 0  # pairs measured, all queries together
         self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
+        self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
         self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
@@ -449,18 +509,54 @@ class ContinuousValidator(SegmentValidator):
         held = self._held.get(rigid)
         if held is None:
             held = self._held[rigid] = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
+        clusters = self._clusters.get(rigid)
+        if clusters is None:
+            clusters = self._clusters[rigid] = self._cluster_bounds(rigid)
         for k, (a, b) in enumerate(zip(waypoints[:-1], waypoints[1:])):
-            ok, carried = self._piece_free(a, b, carried, held)
+            ok, carried = self._piece_free(a, b, carried, held, clusters)
             if not ok:
                 return k
         return len(waypoints) - 1
 
+    def _cluster_bounds(self, rigid: frozenset[int]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]:
+        r"""Per group of bodies that the ``rigid`` pairs bind together (``rigid_clusters``):
+        ``(lin, ang, off, links)``, the rows of a bound on how much each active pair closes,
+        :math:`lin\, v^{lin} + ang\, v^{ang} + off` plus ``links`` times :attr:`rigid_drift`
+        (the group's joints less one: two of them may be bound through the others): each geometry
+        moves relative to the group's joint nearest it in the tree
+        (:meth:`MotionBound.about`), and the group's bodies keep their relative pose but for
+        the drift. On a closed chain the links of two arms holding one object close by
+        their wrists' motions only, not by both arms' (``off`` is infinite where a
+        geometry has no such bound)."""
+        geom, bound = self.scene.geom, self.bound
+        joints = [(geom.geometryObjects[geom.collisionPairs[k].first].parentJoint,
+                   geom.geometryObjects[geom.collisionPairs[k].second].parentJoint) for k in rigid]
+        out = []
+        for cluster in rigid_clusters(joints):
+            rows = {}
+            for g in set(self._a.tolist()) | set(self._b.tolist()):
+                about = [b for c in sorted(cluster) if (b := bound.about(g, c)) is not None]
+                rows[g] = min(about, key=lambda b: float(b[0].sum() + b[1].sum())) if about else None
+            zero = np.zeros(self.model.njoints)
+            lin = np.array([(rows[a] or (zero,))[0] + (rows[b] or (zero,))[0] for a, b in zip(self._a, self._b)])
+            ang = np.array([(rows[a] or (zero, zero))[1] + (rows[b] or (zero, zero))[1] for a, b in zip(self._a, self._b)])
+            off = np.array([0.0 if rows[a] is not None and rows[b] is not None else np.inf for a, b in zip(self._a, self._b)])
+            # two of the group's joints may be bound through the others: a drift per link
+            out.append((lin, ang, off, len(cluster) - 1))
+        return out
+
     def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None,
-                    held: np.ndarray) -> tuple[bool, np.ndarray | None]:
-        """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at ``q0``."""
-        closing, per_geometry = self._closing(pin.difference(self.model, q0, q1))
+                    held: np.ndarray, clusters: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = ()) -> tuple[bool, np.ndarray | None]:
+        """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at
+        ``q0``; ``clusters``: :meth:`_cluster_bounds`."""
+        v = pin.difference(self.model, q0, q1)
+        closing, per_geometry = self._closing(v)
         if held.size:
             closing[held] = np.minimum(closing[held], self.rigid_drift)
+        if clusters:
+            lin, ang = self.bound.joint_speeds(v)
+            for cl_lin, cl_ang, off, links in clusters:
+                closing = np.minimum(closing, cl_lin @ lin + cl_ang @ ang + off + links * self.rigid_drift)
         # ufunc reductions: the ndarray methods add ~1 us of Python each, in the inner loop
         total = float(_max(per_geometry, initial=0.0))
         if total <= 0.0:

@@ -61,6 +61,14 @@ def _as_plan(pp: PlanningProblem, path: np.ndarray) -> Plan:
 def test_the_leaf_is_a_closed_chain_and_its_straight_move_collides() -> None:
     pp = _problem()
     assert pp.start_state == pp.goal_state and len(pp.graph.state(pp.start_state).grasps) == 2
+    # the two wrists hold the bar: rigid on the leaf, bound through both grasps
+    geom, model = pp.scene.geom, pp.scene.model
+    wrists = {model.getJointId(f"{arm}/wrist_3_joint") for arm in ("left", "right")}
+    between = {k for k, p in enumerate(geom.collisionPairs)
+               if {geom.geometryObjects[p.first].parentJoint, geom.geometryObjects[p.second].parentJoint} == wrists}
+    assert between and between <= pp.rigid_pairs(_loop(pp)) and pp.rigid_span(_loop(pp)) > 0.14
+    one_hand = next(t.name for t in pp.graph.transitions if len(pp.graph.state(t.containing).grasps) == 1)
+    assert not between & pp.rigid_pairs(one_hand) and pp.rigid_span(one_hand) == 0.0
     motion = _motion(pp)
     assert motion.reduced is None  # the second grasp stays implicit
     straight = motion.straight(pp.q_start, pp.q_goal)

@@ -56,6 +56,36 @@ def test_pair_bound_exceeds_every_change_of_a_pair_distance() -> None:
     assert tighter > 0  # the self-collision pairs gain
 
 
+def test_a_geometry_moves_relative_to_a_joint_body_within_its_bound() -> None:
+    # dual_arm_carry: links of one arm about the other arm's wrist (up the first arm, down
+    # the second) and about their own arm's wrist (the inverted chain below them)
+    scene = scene_of("dual_arm_carry")
+    model, data, geom = scene.model, scene.model.createData(), scene.geom
+    gdata = pin.GeometryData(geom)
+    bound = MotionBound(model, geom)
+    rng = np.random.default_rng(2)
+    cases = [(geom.getGeometryId(f"{arm}/{link}_0"), model.getJointId(f"{wrist}/wrist_3_joint"))
+             for arm in ("left", "right") for link in ("upper_arm_link", "wrist_2_link", "wrist_3_link")
+             for wrist in ("left", "right")]
+    for _ in range(10):
+        q0, q1 = pin.randomConfiguration(model), pin.randomConfiguration(model)
+        q1 = pin.interpolate(model, q0, q1, rng.uniform(0.01, 0.3))
+        lin, ang = bound.joint_speeds(pin.difference(model, q0, q1))
+        for g, c in cases:
+            about = bound.about(g, c)
+            assert about is not None
+            B = float(about[0] @ lin + about[1] @ ang)
+            pts = []
+            for s in np.linspace(0, 1, 41):
+                pin.updateGeometryPlacements(model, data, geom, gdata, pin.interpolate(model, q0, q1, s))
+                M = data.oMi[c].actInv(gdata.oMg[g])  # the geometry in the joint's frame
+                pts.append(_corners(geom.geometryObjects[g]) @ M.rotation.T + M.translation)
+            travelled = np.max(np.sum(np.linalg.norm(np.diff(np.array(pts), axis=0), axis=2), axis=0))
+            assert travelled <= B + 1e-9
+            if geom.geometryObjects[g].parentJoint == c:
+                assert B == 0.0
+
+
 def test_segment_through_the_table_is_rejected(box_table) -> None:
     v = SegmentValidator(box_table, 0.005)
     q0 = box_table.q_init.copy()
