@@ -15,7 +15,7 @@ from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, compile_graph
 from manipulation.graph.checks import grasps_at
 from manipulation.planning.validation.clearance import MarginViews, is_grasp_contact
-from manipulation.planning.leaves.closed_chain import closed_chain_iterations, plan_in_closed_chain_leaf, rigid_drift
+from manipulation.planning.leaves.closed_chain import closed_chain_iterations, lazy_straight, plan_in_closed_chain_leaf, rigid_drift
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaves.base import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
@@ -218,8 +218,12 @@ class PlanningProblem:
             return None
         motion = LeafMotion.of(cs, qa, self.settings.projection_step, self.yaw_bounds)
         validator, rigid = self.leaf_validator(transition, motion)
-        straight = motion.straight(qa, qb)
-        if straight is not None and validator.is_valid_path(straight, check_start=False, rigid=rigid):
+        if motion.reduced is None:  # a closed chain: a coarse move first, refined only when it passes
+            straight = lazy_straight(motion, qa, qb, validator, rigid)
+        else:
+            straight = motion.straight(qa, qb)
+            straight = straight if straight is not None and validator.is_valid_path(straight, check_start=False, rigid=rigid) else None
+        if straight is not None:
             return straight
         if plan_budget <= 0 or (motion.reduced is None and not closed_chains):
             self.diagnostics.collision_failures[transition] += 1

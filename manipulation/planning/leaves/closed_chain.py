@@ -325,16 +325,40 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
     what a plan needs once: each coarse chord refined (:func:`densified`), the whole checked with ``validator`` and its rigid pairs.
     ``path`` is ``None`` when the search fails or that check does (a coarse chord close
     to an obstacle)."""
-    coarse = dataclasses.replace(motion, projection_step=LAZY_STEPS * motion.projection_step, refine_chords=False)
-    margins = validator.margins.copy()
-    margins[list(rigid)] = -np.inf
-    lazy = validator.with_margin(margins).with_rigid_drift(LAZY_DRIFT)
+    coarse, lazy = _lazy(motion, validator, rigid)
     planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, rigid=rigid, refine=False)
     path = planner.plan(qa, qb, iterations, deadline)
     if path is None:
         return None, planner.iterations
     path = shortcut(path, coarse, lazy, rng, rigid=rigid, whole_first=False)
     return densified(path, motion, validator, rigid), planner.iterations
+
+
+def lazy_straight(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
+                  rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
+    """The straight move ``qa -> qb`` on the closed-chain leaf of ``motion`` when it is
+    valid (``motion.straight``'s waypoints, refined), else ``None``, found lazily: the move
+    is projected at :data:`LAZY_STEPS` times the step and checked as :func:`lazy_path`'s
+    search checks, and only a move that passes is refined and checked with ``validator``
+    (most straight moves a planner tries collide: those cost a coarse projection only).
+    A coarse projection that fails (a jump at the coarse step) leaves it to the fine one."""
+    coarse, lazy = _lazy(motion, validator, rigid)
+    w = coarse.straight(qa, qb)
+    if w is None:
+        w = motion.straight(qa, qb)
+        return w if w is not None and validator.is_valid_path(w, check_start=False, rigid=rigid) else None
+    if not lazy.is_valid_path(w, check_start=False, rigid=rigid):
+        return None
+    return densified(w, motion, validator, rigid)
+
+
+def _lazy(motion: LeafMotion, validator: SegmentValidator, rigid: frozenset[int]) -> tuple[LeafMotion, SegmentValidator]:
+    """The lazy search's motion (:data:`LAZY_STEPS` times the step, chords not refined) and
+    validator (the ``rigid`` pairs off, their group's bound with :data:`LAZY_DRIFT`)."""
+    coarse = dataclasses.replace(motion, projection_step=LAZY_STEPS * motion.projection_step, refine_chords=False)
+    margins = validator.margins.copy()
+    margins[list(rigid)] = -np.inf
+    return coarse, validator.with_margin(margins).with_rigid_drift(LAZY_DRIFT)
 
 
 def densified(path: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
