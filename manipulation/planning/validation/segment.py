@@ -228,7 +228,10 @@ class PairBound:
 
     def __call__(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(per pair, per geometry)`` bounds along tangent ``v``."""
-        lin, ang = self.bound.joint_speeds(v)
+        return self.of_speeds(*self.bound.joint_speeds(v))
+
+    def of_speeds(self, lin: np.ndarray, ang: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`__call__` from ``MotionBound.joint_speeds``."""
         return self.lin @ lin + self.ang @ ang, self.bound.of_speeds(lin, ang)
 
 
@@ -549,12 +552,11 @@ class ContinuousValidator(SegmentValidator):
                     held: np.ndarray, clusters: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = ()) -> tuple[bool, np.ndarray | None]:
         """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at
         ``q0``; ``clusters``: :meth:`_cluster_bounds`."""
-        v = pin.difference(self.model, q0, q1)
-        closing, per_geometry = self._closing(v)
+        lin, ang = self.bound.joint_speeds(pin.difference(self.model, q0, q1))
+        closing, per_geometry = self._closing.of_speeds(lin, ang)
         if held.size:
             closing[held] = np.minimum(closing[held], self.rigid_drift)
         if clusters:
-            lin, ang = self.bound.joint_speeds(v)
             for cl_lin, cl_ang, off, links in clusters:
                 closing = np.minimum(closing, cl_lin @ lin + cl_ang @ ang + off + links * self.rigid_drift)
         # ufunc reductions: the ndarray methods add ~1 us of Python each, in the inner loop
