@@ -32,6 +32,13 @@ get there is cut off like a colliding one. The path found is the start tree's br
 and the goal tree's branch reversed; ``shortcut.py`` then shortens it with the same
 projected straight moves (``leaf.LeafMotion``), whose chords are refined the same way.
 
+The search is lazy first (:func:`lazy_path`): the trees and the shortcuts move at
+:data:`LAZY_STEPS` times the projection step with coarse chords, checked without the pairs
+the grasps keep rigid, and only the path found is refined (every chord as above) and
+checked with the proven bounds; when that check fails, the fine search runs with the
+iterations left. Most projections of a search go into moves the path does not keep, and
+at the fine step the leaf's curvature, not the step, sets how many samples a chord needs.
+
 Same generator state, same path: the budget counts iterations, not seconds, so that a
 loaded machine plans what a quiet one does; the deadline is a safety limit that only turns
 a search still running into a failure, never into another path.
@@ -298,9 +305,8 @@ def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray
 
     Lazy first (:func:`lazy_path`): the search and its shortcuts move in steps of
     :data:`LAZY_STEPS` projection steps with coarse chords, and only the path found is
-    projected finely, refined and checked with ``validator``; when that check fails, the
-    fine search (:class:`ClosedChainRRT`, then ``shortcut.py``) plans with the iterations
-    left."""
+    refined and checked with ``validator``; when that check fails, the fine search
+    (:class:`ClosedChainRRT`, then ``shortcut.py``) plans with the iterations left."""
     if iterations <= 0:
         return None
     path, used = lazy_path(motion, qa, qb, validator, rng, iterations, slots, rigid, deadline)
@@ -322,9 +328,9 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
     project at :data:`LAZY_STEPS` times the step without refining chords, the pairs
     ``rigid`` switched off (off the leaf, a coarse chord moves the bar against the fingers
     holding it by its deviation, of a few millimetres). The path they find is then made
-    what a plan needs once: each coarse chord refined (:func:`densified`), the whole checked with ``validator`` and its rigid pairs.
-    ``path`` is ``None`` when the search fails or that check does (a coarse chord close
-    to an obstacle)."""
+    what a plan needs once: each coarse chord refined (:func:`densified`), the whole
+    checked with ``validator`` and its rigid pairs. ``path`` is ``None`` when the search
+    fails or that check does (a coarse chord close to an obstacle)."""
     coarse, lazy = _lazy(motion, validator, rigid)
     planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, rigid=rigid, refine=False)
     path = planner.plan(qa, qb, iterations, deadline)
