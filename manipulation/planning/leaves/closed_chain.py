@@ -33,7 +33,7 @@ and the goal tree's branch reversed; ``shortcut.py`` then shortens it with the s
 projected straight moves (``leaf.LeafMotion``), whose chords are refined the same way.
 
 The search is lazy first (:func:`lazy_path`): the trees and the shortcuts move at
-:data:`LAZY_STEPS` times the projection step with coarse chords, checked without the pairs
+:data:`LAZY_STEPS` times the projection step (and range) with coarse chords, checked without the pairs
 the grasps keep rigid, and only the path found is refined (every chord as above) and
 checked with the proven bounds; when that check fails, the fine search runs with the
 iterations left. Most projections of a search go into moves the path does not keep, and
@@ -325,14 +325,16 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
     search's projections go into extensions and shortcuts that the path found does not
     keep, and at the fine step the leaf's curvature, not the step, decides how many
     samples a chord needs; so the search (:class:`ClosedChainRRT`) and its shortcuts
-    project at :data:`LAZY_STEPS` times the step without refining chords, the pairs
+    project at :data:`LAZY_STEPS` times the step, their extensions that many times
+    :data:`RANGE` long, without refining chords, the pairs
     ``rigid`` switched off (off the leaf, a coarse chord moves the bar against the fingers
     holding it by its deviation, of a few millimetres). The path they find is then made
     what a plan needs once: each coarse chord refined (:func:`densified`), the whole
     checked with ``validator`` and its rigid pairs. ``path`` is ``None`` when the search
     fails or that check does (a coarse chord close to an obstacle)."""
     coarse, lazy = _lazy(motion, validator, rigid)
-    planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, rigid=rigid, refine=False)
+    # an extension as long as its step is coarse: as many projected samples as the fine one's
+    planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, LAZY_STEPS * RANGE, rigid, refine=False)
     path = planner.plan(qa, qb, iterations, deadline)
     if path is None:
         return None, planner.iterations
