@@ -32,6 +32,13 @@ get there is cut off like a colliding one. The path found is the start tree's br
 and the goal tree's branch reversed; ``shortcut.py`` then shortens it with the same
 projected straight moves (``leaf.LeafMotion``), whose chords are refined the same way.
 
+The search is lazy first (:func:`lazy_path`): the trees and the shortcuts move at
+:data:`LAZY_STEPS` times the projection step (and range) with coarse chords, checked without the pairs
+the grasps keep rigid, and only the path found is refined (every chord as above) and
+checked with the proven bounds; when that check fails, the fine search runs with the
+iterations left. Most projections of a search go into moves the path does not keep, and
+at the fine step the leaf's curvature, not the step, sets how many samples a chord needs.
+
 Same generator state, same path: the budget counts iterations, not seconds, so that a
 loaded machine plans what a quiet one does; the deadline is a safety limit that only turns
 a search still running into a failure, never into another path.
@@ -39,6 +46,7 @@ a search still running into a failure, never into another path.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -59,6 +67,12 @@ ITERATIONS_PER_SECOND = 40.0
 """Iteration budget per second of a motion's planning budget (``PlanningProblem.connect``):
 about what a quiet machine runs on the two-arm problems, where most searches meet
 within 30 iterations."""
+LAZY_STEPS = 4
+"""Projection steps of the lazy search's one (:func:`lazy_path`)."""
+LAZY_DRIFT = 0.005
+"""The lazy search's guess (m) of how far a coarse chord moves the bodies bound together
+by the grasps relative to each other (its deviation from the leaf; the refined path is
+checked with the proven bound, :func:`rigid_drift`)."""
 CHORD_DRIFT = 4.0
 """Safety factor of :func:`rigid_drift` over the leading-order bound (2.25)."""
 
@@ -109,6 +123,9 @@ class ClosedChainRRT:
     projection_step: float = 0.05
     range: float = RANGE
     rigid: frozenset[int] = frozenset()
+    refine: bool = True
+    """Whether chords are refined on the leaf (:func:`chord_on_leaf`); the lazy search
+    (:func:`plan_in_closed_chain_leaf`) keeps them coarse."""
     extensions: int = 0
     """Extensions tried in the last :meth:`plan` (for diagnostics and tests)."""
     iterations: int = 0
@@ -202,7 +219,7 @@ class ClosedChainRRT:
         from chord to chord) and kept whole."""
         out, ends = [waypoints[0]], [0]  # ends: index in ``out`` of each chord's end
         for b in waypoints[1:]:
-            chord = chord_on_leaf(self.constraints, out[-1], b)
+            chord = chord_on_leaf(self.constraints, out[-1], b) if self.refine else (out[-1], b)
             if chord is None:
                 break
             out.extend(chord[1:])
@@ -219,12 +236,12 @@ class ClosedChainRRT:
         return np.vstack([start, goal[::-1][1:]])
 
 
-def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: frozenset[int]) -> float:
+def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: frozenset[int], span: float = 0.0) -> float:
     r"""Bound (m) on how much the collision pairs ``rigid`` (a held object and the link of a
-    gripper holding it) close along one chord of a path on the leaf, for
-    ``validator.with_rigid_drift``: their distance then certifies a chord from one
-    query instead of the sum of their motions (a closed chain moves the object with both
-    arms, yet keeps it in both grippers).
+    gripper holding it, the links of two grippers holding one object) close along one
+    chord of a path on the leaf, for ``validator.with_rigid_drift``: their distance then
+    certifies a chord from one query instead of the sum of their motions (a closed chain
+    moves the object with both arms, yet keeps it in both grippers).
 
     On the leaf the two bodies keep their relative pose; off it, their relative pose
     differs from the leaf's by the residual :math:`e` of the constraints (the grasp's
@@ -235,9 +252,15 @@ def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: 
     both ends and at the midpoint; to leading order it is quadratic in the chord's
     parameter, and a quadratic bounded by :math:`\tau` at 0, 1/2 and 1 is bounded by
     :math:`1.25\,\tau` on [0, 1], so the relative pose changes by at most
-    :math:`2.25\,\tau` from either end: :data:`CHORD_DRIFT` :math:`\tau (1 + \rho)`."""
+    :math:`2.25\,\tau` from either end: :data:`CHORD_DRIFT` :math:`\tau (1 + \rho)`.
+    Two gripper links are bound through the object by both grasps: their errors add and
+    a rotation error acts over the distance between their joints too (at most ``span``,
+    ``PlanningProblem.rigid_span``): :math:`2\,` :data:`CHORD_DRIFT`
+    :math:`\tau (1 + \rho + \mathrm{span})` when ``span`` > 0."""
     tau = constraints.settings.error_threshold
-    return CHORD_DRIFT * tau * (1.0 + validator.rigid_reach(rigid))
+    reach = validator.rigid_reach(rigid)
+    one = CHORD_DRIFT * tau * (1.0 + reach)
+    return max(one, 2.0 * CHORD_DRIFT * tau * (1.0 + reach + span)) if span > 0.0 else one
 
 
 def chord_on_leaf(constraints: ConstraintSet, a: np.ndarray, b: np.ndarray, depth: int = REFINEMENTS) -> np.ndarray | None:
@@ -276,15 +299,92 @@ def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray
                               rng: np.random.Generator, iterations: int, slots: np.ndarray,
                               rigid: frozenset[int] = frozenset(), deadline: float = math.inf) -> np.ndarray | None:
     """Waypoints of a valid path from ``qa`` to ``qb`` on the closed-chain leaf of
-    ``motion`` (:class:`ClosedChainRRT`, then ``shortcut.py``), or ``None`` when the
-    trees have not met within ``iterations`` iterations (or before ``deadline``, a safety
-    limit). ``validator``: the leaf's (``PlanningProblem.leaf_validator``)."""
+    ``motion``, or ``None`` when the trees have not met within ``iterations`` iterations
+    (or before ``deadline``, a safety limit). ``validator``: the leaf's
+    (``PlanningProblem.leaf_validator``).
+
+    Lazy first (:func:`lazy_path`): the search and its shortcuts move in steps of
+    :data:`LAZY_STEPS` projection steps with coarse chords, and only the path found is
+    refined and checked with ``validator``; when that check fails, the fine search
+    (:class:`ClosedChainRRT`, then ``shortcut.py``) plans with the iterations left."""
     if iterations <= 0:
         return None
+    path, used = lazy_path(motion, qa, qb, validator, rng, iterations, slots, rigid, deadline)
+    if path is not None or used >= iterations or time.monotonic() > deadline:
+        return path
     planner = ClosedChainRRT(motion.constraints, validator, rng, slots, motion.projection_step, rigid=rigid)
-    path = planner.plan(qa, qb, iterations, deadline)
+    path = planner.plan(qa, qb, iterations - used, deadline)
     # the straight move between the ends was tried first (``PlanningProblem.connect``)
     return None if path is None else shortened(path, motion, validator, rng, rigid, whole_first=False)
+
+
+def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
+              rng: np.random.Generator, iterations: int, slots: np.ndarray, rigid: frozenset[int] = frozenset(),
+              deadline: float = math.inf) -> tuple[np.ndarray | None, int]:
+    r"""``(path, iterations used)``: a lazy search of the closed-chain leaf. Most of a
+    search's projections go into extensions and shortcuts that the path found does not
+    keep, and at the fine step the leaf's curvature, not the step, decides how many
+    samples a chord needs; so the search (:class:`ClosedChainRRT`) and its shortcuts
+    project at :data:`LAZY_STEPS` times the step, their extensions that many times
+    :data:`RANGE` long, without refining chords, the pairs
+    ``rigid`` switched off (off the leaf, a coarse chord moves the bar against the fingers
+    holding it by its deviation, of a few millimetres). The path they find is then made
+    what a plan needs once: each coarse chord refined (:func:`densified`), the whole
+    checked with ``validator`` and its rigid pairs. ``path`` is ``None`` when the search
+    fails or that check does (a coarse chord close to an obstacle)."""
+    coarse, lazy = _lazy(motion, validator, rigid)
+    # an extension as long as its step is coarse: as many projected samples as the fine one's
+    planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, LAZY_STEPS * RANGE, rigid, refine=False)
+    path = planner.plan(qa, qb, iterations, deadline)
+    if path is None:
+        return None, planner.iterations
+    path = shortcut(path, coarse, lazy, rng, rigid=rigid, whole_first=False)
+    return densified(path, motion, validator, rigid), planner.iterations
+
+
+def lazy_straight(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
+                  rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
+    """The straight move ``qa -> qb`` on the closed-chain leaf of ``motion`` when it is
+    valid (``motion.straight``'s waypoints, refined), else ``None``, found lazily: the move
+    is projected at :data:`LAZY_STEPS` times the step and checked as :func:`lazy_path`'s
+    search checks, and only a move that passes is refined and checked with ``validator``
+    (most straight moves a planner tries collide: those cost a coarse projection only).
+    A coarse projection that fails (a jump at the coarse step) leaves it to the fine one."""
+    coarse, lazy = _lazy(motion, validator, rigid)
+    w = coarse.straight(qa, qb)
+    if w is None:
+        w = motion.straight(qa, qb)
+        return w if w is not None and validator.is_valid_path(w, check_start=False, rigid=rigid) else None
+    if not lazy.is_valid_path(w, check_start=False, rigid=rigid):
+        return None
+    return densified(w, motion, validator, rigid)
+
+
+def _lazy(motion: LeafMotion, validator: SegmentValidator, rigid: frozenset[int]) -> tuple[LeafMotion, SegmentValidator]:
+    """The lazy search's motion (:data:`LAZY_STEPS` times the step, chords not refined) and
+    validator (the ``rigid`` pairs off, their group's bound with :data:`LAZY_DRIFT`)."""
+    coarse = dataclasses.replace(motion, projection_step=LAZY_STEPS * motion.projection_step, refine_chords=False)
+    margins = validator.margins.copy()
+    margins[list(rigid)] = -np.inf
+    return coarse, validator.with_margin(margins).with_rigid_drift(LAZY_DRIFT)
+
+
+def densified(path: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
+              rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
+    """``path`` (on the leaf) with each chord cut at projected midpoints until it is on the
+    leaf (:func:`chord_on_leaf`: as many samples as the leaf's curvature asks, no more),
+    or where that jumps replaced by its projected straight move (``motion.straight``),
+    when the result is valid; ``None`` when a chord does neither or the result collides."""
+    out = [path[0]]
+    for a, b in zip(path[:-1], path[1:]):
+        w = chord_on_leaf(motion.constraints, a, b)
+        if w is None:
+            w = motion.straight(a, b)
+        if w is None:
+            return None
+        out.extend(w[1:])
+    dense = np.array(out)
+    return dense if validator.is_valid_path(dense, check_start=False, rigid=rigid) else None
 
 
 def closed_chain_iterations(budget: float) -> int:
