@@ -10,8 +10,11 @@ carrying it at ``T_wb = T_wm T_bm^-1`` where ``T_bm`` is the marker's pose on th
 A marker a few pixels per cell wide (a 32 mm marker seen from 0.7 m, foreshortened at
 40 deg: 2.5 pixels per cell) is often missed where it is in plain view; one expected in
 a window of at most :data:`SMALL` pixels and not found there is searched again in that
-window upsampled :data:`UPSAMPLE` times (bilinear), its corners mapped back,
-``x = (x' + 1/2)/f - 1/2`` in the pixel-centre convention.
+window upsampled (bilinear) by each factor of :data:`UPSAMPLE` in turn, until found, its
+corners mapped back, ``x = (x' + 1/2)/f - 1/2`` in the pixel-centre convention. Twice
+finds most; a dropped box on the UR3's table, 2.3 pixels per cell, is found only at
+three times (1.3 ms for a 120 x 90 pixel window on a loaded 2-core machine, against
+0.7 ms at twice; spent only on a frame where an expected marker is missing).
 
 AprilTag corner refinement reports corners in the pixel-corner convention (the centre
 of the top-left pixel at (0.5, 0.5)), half a pixel off OpenCV's pixel-centre convention
@@ -40,7 +43,7 @@ _REFINEMENT = {
 }
 _CORNER_OFFSET = {"apriltag": 0.5, "subpix": 0.0, "none": 0.0}  # pixels to subtract
 SMALL = 160  # pixels: a window this size at most (the marker about a fifth of it) is searched again upsampled
-UPSAMPLE = 2
+UPSAMPLE = (2, 3)  # factors tried in turn on a small window where an expected marker was not found
 
 
 @dataclass(frozen=True)
@@ -100,8 +103,10 @@ class MarkerDetector:
             if window is not None:
                 x0, y0, x1, y1 = window
                 pixels = self.corners(gray[y0:y1, x0:x1]).get(name)
-                if pixels is None and max(x1 - x0, y1 - y0) <= SMALL:
-                    pixels = self._upsampled(gray[y0:y1, x0:x1]).get(name)
+                for f in UPSAMPLE if pixels is None and max(x1 - x0, y1 - y0) <= SMALL else ():
+                    pixels = self._upsampled(gray[y0:y1, x0:x1], f).get(name)
+                    if pixels is not None:
+                        break
                 if pixels is not None:
                     found[name] = pixels + (x0, y0)
         if len(found) < len(self._by_name):
@@ -113,9 +118,8 @@ class MarkerDetector:
                 out[name] = observation
         return out
 
-    def _upsampled(self, gray: np.ndarray) -> dict[str, np.ndarray]:
-        """:meth:`corners` of ``gray`` upsampled :data:`UPSAMPLE` times, in ``gray``'s pixels."""
-        f = UPSAMPLE
+    def _upsampled(self, gray: np.ndarray, f: int) -> dict[str, np.ndarray]:
+        """:meth:`corners` of ``gray`` upsampled ``f`` times, in ``gray``'s pixels."""
         big = cv2.resize(gray, None, fx=f, fy=f, interpolation=cv2.INTER_LINEAR)
         return {name: (c + 0.5) / f - 0.5 for name, c in self.corners(big).items()}
 

@@ -129,3 +129,23 @@ def test_a_small_oblique_marker_missed_in_the_image_is_found_upsampled_where_exp
                 errors.append(pose_error(truth, seen.world_marker)[0])
     assert plain <= 6 and found >= 10
     assert max(errors) < 0.015
+
+
+def test_a_marker_missed_upsampled_twice_is_found_at_three_times(monkeypatch):
+    """A 32 mm marker 0.9 m away, 63 deg off its normal: under 2 pixels per cell across."""
+    import manipulation.vision.detection as detection
+
+    scene, mj = marker_scene(size=0.032, distance=0.9, tilt=1.1)
+    detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["cam"]))
+    found, every = {}, detection.UPSAMPLE
+    with Simulator(mj) as sim:
+        shots = []
+        for placement in _random_placements(12, 0.03, 4):
+            sim.set_object_pose("box", placement)
+            shots.append((sim.render("cam"), sim.camera_pose("cam"), true_marker_pose(scene, sim.configuration(), "box/tag")))
+    for factors in ((2,), every):
+        monkeypatch.setattr(detection, "UPSAMPLE", factors)
+        seen = [detector.detect(image, T_wc, expected={"box/tag": truth}).get("box/tag") for image, T_wc, truth in shots]
+        found[factors] = [(s, truth) for s, (_, _, truth) in zip(seen, shots) if s is not None]
+    assert len(found[(2,)]) < len(found[every]) == len(shots)
+    assert max(pose_error(truth, s.world_marker)[0] for s, truth in found[every]) < 0.04
