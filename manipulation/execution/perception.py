@@ -89,6 +89,9 @@ class Perception:
     glimpses: dict[str, pin.SE3] = field(default_factory=dict)
     watch_filters: dict[str, PoseFilter] = field(default_factory=dict)
     held: set[str] = field(default_factory=set)  # objects a gripper holds (the executor keeps it up to date)
+    # search the whole image upsampled for an expected marker not found (the recovery's
+    # looks, the robot still: MarkerDetector.detect's ``thorough``)
+    thorough: bool = False
     # (camera, time, image, observations) of every image rendered: a recording of the run
     on_image: Callable[[str, float, np.ndarray, dict], None] | None = None
 
@@ -147,7 +150,7 @@ class Perception:
             t0 = time.perf_counter()
             image = self.sim.render(f.name)
             t1 = time.perf_counter()
-            observations = f.detector.detect(image, T_wc, expected)
+            observations = f.detector.detect(image, T_wc, expected, thorough=self.thorough)
             looked.append((f, T_wc))
             self.stats.frames += 1
             self.stats.render_s += t1 - t0

@@ -90,6 +90,7 @@ class Recovery:
         self._constraints: GraphConstraints | None = None
         self.servoed: set[str] = set()  # objects left to the servo after a replanning failed (_resume)
         self._validator = None  # collision checks of the ways the robot moves while recovering
+        self._viewpoints = None  # the search for a configuration to look from (viewpoint.py)
         self._active: np.ndarray | None = None
         self.records: list[RecoveryRecord] = []
 
@@ -160,8 +161,11 @@ class Recovery:
         """Steps 1 and 2 of the module docstring: stop (or back out), then look until the
         objects in doubt are seen, from where the run started if need be."""
         ex = self.ex
+        last = self._last_estimates()
         if alarm.cause == "grasp_lost":
             ex.let_go(alarm.gripper)
+            if alarm.obj is not None:  # it fell from where the hand held it: looked for there first
+                ex.belief[alarm.obj] = last[alarm.obj]
         ex.hold_still(0.0)
         if role.kind in RETREAT and role.action == "grasp":
             self._move_to(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float), record, role.obj)
@@ -169,12 +173,51 @@ class Recovery:
         unseen = self._look(doubtful)
         if unseen and self._go_home(role, record):
             unseen = self._look(doubtful)
+        if unseen and self._look_from_elsewhere(role, record, unseen, last):
+            unseen = self._look(doubtful)
         if unseen:
             self._give_up(record, role, "not_seen", "not_seen",
                           f"{alarm.message}; then no camera saw {', '.join(repr(o) for o in unseen)} within "
                           f"{self.settings.observe_time:g} s (execution.recovery.observe_time), so where it is is unknown "
                           "(fallen out of the cameras' view?) and the goal can no longer be reached from what the robot "
                           "knows. Give the scene a camera that sees the workspace, or raise observe_time")
+
+    def _last_estimates(self) -> dict:
+        """Where each object was last estimated: seen (a tracked or a watched one), held
+        (where its grasp puts it), or believed."""
+        ex = self.ex
+        q = ex.measured_configuration()
+        out = {o: ex.scene.object_pose(q, o) for o in ex.scene.objects}
+        if ex.perception is not None:
+            out.update(ex.perception.glimpses)
+            out.update({o: M for o, M in ex.perception.estimates.items() if ex.perception.sources.get(o) != "model"})
+        return out
+
+    def _look_from_elsewhere(self, role: SegmentRole, record: RecoveryRecord, unseen: list[str], last: dict) -> bool:
+        """Move to a configuration from which a camera would see each of ``unseen`` where it
+        was last estimated (``viewpoint.py``), collision-checked as the recovery's other
+        moves; whether the robot moved there. Not for a robot that stands or rolls: its
+        balance and its base are the controller's, not a free choice of joints."""
+        from manipulation.execution.viewpoint import Viewpoints
+
+        ex = self.ex
+        if ex.perception is None or ex.stance is not None or ex.bases is not None:
+            return False
+        if self._viewpoints is None:
+            self._viewpoints = Viewpoints(ex.scene)
+        q0 = ex.measured_configuration()
+        where = {o: last[o] for o in unseen if o in last}
+        validator = self._line_validator(None, q0, resting=tuple(where))
+        rng = np.random.default_rng(ex.plan.seed + 7919 * len(self.records))
+        t0 = time.perf_counter()
+        view = self._viewpoints.search(q0, where, validator.is_free, rng)
+        ex.hold_still(time.perf_counter() - t0)  # the robot waits, still, for the search
+        if view is None:
+            record.notes.append(f"no collision-free configuration found from which a camera sees "
+                                f"{', '.join(repr(o) for o in unseen)} where last estimated")
+            return False
+        record.notes.append(f"looked again from a configuration chosen to see {', '.join(repr(o) for o in unseen)}")
+        return self._move_to(role, view, record, what="the pose to look from")
 
     def _relocalize(self):
         """The state the measured world is in (``planning/relocalize.py``)."""
@@ -192,14 +235,15 @@ class Recovery:
             return False
         return self._move_to(role, home, record)
 
-    def _move_to(self, role: SegmentRole, target: np.ndarray, record: RecoveryRecord, touching: str | None = None) -> bool:
-        """Move the robot to the joints of ``target`` along a collision-free way in the
-        world as the robot believes it (:meth:`_way`); stay put when there is none
-        (``record.notes`` says so). Whether it moved."""
+    def _move_to(self, role: SegmentRole, target: np.ndarray, record: RecoveryRecord, touching: str | None = None,
+                 what: str | None = None) -> bool:
+        """Move the robot to the joints of ``target`` (``what``: its name in the notes)
+        along a collision-free way in the world as the robot believes it (:meth:`_way`);
+        stay put when there is none (``record.notes`` says so). Whether it moved."""
         way = self._way(target, touching)
         if way is None:
-            record.notes.append("no collision-free way to the robot's configuration of "
-                                f"{'the pregrasp' if touching else 'the start'}: stayed where it was")
+            what = what or ("the pregrasp" if touching else "the start")
+            record.notes.append(f"no collision-free way to the robot's configuration of {what}: stayed where it was")
             return False
         self.ex.retreat(role, way)
         return True
@@ -232,11 +276,13 @@ class Recovery:
             return None
         return path
 
-    def _line_validator(self, touching: str | None, q0: np.ndarray):
+    def _line_validator(self, touching: str | None, q0: np.ndarray, resting: tuple[str, ...] = ()):
         """A collision checker of the scene for joint-space lines from ``q0``: every pair
         of a held object left out (its pose in the configuration does not follow the
-        hand), those of ``touching`` with the robot's bodies, and those already in contact
-        at ``q0`` (a box leaning on the open fingers: the move is away from it)."""
+        hand), those of ``touching`` with the robot's bodies, those of ``resting`` with
+        what is not the robot (an object where it was last estimated, on its support
+        give or take the estimate's error), and those already in contact at ``q0`` (a box
+        leaning on the open fingers: the move is away from it)."""
         from manipulation.planning.validation.segment import SegmentValidator
 
         ex = self.ex
@@ -249,7 +295,9 @@ class Recovery:
         skipped = {grip.obj for grip in ex.grips.values()}
         for k, p in enumerate(ex.scene.geom.collisionPairs):
             a, b = owners[p.first], owners[p.second]
-            if a in skipped or b in skipped or (touching in (a, b) and "robot" in (kind.get(a), kind.get(b))):
+            robot_pair = "robot" in (kind.get(a), kind.get(b))
+            if a in skipped or b in skipped or (touching in (a, b) and robot_pair) \
+                    or ((a in resting or b in resting) and not robot_pair):
                 active[k] = False
         v.checker.set_active_pairs(active)
         in_contact = {(c.geometry_a, c.geometry_b) for c in v.checker.contacts(q0)}
@@ -291,6 +339,22 @@ class Recovery:
         still = {o: 0 for o in watched}  # consecutive frames that saw it where the previous one did
         last: dict = {}
         end = ex.t + self.settings.observe_time
+        if ex.perception is not None:  # standing still: time to search every image for a small marker
+            ex.perception.thorough = True
+        try:
+            self._watch_until_still(watched, still, last, end)
+        finally:
+            if ex.perception is not None:
+                ex.perception.thorough = False
+        seen = {o for o, n in still.items() if n >= OBSERVE_FRAMES}
+        for o in seen:
+            ex.belief[o] = ex.perception.estimates[o]
+        return sorted(o for o in doubtful if o not in seen and o not in held)
+
+    def _watch_until_still(self, watched: tuple[str, ...], still: dict, last: dict, end: float) -> None:
+        """Look at ``watched`` until each is seen at rest :data:`OBSERVE_FRAMES` frames in a
+        row (``still`` counts them, ``last`` keeps the pose of the frame before) or ``end``."""
+        ex = self.ex
         while watched and ex.t < end and min(still.values()) < OBSERVE_FRAMES:
             before = ex.perception.stats.frames
             try:
@@ -306,10 +370,6 @@ class Recovery:
                         at_rest = o in last and not outside(pose_error(seen, last[o]), REST)
                         still[o], last[o] = (still[o] + 1 if at_rest else 0), seen
             ex.hold_still(ex.dt)
-        seen = {o for o, n in still.items() if n >= OBSERVE_FRAMES}
-        for o in seen:
-            ex.belief[o] = ex.perception.estimates[o]
-        return sorted(o for o in doubtful if o not in seen and o not in held)
 
     def _replan(self, q: np.ndarray, attempt: int, record: RecoveryRecord):
         """(plan or None, planning wall time, why it failed): up to :data:`PLAN_TRIES`

@@ -10,7 +10,8 @@ carrying it at ``T_wb = T_wm T_bm^-1`` where ``T_bm`` is the marker's pose on th
 A marker a few pixels per cell wide (a 32 mm marker seen from 0.7 m, foreshortened at
 40 deg: 2.5 pixels per cell) is often missed where it is in plain view; one expected in
 a window of at most :data:`SMALL` pixels and not found there is searched again in that
-window upsampled (bilinear) by each factor of :data:`UPSAMPLE` in turn, until found, its
+window upsampled (bilinear) by each factor of :data:`UPSAMPLE` in turn, until found (the
+whole image so, when asked to be thorough: the marker not where it was expected), its
 corners mapped back, ``x = (x' + 1/2)/f - 1/2`` in the pixel-centre convention. Twice
 finds most; a dropped box on the UR3's table, 2.3 pixels per cell, is found only at
 three times (1.3 ms for a 120 x 90 pixel window on a loaded 2-core machine, against
@@ -87,14 +88,18 @@ class MarkerDetector:
         self._detectors = {name: cv2.aruco.ArucoDetector(dictionary(name), params) for name in {d for d, _ in self._by_code}}
 
     def detect(self, image: np.ndarray, camera_pose: pin.SE3 | None = None,
-               expected: Mapping[str, pin.SE3] | None = None) -> dict[str, MarkerObservation]:
+               expected: Mapping[str, pin.SE3] | None = None, thorough: bool = False) -> dict[str, MarkerObservation]:
         """The declared markers visible in ``image`` (RGB (H, W, 3) or gray (H, W), uint8),
         keyed by marker name; ``camera_pose`` is the camera's optical frame in the world
         (identity: poses stay in the camera frame).
 
         ``expected`` (marker name -> world pose, e.g. the filter's estimates) makes it
         faster: each such marker is searched first in a window around where it should
-        appear, and the whole image only if a declared marker is still missing."""
+        appear, and the whole image only if a declared marker is still missing.
+        ``thorough``: an expected marker still missing is searched in the whole image
+        upsampled (each factor of :data:`UPSAMPLE` in turn), for a marker a few pixels
+        per cell wide that is not where it was expected (15 to 75 ms a 640 x 480 image:
+        for a robot standing still to look, not for every frame)."""
         gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
         found: dict[str, np.ndarray] = {}
         T_wc = camera_pose if camera_pose is not None else pin.SE3.Identity()
@@ -111,6 +116,10 @@ class MarkerDetector:
                     found[name] = pixels + (x0, y0)
         if len(found) < len(self._by_name):
             found = {**self.corners(gray), **found}
+        for f in UPSAMPLE if thorough else ():
+            if all(name in found for name in expected or {}):
+                break
+            found = {**self._upsampled(gray, f), **found}
         out: dict[str, MarkerObservation] = {}
         for name, pixels in found.items():
             observation = self.pose(name, pixels, camera_pose)

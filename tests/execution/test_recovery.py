@@ -135,3 +135,29 @@ def test_with_no_new_plan_for_a_pushed_box_the_interrupted_plan_resumes_on_the_s
     report, _ = run("box:push:0.05,0.03,20deg@t=1.5")
     assert report.success, report.failure
     assert [(r["cause"], r["outcome"]) for r in report.recoveries] == [("moved", "resumed")]
+
+
+@pytest.mark.slow
+def test_a_box_no_camera_sees_from_where_the_arm_is_is_looked_for_from_a_chosen_pose() -> None:
+    """The table's far corner, outside the fixed camera's view: the wrist camera loses the
+    box during the replanned approach, and the start pose sees nothing either; the arm
+    moves to where the wrist camera sees where the box was last estimated."""
+    report, _ = run(None, perturbations=(Perturbation("box", 0.1063, -0.1365, np.radians(55.98)),))
+    assert report.success, report.failure
+    assert any("a configuration chosen to see 'box'" in n for r in report.recoveries for n in r["notes"])
+
+
+@pytest.mark.slow
+def test_a_small_marker_far_from_where_it_was_planned_is_found_by_the_recovery_looking_thoroughly() -> None:
+    """The UR3's box perturbed 11 cm towards its base: its marker, 2 pixels per cell in the
+    one fixed camera, is found only in the whole image upsampled, which the recovery's
+    look searches (the robot stands still)."""
+    from manipulation.graph import compile_graph
+    from manipulation.planning.planner import plan as run_planner
+
+    scene = build_scene(load_problem("benchmarks/problems/ur3_box_table_camera.yaml"))
+    plan = run_planner(scene, "sequence", 1, scene.problem.planner.timeout)
+    options = ExecutionOptions(vision=True, recover=True, perturbations=(Perturbation("box", -0.0595, 0.0897, np.radians(-23.57)),))
+    report, _ = execute(scene, plan, classify(compile_graph(scene), scene, plan), options)
+    assert report.success, report.failure
+    assert [r["outcome"] for r in report.recoveries] == ["replanned"]

@@ -112,22 +112,26 @@ def test_expected_poses_give_the_same_result_from_a_window():
         assert np.allclose(detector.detect(image, T_wc, expected={"box/top": wrong})["box/top"].corners, full.corners)
 
 
-def test_a_small_oblique_marker_missed_in_the_image_is_found_upsampled_where_expected():
-    """A 32 mm marker 0.8 m away, 54 deg off its normal: about 2 pixels per cell across."""
-    scene, mj = marker_scene(size=0.032, distance=0.8, tilt=0.95)
+def _small_marker_shots(distance: float, tilt: float):
+    """A 32 mm marker ``distance`` away and ``tilt`` rad off its normal, at 12 placements:
+    the detector and (image, camera pose, true marker pose) of each."""
+    scene, mj = marker_scene(size=0.032, distance=distance, tilt=tilt)
     detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["cam"]))
-    plain, found, errors = 0, 0, []
+    shots = []
     with Simulator(mj) as sim:
         for placement in _random_placements(12, 0.03, 4):
             sim.set_object_pose("box", placement)
-            image, T_wc = sim.render("cam"), sim.camera_pose("cam")
-            truth = true_marker_pose(scene, sim.configuration(), "box/tag")
-            plain += "box/tag" in detector.corners(image)
-            seen = detector.detect(image, T_wc, expected={"box/tag": truth}).get("box/tag")
-            if seen is not None:
-                found += 1
-                errors.append(pose_error(truth, seen.world_marker)[0])
-    assert plain <= 6 and found >= 10
+            shots.append((sim.render("cam"), sim.camera_pose("cam"), true_marker_pose(scene, sim.configuration(), "box/tag")))
+    return detector, shots
+
+
+def test_a_small_oblique_marker_missed_in_the_image_is_found_upsampled_where_expected():
+    """A 32 mm marker 0.8 m away, 54 deg off its normal: about 2 pixels per cell across."""
+    detector, shots = _small_marker_shots(0.8, 0.95)
+    plain = sum("box/tag" in detector.corners(image) for image, _, _ in shots)
+    seen = [(detector.detect(image, T_wc, expected={"box/tag": truth}).get("box/tag"), truth) for image, T_wc, truth in shots]
+    errors = [pose_error(truth, s.world_marker)[0] for s, truth in seen if s is not None]
+    assert plain <= 6 and len(errors) >= 10
     assert max(errors) < 0.015
 
 
@@ -135,17 +139,26 @@ def test_a_marker_missed_upsampled_twice_is_found_at_three_times(monkeypatch):
     """A 32 mm marker 0.9 m away, 63 deg off its normal: under 2 pixels per cell across."""
     import manipulation.vision.detection as detection
 
-    scene, mj = marker_scene(size=0.032, distance=0.9, tilt=1.1)
-    detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["cam"]))
+    detector, shots = _small_marker_shots(0.9, 1.1)
     found, every = {}, detection.UPSAMPLE
-    with Simulator(mj) as sim:
-        shots = []
-        for placement in _random_placements(12, 0.03, 4):
-            sim.set_object_pose("box", placement)
-            shots.append((sim.render("cam"), sim.camera_pose("cam"), true_marker_pose(scene, sim.configuration(), "box/tag")))
     for factors in ((2,), every):
         monkeypatch.setattr(detection, "UPSAMPLE", factors)
         seen = [detector.detect(image, T_wc, expected={"box/tag": truth}).get("box/tag") for image, T_wc, truth in shots]
         found[factors] = [(s, truth) for s, (_, _, truth) in zip(seen, shots) if s is not None]
     assert len(found[(2,)]) < len(found[every]) == len(shots)
     assert max(pose_error(truth, s.world_marker)[0] for s, truth in found[every]) < 0.04
+
+
+def test_a_small_marker_not_where_expected_is_found_by_a_thorough_search_of_the_whole_image():
+    """The placements above, each expected 20 cm from where it is (its window misses it):
+    the plain search of the whole image finds at most two, the thorough one all but one."""
+    detector, shots = _small_marker_shots(0.9, 1.1)
+    plain, errors = 0, []
+    for image, T_wc, truth in shots:
+        wrong = {"box/tag": pin.SE3(truth.rotation, truth.translation + np.array([0.0, 0.2, 0.0]))}
+        plain += "box/tag" in detector.detect(image, T_wc, expected=wrong)
+        seen = detector.detect(image, T_wc, expected=wrong, thorough=True).get("box/tag")
+        if seen is not None:
+            errors.append(pose_error(truth, seen.world_marker)[0])
+    assert plain <= 2 and len(errors) >= 11
+    assert max(errors) < 0.04
