@@ -7,7 +7,10 @@ usage: python benchmarks/bench_recovery.py PROBLEM.yaml [--trials 5] [--first 0]
                                           [--seed 1] [--jobs 2] [-o OUT.jsonl]
        python benchmarks/bench_recovery.py --table OUT.jsonl...
 The first form prints one JSON line per trial (with its "scenario") and writes them to
-OUT.jsonl; the second prints the markdown table of docs/recovery.md from such files.
+OUT.jsonl; the second prints the markdown table of docs/recovery.md from such files. A
+recovery run that stopped with an object on no support of the problem at the end (the
+simulator's truth: ``off_support``) is a draw whose goal is infeasible: the table gives
+the success rate over every draw and over the feasible ones.
 """
 
 from __future__ import annotations
@@ -70,8 +73,9 @@ def table(paths: list[str]) -> str:
     """Success per mode, the recoveries' causes and their median added time."""
     rows = [json.loads(x) for p in paths for x in Path(p).read_text().splitlines() if x.startswith("{")]
     rows = [r for r in rows if "scenario" in r]
-    out = ["| problem | scenario | open loop | vision | vision + recovery | recoveries (cause: count) | median added time per recovery | failures with recovery |",
-           "|---|---|---|---|---|---|---|---|"]
+    out = ["| problem | scenario | open loop | vision | vision + recovery | vision + recovery, feasible draws | "
+           "recoveries (cause: count) | median added time per recovery | failures with recovery |",
+           "|---|---|---|---|---|---|---|---|---|"]
     for problem in dict.fromkeys(r["problem"] for r in rows):
         for scenario in dict.fromkeys(r["scenario"] for r in rows if r["problem"] == problem):
             mine = [r for r in rows if r["problem"] == problem and r["scenario"] == scenario]
@@ -80,6 +84,10 @@ def table(paths: list[str]) -> str:
                 m = [r for r in mine if r["mode"] == mode]
                 cells.append(f"{sum(r['success'] for r in m)} / {len(m)}")
             rec = [r for r in mine if r["mode"] == "recovery"]
+            # a run stopped with an object on no support (bench.off_every_support): the
+            # draw's goal is infeasible for the problem; lines from before the oracle have no key
+            feasible = [r for r in rec if not r.get("off_support")]
+            cells.append(f"{sum(r['success'] for r in feasible)} / {len(feasible)}" if rec else "-")
             causes: dict[str, int] = {}
             added = []
             for r in rec:

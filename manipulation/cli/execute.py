@@ -30,8 +30,10 @@ def _progress(total: float, quiet: bool):
                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]")
 
     def update(t: float) -> None:
+        if t > bar.total:  # a recovery lengthened the run past the plan's duration
+            bar.total = round(t + 1.0, 2)
         if t - bar.n >= 0.1:
-            bar.update(min(t, bar.total) - bar.n)
+            bar.update(t - bar.n)
 
     return update, bar
 

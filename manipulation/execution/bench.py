@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from manipulation.execution.disturbance import Disturbance, DisturbanceRange, random_disturbance
 from manipulation.execution.executor import ExecutionOptions, execute
@@ -57,11 +58,69 @@ def draw_trials(objects: Iterable[str], trials: int, shift: float, turn: float, 
     return out
 
 
+OFF_SUPPORT = (0.02, 0.2)  # m, rad: the re-localization's tolerance (planning/relocalize.py), here on the true pose
+STOPPED = ("unreachable", "not_seen", "planning_failed")  # failures after which the world may be in no state
+
+
+def off_every_support(scene, q: np.ndarray) -> dict[str, str]:
+    """The movable objects that the true configuration ``q`` (the simulator's, at rest)
+    puts on no support: for every pair of one of its contact surfaces and a contact
+    surface of another body, the two are tilted more than :data:`OFF_SUPPORT` from
+    opposed, or its surface's centre is farther than that from the support's plane or
+    outside the support's polygon by more than that. A placement of the graph needs one
+    such pair parallel, opposed, in contact, the centre over the polygon
+    (``graph/symbols.py``), and this takes every surface as a support, more than any
+    graph allows: an object it names is in no state of any graph of the problem, so no
+    plan reaches the goal from there, whatever the planner. Object -> why (the closest pair)."""
+    data = scene.model.createData()
+    pin.framesForwardKinematics(scene.model, data, q)
+    out = {}
+    for obj, spec in scene.problem.objects.items():
+        if not spec.movable:
+            continue
+        best = (np.inf, "it declares no contact surface")
+        for a in (s for s in scene.surfaces.values() if s.owner == obj):
+            Ma = data.oMf[a.frame_id]
+            centre, normal = Ma.act(a.centre), Ma.rotation @ a.normal
+            for b in (s for s in scene.surfaces.values() if s.owner != obj):
+                Mb = data.oMf[b.frame_id]
+                up = Mb.rotation @ b.normal
+                tilt = float(np.arccos(np.clip(-normal @ up, -1.0, 1.0)))
+                local = Mb.actInv(centre)
+                height = float(abs((local - b.centre) @ b.normal))
+                outside = _outside_polygon(b, local)
+                score = max(tilt / OFF_SUPPORT[1], height / OFF_SUPPORT[0], outside / OFF_SUPPORT[0])
+                if score < best[0]:
+                    best = (score, f"its '{a.name}' is {np.degrees(tilt):.0f} deg from lying on '{b.name}', "
+                                   f"{1000 * height:.0f} mm off its plane, {1000 * outside:.0f} mm outside its polygon")
+        if best[0] > 1.0:
+            out[obj] = best[1]
+    return out
+
+
+def _outside_polygon(surface, p: np.ndarray) -> float:
+    """How far the point ``p`` (in the surface's frame) projects outside its convex polygon
+    (0 inside): the largest distance past one of its edges."""
+    n = surface.normal
+    v = surface.vertices
+    worst = 0.0
+    for k in range(len(v)):
+        edge = v[(k + 1) % len(v)] - v[k]
+        out = np.cross(edge, n)  # counter-clockwise about n: points out of the polygon
+        worst = max(worst, float((p - v[k]) @ out / np.linalg.norm(out)))
+    return worst
+
+
 def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
-    """One JSON line: the trial, its success, failure reason, final object errors and recoveries."""
+    """One JSON line: the trial, its success, failure reason, final object errors and
+    recoveries; for a run stopped as the recovery found the goal out of reach, the
+    objects the simulator's world puts on no support at the end (``off_support``,
+    :func:`off_every_support`): draws whose goal is infeasible for the problem."""
+    end: list = [None]  # the simulated configuration after the last step
     options = ExecutionOptions(vision=trial.vision, perturbations=trial.perturbations, disturbances=trial.disturbances,
-                               recover=trial.recover)
+                               recover=trial.recover, on_step=lambda sim, t: end.__setitem__(0, sim.configuration()))
     report, _ = execute(scene, plan, roles, options, mj=mj)
+    stopped = report.failure is not None and report.failure.reason in STOPPED
     return {
         "trial": trial.index,
         "mode": trial.mode,
@@ -78,6 +137,7 @@ def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
                   for k, v in report.holes.items()},
         "simulated_s": report.simulated_s,
         "wall_s": report.wall_s,
+        **({"off_support": off_every_support(scene, end[0])} if stopped and isinstance(end[0], np.ndarray) else {}),
     }
 
 

@@ -32,9 +32,10 @@ UNIFORM = 0.25  # share of the draws uniform within the joint limits
 # a view the detector reads: the marker's normal within 1.25 rad (72 deg) of the line of
 # sight (the UR3's fixed camera reads the box's top at 58 deg near the robot's base; the
 # foreshortening is what the shortest side below measures), 20 pixels inside the image
-# (the estimate is a few centimetres off), its image's shortest side 14 pixels (2.3
-# pixels per cell of a 4x4 code with its border, what the upsampled search still finds)
-MAX_ANGLE, MARGIN_PX, MIN_SIDE_PX = 1.25, 20.0, 14.0
+# (the estimate is a few centimetres off), its image's shortest side 11 pixels (1.8
+# pixels per cell of a 4x4 code with its border, what the recovery's upsampled search
+# still reads: the UR3's box near the robot's base is 13.4 pixels in its fixed camera)
+MAX_ANGLE, MARGIN_PX, MIN_SIDE_PX = 1.25, 20.0, 11.0
 
 
 def moving_joints(scene) -> np.ndarray:

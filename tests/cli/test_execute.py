@@ -139,3 +139,15 @@ def test_bench_execute_runs_the_same_disturbed_draws_with_and_without_recovery(c
     # no camera sees where the dropped box fell: open loop drops it, recovery stops saying so
     assert trials[0]["failure"]["reason"] == "dropped" and trials[1]["failure"]["reason"] == "not_seen"
     assert summary["recovery"]["recoveries"] == 1 and summary["vision_off"]["success_rate"] == 0.0
+
+
+def test_the_progress_bar_grows_when_a_recovery_lengthens_the_run() -> None:
+    from manipulation.cli.execute import _progress
+
+    update, bar = _progress(2.0, quiet=False)
+    try:
+        for k in range(1, 60):
+            update(0.1 * k)
+        assert bar.total > 5.9 > bar.n > 5.7  # past the plan's 2 s: the bar's end moved on
+    finally:
+        bar.close()
