@@ -9,8 +9,9 @@ usage: python benchmarks/bench_recovery.py PROBLEM.yaml [--trials 5] [--first 0]
 The first form prints one JSON line per trial (with its "scenario") and writes them to
 OUT.jsonl; the second prints the markdown table of docs/recovery.md from such files. A
 recovery run that stopped with an object on no support of the problem at the end (the
-simulator's truth: ``off_support``) is a draw whose goal is infeasible: the table gives
-the success rate over every draw and over the feasible ones.
+simulator's truth: ``off_support``), or whose grasps ``grasp_reach.py`` proves out of
+the arm's reach (``unreachable_grasp``), is a draw whose goal is infeasible: the table
+gives the success rate over every draw and over the feasible ones.
 """
 
 from __future__ import annotations
@@ -84,9 +85,10 @@ def table(paths: list[str]) -> str:
                 m = [r for r in mine if r["mode"] == mode]
                 cells.append(f"{sum(r['success'] for r in m)} / {len(m)}")
             rec = [r for r in mine if r["mode"] == "recovery"]
-            # a run stopped with an object on no support (bench.off_every_support): the
-            # draw's goal is infeasible for the problem; lines from before the oracle have no key
-            feasible = [r for r in rec if not r.get("off_support")]
+            # a run stopped with an object on no support (bench.off_every_support) or whose
+            # grasps grasp_reach.py proves impossible: the draw's goal is infeasible for the
+            # problem; lines from before the oracles have no key
+            feasible = [r for r in rec if not r.get("off_support") and not r.get("unreachable_grasp")]
             cells.append(f"{sum(r['success'] for r in feasible)} / {len(feasible)}" if rec else "-")
             causes: dict[str, int] = {}
             added = []

@@ -111,6 +111,14 @@ def _outside_polygon(surface, p: np.ndarray) -> float:
     return worst
 
 
+def _at_the_stop(scene, q: np.ndarray) -> dict:
+    """What a run stopped by the recovery leaves: the objects on no support
+    (:func:`off_every_support`) and where each movable object lies (x y z, quaternion x y z w)."""
+    return {"off_support": off_every_support(scene, q),
+            "final_poses": {o: [float(x) for x in q[info.idx_q:info.idx_q + 7]] for o, info in scene.objects.items()
+                            if scene.problem.objects[o].movable}}
+
+
 def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
     """One JSON line: the trial, its success, failure reason, final object errors and
     recoveries; for a run stopped as the recovery found the goal out of reach, the
@@ -137,7 +145,7 @@ def run_trial(scene, plan, roles, trial: Trial, mj=None) -> dict:
                   for k, v in report.holes.items()},
         "simulated_s": report.simulated_s,
         "wall_s": report.wall_s,
-        **({"off_support": off_every_support(scene, end[0])} if stopped and isinstance(end[0], np.ndarray) else {}),
+        **(_at_the_stop(scene, end[0]) if stopped and isinstance(end[0], np.ndarray) else {}),
     }
 
 

@@ -84,3 +84,24 @@ def test_the_ur3_recovery_problem_is_ur3_box_table_with_eyes():
     for key in ("name", "cameras"):
         seeing.pop(key), bundled.pop(key)
     assert seeing == bundled
+
+
+def test_the_reach_oracle_proves_a_box_by_the_ur3_base_ungraspable_and_finds_grasps_on_the_table():
+    """grasp_reach.py: a box pushed to 11.7 cm from the UR3's base axis (a push draw of the
+    recovery benchmark) has all 8 inverse kinematics solutions of its grasp and pregrasp
+    out of the joint limits; the box where the problem starts has kept configurations."""
+    import numpy as np
+    import pinocchio as pin
+
+    import grasp_reach
+    from manipulation.scene import build_scene
+    from manipulation.spec import load_problem
+
+    scene = build_scene(load_problem(BENCH / "problems" / "ur3_box_table_camera.yaml"))
+    i = scene.objects["box"].idx_q
+    q = scene.q_init.copy()
+    q[i:i + 7] = pin.SE3ToXYZQUAT(pin.SE3(pin.utils.rotate("z", np.radians(8.66)), np.array([0.1107, -0.0379, 0.02])))
+    near = grasp_reach.reach(scene, q, "box", 8, 150)["ur3/gripper > box/handle"]
+    assert near["impossible"] and near["grasp"] == {"solutions": 8, "kept": 0}
+    start = grasp_reach.reach(scene, scene.q_init, "box", 8, 150)["ur3/gripper > box/handle"]
+    assert not start["impossible"] and start["grasp"]["kept"] > 0 and start["pregrasp"]["kept"] > 0
