@@ -11,9 +11,14 @@ world stands in the constraint graph, plan again from there and go on.
 2. **Look.** The cameras watch every object not held, with fresh filters, until each
    has been seen at rest (:data:`OBSERVE_FRAMES` frames in a row within :data:`REST` of
    the previous one: a dropped box bounces and rolls first) or
-   ``execution.recovery.observe_time`` has passed. If an object whose pose is in doubt (the alarm's, a dropped one) was not
-   seen (the arm above it hides it), the robot goes back to where the run started, from where the cameras saw the scene, and looks again. One
-   still unseen cannot be re-localized: the run stops.
+   ``execution.recovery.observe_time`` has passed; standing still, the cameras search the
+   whole image upsampled for a marker not where expected. If an object whose pose is in
+   doubt (the alarm's, a dropped one, looked for first where the hand held it) was not
+   seen (the arm above it hides it), the robot goes back to where the run started, from
+   where the cameras saw the scene, and looks again; still unseen, it moves to a
+   configuration chosen so that a camera sees where the object was last estimated
+   (``viewpoint.py``) and looks again. One still unseen cannot be re-localized: the run
+   stops.
 3. **Re-localize** (``manipulation.planning.relocalize``): the measured joints, the seen
    poses and the held objects where their grasps put them, projected on the closest
    state of the graph. None within tolerance: the goal can no longer be reached, and
