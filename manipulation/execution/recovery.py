@@ -42,6 +42,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
 from manipulation.errors import ManipError
 from manipulation.execution.monitors import Alarm, SegmentMonitor, outside
@@ -58,6 +59,14 @@ PLAN_TRIES = 3  # seeds a replanning may try within its time budget
 HOME_REACHED = 0.01  # rad: the robot is already where the run started
 SERVOABLE = ("moved", "off_plan")  # alarms whose plan the servo may still carry out when no new one is found
 RETREAT = {"grasp": 0}  # segment kind -> the waypoint it backs out to: in contact with what it does not hold
+
+
+def fallen(held: pin.SE3, rested: pin.SE3) -> pin.SE3:
+    """Where an object that slipped out of a hand at ``held`` is first looked for: straight
+    below, at the height it rested at before it was grasped (``rested``), as held. The
+    camera's search window goes there: a small marker is found upsampled in its window
+    (``vision/detection.py``), less surely in the whole image."""
+    return pin.SE3(held.rotation, np.array([held.translation[0], held.translation[1], rested.translation[2]]))
 
 
 @dataclass
@@ -169,8 +178,8 @@ class Recovery:
         last = self._last_estimates()
         if alarm.cause == "grasp_lost":
             ex.let_go(alarm.gripper)
-            if alarm.obj is not None:  # it fell from where the hand held it: looked for there first
-                ex.belief[alarm.obj] = last[alarm.obj]
+            if alarm.obj is not None:  # it fell from the hand: looked for first below where the hand held it
+                last[alarm.obj] = ex.belief[alarm.obj] = fallen(last[alarm.obj], ex.belief[alarm.obj])
         ex.hold_still(0.0)
         if role.kind in RETREAT and role.action == "grasp":
             self._move_to(role, np.asarray(seg.waypoints[RETREAT[role.kind]], dtype=float), record, role.obj)
