@@ -420,7 +420,12 @@ class ContinuousValidator(SegmentValidator):
     ``rigid`` pairs (a held object and its gripper's link) keep their relative pose on
     the leaf: along a chord between two lifted samples they drift by the chord's
     deviation only, so their :math:`c_k` is :data:`RIGID_DRIFT` instead of the sum of
-    their motions. Distances on convex hulls are cheap (GJK); use it with
+    their motions. When twice that drift is within :attr:`step`, a rigid pair without
+    margin is checked as the sampled check would check it (its relative motion between
+    any two points of the path is within the step), at the distances measured anyway,
+    and never makes the piece fall back to samples: a hand holds a placard 0.6 mm from
+    its wrist, which a bound of 1.5 mm per chord would otherwise never certify, and the
+    samples check every pair of the robot. Distances on convex hulls are cheap (GJK); use it with
     :func:`with_convex_hulls`."""
 
     def __init__(self, scene: Scene, step: float, checker: CollisionChecker | None = None) -> None:
@@ -556,6 +561,11 @@ class ContinuousValidator(SegmentValidator):
         closing, per_geometry = self._closing.of_speeds(lin, ang)
         if held.size:
             closing[held] = np.minimum(closing[held], self.rigid_drift)
+            if 2.0 * self.rigid_drift <= self.step:
+                # resolved by construction: a rigid pair without margin moves relative to
+                # itself by at most twice the drift between any two points of the path,
+                # within the step a sampled check allows between two samples
+                closing[held[self._margin[held] == 0.0]] = 0.0
         if clusters:
             for cl_lin, cl_ang, off, links in clusters:
                 closing = np.minimum(closing, cl_lin @ lin + cl_ang @ ang + off + links * self.rigid_drift)

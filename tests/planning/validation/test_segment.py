@@ -209,3 +209,32 @@ def test_a_configuration_is_free_with_a_margin_only_as_far_as_its_closest_pair(b
     p = c.geom.collisionPairs[k]
     assert pair == f"{c.geom.geometryObjects[p.first].name} <-> {c.geom.geometryObjects[p.second].name}"
     assert v.with_margin(np.zeros(len(d))) is v
+
+
+def test_a_rigid_pair_close_to_contact_is_resolved_without_sampling_the_robot(monkeypatch) -> None:
+    """Romeo's left wrist holds the placard 0.6 mm away: on the leaf of that grasp the pair
+    drifts by at most the chord's deviation, and when twice that is within the step the
+    pair is checked at the distances measured anyway; a drift past half the step (a
+    coarse leaf) falls back to samples of every pair, as before."""
+    from manipulation.planning.leaves.base import LeafMotion
+    from manipulation.planning.problem import PlanningProblem
+    from manipulation.planning.validation.segment import ContinuousValidator
+
+    pp = PlanningProblem.of(scene_of("romeo_placard"), seed=0, timeout=30)
+    loop = next(t for t in pp.graph.out_transitions(pp.start_state) if t.is_loop)
+    cs = pp.constraints.path(loop.name, pp.q_start)
+    motion = LeafMotion.of(cs, pp.q_start, pp.settings.projection_step, pp.yaw_bounds)
+    validator, rigid = pp.leaf_validator(loop.name, motion)
+    assert isinstance(validator, ContinuousValidator) and 2 * validator.rigid_drift <= validator.step
+    guess = pp.q_start.copy()
+    guess[pp.scene.robot_slice()] += np.random.default_rng(0).uniform(-0.05, 0.05, pp.scene.robot_slice().stop)
+    path = motion.straight(pp.q_start, cs.project(guess).q)
+    assert path is not None and len(path) > 2
+    fallbacks = []
+    original = ContinuousValidator._discrete_rest
+    monkeypatch.setattr(ContinuousValidator, "_discrete_rest", lambda self, *a: fallbacks.append(a) or original(self, *a))
+    assert validator.is_valid_path(path, check_start=False, rigid=rigid)
+    assert fallbacks == []
+    coarse = validator.with_rigid_drift(0.6 * validator.step)
+    assert coarse.is_valid_path(path, check_start=False, rigid=rigid)
+    assert fallbacks
