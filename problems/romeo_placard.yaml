@@ -42,7 +42,7 @@ objects:
   placard:  # handles placard/low and placard/high from its SRDF; no contact surface: always held
     urdf: package://hpp_environments/urdf/placard.urdf
     srdf: package://hpp_environments/srdf/placard.srdf
-    mass: 0.5
+    mass: 0.1  # a foam-board placard (62 x 30 x 1 cm); its URDF says 5 kg, and Romeo's wrist yaw (0.86 N m) holds at most 0.25 kg where the plan turns it
 environment:
   floor:  # its contact surface at the soles' height in HPP's configurations
     shape: {type: box, size: [2, 2, 0.02]}

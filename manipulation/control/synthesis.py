@@ -5,7 +5,9 @@ task > posture, as the method prescribes."""
 from __future__ import annotations
 
 import difflib
+import math
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -114,6 +116,20 @@ def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, s
                             position_tolerance=settings.tolerance_position, orientation_tolerance=settings.tolerance_orientation)
 
 
+def free_rotation_task(task: RelativePoseTask, holder: str | None) -> RelativePoseTask | None:
+    """The rows a symmetric handle's mask leaves out, on a handle whose object another
+    gripper ``holder`` holds, following the same reference one level below the transition
+    task. The plan fixed that rotation; with the object in the air nothing else does: in
+    romeo_placard's second handover the left hand closed 0.07 rad about the placard's
+    handle axis from the plan, and the placard, carried to its goal by the posture, ended
+    4.4 deg off. On an object that lies the rows stay free, so that a hand turned less than
+    the object takes it as it comes. Never counted for completion."""
+    if holder is None or all(task.mask):
+        return None
+    return replace(task, name=f"{task.name}:free", mask=tuple(not m for m in task.mask),
+                   position_tolerance=math.inf, orientation_tolerance=math.inf)
+
+
 def system_levels(scene, nv: int, trajectory: JointTrajectory, settings: ControllerSettings) -> tuple[Level, ...]:
     """The levels above the transition task: a standing robot's feet (each held where it
     stands, equality) then its CoM in the support polygon (inequality); a mobile base's
@@ -165,6 +181,9 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
                            adapt_reference=adapt_reference, name=given)
     if task is not None:
         levels.append(Level("transition", (task,)))
+        free = free_rotation_task(task, holder)
+        if free is not None:
+            levels.append(Level("transition_free", (free,)))
     # with a transition task the posture gives way wherever the world differs from the
     # plan, so only the transition task decides completion
     posture = PostureTask("posture", traj, gain_from_settings(posture_gain(scene, settings), False),

@@ -65,6 +65,24 @@ def test_symmetric_handle_masks_its_free_rotation():
     stack = stack_for_segment(spheres, "grasp", JointTrajectory.constant(spheres.model, spheres.q_init, 0, 1),
                               gripper="ur3/gripper", handle=handle.name)
     assert stack.levels[0].tasks[0].mask == handle.mask and not all(handle.mask)
+    assert [lv.name for lv in stack.levels] == ["transition", "posture"]  # the object lies: its turn stays free
+
+
+def test_a_handle_held_by_the_other_hand_follows_the_planned_turn_one_level_below():
+    """A handover of a symmetric handle: the rows its mask leaves out follow the plan in
+    the level under the transition task (nothing else fixes the object's turn in the air)
+    and never hold up completion."""
+    from .conftest import scene_of
+    romeo = scene_of("romeo_placard")
+    handle = romeo.handles["placard/low"]
+    stack = stack_for_segment(romeo, "handover", JointTrajectory.constant(romeo.model, romeo.q_init, 0, 1),
+                              gripper="romeo/l_hand", handle=handle.name, holder="romeo/r_hand")
+    names = [lv.name for lv in stack.levels]
+    assert names == ["feet", "com", "transition", "transition_free", "posture"]
+    task, free = stack.levels[2].tasks[0], stack.levels[3].tasks[0]
+    assert free.mask == tuple(not m for m in handle.mask) and sum(free.mask) == 1
+    assert (free.frame_a, free.frame_b, free.reference) == (task.frame_a, task.frame_b, task.reference)
+    assert free.is_converged(np.full(1, 1.0))
 
 
 def test_planned_reference_agrees_with_the_plan(panda):

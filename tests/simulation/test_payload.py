@@ -33,12 +33,12 @@ def test_a_weld_grasp_stiffens_the_servos_that_carry_the_object_until_the_releas
 
 @pytest.mark.slow
 def test_romeo_stands_and_holds_the_placard_under_its_servos() -> None:
-    """The placard takes romeo_placard's 0.5 kg (its URDF says 5 kg), the left arm holds it
+    """The placard takes romeo_placard's 0.1 kg (its URDF says 5 kg), the left arm holds it
     where it is for a second, and Romeo keeps its feet."""
     scene, mj = compiled("romeo_placard")
     placard = scene.objects["placard"]
     body = mj.object_bodies["placard"]
-    assert mj.model.body_mass[body] == pytest.approx(0.5)
+    assert mj.model.body_mass[body] == pytest.approx(0.1)
     with Simulator(mj) as sim:
         q0 = sim.configuration()
         sim.grasp("romeo/l_hand", "placard/low")
