@@ -131,6 +131,8 @@ class MujocoScene:
     welds: dict[tuple[str, str], int]  # (gripper, handle) -> equality id
     supports: dict[str, int] = field(default_factory=dict)  # environment contact surface -> its support geom
     fixtures: dict[str, int] = field(default_factory=dict)  # object that is not movable -> its weld to the world
+    # equality id of a weld -> its contact exclusions (id, signature when on)
+    weld_exclusions: dict[int, tuple[tuple[int, int], ...]] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------ helpers
@@ -489,7 +491,9 @@ def _add_cameras(spec: mujoco.MjSpec, scene: Scene) -> None:
         cam.resolution = list(c.resolution)
 
 
-def _add_welds(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
+def _add_welds(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str, tuple[str, ...]]]:
+    """One inactive weld per weld gripper and handle: (gripper, handle, weld name, names
+    of the contact exclusions it switches on)."""
     out = []
     for gname, g in scene.grippers.items():
         if g.hold != "weld":
@@ -502,7 +506,42 @@ def _add_welds(spec: mujoco.MjSpec, scene: Scene) -> list[tuple[str, str, str]]:
                                    name1=g.link, name2=_body_of(spec, h.object).name)
             eq.active, eq.solref = False, WELD_SOLREF
             eq.data[10] = 1.0  # torque scale
-            out.append((gname, hname, name))
+            body = _body_of(spec, h.object).name
+            out.append((gname, hname, name, tuple(_add_grasp_exclusion(spec, link, body) for link in _rigid_links(spec, scene, g))))
+    return out
+
+
+def _rigid_links(spec: mujoco.MjSpec, scene: Scene, g) -> list[str]:
+    """The bodies of the links rigid with a gripper's link (those moved by the joint that
+    moves it): planning's gripper body (``validation.clearance.is_grasp_contact``)."""
+    model = scene.model
+    joint = model.frames[g.frame_id].parentJoint
+    names = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == joint]
+    return [n for n in names if spec.body(n) is not None] or [g.link]
+
+
+def _add_grasp_exclusion(spec: mujoco.MjSpec, link: str, body: str) -> str:
+    """A contact exclusion between a link rigid with a weld gripper and an object's body,
+    switched on by the simulator only while a weld of that gripper holds the object: the
+    weld stands for the hand's hold, the object is then rigid with the hand, so their
+    contacts would be forces inside one body (planning ignores them too). Left on,
+    romeo_placard's placard pressed on the left wrist for 72 % of the final transfer (up
+    to 6 N), and the wrist's pitch servo (0.6 N m) stayed at its torque limit."""
+    name = f"held:{link}>{body}"
+    if name not in {e.name for e in spec.excludes}:
+        e = spec.add_exclude()
+        e.name, e.bodyname1, e.bodyname2 = name, link, body
+    return name
+
+
+def _weld_exclusions(model: mujoco.MjModel, weld_names) -> dict[int, tuple[tuple[int, int], ...]]:
+    """Each weld's contact exclusions with their signatures, every exclusion then turned
+    off (signature 0: the world with itself, which never collides) until a weld holds."""
+    out = {}
+    for _, _, name, excluded in weld_names:
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EXCLUDE, n) for n in excluded]
+        out[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, name)] = tuple((k, int(model.exclude_signature[k])) for k in ids)
+    model.exclude_signature[[k for pairs in out.values() for k, _ in pairs]] = 0
     return out
 
 
@@ -655,7 +694,8 @@ def build_mujoco_model(scene: Scene, offscreen: tuple[int, int] = DEFAULT_OFFSCR
         object_bodies={o: int(model.jnt_bodyid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, free_joint_name(o))]) for o in scene.objects},
         camera_ids=_ids(model, mujoco.mjtObj.mjOBJ_CAMERA, {c: c for c in scene.cameras}),
         marker_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, {k: k for k in scene.markers}),
-        welds={(g, h): mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, n) for g, h, n in weld_names},
+        welds={(g, h): mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, n) for g, h, n, _ in weld_names},
+        weld_exclusions=_weld_exclusions(model, weld_names),
         supports=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, dict(support_names)),
         fixtures=_ids(model, mujoco.mjtObj.mjOBJ_EQUALITY, fixture_names),
     )

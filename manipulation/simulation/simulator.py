@@ -98,6 +98,7 @@ class Simulator:
         for f in self.mj.fingers.values():
             self.data.ctrl[list(f.actuators)] = f.open
         self._tune_for_payloads()
+        self._exclude_held_contacts()
 
     def configuration(self) -> np.ndarray:
         """The simulated configuration in our layout (robots and objects)."""
@@ -159,6 +160,20 @@ class Simulator:
                 if g == gripper:
                     self.data.eq_active[eq] = 0
             self._tune_for_payloads()
+            self._exclude_held_contacts()
+
+    def _exclude_held_contacts(self) -> None:
+        """A weld gripper's link and the object it holds by a weld do not collide while the
+        weld holds (``mjcf._add_grasp_exclusion``); they do again from the release."""
+        on: dict[int, int] = {}
+        for eq, pairs in self.mj.weld_exclusions.items():
+            for k, signature in pairs:
+                if self.data.eq_active[eq]:
+                    on[k] = signature
+                else:
+                    on.setdefault(k, 0)
+        for k, signature in on.items():
+            self.model.exclude_signature[k] = signature
 
     def _tune_for_payloads(self) -> None:
         r"""The servos' gains on the inertia they move now: the joints that carry a gripper
@@ -199,6 +214,7 @@ class Simulator:
         """Turn on the weld of ``gripper`` with the object of ``handle``, at their current
         relative pose (MuJoCo's relpose is body2 in body1: link^-1 * object)."""
         self._weld_as_is(self._weld(gripper, handle))
+        self._exclude_held_contacts()
 
     def _weld_as_is(self, eq: int) -> None:
         b1, b2 = self.model.eq_obj1id[eq], self.model.eq_obj2id[eq]

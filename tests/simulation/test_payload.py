@@ -50,3 +50,27 @@ def test_romeo_stands_and_holds_the_placard_under_its_servos() -> None:
         assert np.max(np.abs(q[arm][7:] - q0[arm][7:])) < 0.02  # rad: the joints, root aside
         assert abs(q[placard.idx_q + 2] - q0[placard.idx_q + 2]) < 0.01
         assert abs(q[2] - q0[2]) < 0.005  # the root: settled on the floor 1-2 mm below, no fall
+
+
+def test_a_weld_held_object_does_not_collide_with_its_hand_until_the_release() -> None:
+    """While a weld holds the placard, the bodies rigid with that hand (wrist, gripper, the
+    locked fingers: planning's gripper body) do not collide with it; the other hand's do,
+    and the release and a reset bring the contacts back."""
+    scene, mj = compiled("romeo_placard")
+    m = mj.model
+    body = mj.object_bodies["placard"]
+
+    def excluded(link: str) -> bool:
+        pair = sorted((m.body(link).id, body))
+        return (pair[0] << 16) + pair[1] in set(m.exclude_signature.tolist())
+
+    with Simulator(mj) as sim:
+        assert not excluded("romeo/l_wrist")
+        sim.grasp("romeo/l_hand", "placard/low")
+        assert excluded("romeo/l_wrist") and excluded("romeo/l_gripper") and excluded("romeo/LFinger11Link")
+        assert not excluded("romeo/r_wrist")
+        sim.release("romeo/l_hand")
+        assert not excluded("romeo/l_wrist")
+        sim.grasp("romeo/l_hand", "placard/low")
+        sim.reset()
+        assert not excluded("romeo/l_wrist")
