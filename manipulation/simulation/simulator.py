@@ -25,6 +25,7 @@ from manipulation.simulation.mjcf import MARKER_GROUP, OPENCV_TO_MUJOCO_CAMERA, 
 
 HOLD_REACH = 0.03  # m: closed fingers this close to a handle hold what it belongs to
 HIDDEN_GROUP = 5  # a geom group MuJoCo's default visual options do not draw
+SATURATION_ERROR = 0.05  # rad (or m): a payload servo reaches its torque limit no closer to its reference (the executor keeps its reference this close)
 
 
 def _pose(pos: np.ndarray, mat: np.ndarray) -> pin.SE3:
@@ -200,7 +201,19 @@ class Simulator:
                     extra[k] += mass * float(np.sum(np.cross(a, com - d.xanchor[j]) ** 2)) + float(a @ central @ a)
         for s, more in zip(self.mj.servos, extra):
             if s.bandwidth > 0:  # a servo the model was built with (not one tuned by hand)
-                set_servo_gains(m, s, s.inertia + more, s.bandwidth)
+                set_servo_gains(m, s, s.inertia + more, self._payload_bandwidth(s, s.inertia + more) if more > 0 else s.bandwidth)
+
+    def _payload_bandwidth(self, s, inertia: float) -> float:
+        """A servo's bandwidth on a payload, lowered where its torque limit would be reached
+        closer than :data:`SATURATION_ERROR` to its reference: tuned on the payload, a
+        weak joint's stiffness asks for its whole torque at a few mrad, and the servo then
+        swings from one limit to the other (romeo_placard's left wrist pitch, 0.6 N m,
+        at most 0.18 rad off the plan carrying the 0.1 kg placard, 0.38 rad without the cap)."""
+        j = int(self.model.actuator_trnid[s.position, 0])
+        if not self.model.jnt_actfrclimited[j]:
+            return s.bandwidth
+        limit = float(self.model.jnt_actfrcrange[j, 1])
+        return min(s.bandwidth, float(np.sqrt(limit / (SATURATION_ERROR * inertia))))
 
     def _joints_above(self, body: int) -> set[int]:
         """The joints between ``body`` and the world."""

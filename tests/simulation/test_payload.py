@@ -74,3 +74,25 @@ def test_a_weld_held_object_does_not_collide_with_its_hand_until_the_release() -
         sim.grasp("romeo/l_hand", "placard/low")
         sim.reset()
         assert not excluded("romeo/l_wrist")
+
+
+def test_a_weak_joint_carrying_a_payload_is_not_tuned_past_its_torque_limit() -> None:
+    """Romeo's wrist pitch (0.6 N m) tuned on the placard it carries: its stiffness reaches
+    the torque limit no closer than SATURATION_ERROR to its reference, while the other
+    arm, which carries nothing, keeps the bandwidth it is built with."""
+    from manipulation.simulation.simulator import SATURATION_ERROR
+
+    scene, mj = compiled("romeo_placard")
+    with Simulator(mj) as sim:
+        m = sim.model
+        sim.grasp("romeo/l_hand", "placard/low")
+        by_joint = {m.joint(int(m.actuator_trnid[s.position, 0])).name: s for s in mj.servos}
+        wrist, other = by_joint["romeo/LWristPitch"], by_joint["romeo/RWristPitch"]
+
+        def bandwidth(s) -> float:  # kp = I w^2 and kv = 2 I w
+            return 2 * m.actuator_gainprm[s.position, 0] / m.actuator_gainprm[s.velocity, 0]
+
+        limit = m.jnt_actfrcrange[m.joint("romeo/LWristPitch").id, 1]
+        assert m.actuator_gainprm[wrist.position, 0] * SATURATION_ERROR == pytest.approx(limit)
+        assert bandwidth(wrist) < 0.5 * wrist.bandwidth
+        assert bandwidth(other) == pytest.approx(other.bandwidth)
