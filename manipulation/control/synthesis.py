@@ -132,8 +132,9 @@ def free_rotation_task(task: RelativePoseTask, holder: str | None) -> RelativePo
 
 def system_levels(scene, nv: int, trajectory: JointTrajectory, settings: ControllerSettings) -> tuple[Level, ...]:
     """The levels above the transition task: a standing robot's feet (each held where it
-    stands, equality) then its CoM in the support polygon (inequality); a mobile base's
-    planned pose; for other free-flyers the CoM task of :func:`system_tasks`."""
+    stands, equality) then its CoM in the support polygon (inequality); for other
+    free-flyers the CoM task of :func:`system_tasks`. A mobile base's planned pose is
+    :func:`base_levels`, under the transition task."""
     levels = []
     if getattr(scene, "balance", None):
         feet, coms = balance_levels(scene, scene.model.createData(), scene.q_init)
@@ -142,11 +143,21 @@ def system_levels(scene, nv: int, trajectory: JointTrajectory, settings: Control
         system = system_tasks(scene.model, nv)
         if system:
             levels.append(Level("system", system))
-    # a mobile base first follows its planned pose, then the arms do the transition
-    base = planar_base_tasks(scene.model, nv, trajectory, gain_from_settings(settings.posture_gain, False))
-    if base:
-        levels.append(Level("base", base))
     return tuple(levels)
+
+
+def base_levels(scene, nv: int, trajectory: JointTrajectory, settings: ControllerSettings,
+                under_transition: bool = False) -> tuple[Level, ...]:
+    """A mobile base's planned SE(2) pose, one level under the transition task: where the
+    world is as planned the two agree; where an object is found off its plan, the
+    transition task takes the base along within its velocity limits rather than leaving
+    the offset to the arm alone (pr2_boxes: 5 joints an arm; above the transition, the base
+    held its planned pose and a box 3 cm off was not reached). Under a transition task the
+    base, like the posture, gives way and does not decide completion."""
+    base = planar_base_tasks(scene.model, nv, trajectory, gain_from_settings(settings.posture_gain, False))
+    if under_transition:
+        base = tuple(replace(t, tolerance=None) for t in base)
+    return (Level("base", base),) if base else ()
 
 
 def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = None, handle: str | None = None,
@@ -184,6 +195,7 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
         free = free_rotation_task(task, holder)
         if free is not None:
             levels.append(Level("transition_free", (free,)))
+    levels += base_levels(scene, nv, traj, settings, under_transition=task is not None)
     # with a transition task the posture gives way wherever the world differs from the
     # plan, so only the transition task decides completion
     posture = PostureTask("posture", traj, gain_from_settings(posture_gain(scene, settings), False),

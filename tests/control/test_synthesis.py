@@ -139,7 +139,7 @@ def test_a_floating_base_gets_a_balance_task():
     assert len(tasks) == 1 and isinstance(tasks[0], CenterOfMassTask)
 
 
-def test_a_mobile_base_follows_its_planned_pose_above_the_transition():
+def test_a_mobile_base_follows_its_planned_pose_under_the_transition():
     import pinocchio as pin
 
     from manipulation.control import PlanarBaseTask
@@ -153,6 +153,8 @@ def test_a_mobile_base_follows_its_planned_pose_above_the_transition():
     traj = JointTrajectory.from_waypoints(pr2.model, np.array([0.0, 2.0]), np.array([q0, q1]))
     stack = stack_for_segment(pr2, "transit", traj)
     assert [lv.name for lv in stack.levels] == ["base", "posture"]
+    grasp = stack_for_segment(pr2, "grasp", traj, gripper="pr2/r_gripper", handle="box/side")
+    assert [lv.name for lv in grasp.levels] == ["transition", "base", "posture"]  # the grasp may take the base along
     base = stack.levels[0].tasks[0]
     assert isinstance(base, PlanarBaseTask) and base.name == "base:pr2/root_joint"
     assert list(stack.limits.velocity[:3]) == [0.5, 0.5, 0.8]  # root_velocity bounds the base's twist
