@@ -161,3 +161,24 @@ def test_pose_task_convergence_needs_both_tolerances(ur3):
     assert task.is_converged(np.array([0.002, 0, 0, 0.02, 0, 0]))
     assert not task.is_converged(np.array([0.004, 0, 0, 0, 0, 0]))
     assert not task.is_converged(np.array([0, 0, 0, 0, 0.031, 0]))
+
+
+def test_joint_limits_slow_a_joint_so_that_it_can_stop_before_its_limit():
+    """Near a limit the bound is also sqrt(2 a d) with a = BRAKING x the velocity limit: a
+    joint commanded at full speed towards its limit brakes (the servos lag the command;
+    pr2_boxes_camera's elbow went 1 cm past its limit without it)."""
+    import pinocchio as pin
+
+    from manipulation.control.state import ControlState
+    from manipulation.control.tasks.limits import BRAKING, JointLimits
+
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "j")
+    model.lowerPositionLimit[:], model.upperPositionLimit[:], model.velocityLimit[:] = -1.0, 1.0, 3.0
+    limits = JointLimits.from_model(model, 1, 0.002)
+    far = limits.bounds(ControlState.compute(model, model.createData(), np.array([0.0]), 0.0, 1))
+    assert far[1][0] == pytest.approx(3.0)  # far from the limit: the velocity limit
+    d = 0.01
+    near = limits.bounds(ControlState.compute(model, model.createData(), np.array([1.0 - d]), 0.0, 1))
+    assert near[1][0] == pytest.approx(np.sqrt(2 * BRAKING * 3.0 * d)) and near[1][0] < 0.5 * d / 0.002
+    assert near[0][0] == pytest.approx(-3.0)  # away from it, free

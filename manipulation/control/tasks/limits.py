@@ -10,6 +10,7 @@ import pinocchio as pin
 from manipulation.control.state import ControlState
 
 UNBOUNDED = 1e10  # limits beyond this are treated as absent (pinocchio's default is 1.8e308)
+BRAKING = 10.0  # /s: a joint may decelerate at this many times its velocity limit per second near a limit
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,11 @@ class JointLimits:
         # an infinite limit stays infinite after the shift and scale (q is finite)
         lo = np.maximum(-self.velocity, scale * (self.lower - q))
         hi = np.minimum(self.velocity, scale * (self.upper - q))
+        # and slow enough to stop before the limit at BRAKING: the servos lag the command,
+        # and a joint commanded to the limit at full speed went 1 cm past it
+        braking = 2.0 * BRAKING * self.velocity
+        lo = np.maximum(lo, -np.sqrt(braking * np.maximum(q - self.lower, 0.0)))
+        hi = np.minimum(hi, np.sqrt(braking * np.maximum(self.upper - q, 0.0)))
         lo = np.minimum(lo, self.velocity)
         hi = np.maximum(hi, -self.velocity)
         return np.minimum(lo, hi), np.maximum(lo, hi)
