@@ -84,3 +84,19 @@ def test_the_ur3_recovery_problem_is_ur3_box_table_with_eyes():
     for key in ("name", "cameras"):
         seeing.pop(key), bundled.pop(key)
     assert seeing == bundled
+
+
+def test_the_pr2_vision_problem_is_pr2_boxes_with_eyes():
+    """benchmarks/problems/pr2_boxes_camera.yaml adds the head camera, a marker on the box
+    and the execution's vision settings to the bundled problem and changes nothing else:
+    its plans are pr2_boxes'."""
+    from manipulation.spec import load_problem
+
+    bundled = load_problem(BENCH.parent / "problems" / "pr2_boxes.yaml").problem.model_dump()
+    seeing = load_problem(BENCH / "problems" / "pr2_boxes_camera.yaml").problem.model_dump()
+    assert seeing["cameras"]["head"]["parent"] == "pr2/wide_stereo_optical_frame" and not bundled["cameras"]
+    assert seeing["objects"]["box"]["markers"] and seeing["execution"]["vision"]
+    seeing["objects"]["box"]["markers"] = bundled["objects"]["box"]["markers"]
+    for key in ("name", "cameras", "execution"):
+        seeing.pop(key), bundled.pop(key)
+    assert seeing == bundled
