@@ -46,18 +46,28 @@ def test_a_worker_that_dies_is_named_and_the_batch_goes_on() -> None:
     assert out[1] == "2: its process ended with exit code 3 before giving a result"
 
 
-def interrupt_when_written(paths: list[str]) -> None:
+def interrupt_when_written(paths: list[str], main: int) -> None:
     deadline = time.monotonic() + 30
     while not all(Path(p).exists() and Path(p).read_text() for p in paths) and time.monotonic() < deadline:
         time.sleep(0.05)
-    os.kill(os.getpid(), signal.SIGINT)  # as Ctrl-C: KeyboardInterrupt in the main thread
+    # as Ctrl-C: KeyboardInterrupt in the main thread (sent to it, not to the process: a
+    # library an earlier test loaded may have started threads the kernel could pick)
+    signal.pthread_kill(main, signal.SIGINT)
 
 
 def test_ctrl_c_stops_the_workers(tmp_path: Path) -> None:
+    # Python's own Ctrl-C handler, and SIGINT not blocked in this thread, whatever a
+    # library an earlier test of this process loaded did to either
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     notes = [str(tmp_path / f"pid{k}") for k in range(2)]
-    threading.Thread(target=interrupt_when_written, args=(notes,), daemon=True).start()
-    with pytest.raises(KeyboardInterrupt):
-        list(run_each(sleeps_after_noting_its_pid, notes + notes, Workers(jobs=2), died))
+    threading.Thread(target=interrupt_when_written, args=(notes, threading.main_thread().ident), daemon=True).start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            list(run_each(sleeps_after_noting_its_pid, notes + notes, Workers(jobs=2), died))
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     for note in notes:
         with pytest.raises(ProcessLookupError):  # terminated and reaped
             os.kill(int(Path(note).read_text()), 0)
