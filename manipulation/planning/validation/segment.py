@@ -398,6 +398,10 @@ QUICK_SAMPLES = 3
 """Configurations of a path checked before its pieces (``ContinuousValidator._quick_reject``)."""
 
 DISTANCE_PAYS = 4.0
+SUBSET_PAYS = 8
+"""A sample checks only the pairs close to contact when they are fewer than the active
+pairs over this factor (a pair checked alone from Python costs several of a batched
+check's)."""
 """A distance query costs about 3.4 collision checks on convex hulls: worth it when it
 certifies at least this many discrete steps."""
 
@@ -602,24 +606,43 @@ class ContinuousValidator(SegmentValidator):
                     if _min(d[stale]) <= 0.0 or _min(d[stale] - margin[stale]) < 0.0:
                         return False, None
                     continue
-                # close to contact: a distance buys little motion, plain checks are cheaper
-                return self._discrete_rest(q0, q1, s, discrete, certified), None
+                # close to contact: a distance buys little motion, plain checks are cheaper;
+                # only for the pairs whose bound does not certify the rest of the piece
+                close = moving[steps < 1.0 - s]
+                return self._discrete_rest(q0, q1, s, discrete, certified, close), None
             s += certified
             d, fresh = d - closing * certified, False
 
-    def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float, certified: float) -> bool:
+    def _discrete_rest(self, q0: np.ndarray, q1: np.ndarray, s: float, discrete: float, certified: float,
+                       close: np.ndarray | None = None) -> bool:
         """Samples from ``s`` (whose distances were measured, certifying ``[s, s +
         certified]``) to the end, at most ``discrete`` apart. With margins a sample covers
         the points within ``discrete / 2`` of it (module docstring), so the samples start
-        at ``s + min(2 certified, discrete)``, which covers the rest of the first stretch."""
+        at ``s + min(2 certified, discrete)``, which covers the rest of the first stretch.
+        ``close`` (positions among the active pairs): the only pairs to check at the
+        samples, the others' distance bounds certifying the rest of the piece (a hand
+        near the object it approaches, not the whole robot)."""
         first = 1
         if self._margin.any():
             s, first = s + min(2.0 * certified, discrete, 1.0 - s), 0
         n = max(1, int(np.ceil((1.0 - s) / discrete)))
+        few = close is not None and SUBSET_PAYS * close.size < len(self._pair_ids)
+        pairs = [self._pair_ids[i] for i in close.tolist()] if few else []
         for k in _bisection_order(n):
-            if k >= first and not self._sample_free(pin.interpolate(self.model, q0, q1, s + (1.0 - s) * k / n)):
+            if k < first:
+                continue
+            q = pin.interpolate(self.model, q0, q1, s + (1.0 - s) * k / n)
+            if not (self._pairs_free(q, pairs) if few else self._sample_free(q)):
                 return False
         return True
+
+    def _pairs_free(self, q: np.ndarray, pairs: list[int]) -> bool:
+        """A sample of a segment free for the collision pairs ``pairs`` (indices of the
+        geometry model), with the margins that cover the motion to the next."""
+        self.checks += 1
+        c = self.sampler
+        pin.updateGeometryPlacements(c.model, c.data, c.geom, c.gdata, q)
+        return not any(pin.computeCollision(c.geom, c.gdata, k) for k in pairs)
 
 
 def _checker_with_margins(checker: CollisionChecker, margins: np.ndarray) -> CollisionChecker:

@@ -238,3 +238,32 @@ def test_a_rigid_pair_close_to_contact_is_resolved_without_sampling_the_robot(mo
     coarse = validator.with_rigid_drift(0.6 * validator.step)
     assert coarse.is_valid_path(path, check_start=False, rigid=rigid)
     assert fallbacks
+
+
+def test_samples_near_contact_that_check_only_the_close_pairs_never_accept_a_colliding_segment(monkeypatch) -> None:
+    """Where the distances stop paying (close to contact), the samples check only the pairs
+    whose bounds do not certify the rest of the piece: against a 1 mm sampling of every
+    pair, on panda_box near its table."""
+    from manipulation.planning.validation.segment import ContinuousValidator, with_convex_hulls
+
+    scene = scene_of("panda_box")
+    hulls = with_convex_hulls(scene)
+    continuous, fine = ContinuousValidator(hulls, 0.005), SegmentValidator(hulls, 0.001)
+    subsets = []
+    original = ContinuousValidator._pairs_free
+    monkeypatch.setattr(ContinuousValidator, "_pairs_free", lambda self, q, pairs: subsets.append(len(pairs)) or original(self, q, pairs))
+    rng, r = np.random.default_rng(3), scene.robot_slice()
+    rejected = 0
+    for _ in range(200):
+        q0 = scene.q_init.copy()
+        q0[r] += rng.uniform(-0.6, 0.6, r.stop)
+        q1 = q0.copy()
+        q1[r] += rng.uniform(-0.3, 0.3, r.stop)
+        if not fine.is_free(q0):
+            continue
+        if not fine.is_valid_segment(q0, q1):
+            rejected += 1
+            assert not continuous.is_valid_path(np.array([q0, q1]))
+        else:
+            continuous.is_valid_path(np.array([q0, q1]))
+    assert rejected >= 3 and subsets and max(subsets) < len(continuous._pair_ids)
