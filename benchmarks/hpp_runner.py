@@ -72,35 +72,51 @@ def run_hpp(side: HppScript, planner: str, runs: int, timeout: float, settings: 
     """HPP's figures for ``planner`` (ours: ``sequence`` or ``rrt``) with ``settings``,
     seeds ``first_seed`` on (``times``: the solve time of each successful run). The
     process gets ``timeout`` per run (plus its set-up); runs it did not finish count as
-    failures."""
+    failures. A run that kills HPP's process (a segfault in its solver) is a failed run
+    too (``crashed``: how many), and the seeds after it run in a new process."""
     venv, peer_dir = venv or default_venv(), peer_dir or default_peer()
     script = side.path(peer_dir)
     python = venv / "bin" / "python"
     if not python.exists() or not script.exists():
         return {"error": f"missing {python if not python.exists() else script}"}
-    cmd = [str(python), str(script), *side.args, "--seed", str(first_seed), "--runs", str(runs), "--planner", HPP_PLANNER[planner]]
-    if planner == "rrt" and side.timeout_flag:
-        cmd += [side.timeout_flag, str(timeout)]
-    env = {**os.environ, "HPP_SETTINGS": settings}
-    budget = 60 + runs * timeout * 1.5
-    try:
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=budget, cwd=script.parent, env=env).stdout
-        cut = False
-    except subprocess.TimeoutExpired as e:
-        out = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
-        cut = True
-    except OSError as e:
-        return {"error": str(e)}
-    done, summary = parse_runs(out)
-    if not done and not cut:
-        return {"error": "no RUN line", "tail": out[-300:]}
+    done: list[dict] = []
+    summary, crashed, seed = None, 0, first_seed
+    while seed < first_seed + runs:
+        n = first_seed + runs - seed
+        cmd = [str(python), str(script), *side.args, "--seed", str(seed), "--runs", str(n), "--planner", HPP_PLANNER[planner]]
+        if planner == "rrt" and side.timeout_flag:
+            cmd += [side.timeout_flag, str(timeout)]
+        budget = 60 + n * timeout * 1.5
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=budget, cwd=script.parent,
+                                  env={**os.environ, "HPP_SETTINGS": settings})
+        except subprocess.TimeoutExpired as e:
+            out = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
+            done += parse_runs(out)[0]
+            row = summarize(done + [{"success": False}] * (runs - len(done)))
+            return {**row, "times": _times(done), "cut_after_s": round(budget), **({"crashed": crashed} if crashed else {})}
+        except OSError as e:
+            return {"error": str(e)}
+        part, summary = parse_runs(proc.stdout)
+        done += part
+        if proc.returncode >= 0:
+            if not done:
+                return {"error": "no RUN line", "tail": proc.stdout[-300:]}
+            break
+        crashed += 1  # the next seed killed the process: a failure, then on from the one after
+        done.append({"success": False})
+        seed += len(part) + 1
     row = summarize(done + [{"success": False}] * (runs - len(done)))
-    row["times"] = [r["time_s"] for r in done if r.get("success")]
+    row["times"] = _times(done)
     if summary:
         row.update({k: summary[k] for k in ("n_states", "n_transitions") if k in summary})
-    if cut:
-        row["cut_after_s"] = round(budget)
+    if crashed:
+        row["crashed"] = crashed
     return row
+
+
+def _times(done: list[dict]) -> list[float]:
+    return [r["time_s"] for r in done if r.get("success")]
 
 
 def hpp_both(side: HppScript, planner: str, runs: int, timeout: float, **where) -> dict:
@@ -121,6 +137,8 @@ def merged(parts: list[dict]) -> dict:
         return next(p for p in parts if "error" in p)
     times = [t for p in parts for t in p["times"]]
     row = {"success": len(times), "runs": sum(p["runs"] for p in parts), **time_stats(times), "times": times}
+    if any("crashed" in p for p in parts):
+        row["crashed"] = sum(p.get("crashed", 0) for p in parts)
     row.update({k: parts[0][k] for k in ("n_states", "n_transitions") if k in parts[0]})
     return row
 

@@ -50,16 +50,13 @@ def interrupt_when_written(paths: list[str], main: int) -> None:
     deadline = time.monotonic() + 30
     while not all(Path(p).exists() and Path(p).read_text() for p in paths) and time.monotonic() < deadline:
         time.sleep(0.05)
-    # as Ctrl-C: KeyboardInterrupt in the main thread (sent to it, not to the process: a
-    # library an earlier test loaded may have started threads the kernel could pick)
-    signal.pthread_kill(main, signal.SIGINT)
+    signal.pthread_kill(main, signal.SIGINT)  # as Ctrl-C: KeyboardInterrupt in the main thread
 
 
 def test_ctrl_c_stops_the_workers(tmp_path: Path) -> None:
-    # Python's own Ctrl-C handler, and SIGINT not blocked in this thread, whatever a
-    # library an earlier test of this process loaded did to either
+    # Python's own Ctrl-C handler: a test run started in the background by a shell
+    # without job control inherits SIGINT ignored, which Python then keeps
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     notes = [str(tmp_path / f"pid{k}") for k in range(2)]
     threading.Thread(target=interrupt_when_written, args=(notes, threading.main_thread().ident), daemon=True).start()
     try:
@@ -67,7 +64,6 @@ def test_ctrl_c_stops_the_workers(tmp_path: Path) -> None:
             list(run_each(sleeps_after_noting_its_pid, notes + notes, Workers(jobs=2), died))
     finally:
         signal.signal(signal.SIGINT, previous)
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     for note in notes:
         with pytest.raises(ProcessLookupError):  # terminated and reaped
             os.kill(int(Path(note).read_text()), 0)
