@@ -44,8 +44,11 @@ def _free_port() -> int:
 def served(file: Path) -> Iterator[tuple[subprocess.Popen, str]]:
     """``manip view FILE`` running in a process of its own, and the URL it printed."""
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    # Ctrl-C as a terminal gives it, even when these tests run in the background of a
+    # shell without job control (the children would inherit SIGINT ignored)
     proc = subprocess.Popen([sys.executable, "-m", "manipulation", "view", str(file), "--port", str(_free_port())],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         ready, _, _ = select.select([proc.stdout], [], [], START_TIMEOUT_S)
         assert ready, f"manip view printed no URL within {START_TIMEOUT_S} s"
