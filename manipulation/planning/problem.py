@@ -91,9 +91,9 @@ class PlanningProblem:
     start_state: str
     goal_state: str
     q_goal: np.ndarray
+    margin_views: MarginViews  # the scene's, for ``validator`` (built once for every plan)
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
     _rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
-    _margin_views: MarginViews | None = None
     _joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
 
     @classmethod
@@ -111,9 +111,7 @@ class PlanningProblem:
         # plan with convex hulls unless they make the start collide (a concave part in use)
         validator = setup.hulls if setup.hulls.is_free(q_start) else exact
         pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
-                 q_start, start_state, goal_state, q_goal)
-        # the margin of each transition is the scene's: its views are built once for every plan
-        pp._margin_views = setup.margin_views[id(validator)]
+                 q_start, start_state, goal_state, q_goal, setup.margin_views[id(validator)])
         pp._refuse_start_within_margin()
         return pp
 
@@ -257,9 +255,7 @@ class PlanningProblem:
         """The validator of paths along ``transition``: :attr:`validator` keeping
         ``planner.security_margin`` between the bodies that move relative to each other on
         a transit or transfer, the plain one elsewhere (``clearance.py``)."""
-        if self._margin_views is None:
-            self._margin_views = MarginViews(self.scene, self.graph, self.validator)
-        return self._margin_views(transition)
+        return self.margin_views(transition)
 
     def leaf_validator(self, transition: str, motion: LeafMotion) -> tuple[SegmentValidator, frozenset[int]]:
         """The validator of paths of ``motion`` along ``transition`` and the collision pairs

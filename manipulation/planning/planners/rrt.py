@@ -470,8 +470,8 @@ class ManipulationRRT:
 
     def _on_chain_leaf(self, t: Transition, q: np.ndarray, other: Tree, ids: list[int]) -> list[int]:
         """Nodes ``ids`` of ``other`` that share with ``q`` what the whole chain ``t`` keeps:
-        the constraints of its first sub-transition's leaf (through the chain's start)
-        that its last sub-transition has too (a placement the chain lifts the object from
+        the constraints of its first sub-transition's leaf (through ``q``, whichever end of
+        the chain it is) that its last sub-transition has too (a placement the chain lifts the object from
         is not among them), nearest first."""
         pp = self.pp
         if not ids:

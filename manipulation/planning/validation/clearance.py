@@ -37,7 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.graph import ConstraintGraph, Transition
-from manipulation.planning.validation.segment import SegmentValidator
+from manipulation.planning.validation.segment import SegmentValidator, rigid_clusters
 from manipulation.scene import Scene
 
 
@@ -45,27 +45,17 @@ def rigid_groups(scene: Scene, graph: ConstraintGraph, state: str) -> np.ndarray
     """Per joint of the model, a label such that two joints share it exactly when their
     bodies keep their relative pose on every leaf of ``state``: the world with every
     object ``state`` does not hold (placed objects are still on a leaf), each held object
-    with the joint of its gripper's link (union-find, so that an object held by two
-    grippers joins both)."""
-    parent = np.arange(scene.model.njoints)
-
-    def find(j: int) -> int:
-        while parent[j] != j:
-            parent[j] = parent[parent[j]]
-            j = int(parent[j])
-        return j
-
-    def union(a: int, b: int) -> None:
-        parent[find(a)] = find(b)
-
+    with the joint of its gripper's link (``segment.rigid_clusters``, so that an object
+    held by two grippers joins both)."""
     grasps = graph.state(state).grasps
     held = {scene.handles[h].object for _, h in grasps}
-    for name, obj in scene.objects.items():
-        if name not in held:
-            union(obj.joint_id, 0)
-    for g, h in grasps:
-        union(scene.objects[scene.handles[h].object].joint_id, int(scene.model.frames[scene.grippers[g].frame_id].parentJoint))
-    return np.array([find(j) for j in range(scene.model.njoints)])
+    pairs = [(obj.joint_id, 0) for name, obj in scene.objects.items() if name not in held]
+    pairs += [(scene.objects[scene.handles[h].object].joint_id, int(scene.model.frames[scene.grippers[g].frame_id].parentJoint))
+              for g, h in grasps]
+    labels = np.arange(scene.model.njoints)
+    for cluster in rigid_clusters(pairs):
+        labels[sorted(cluster)] = min(cluster)
+    return labels
 
 
 def is_free_motion(scene: Scene, graph: ConstraintGraph, t: Transition) -> bool:
