@@ -102,9 +102,44 @@ def test_the_reach_oracle_proves_a_box_by_the_ur3_base_ungraspable_and_finds_gra
     q = scene.q_init.copy()
     q[i:i + 7] = pin.SE3ToXYZQUAT(pin.SE3(pin.utils.rotate("z", np.radians(8.66)), np.array([0.1107, -0.0379, 0.02])))
     near = grasp_reach.reach(scene, q, "box", 8, 150)["ur3/gripper > box/handle"]
-    assert near["impossible"] and near["grasp"] == {"solutions": 8, "kept": 0}
+    assert near["impossible"] and (near["grasp"]["solutions"], near["grasp"]["kept"]) == (8, 0)
+    assert not near["grasp"]["inner_cylinder"]  # 117 mm from the base axis: solutions exist, none usable
     start = grasp_reach.reach(scene, scene.q_init, "box", 8, 150)["ur3/gripper > box/handle"]
     assert not start["impossible"] and start["grasp"]["kept"] > 0 and start["pregrasp"]["kept"] > 0
+    assert not start["grasp"]["inner_cylinder"] and not start["pregrasp"]["inner_cylinder"]
+
+
+def test_the_reach_oracle_proves_a_box_inside_the_ur3_inner_cylinder_has_no_solution():
+    """grasp_reach.py: a box perturbed to 10.8 cm from the UR3's base axis (perturbed draw
+    15 of the recovery benchmark) has no inverse kinematics solution at all, which no
+    count of solutions found proves: its grasp's wrist point is nearer the first axis than
+    the shoulder offset d4 (112.35 mm, measured on the model), which it never comes. A
+    wrist point is checked against solutions: every one found keeps d4."""
+    import numpy as np
+    import pinocchio as pin
+
+    import grasp_reach
+    from manipulation.scene import build_scene
+    from manipulation.spec import load_problem
+
+    scene = build_scene(load_problem(BENCH / "problems" / "ur3_box_table_camera.yaml"))
+    i = scene.objects["box"].idx_q
+    q = scene.q_init.copy()
+    q[i:i + 7] = pin.SE3ToXYZQUAT(pin.SE3(pin.utils.rotate("z", np.radians(-73.07)), np.array([0.0972, 0.0478, 0.02])))
+    row = grasp_reach.reach(scene, q, "box", 8, 100)["ur3/gripper > box/handle"]
+    assert row["d4"] == pytest.approx(0.11235, abs=1e-5)
+    assert row["grasp"]["solutions"] == 0 and row["grasp"]["inner_cylinder"] and row["impossible"]
+    assert row["grasp"]["wrist_from_first_axis"] == pytest.approx(np.hypot(0.0972, 0.0478), abs=1e-4)
+    assert "108.32 mm from the first axis, which it never comes nearer than d4 = 112.35 mm" in grasp_reach._why({"ur3/gripper > box/handle": row}, 8)
+    # the invariant itself: at random joints the wrist point is d4 from the first axis along the second
+    chain = list(range(6))
+    d4, wrist, first = grasp_reach.inner_cylinder(scene, q, scene.grippers["ur3/gripper"].frame_id, chain)
+    data = scene.model.createData()
+    for c in np.random.default_rng(3).uniform(-np.pi, np.pi, (5, 6)):
+        qc = q.copy()
+        qc[:6] = c
+        pin.framesForwardKinematics(scene.model, data, qc)
+        assert grasp_reach._from_axis(data.oMf[scene.grippers["ur3/gripper"].frame_id].act(wrist), first) >= d4 - 1e-9
 
 
 def test_the_pr2_vision_problem_is_pr2_boxes_with_eyes():
