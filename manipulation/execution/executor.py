@@ -332,6 +332,9 @@ class Executor:
                 role, seg = queue.pop(0)
                 try:
                     self._run_segment(role, seg)
+                    placed = self.recovery.check_placed(role, seg, queue) if self.recovery is not None else None
+                    if placed is not None:
+                        raise _Alarmed(placed)
                 except _Alarmed as alarmed:
                     queue = self.recovery.recover(alarmed.alarm, role, seg, queue)
                     self._previous = None

@@ -20,6 +20,14 @@ robot measures (never the simulator's ground truth):
   whose marker a camera sees is seen farther than :data:`TUBE` from where the plan
   puts it: something moved it (a push, another robot), and a later segment, or this
   one's motion, would meet it where it was not planned.
+* **misplaced**: an object just released at its last placement of the plan is seen, by
+  a camera fine enough at that distance (a pixel at the marker at most
+  :data:`PLACE_PIXEL`), farther than :data:`PLACED` from where the plan puts it. The
+  put drives the object where the hand believes it is, through the grasp measured when
+  the fingers closed; a grasp that creeps while carried (panda_box: 5 mm along the
+  fingers during a transfer that tilts the cube 37 deg) is seen by no sensor until the
+  hand lets go. Half the goal's tolerance, so that what the check lets pass is within it
+  with the view's error to spare; a camera whose pixel is a fifth of that measures it.
 * **marker lost**: the filter raised :class:`~manipulation.vision.MarkerLost` (hidden
   longer than ``execution.hold_time``): the monitor turns it into an alarm.
 
@@ -37,18 +45,20 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from manipulation.execution.report import pose_error
+from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE, pose_error
 
 TUBE = (0.05, math.radians(30.0))  # m, rad: a tracked object this far from its planned pose is off plan
 JUMP = (0.02, math.radians(15.0))  # m, rad: an estimate that jumps this much between frames moved
 FINGER_SLIP = 0.005  # m (or rad) a finger joint may move from where it settled on the object
+PLACED = (POSITION_TOLERANCE / 2, ANGLE_TOLERANCE / 2)  # m, rad: a released object this far from its last planned placement is misplaced
+PLACE_PIXEL = PLACED[0] / 5  # m: the largest pixel at the marker of a view that judges a placement
 
 
 @dataclass(frozen=True)
 class Alarm:
     """Why a segment stopped: ``cause`` one of off_plan, moved, grasp_lost, marker_lost,
-    timeout (the executor's: a segment late by ``max_extra_time``), grasp_missed (the
-    executor's: a weld that did not take)."""
+    misplaced, timeout (the executor's: a segment late by ``max_extra_time``), grasp_missed
+    (the executor's: a weld that did not take)."""
 
     cause: str
     obj: str | None
@@ -100,6 +110,19 @@ class SegmentMonitor:
                 return Alarm("off_plan", obj, None, f"object '{obj}' is seen {_describe(d)} from where the plan puts it "
                              f"(the segment absorbs {_describe(TUBE)})")
         return None
+
+    @staticmethod
+    def check_placed(obj: str, planned: pin.SE3, glimpses: dict[str, pin.SE3], pixels: dict[str, float]) -> Alarm | None:
+        """Misplaced (module docstring): ``obj``, released at its last placement of the plan
+        (``planned``), as the cameras last saw it; nothing when no view fine enough saw it."""
+        if obj not in glimpses or pixels.get(obj, np.inf) > PLACE_PIXEL:
+            return None
+        d = pose_error(planned, glimpses[obj])
+        if not outside(d, PLACED):
+            return None
+        return Alarm("misplaced", obj, None, f"object '{obj}', released at its last placement, is seen "
+                     f"{1000 * d[0]:.1f} mm and {math.degrees(d[1]):.1f} deg from it (more than {1000 * PLACED[0]:.1f} mm "
+                     f"or {math.degrees(PLACED[1]):.1f} deg): the grasp moved while it was carried")
 
     @staticmethod
     def check_grasps(sim, held: dict[str, tuple[str, str, np.ndarray | None]]) -> Alarm | None:

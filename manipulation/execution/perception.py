@@ -87,6 +87,9 @@ class Perception:
     # objects watched, not tracked: where each was seen in the last frame that saw it
     # (``update``'s ``watched``), their filters never losing a marker
     glimpses: dict[str, pin.SE3] = field(default_factory=dict)
+    # object -> the size of a pixel (m) at its marker in the image its glimpse is from: how
+    # finely that view measures where it lies
+    glimpse_pixels: dict[str, float] = field(default_factory=dict)
     watch_filters: dict[str, PoseFilter] = field(default_factory=dict)
     held: set[str] = field(default_factory=set)  # objects a gripper holds (the executor keeps it up to date)
     # search the whole image upsampled for an expected marker not found (the recovery's
@@ -133,6 +136,7 @@ class Perception:
             return {o: self.estimates[o] for o in tracked if o in self.estimates}
         seen: dict[str, pin.SE3] = {}
         best: dict[str, float] = {}
+        pixel: dict[str, float] = {}  # marker -> size of a pixel at it (m) in the image it was seen in
         looked: list[tuple[CameraFeed, pin.SE3]] = []  # the cameras that rendered, where they were
         # where each marker should be: searched there first, in a window of the image
         expected = {name: self.estimates.get(obj, model_poses[obj]) * in_object
@@ -163,6 +167,7 @@ class Perception:
                     seen[name] = obs.world_marker if height is None else \
                         along_the_ray_to_height(T_wc.translation, obs.world_marker, height)
                     best[name] = obs.distance
+                    pixel[name] = obs.distance / f.detector.intrinsics.fy
         for obj in tracked:
             poses = []
             for name, in_object in self.markers[obj]:
@@ -181,23 +186,28 @@ class Perception:
                 self.estimates.pop(obj, None)
                 self.sources[obj] = "model"
         if looked:
-            self._glimpse(t, watched, seen, model_poses)
+            self._glimpse(t, watched, seen, model_poses, pixel)
         return {o: self.estimates[o] for o in tracked if o in self.estimates}
 
-    def _glimpse(self, t: float, watched: tuple[str, ...], seen: dict[str, pin.SE3], model_poses: dict[str, pin.SE3]) -> None:
+    def _glimpse(self, t: float, watched: tuple[str, ...], seen: dict[str, pin.SE3], model_poses: dict[str, pin.SE3],
+                 pixel: dict[str, float]) -> None:
         """Where this frame saw each watched object (outliers gated as for the tracked ones)."""
         quiet = dataclasses.replace(self.settings, marker_lost="model")
         for obj in watched:
             self.glimpses.pop(obj, None)
+            self.glimpse_pixels.pop(obj, None)
             for name, in_object in self.markers[obj]:
                 f = self.watch_filters.setdefault(name, PoseFilter(name, quiet))
                 estimate = f.update(t, seen.get(name), model_poses[obj] * in_object)
                 if estimate.source == "vision":
                     self.glimpses[obj] = estimate.pose * in_object.inverse()
+                    if name in pixel:
+                        self.glimpse_pixels[obj] = pixel[name]
 
     def forget_glimpses(self, obj: str) -> None:
         """``obj`` has moved as planned (grasped, carried, released): watch it afresh."""
         self.glimpses.pop(obj, None)
+        self.glimpse_pixels.pop(obj, None)
         for name, _ in self.markers.get(obj, []):
             self.watch_filters.pop(name, None)
 

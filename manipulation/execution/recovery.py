@@ -31,6 +31,11 @@ world stands in the constraint graph, plan again from there and go on.
    the robot keeps holding still in the simulation for as long as planning took.
 5. **Continue** with the new plan's segments, each with its own stack.
 
+At the end of every segment, an object let go of at its last placement of the plan and
+seen off it by a camera fine enough is ``misplaced`` (``monitors.py``: a grasp that crept
+while carried); it is recovered as the others, and left where it lies if it cannot be
+put again.
+
 At most ``execution.recovery.max_attempts`` recoveries per run; each is in the report
 (time, cause, state, planning time, outcome, time added).
 """
@@ -77,7 +82,7 @@ class RecoveryRecord:
     message: str
     state: str | None = None  # the state re-localized
     planning_s: float | None = None  # wall time of the replanning
-    outcome: str = "failed"  # 'replanned', 'resumed', 'unreachable', 'not_seen', 'planning_failed', 'exhausted'
+    outcome: str = "failed"  # 'replanned', 'resumed', 'left', 'unreachable', 'not_seen', 'planning_failed', 'exhausted'
     added_s: float = 0.0  # simulated time spent stopping, looking and planning
     notes: list[str] = field(default_factory=list)  # what did not go as the recovery would have it
 
@@ -103,6 +108,7 @@ class Recovery:
         self._graph = None
         self._constraints: GraphConstraints | None = None
         self.servoed: set[str] = set()  # objects left to the servo after a replanning failed (_resume)
+        self.released: set[str] = set()  # objects a segment of the run let go of (check_placed)
         self._validator = None  # collision checks of the ways the robot moves while recovering
         self._viewpoints = None  # the search for a configuration to look from (viewpoint.py)
         self._active: np.ndarray | None = None
@@ -116,10 +122,44 @@ class Recovery:
         return SegmentMonitor({o: self.ex.scene.object_pose(q0, o) for o in tracked},
                               {o: self.ex.scene.object_pose(q0, o) for o in watched}, frozenset(self.servoed))
 
+    def check_placed(self, role: SegmentRole, seg, rest: list) -> Alarm | None:
+        """At the end of each segment from the one that let go of an object at its last
+        placement of the plan (no segment of ``rest`` grasps it again): the ``misplaced``
+        alarm if a camera fine enough sees it off that placement (``monitors.py``); never
+        when no recovery is left to correct it."""
+        ex = self.ex
+        if role.action == "release" and role.obj is not None and ex.scene.problem.objects[role.obj].movable:
+            self.released.add(role.obj)
+        if ex.perception is None or len(self.records) >= self.settings.max_attempts:
+            return None
+        held = {grip.obj for grip in ex.grips.values()}
+        again = {r.obj for r, _ in rest if r.action == "grasp"}
+        q_end = np.asarray(seg.waypoints[-1], dtype=float)
+        for obj in sorted(self.released - held - again):
+            alarm = SegmentMonitor.check_placed(obj, ex.scene.object_pose(q_end, obj), ex.perception.glimpses,
+                                                ex.perception.glimpse_pixels)
+            if alarm is not None:
+                return alarm
+        return None
+
     # ------------------------------------------------------------------ recovery
     def recover(self, alarm: Alarm, role: SegmentRole, seg, rest: list | None = None) -> list[tuple[SegmentRole, Segment]]:
         """The segments to run next, from where the world is (``rest``: those the plan had
-        left after ``seg``); :class:`RecoveryStop` when the run cannot go on."""
+        left after ``seg``); :class:`RecoveryStop` when the run cannot go on. A misplaced
+        object that cannot be put again (not re-localized, no plan) is left where it lies
+        and the plan goes on (outcome ``left``): it is a few millimetres off, not lost."""
+        if alarm.cause != "misplaced":
+            return self._recover(alarm, role, seg, rest)
+        try:
+            return self._recover(alarm, role, seg, rest)
+        except RecoveryStop as stop:
+            record = self.records[-1]
+            record.outcome = "left"
+            record.notes.append(f"{stop.failure.reason}: '{alarm.obj}' left where it lies, the plan goes on")
+            offset = len(self.ex.report.segments)
+            return [(dataclasses.replace(r, index=offset + k), s) for k, (r, s) in enumerate(rest or [])]
+
+    def _recover(self, alarm: Alarm, role: SegmentRole, seg, rest: list | None) -> list[tuple[SegmentRole, Segment]]:
         ex = self.ex
         record = RecoveryRecord(ex.t, role.index, alarm.cause, alarm.message)
         self.records.append(record)

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pinocchio as pin
 
-from manipulation.execution.monitors import FINGER_SLIP, JUMP, TUBE, SegmentMonitor
+from manipulation.execution.monitors import FINGER_SLIP, JUMP, PLACE_PIXEL, PLACED, TUBE, SegmentMonitor
 
 
 def _pose(x: float, yaw: float = 0.0) -> pin.SE3:
@@ -59,3 +59,14 @@ def test_grasp_lost_from_the_fingers_or_the_weld() -> None:
     assert SegmentMonitor.check_grasps(FakeSim(settled, weld=True), welded) is None
     assert SegmentMonitor.check_grasps(FakeSim(settled, weld=False), welded).cause == "grasp_lost"
     assert math.isclose(FINGER_SLIP, 0.005)
+
+
+def test_misplaced_past_half_the_goal_tolerance_and_only_from_a_fine_view() -> None:
+    fine, coarse = {"box": 0.5 * PLACE_PIXEL}, {"box": 2.0 * PLACE_PIXEL}
+    assert SegmentMonitor.check_placed("box", _pose(0.0), {"box": _pose(0.8 * PLACED[0])}, fine) is None
+    alarm = SegmentMonitor.check_placed("box", _pose(0.0), {"box": _pose(2.0 * PLACED[0])}, fine)
+    assert alarm.cause == "misplaced" and alarm.obj == "box" and "5.0 mm" in alarm.message
+    assert SegmentMonitor.check_placed("box", _pose(0.0), {"box": _pose(0.0, 1.5 * PLACED[1])}, fine).cause == "misplaced"
+    # a camera whose pixel at the marker is coarser than PLACE_PIXEL does not judge it; nor does none
+    assert SegmentMonitor.check_placed("box", _pose(0.0), {"box": _pose(2.0 * PLACED[0])}, coarse) is None
+    assert SegmentMonitor.check_placed("box", _pose(0.0), {}, fine) is None

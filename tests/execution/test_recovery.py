@@ -128,6 +128,34 @@ def test_a_weld_that_does_not_take_is_an_alarm_and_a_blind_robot_says_it_cannot_
 
 
 @pytest.mark.slow
+@pytest.mark.slow
+def test_a_grasp_that_moved_in_the_hand_is_seen_after_the_release_and_the_box_placed_again(monkeypatch) -> None:
+    """The hand believes its first grasp 8 mm from where it is (as a grasp that creeps
+    while carried: no sensor sees it while held), so the put drives the believed pose to
+    the goal and the box lands 8 mm off; the wrist camera sees it from the pregrasp after
+    the release (``misplaced``), the box is grasped again (that grasp measured afresh)
+    and put within a millimetre. Without recovery the same run ends off its goal."""
+    from manipulation.execution.executor import Executor
+
+    close = Executor._close
+
+    def creeping(self, role, q):
+        close(self, role, q)
+        grip = self.grips.get(role.gripper)
+        if grip is not None and role.index == 1:  # the plan's own grasp, not a recovery's
+            grip.offset = grip.offset * pin.SE3(np.eye(3), np.array([0.008, 0.0, 0.0]))  # along the pads
+
+    monkeypatch.setattr(Executor, "_close", creeping)
+    report, trace = run(None)
+    assert report.success, report.failure
+    assert [(r["cause"], r["outcome"]) for r in report.recoveries] == [("misplaced", "replanned")]
+    assert "released at its last placement" in report.recoveries[0]["message"]
+    assert report.objects["box"].position_error < 0.002
+    assert [s.kind for s in report.segments].count("grasp") == 2
+    off, _ = run(None, recover=False)
+    assert not off.success and off.failure is None and off.objects["box"].position_error > 0.005
+
+
 def test_with_no_new_plan_for_a_pushed_box_the_interrupted_plan_resumes_on_the_servo(monkeypatch) -> None:
     from manipulation.execution.recovery import Recovery
 
