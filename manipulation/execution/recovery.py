@@ -156,6 +156,7 @@ class Recovery:
             record = self.records[-1]
             record.outcome = "left"
             record.notes.append(f"{stop.failure.reason}: '{alarm.obj}' left where it lies, the plan goes on")
+            self.released.discard(alarm.obj)  # not checked again: it stays where it is
             offset = len(self.ex.report.segments)
             return [(dataclasses.replace(r, index=offset + k), s) for k, (r, s) in enumerate(rest or [])]
 

@@ -156,6 +156,28 @@ def test_a_grasp_that_moved_in_the_hand_is_seen_after_the_release_and_the_box_pl
     assert not off.success and off.failure is None and off.objects["box"].position_error > 0.005
 
 
+@pytest.mark.slow
+def test_a_misplaced_box_that_cannot_be_put_again_is_left_and_the_plan_goes_on(monkeypatch) -> None:
+    """No plan to put it again: the box lies a few millimetres off, not lost; the run
+    ends its plan (the way home) with no failure, judged off its goal."""
+    from manipulation.execution.executor import Executor
+    from manipulation.execution.recovery import Recovery
+
+    close = Executor._close
+
+    def creeping(self, role, q):
+        close(self, role, q)
+        self.grips[role.gripper].offset = self.grips[role.gripper].offset * pin.SE3(np.eye(3), np.array([0.008, 0.0, 0.0]))
+
+    monkeypatch.setattr(Executor, "_close", creeping)
+    monkeypatch.setattr(Recovery, "_replan", lambda self, q, attempt, record: (None, 0.0, "replanning failed: none"))
+    report, _ = run(None)
+    assert report.failure is None and not report.success
+    assert [(r["cause"], r["outcome"]) for r in report.recoveries] == [("misplaced", "left")]
+    assert "left where it lies" in report.recoveries[0]["notes"][-1]
+    assert report.segments[-1].kind == "transit"  # the way home was run
+
+
 def test_with_no_new_plan_for_a_pushed_box_the_interrupted_plan_resumes_on_the_servo(monkeypatch) -> None:
     from manipulation.execution.recovery import Recovery
 
