@@ -53,11 +53,23 @@ class ComInFoot(DifferentiableFunction):
         """``(r, dr/dq)`` before the reference is subtracted."""
         M = kin.placement(self.foot)
         R, p = M.rotation, M.translation
-        c = subtree_com(self.model, self._data, kin.q, self.root_joint)
+        own = isinstance(kin, Kinematics) and kin.model is self.model
+        # a Kinematics holds the forward kinematics of kin.q (and, for a Jacobian, the joint
+        # Jacobians the frame Jacobians read too): the CoM and its Jacobian from those
+        # rather than two more passes over the model on a data of its own
+        data = kin.data if own else self._data
+        if own:
+            pin.centerOfMass(self.model, data, pin.KinematicLevel.POSITION, True)
+            c = data.oMi[self.root_joint].act(data.com[self.root_joint])
+        else:
+            c = subtree_com(self.model, data, kin.q, self.root_joint)
         r = R.T @ (c - p)
         if not jacobian:
             return r, None
-        Jc = pin.jacobianSubtreeCenterOfMass(self.model, self._data, kin.q, self.root_joint)
+        if own:
+            Jc = pin.jacobianSubtreeCenterOfMass(self.model, data, self.root_joint)
+        else:
+            Jc = pin.jacobianSubtreeCenterOfMass(self.model, data, kin.q, self.root_joint)
         Jf = kin.local_jacobian(self.foot)
         return r, R.T @ Jc - Jf[:3] + _skew(r) @ Jf[3:]
 

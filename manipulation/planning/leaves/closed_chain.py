@@ -75,6 +75,12 @@ by the grasps relative to each other (its deviation from the leaf; the refined p
 checked with the proven bound, :func:`rigid_drift`)."""
 CHORD_DRIFT = 4.0
 """Safety factor of :func:`rigid_drift` over the leading-order bound (2.25)."""
+SHORTCUT_SLACK = 0.1
+"""A shortcut attempt on a sub-path at most this much longer than the distance between its
+ends is given up before its move is projected (``shortcut``'s ``slack``): it could save
+little, and a projected move costs a projection per step and a collision check. On
+romeo-placard's closed-chain paths (44 of them, seeds 1-20) it halves the shortcuts' time
+and leaves the paths 1 % longer."""
 
 
 @dataclass
@@ -338,7 +344,7 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
     path = planner.plan(qa, qb, iterations, deadline)
     if path is None:
         return None, planner.iterations
-    path = shortcut(path, coarse, lazy, rng, rigid=rigid, whole_first=False)
+    path = shortcut(path, coarse, lazy, rng, rigid=rigid, whole_first=False, slack=SHORTCUT_SLACK)
     return densified(path, motion, validator, rigid), planner.iterations
 
 
@@ -399,7 +405,7 @@ def shortened(path: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
     chords refined as the planner's are (:func:`chord_on_leaf`; a refined chord is
     collision-checked again); ``path`` itself when a chord cannot be refined. ``whole_first``:
     as ``shortcut``'s."""
-    short = shortcut(path, motion, validator, rng, rigid=rigid, whole_first=whole_first)
+    short = shortcut(path, motion, validator, rng, rigid=rigid, whole_first=whole_first, slack=SHORTCUT_SLACK)
     out = [short[0]]
     for a, b in zip(short[:-1], short[1:]):
         chord = chord_on_leaf(motion.constraints, a, b)

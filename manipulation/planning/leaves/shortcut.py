@@ -13,12 +13,16 @@ from manipulation.planning.validation.segment import SegmentValidator
 
 def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
              rng: np.random.Generator, attempts: int = 15, rigid: frozenset[int] = frozenset(),
-             whole_first: bool = True) -> np.ndarray:
+             whole_first: bool = True, slack: float = 0.0) -> np.ndarray:
     """The path after up to ``attempts`` random shortcuts (deterministic given ``rng``).
 
     The first attempt is the whole path (a straight move often suffices), then random
     pairs of waypoints; ``whole_first=False`` when the straight move between the ends is
-    known to be invalid (the caller planned because it was), so that no attempt repeats it."""
+    known to be invalid (the caller planned because it was), so that no attempt repeats it.
+    ``slack`` > 0: an attempt whose sub-path is at most ``1 + slack`` times as long as the
+    distance between its ends is given up before its straight move is made (no move between
+    them is shorter than that distance, so it could save at most that fraction of the
+    sub-path), for motions whose straight move costs a projection."""
     path = np.asarray(waypoints, dtype=float)
     for k in range(attempts):
         n = len(path)
@@ -30,12 +34,19 @@ def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValida
             i, j = sorted(rng.choice(n, size=2, replace=False))
             if j - i < 2:
                 continue
+        if slack > 0.0 and _nearly_straight(path[i:j + 1], motion, slack):
+            continue
         new = _shorter_straight(path[i:j + 1], motion)
         # the length first: a collision check of a move that would not be kept is wasted
         if new is None or not validator.is_valid_path(new, check_start=False, rigid=rigid):
             continue
         path = np.vstack([path[:i], new, path[j + 1:]])
     return path
+
+
+def _nearly_straight(sub: np.ndarray, motion: LeafMotion, slack: float) -> bool:
+    """Whether ``sub`` is at most ``1 + slack`` times as long as the distance between its ends."""
+    return motion.length(sub) <= (1.0 + slack) * motion.length(sub[[0, -1]])
 
 
 def _shorter_straight(sub: np.ndarray, motion: LeafMotion) -> np.ndarray | None:
