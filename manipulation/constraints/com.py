@@ -42,7 +42,7 @@ class ComInFoot(DifferentiableFunction):
         self.root_joint = int(root_joint)
         self.foot = frame_id(model, foot)
         self.reference = np.zeros(3) if reference is None else np.asarray(reference, dtype=float)
-        self._data = model.createData()
+        self._data = pin.Data(model)  # not createData(): see Kinematics
         super().__init__(model, name, 3)
 
     def depends_on_joints(self) -> frozenset[int]:
