@@ -15,6 +15,7 @@ from manipulation.planning.validation.check import PlanChecker
 from manipulation.planning.leaves import closed_chain
 from manipulation.planning.leaves.closed_chain import ClosedChainRRT, shortened
 from manipulation.planning.leaves.base import LeafMotion
+from manipulation.planning.leaves.shortcut import shortcut
 from manipulation.planning.plan_file import Plan, Segment, file_sha256
 from manipulation.planning.planner import time_segment
 from manipulation.planning.problem import PlanningProblem
@@ -106,6 +107,23 @@ def test_shortcuts_shorten_a_projected_path_and_keep_it_valid() -> None:
     assert motion.length(short) < motion.length(raw)
     assert np.array_equal(short[0], raw[0]) and np.array_equal(short[-1], raw[-1])
     assert dense_problems(pp.scene, _as_plan(pp, short)) == []
+
+
+def test_a_shortcut_on_a_nearly_straight_sub_path_is_given_up_before_its_move_is_projected(monkeypatch) -> None:
+    pp = _problem(seed=1)
+    planner, motion = _planner(pp), _motion(pp)
+    raw = planner.plan(pp.q_start, pp.q_goal, 500)
+    assert raw is not None and len(raw) > 3
+    moves = []
+    straight = LeafMotion.straight
+    monkeypatch.setattr(LeafMotion, "straight", lambda self, qa, qb: moves.append(1) or straight(self, qa, qb))
+    # every sub-path is within a slack that large of its ends' distance: every attempt is
+    # given up, no move projected
+    same = shortcut(raw, motion, pp.validator, np.random.default_rng(0), slack=1e9, whole_first=False)
+    assert np.array_equal(same, raw) and moves == []
+    # without slack the same draws project their moves and shorten the path
+    short = shortcut(raw, motion, pp.validator, np.random.default_rng(0), whole_first=False)
+    assert moves and motion.length(short) < motion.length(raw)
 
 
 def test_the_lazy_search_refines_its_path_once_and_falls_back_to_the_fine_one(monkeypatch) -> None:
