@@ -69,11 +69,14 @@ def ours(problem: str | Path, planner: str, runs: int, timeout: float, settings:
 def side_by_side(problem: str, planner: str, args, settings: dict) -> dict:
     """Our row and HPP's for ``problem``, alternating every ``args.chunk`` seeds."""
     chunk = args.chunk or args.runs
-    mine, theirs = [], {k: [] for k in HPP_SETTINGS}
+    mine, theirs, unshortened = [], {k: [] for k in HPP_SETTINGS}, []
+    both = getattr(args, "shortcuts", "on") == "both"
     side = None if args.no_hpp else HPP_SIDES.get(problem)
     for first in range(1, args.runs + 1, chunk):
         n = min(chunk, args.runs + 1 - first)
         mine.append(ours(problem, planner, n, args.timeout, settings, first_seed=first))
+        if both:
+            unshortened.append(ours(problem, planner, n, args.timeout, {**settings, "shortcuts": False}, first_seed=first))
         if side is not None:
             for k in HPP_SETTINGS:
                 theirs[k].append(run_hpp(side, planner, n, args.timeout, k, peer_dir=args.hpp_peer, first_seed=first))
@@ -83,6 +86,13 @@ def side_by_side(problem: str, planner: str, args, settings: dict) -> dict:
     if side is not None:
         row["hpp"] = with_best({k: merged(v) for k, v in theirs.items()})
         row.update(compare(row, row["hpp"]))
+    if both:
+        bare = [t for m in unshortened for t in m["times"]]
+        row["without_shortcuts"] = {"success": len(bare), "runs": args.runs, **time_stats(bare),
+                                    "failures": [f for m in unshortened for f in m["failures"]]}
+        if side is not None:
+            row["without_shortcuts"].update(compare(row["without_shortcuts"], row["hpp"]))
+    if side is not None:
         for k in HPP_SETTINGS:
             row["hpp"][k].pop("times", None)
     return row
@@ -99,11 +109,17 @@ def main() -> None:
     ap.add_argument("--hpp-peer", type=Path, default=default_peer(), help="folder of the HPP peer scripts")
     ap.add_argument("--no-hpp", action="store_true")
     ap.add_argument("--security-margin", type=float, default=None, help="planner.security_margin (m); the problem's when omitted")
+    ap.add_argument("--shortcuts", choices=["on", "off", "both"], default="on",
+                    help="planner.shortcuts: on (the product's default), off (our paths as the searches find them, as "
+                         "HPP's solve() returns its own: its path optimizers are no part of solve()), or both in the "
+                         "same alternating run (the row's 'without_shortcuts')")
     ap.add_argument("--leaf-planner", choices=["ompl", "builtin"], default=None,
                     help="planner.leaf_planner; the problem's (ompl) when omitted")
     ap.add_argument("--chunk", type=int, default=None, help="alternate ours and HPP's every CHUNK seeds (default: all ours, then HPP's)")
     args = ap.parse_args()
     settings = {k: v for k, v in (("security_margin", args.security_margin), ("leaf_planner", args.leaf_planner)) if v is not None}
+    if args.shortcuts == "off":
+        settings["shortcuts"] = False
     for problem in args.problems:
         for planner in args.planners:
             print(json.dumps(side_by_side(problem, planner, args, settings)), flush=True)

@@ -239,7 +239,8 @@ class PlanningProblem:
             # the plan's deadline only to fail
             robots = self.scene.robot_slice()
             path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, closed_chain_iterations(plan_budget),
-                                              np.arange(robots.start, robots.stop), rigid, self.deadline)
+                                              np.arange(robots.start, robots.stop), rigid, self.deadline,
+                                              shortcuts=self.settings.shortcuts)
         elif self.settings.leaf_planner == "ompl":
             path = plan_in_reduced_leaf_ompl(motion.reduced, qa, qb, validator, budget, rigid=rigid)
         else:
@@ -248,8 +249,10 @@ class PlanningProblem:
             self.diagnostics.collision_failures[transition] += 1
             self.check_time()
             return None
+        if motion.reduced is None or not self.settings.shortcuts:
+            return path
         # its straight move was found invalid above: no shortcut tries it again
-        return path if motion.reduced is None else shortcut(path, motion, validator, self.rng, rigid=rigid, whole_first=False)
+        return shortcut(path, motion, validator, self.rng, rigid=rigid, whole_first=False)
 
     def validator_for(self, transition: str) -> SegmentValidator:
         """The validator of paths along ``transition``: :attr:`validator` keeping

@@ -454,6 +454,10 @@ class PlannerSettings(Closed):
         default="ompl", description="RRTConnect inside a leaf: OMPL's (its random numbers are seeded once per process: "
                                     "the same seed gives the same plan in a fresh process) or the built-in one (the same "
                                     "algorithm drawing from the plan's own generator: the same plan in any process)")
+    shortcuts: bool = Field(
+        default=True, description="shorten each path a planner searches inside a leaf by random shortcuts (part of the "
+                                  "planning time; false returns the paths as found, as HPP's planner.solve() does, which "
+                                  "leaves path optimization to a later step)")
     preplacement_distance: PositiveFloat = Field(default=0.05, description="height of the preplace waypoint above the surface (m)")
     default_clearance: PositiveFloat = Field(default=0.05, description="pregrasp distance of handles that give none (m)")
     max_velocity_scale: Annotated[float, Field(gt=0, le=1)] = Field(default=0.8, description="fraction of the joint velocity limits the plan may use (the rest is headroom for feedback)")

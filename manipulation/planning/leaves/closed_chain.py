@@ -297,7 +297,8 @@ def chords_on_leaf(constraints: ConstraintSet, waypoints: np.ndarray) -> np.ndar
 
 def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
                               rng: np.random.Generator, iterations: int, slots: np.ndarray,
-                              rigid: frozenset[int] = frozenset(), deadline: float = math.inf) -> np.ndarray | None:
+                              rigid: frozenset[int] = frozenset(), deadline: float = math.inf,
+                              shortcuts: bool = True) -> np.ndarray | None:
     """Waypoints of a valid path from ``qa`` to ``qb`` on the closed-chain leaf of
     ``motion``, or ``None`` when the trees have not met within ``iterations`` iterations
     (or before ``deadline``, a safety limit). ``validator``: the leaf's
@@ -306,21 +307,24 @@ def plan_in_closed_chain_leaf(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray
     Lazy first (:func:`lazy_path`): the search and its shortcuts move in steps of
     :data:`LAZY_STEPS` projection steps with coarse chords, and only the path found is
     refined and checked with ``validator``; when that check fails, the fine search
-    (:class:`ClosedChainRRT`, then ``shortcut.py``) plans with the iterations left."""
+    (:class:`ClosedChainRRT`, then ``shortcut.py``) plans with the iterations left.
+    ``shortcuts=False`` returns both searches' paths unshortened (``planner.shortcuts``)."""
     if iterations <= 0:
         return None
-    path, used = lazy_path(motion, qa, qb, validator, rng, iterations, slots, rigid, deadline)
+    path, used = lazy_path(motion, qa, qb, validator, rng, iterations, slots, rigid, deadline, shortcuts)
     if path is not None or used >= iterations or time.monotonic() > deadline:
         return path
     planner = ClosedChainRRT(motion.constraints, validator, rng, slots, motion.projection_step, rigid=rigid)
     path = planner.plan(qa, qb, iterations - used, deadline)
+    if path is None or not shortcuts:
+        return path
     # the straight move between the ends was tried first (``PlanningProblem.connect``)
-    return None if path is None else shortened(path, motion, validator, rng, rigid, whole_first=False)
+    return shortened(path, motion, validator, rng, rigid, whole_first=False)
 
 
 def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
               rng: np.random.Generator, iterations: int, slots: np.ndarray, rigid: frozenset[int] = frozenset(),
-              deadline: float = math.inf) -> tuple[np.ndarray | None, int]:
+              deadline: float = math.inf, shortcuts: bool = True) -> tuple[np.ndarray | None, int]:
     r"""``(path, iterations used)``: a lazy search of the closed-chain leaf. Most of a
     search's projections go into extensions and shortcuts that the path found does not
     keep, and at the fine step the leaf's curvature, not the step, decides how many
@@ -338,7 +342,8 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
     path = planner.plan(qa, qb, iterations, deadline)
     if path is None:
         return None, planner.iterations
-    path = shortcut(path, coarse, lazy, rng, rigid=rigid, whole_first=False)
+    if shortcuts:
+        path = shortcut(path, coarse, lazy, rng, rigid=rigid, whole_first=False)
     return densified(path, motion, validator, rigid), planner.iterations
 
 

@@ -568,7 +568,7 @@ def _merged_loops(pp: PlanningProblem, segments: list[Segment]) -> list[Segment]
             moves.append(1)
     result = []
     for s, n in zip(out, moves):
-        if n > 1 and len(s.waypoints) > 2:
+        if n > 1 and len(s.waypoints) > 2 and pp.settings.shortcuts:
             cs = pp.constraints.path(s.transition, s.waypoints[0])
             motion = LeafMotion.of(cs, s.waypoints[0], pp.settings.projection_step, pp.yaw_bounds)
             validator, rigid = pp.leaf_validator(s.transition, motion)

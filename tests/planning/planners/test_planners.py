@@ -1,6 +1,7 @@
 """Both planners on every bundled problem, each plan checked densely by ``conftest``'s
 checker (scene geometry only) and by ``manip check-plan``'s."""
 
+import pinocchio as pin
 import pytest
 
 from manipulation.planning.validation.check import PlanChecker
@@ -35,6 +36,22 @@ def test_plan_is_valid(problem: str, planner: str) -> None:
 @pytest.mark.parametrize("problem,planner", SLOW)
 def test_plan_is_valid_slow(problem: str, planner: str) -> None:
     _check(problem, planner, timeout=120)
+
+
+@pytest.mark.parametrize("planner", ["sequence", "rrt"])
+def test_plan_without_shortcuts_is_valid(planner: str) -> None:
+    # planner.shortcuts off (HPP's footing: its solve() does not optimize): the closed
+    # chain's and the leaves' paths as the searches found them, each still checked
+    scene = scene_of("dual_arm_carry")
+    result = plan(scene.with_planner_settings(shortcuts=False), planner, seed=0, timeout=60)
+    assert dense_problems(scene, result) == []
+    assert [str(f) for f in PlanChecker(scene).failures(result)] == []
+    shortened = plan(scene, planner, seed=0, timeout=60)
+    assert _length(scene, result) > _length(scene, shortened)
+
+
+def _length(scene, result) -> float:
+    return sum(pin.distance(scene.model, a, b) for s in result.segments for a, b in zip(s.waypoints[:-1], s.waypoints[1:]))
 
 
 def test_tower_is_unstacked_from_the_top() -> None:
