@@ -57,6 +57,10 @@ class _Setup:
     exact: SegmentValidator
     hulls: SegmentValidator
     margin_views: dict[int, MarginViews]  # per validator (id): its views keeping the security margin
+    # per transition, the pairs its leaves keep rigid and their span (PlanningProblem.rigid_pairs)
+    rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
+    joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
+    warm: list[int] = field(default_factory=list)  # the validators (id) whose transitions are set up
 
     @classmethod
     def of(cls, scene: Scene, graph: ConstraintGraph) -> "_Setup":
@@ -111,9 +115,25 @@ class PlanningProblem:
         # plan with convex hulls unless they make the start collide (a concave part in use)
         validator = setup.hulls if setup.hulls.is_free(q_start) else exact
         pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
-                 q_start, start_state, goal_state, q_goal, setup.margin_views[id(validator)])
+                 q_start, start_state, goal_state, q_goal, setup.margin_views[id(validator)],
+                 _rigid=setup.rigid, _joints_of_pairs=setup.joints_of_pairs)
+        if id(validator) not in setup.warm:
+            pp._warm_up()
+            setup.warm.append(id(validator))
         pp._refuse_start_within_margin()
         return pp
+
+    def _warm_up(self) -> None:
+        """Build what paths along each transition are checked with, once per scene, before
+        the first plan's search (as HPP builds its path validations with the graph, before
+        ``solve()``): the transition's view keeping the security margin (its own collision
+        data), its rigid pairs, and the view's bounds for them. A plan's search then finds
+        them built: on ur3_box_table their first building was a third of a plan's search."""
+        for t in self.graph.transitions:
+            view = self.validator_for(t.name)
+            rigid = self.rigid_pairs(t.name)
+            if isinstance(view, ContinuousValidator):
+                view.prepare(rigid)
 
     def _refuse_start_within_margin(self) -> None:
         """The first motion from the init is a transit or transfer: it must start
@@ -309,7 +329,7 @@ class PlanningProblem:
         if not self._joints_of_pairs:
             geom = self.scene.geom
             parents = [go.parentJoint for go in geom.geometryObjects]
-            self._joints_of_pairs = [(parents[p.first], parents[p.second]) for p in geom.collisionPairs]
+            self._joints_of_pairs.extend((parents[p.first], parents[p.second]) for p in geom.collisionPairs)
         return self._joints_of_pairs
 
     def project(self, cs, guess: np.ndarray, transition: str) -> np.ndarray | None:

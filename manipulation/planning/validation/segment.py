@@ -518,17 +518,23 @@ class ContinuousValidator(SegmentValidator):
         piece carried over to the next (one query certifies many short pieces)."""
         waypoints = np.asarray(waypoints)
         carried = None
+        held, clusters = self.prepare(rigid)
+        for k, (a, b) in enumerate(zip(waypoints[:-1], waypoints[1:])):
+            ok, carried = self._piece_free(a, b, carried, held, clusters)
+            if not ok:
+                return k
+        return len(waypoints) - 1
+
+    def prepare(self, rigid: frozenset[int]) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]]:
+        """The positions of the ``rigid`` pairs among the active ones and their groups'
+        bounds (:meth:`_cluster_bounds`), computed on the first call for that set."""
         held = self._held.get(rigid)
         if held is None:
             held = self._held[rigid] = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
         clusters = self._clusters.get(rigid)
         if clusters is None:
             clusters = self._clusters[rigid] = self._cluster_bounds(rigid)
-        for k, (a, b) in enumerate(zip(waypoints[:-1], waypoints[1:])):
-            ok, carried = self._piece_free(a, b, carried, held, clusters)
-            if not ok:
-                return k
-        return len(waypoints) - 1
+        return held, clusters
 
     def _cluster_bounds(self, rigid: frozenset[int]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]:
         r"""Per group of bodies that the ``rigid`` pairs bind together (``rigid_clusters``):
