@@ -57,6 +57,10 @@ class _Setup:
     exact: SegmentValidator
     hulls: SegmentValidator
     margin_views: dict[int, MarginViews]  # per validator (id): its views keeping the security margin
+    # per transition, the pairs its leaves keep rigid and their span (PlanningProblem.rigid_pairs)
+    rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
+    joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
+    warm: list[int] = field(default_factory=list)  # the validators (id) whose transitions are set up
 
     @classmethod
     def of(cls, scene: Scene, graph: ConstraintGraph) -> "_Setup":
@@ -111,9 +115,25 @@ class PlanningProblem:
         # plan with convex hulls unless they make the start collide (a concave part in use)
         validator = setup.hulls if setup.hulls.is_free(q_start) else exact
         pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
-                 q_start, start_state, goal_state, q_goal, setup.margin_views[id(validator)])
+                 q_start, start_state, goal_state, q_goal, setup.margin_views[id(validator)],
+                 _rigid=setup.rigid, _joints_of_pairs=setup.joints_of_pairs)
+        if id(validator) not in setup.warm:
+            pp._warm_up()
+            setup.warm.append(id(validator))
         pp._refuse_start_within_margin()
         return pp
+
+    def _warm_up(self) -> None:
+        """Build what paths along each transition are checked with, once per scene, before
+        the first plan's search (as HPP builds its path validations with the graph, before
+        ``solve()``): the transition's view keeping the security margin (its own collision
+        data), its rigid pairs, and the view's bounds for them. A plan's search then finds
+        them built: on ur3_box_table their first building was a third of a plan's search."""
+        for t in self.graph.transitions:
+            view = self.validator_for(t.name)
+            rigid = self.rigid_pairs(t.name)
+            if isinstance(view, ContinuousValidator):
+                view.prepare(rigid)
 
     def _refuse_start_within_margin(self) -> None:
         """The first motion from the init is a transit or transfer: it must start
@@ -239,7 +259,8 @@ class PlanningProblem:
             # the plan's deadline only to fail
             robots = self.scene.robot_slice()
             path = plan_in_closed_chain_leaf(motion, qa, qb, validator, self.rng, closed_chain_iterations(plan_budget),
-                                              np.arange(robots.start, robots.stop), rigid, self.deadline)
+                                              np.arange(robots.start, robots.stop), rigid, self.deadline,
+                                              shortcuts=self.settings.shortcuts)
         elif self.settings.leaf_planner == "ompl":
             path = plan_in_reduced_leaf_ompl(motion.reduced, qa, qb, validator, budget, rigid=rigid)
         else:
@@ -248,8 +269,10 @@ class PlanningProblem:
             self.diagnostics.collision_failures[transition] += 1
             self.check_time()
             return None
+        if motion.reduced is None or not self.settings.shortcuts:
+            return path
         # its straight move was found invalid above: no shortcut tries it again
-        return path if motion.reduced is None else shortcut(path, motion, validator, self.rng, rigid=rigid, whole_first=False)
+        return shortcut(path, motion, validator, self.rng, rigid=rigid, whole_first=False)
 
     def validator_for(self, transition: str) -> SegmentValidator:
         """The validator of paths along ``transition``: :attr:`validator` keeping
@@ -306,7 +329,7 @@ class PlanningProblem:
         if not self._joints_of_pairs:
             geom = self.scene.geom
             parents = [go.parentJoint for go in geom.geometryObjects]
-            self._joints_of_pairs = [(parents[p.first], parents[p.second]) for p in geom.collisionPairs]
+            self._joints_of_pairs.extend((parents[p.first], parents[p.second]) for p in geom.collisionPairs)
         return self._joints_of_pairs
 
     def project(self, cs, guess: np.ndarray, transition: str) -> np.ndarray | None:
