@@ -1,6 +1,7 @@
 # pr2_boxes (in problems/) with eyes: the head camera on the wide stereo pair's optical frame,
-# the head tilted down as locked, and an ArUco marker on the box's top, so that the box is
-# grasped where it is, not where the model says (docs/execution.md).
+# the head (pan, tilt) free so that a gaze task keeps the box in view, and an ArUco marker on
+# the box's top, so that the box is grasped where it is, not where the model says
+# (docs/execution.md).
 name: pr2_boxes_camera
 robots:
   pr2:
@@ -9,13 +10,11 @@ robots:
     root_joint: planar  # x, y, yaw of base_footprint on the floor
     root_bounds: {x: [-1.0, 1.0], y: [-1.0, 3.0]}
     root_velocity: {linear: 0.5, angular: 0.8}
-    # the head, the tilting laser, the torso and the continuous forearm and wrist rolls
-    # held; the fingers held open. Each arm keeps 5 joints, the base adds 3: a grasp
-    # (6 rows) leaves 2 free.
+    # the tilting laser, the torso and the continuous forearm and wrist rolls held; the
+    # fingers held open. Each arm keeps 5 joints, the base adds 3: a grasp (6 rows) leaves
+    # 2 free. The head's pan and tilt are the gaze's.
     locked_joints:
       torso_lift_joint: 0.1
-      head_pan_joint: 0
-      head_tilt_joint: 0.6
       laser_tilt_mount_joint: 0
       l_forearm_roll_joint: 0
       l_wrist_roll_joint: 0
@@ -66,7 +65,7 @@ rules:
 init:
   roots: {pr2: {xyz: [0, 0, 0]}}
   robots:
-    pr2: {l_shoulder_lift_joint: 1.2, l_elbow_flex_joint: -2.0, l_shoulder_pan_joint: 1.5, l_wrist_flex_joint: -1.0,
+    pr2: {head_tilt_joint: 0.6, l_shoulder_lift_joint: 1.2, l_elbow_flex_joint: -2.0, l_shoulder_pan_joint: 1.5, l_wrist_flex_joint: -1.0,
           r_shoulder_lift_joint: 1.2, r_elbow_flex_joint: -2.0, r_shoulder_pan_joint: -1.5, r_wrist_flex_joint: -1.0}
   objects: {box: {xyz: [0.85, -0.1, 0.78]}}
 goal:

@@ -17,6 +17,7 @@ from manipulation.control.stack import Level, TaskStack
 from manipulation.control.state import robot_velocity_count
 from manipulation.control.tasks import JointLimits, PostureTask, RelativePoseTask, TaskFrame, planar_base_tasks, system_tasks
 from manipulation.control.tasks.balance import balance_levels
+from manipulation.control.tasks.gaze import GazeTask, gaze_columns
 from manipulation.control.trajectory import JointTrajectory, PlannedRelativePose
 from manipulation.errors import ProblemError
 from manipulation.spec.models import ControllerSettings
@@ -160,6 +161,33 @@ def base_levels(scene, nv: int, trajectory: JointTrajectory, settings: Controlle
     return (Level("base", base),) if base else ()
 
 
+def gaze_levels(scene, nv: int, obj: str | None, busy: tuple[int, ...], gain: Gain) -> tuple[Level, ...]:
+    """A camera on actuated joints that carry none of the frames ``busy`` (those the
+    transition task relates or holds the object by) keeps ``obj`` in view: its marker
+    (the first one it has; the object's frame without). A head camera then follows the
+    object the arm approaches, carries or puts rather than look where the plan had it.
+    Under the transition task, over the posture; its columns are the head's only, so it
+    takes nothing from the levels above and wins over the posture's planned head."""
+    if obj is None or obj not in scene.objects:
+        return ()
+    marker = next((m for m in scene.markers.values() if m.owner == obj), None)
+    target = (marker.name, marker.frame_id) if marker is not None else (obj, scene.objects[obj].frame_id)
+    tasks = []
+    for cam in scene.cameras.values():
+        if cam.parent is None:
+            continue
+        columns = gaze_columns(scene.model, cam.frame_id, busy, nv)
+        if columns:
+            tasks.append(GazeTask(f"gaze:{cam.name}->{target[0]}", cam.frame_id, target[1], columns, gain,
+                                  camera_name=cam.name, target_name=target[0]))
+    return (Level("gaze", tuple(tasks)),) if tasks else ()
+
+
+def _busy_frames(scene, gripper: str | None, holder: str | None, carrier: str | None) -> tuple[int, ...]:
+    """The robot frames a segment's transition task moves or holds its object by."""
+    return tuple(scene.grippers[g].frame_id for g in (gripper, holder, carrier) if g is not None and g in scene.grippers)
+
+
 def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = None, handle: str | None = None,
                       holder: str | None = None, carrier: str | None = None, surface: str | None = None, support: str | None = None,
                       settings: ControllerSettings | None = None, start_time: float = 0.0, name: str | None = None,
@@ -195,10 +223,15 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
         free = free_rotation_task(task, holder)
         if free is not None:
             levels.append(Level("transition_free", (free,)))
+    obj = scene.handles[handle].object if handle in scene.handles else None
+    gaze = gaze_levels(scene, nv, obj, _busy_frames(scene, gripper, holder, carrier), gain_from_settings(settings.posture_gain, False))
+    levels += gaze
     levels += base_levels(scene, nv, traj, settings, under_transition=task is not None)
     # with a transition task the posture gives way wherever the world differs from the
     # plan, so only the transition task decides completion
+    # so does the posture of the joints the gaze turns away from the plan
+    looked = tuple(sorted({k for lv in gaze for t in lv.tasks for k in t.columns}))
     posture = PostureTask("posture", traj, gain_from_settings(posture_gain(scene, settings), False),
-                          tolerance=None if task is not None else 10 * settings.tolerance_orientation)
+                          tolerance=None if task is not None else 10 * settings.tolerance_orientation, exclude=looked)
     levels.append(Level("posture", (posture,)))
     return TaskStack(name or given, given, limits, tuple(levels), traj.start, traj.end, traj)

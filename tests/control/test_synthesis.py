@@ -170,3 +170,33 @@ def test_a_mobile_base_follows_its_planned_pose_under_the_transition():
     ep = base.linear_equation(state_at(pr2, pin.integrate(pr2.model, q, h * dq), 1.0))[2]
     em = base.linear_equation(state_at(pr2, pin.integrate(pr2.model, q, -h * dq), 1.0))[2]
     assert np.allclose((ep - em) / (2 * h), J @ dq[: J.shape[1]], atol=1e-6)
+
+
+def test_a_camera_on_a_free_head_keeps_the_object_in_view():
+    """PR2's head camera: a gaze level (pan and tilt) on the box's marker under the
+    transition in every segment that has an object, none in a transit, none for a robot
+    whose camera is fixed or absent (pr2_boxes)."""
+    from manipulation.control.tasks.gaze import GazeTask
+    from manipulation.scene import build_scene
+    from manipulation.spec import load_problem
+
+    from .conftest import PROBLEMS, scene_of
+
+    pr2 = build_scene(load_problem(PROBLEMS.parent / "benchmarks" / "problems" / "pr2_boxes_camera.yaml"))
+    traj = JointTrajectory.constant(pr2.model, pr2.q_init, 0.0, 1.0)
+    for kind in ("grasp", "release", "transfer"):
+        stack = stack_for_segment(pr2, kind, traj, gripper="pr2/r_gripper", handle="box/side")
+        names = [lv.name for lv in stack.levels]
+        # under the transition task (a transfer not ending on a placement has none), over the base and posture
+        assert names == (["gaze"] if kind == "transfer" else ["transition", "gaze"]) + ["base", "posture"]
+        (gaze,) = stack.levels[names.index("gaze")].tasks
+        assert isinstance(gaze, GazeTask) and gaze.name == "gaze:head->box/top"
+        described = json.loads(stacks_to_json([stack]))["stacks"][0]["levels"]
+        (task,) = next(lv for lv in described if lv["name"] == "gaze")["tasks"]
+        assert task["type"] == "gaze" and task["camera"] == "head" and task["velocity_columns"] == [3, 4]
+        # the head the gaze turns off its plan does not hold a transfer back
+        assert stack.levels[-1].tasks[0].exclude == (3, 4)
+    assert "gaze" not in [lv.name for lv in stack_for_segment(pr2, "transit", traj).levels]
+    plain = scene_of("pr2_boxes")
+    assert "gaze" not in [lv.name for lv in stack_for_segment(plain, "grasp", JointTrajectory.constant(plain.model, plain.q_init, 0.0, 1.0),
+                                                              gripper="pr2/r_gripper", handle="box/side").levels]

@@ -182,3 +182,63 @@ def test_joint_limits_slow_a_joint_so_that_it_can_stop_before_its_limit():
     near = limits.bounds(ControlState.compute(model, model.createData(), np.array([1.0 - d]), 0.0, 1))
     assert near[1][0] == pytest.approx(np.sqrt(2 * BRAKING * 3.0 * d)) and near[1][0] < 0.5 * d / 0.002
     assert near[0][0] == pytest.approx(-3.0)  # away from it, free
+
+
+@pytest.fixture(scope="module")
+def pr2_camera():
+    from manipulation.scene import build_scene
+    from manipulation.spec import load_problem
+
+    from .conftest import PROBLEMS
+
+    return build_scene(load_problem(PROBLEMS.parent / "benchmarks" / "problems" / "pr2_boxes_camera.yaml"))
+
+
+def _gaze(scene):
+    from manipulation.control.tasks.gaze import GazeTask, gaze_columns
+
+    cam, marker = scene.cameras["head"], scene.markers["box/top"]
+    columns = gaze_columns(scene.model, cam.frame_id, (scene.grippers["pr2/r_gripper"].frame_id,), robot_velocity_count(scene))
+    return GazeTask("gaze", cam.frame_id, marker.frame_id, columns, ConstantGain(1.0))
+
+
+def test_gaze_moves_the_head_only_and_its_jacobian_matches_finite_differences(pr2_camera):
+    task = _gaze(pr2_camera)
+    names = pr2_camera.variable_names()
+    assert [names[k + 1] for k in task.columns] == ["pr2/head_pan_joint", "pr2/head_tilt_joint"]  # planar root: 4 q, 3 v
+    for seed in (0, 1, 2):
+        q = pr2_camera.q_init.copy()
+        rng = np.random.default_rng(seed)
+        q[4:6] = rng.uniform([-1.0, -0.3], [1.0, 1.2])  # pan, tilt
+        J = task.compute_jacobian(state_at(pr2_camera, q))
+        numeric = numeric_jacobian(pr2_camera, task, q, t=0.0)
+        cols = list(task.columns)
+        assert np.abs(J[:, cols]).max() > 0.1
+        np.testing.assert_allclose(J[:, cols], numeric[:, cols], atol=1e-6)
+        others = np.setdiff1d(np.arange(J.shape[1]), cols)
+        assert np.all(J[:, others] == 0.0) and np.abs(numeric[:, others]).max() > 0.1  # the base and torso move it too
+
+
+def test_gaze_error_is_the_turn_from_the_optical_axis_to_the_target():
+    from manipulation.control.tasks.gaze import gaze_error
+
+    assert np.allclose(gaze_error(np.array([0.0, 0.0, 2.0]))[0], 0.0)
+    e, _ = gaze_error(np.array([1.0, 0.0, 1.0]))
+    np.testing.assert_allclose(e, [np.pi / 4, 0.0])
+    e, _ = gaze_error(np.array([0.0, 1e-3, -1.0]))  # behind: the error is near pi, not near zero
+    assert np.linalg.norm(e) > 3.1
+    for r in (np.array([0.3, -0.2, 0.9]), np.array([1e-12, 0.0, 0.5]), np.array([0.2, 0.1, -0.4])):
+        _, de = gaze_error(r)
+        numeric = np.column_stack([(gaze_error(r + d)[0] - gaze_error(r - d)[0]) / (2 * H) for d in H * np.eye(3)])
+        np.testing.assert_allclose(de, numeric, atol=1e-5)
+
+
+def test_gaze_brings_the_target_onto_the_optical_axis(pr2_camera):
+    task = _gaze(pr2_camera)
+    q = pr2_camera.q_init.copy()
+    q[4:6] = [0.6, 0.1]
+    e0 = np.linalg.norm(task.compute_error(state_at(pr2_camera, q)))
+    for _ in range(200):  # Gauss-Newton on the head, as the solver would at gain 1
+        J, v, e = task.linear_equation(state_at(pr2_camera, q))
+        q = robot_step(pr2_camera, q, np.linalg.pinv(J) @ v * 0.05)
+    assert e0 > 0.3 and np.linalg.norm(task.compute_error(state_at(pr2_camera, q))) < 0.3 * e0 * np.exp(-10.0) + 1e-4

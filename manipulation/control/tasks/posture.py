@@ -31,6 +31,8 @@ class PostureTask(Task):
     gain: Gain
     weight: float = 1.0
     tolerance: float | None = 0.05  # rad, norm over the robot joints; None: not a completion criterion
+    # velocity indices left out of completion: joints a level above holds off the plan (a head the gaze turns)
+    exclude: tuple[int, ...] = ()
 
     def _reference(self, state: ControlState) -> tuple[np.ndarray, np.ndarray]:
         q_star, v_star = self.trajectory.sample(state.t)
@@ -56,8 +58,13 @@ class PostureTask(Task):
         return J, v_star[: state.nv] - self.gain(e) * e, e
 
     def is_converged(self, e: np.ndarray) -> bool:
-        return self.tolerance is None or bool(np.linalg.norm(e) <= self.tolerance)
+        if self.tolerance is None:
+            return True
+        if self.exclude:
+            e = np.delete(e, self.exclude)
+        return bool(np.linalg.norm(e) <= self.tolerance)
 
     def describe(self) -> dict:
         return {"name": self.name, "type": "posture", "gain": self.gain.describe(), "weight": self.weight,
-                "tolerance": self.tolerance, "reference": self.trajectory.describe()}
+                "tolerance": self.tolerance, **({"not_for_completion": list(self.exclude)} if self.exclude else {}),
+                "reference": self.trajectory.describe()}
