@@ -86,12 +86,15 @@ ReferenceAdapter = Callable[[PlannedRelativePose, TaskFrame, TaskFrame], object]
 def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, settings: ControllerSettings, *,
                     gripper: str | None = None, handle: str | None = None, holder: str | None = None,
                     carrier: str | None = None, surface: str | None = None, support: str | None = None,
-                    adapt_reference: ReferenceAdapter | None = None, name: str | None = None) -> RelativePoseTask | None:
+                    adapt_reference: ReferenceAdapter | None = None, name: str | None = None,
+                    to_goal: bool = False) -> RelativePoseTask | None:
     """The transition task of a segment, or ``None`` for transit, and for transfer unless
-    it ends on a placement (``surface`` on ``support``). Its reference is the relative pose
-    along the planned trajectory, so it agrees with the posture task wherever the world is
-    as planned, and wins where it is not; ``adapt_reference`` may change it."""
-    if kind == "transit" or (kind == "transfer" and surface is None):
+    it ends on a placement (``surface`` on ``support``) or carries the object held by
+    ``gripper`` at ``handle`` to where the plan ends with it held (``to_goal``: the
+    object's pose in the world). Its reference is the relative pose along the planned
+    trajectory, so it agrees with the posture task wherever the world is as planned, and
+    wins where it is not; ``adapt_reference`` may change it."""
+    if kind == "transit" or (kind == "transfer" and surface is None and not to_goal):
         return None
     g = _named(scene.grippers, gripper, "gripper", kind)
     # a magnet moves with the robot gripper holding its object (``carrier``)
@@ -105,6 +108,10 @@ def transition_task(scene, kind: str, trajectory: JointTrajectory, gain: Gain, s
             frame_b = TaskFrame(other.name, other.frame_id)
         else:
             frame_b, mask = _handle_frame(scene, handle, holder, kind), scene.handles[handle].mask
+    elif kind == "transfer" and surface is None:  # the held object in the world
+        h = _named(scene.handles, handle, "handle", kind)
+        o = scene.objects[h.object]
+        frame_a, frame_b = TaskFrame("world", 0), TaskFrame(o.name, o.frame_id, (c or g).frame_id, (c or g).name)
     else:  # put, lift, a transfer ending on a placement: the held object's surface on the support
         obj = _named(scene.surfaces, surface, "object contact surface", kind)
         env = _named(scene.surfaces, support, "environment contact surface", kind)
@@ -131,14 +138,16 @@ def free_rotation_task(task: RelativePoseTask, holder: str | None) -> RelativePo
                    position_tolerance=math.inf, orientation_tolerance=math.inf)
 
 
-def system_levels(scene, nv: int, trajectory: JointTrajectory, settings: ControllerSettings) -> tuple[Level, ...]:
+def system_levels(scene, nv: int, trajectory: JointTrajectory, settings: ControllerSettings,
+                  stance: np.ndarray | None = None) -> tuple[Level, ...]:
     """The levels above the transition task: a standing robot's feet (each held where it
-    stands, equality) then its CoM in the support polygon (inequality); for other
+    stands at ``stance``, the configuration the segment starts from; the plan's init
+    without, equality) then its CoM in the support polygon (inequality); for other
     free-flyers the CoM task of :func:`system_tasks`. A mobile base's planned pose is
     :func:`base_levels`, under the transition task."""
     levels = []
     if getattr(scene, "balance", None):
-        feet, coms = balance_levels(scene, scene.model.createData(), scene.q_init)
+        feet, coms = balance_levels(scene, scene.model.createData(), scene.q_init if stance is None else stance)
         levels += [Level("feet", feet), Level("com", coms)]
     else:
         system = system_tasks(scene.model, nv)
@@ -191,7 +200,8 @@ def _busy_frames(scene, gripper: str | None, holder: str | None, carrier: str | 
 def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = None, handle: str | None = None,
                       holder: str | None = None, carrier: str | None = None, surface: str | None = None, support: str | None = None,
                       settings: ControllerSettings | None = None, start_time: float = 0.0, name: str | None = None,
-                      adapt_reference: ReferenceAdapter | None = None) -> TaskStack:
+                      adapt_reference: ReferenceAdapter | None = None, stance: np.ndarray | None = None,
+                      to_goal: bool = False) -> TaskStack:
     """The task stack of one segment of the plan.
 
     ``kind``: transit, grasp (or approach), transfer, release, put, lift, handover.
@@ -203,8 +213,10 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     ``surface`` meets the environment's ``support``. Gains, tolerances and the control
     rate come from ``settings`` (default: the problem's ``controller`` section).
     ``adapt_reference`` changes the transition task's planned reference (see
-    :func:`transition_task`). The stack and its task keep the kind as given (an
-    ``approach`` stays named so).
+    :func:`transition_task`). ``stance``: the composite configuration the segment starts
+    from, where a standing robot's feet are held (:func:`system_levels`); ``to_goal``: a
+    transfer servos the held object's world pose (:func:`transition_task`). The stack and
+    its task keep the kind as given (an ``approach`` stays named so).
     """
     given = kind
     kind = ALIASES.get(kind, kind)
@@ -214,10 +226,10 @@ def stack_for_segment(scene, kind: str, trajectory, *, gripper: str | None = Non
     traj = trajectory_of(scene, trajectory, start_time)
     nv = robot_velocity_count(scene)
     limits = JointLimits.from_model(scene.model, nv, 1.0 / settings.rate)
-    levels = list(system_levels(scene, nv, traj, settings))
+    levels = list(system_levels(scene, nv, traj, settings, stance))
     task = transition_task(scene, kind, traj, gain_from_settings(settings.transition_gain, settings.adaptive_gain), settings,
                            gripper=gripper, handle=handle, holder=holder, carrier=carrier, surface=surface, support=support,
-                           adapt_reference=adapt_reference, name=given)
+                           adapt_reference=adapt_reference, name=given, to_goal=to_goal)
     if task is not None:
         levels.append(Level("transition", (task,)))
         free = free_rotation_task(task, holder)

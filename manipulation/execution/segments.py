@@ -28,6 +28,7 @@ import numpy as np
 
 from manipulation.control.segments import segment_frames
 from manipulation.errors import ManipError
+from manipulation.execution.report import pose_error
 from manipulation.graph import ConstraintGraph, UnknownName
 
 Kind = Literal["transit", "approach", "grasp", "lift", "transfer", "put", "release", "handover"]
@@ -48,7 +49,9 @@ class SegmentRole:
     the gripper that holds the same object meanwhile (handover); ``surface``/``support``:
     the object's and the environment's contact surfaces of a lift, transfer or put;
     ``action``: what the gripper does (``grasp`` at the end, ``release`` at the start);
-    ``carrier``: the robot gripper that moves ``gripper`` when an object carries it."""
+    ``carrier``: the robot gripper that moves ``gripper`` when an object carries it;
+    ``to_goal``: a transfer that carries ``obj``, held by ``gripper`` alone, to where the
+    plan leaves it held (``carried_to_goal``)."""
 
     index: int
     transition: str
@@ -61,6 +64,7 @@ class SegmentRole:
     support: str | None = None
     action: Action | None = None
     carrier: str | None = None
+    to_goal: bool = False
 
 
 def classify(graph: ConstraintGraph, scene, plan) -> tuple[SegmentRole, ...]:
@@ -80,7 +84,34 @@ def classify(graph: ConstraintGraph, scene, plan) -> tuple[SegmentRole, ...]:
         if role.kind == "transfer" and role.action is None and after.kind == "put" and after.obj == role.obj:
             # bring the object above its place through the place task, whatever the grasp
             roles[k] = replace(role, surface=after.surface, support=after.support)
+    for k, role in enumerate(roles):
+        carried = carried_to_goal(graph, scene, plan, k) if role.kind == "transfer" and role.surface is None else None
+        if carried is not None:
+            roles[k] = replace(role, gripper=carried[0], handle=carried[1], obj=scene.handles[carried[1]].object, to_goal=True)
     return tuple(roles)
+
+
+END_MATCH = 1e-6  # m, rad: an object this close to its pose at the plan's end is there
+
+
+def carried_to_goal(graph: ConstraintGraph, scene, plan, k: int) -> tuple[str, str] | None:
+    """``(gripper, handle)`` when segment ``k`` (a transfer) carries an object with a goal,
+    held by one robot gripper, to the pose the plan ends with it in: nothing places such
+    an object but the hand (no support, no put), so its transfer servos the object's world
+    pose along the plan rather than leave it to the arm's posture, whose errors (a grasp
+    closed at the tolerance in the air, a wrist sagging at its torque limit) the object
+    would keep (romeo_placard)."""
+    seg = plan.segments[k]
+    grasps = graph.state(graph.transition(seg.transition).containing).grasps
+    end, last = np.asarray(seg.waypoints[-1]), np.asarray(plan.segments[-1].waypoints[-1])
+    for obj in scene.goal_objects:
+        holders = [(g, h) for g, h in grasps if scene.handles[h].object == obj]
+        if len(holders) != 1 or scene.grippers[holders[0][0]].on_object:
+            continue
+        dp, da = pose_error(scene.object_pose(end, obj), scene.object_pose(last, obj))
+        if dp < END_MATCH and da < END_MATCH:
+            return holders[0]
+    return None
 
 
 def _role(k: int, t, ends: tuple[str | None, str | None], f, scene) -> SegmentRole:

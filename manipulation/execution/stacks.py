@@ -39,7 +39,8 @@ def segment_stack(scene, role: SegmentRole, trajectory: JointTrajectory, q: np.n
 
     return stack_for_segment(scene, role.kind, trajectory, gripper=role.gripper, handle=role.handle,
                              holder=role.other_gripper, carrier=role.carrier, surface=role.surface, support=role.support,
-                             settings=settings, name=f"{role.index}:{role.transition}", adapt_reference=adapt)
+                             settings=settings, name=f"{role.index}:{role.transition}", adapt_reference=adapt, stance=q,
+                             to_goal=role.to_goal)
 
 
 def planned_stacks(scene, plan, roles: tuple[SegmentRole, ...]) -> list[TaskStack]:

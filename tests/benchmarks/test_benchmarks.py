@@ -81,6 +81,11 @@ def test_the_ur3_recovery_problem_is_ur3_box_table_with_eyes():
     seeing = load_problem(BENCH / "problems" / "ur3_box_table_camera.yaml").problem.model_dump()
     assert seeing["cameras"] and seeing["objects"]["box"]["markers"] and not bundled["cameras"]
     seeing["objects"]["box"]["markers"] = bundled["objects"]["box"]["markers"]
+    locked, init = bundled["robots"]["pr2"]["locked_joints"], seeing["init"]["robots"]["pr2"]
+    assert init.pop("head_tilt_joint") == locked["head_tilt_joint"]
+    for joint in ("head_pan_joint", "head_tilt_joint"):
+        assert joint not in seeing["robots"]["pr2"]["locked_joints"]
+        seeing["robots"]["pr2"]["locked_joints"][joint] = locked[joint]
     for key in ("name", "cameras"):
         seeing.pop(key), bundled.pop(key)
     assert seeing == bundled
@@ -109,8 +114,8 @@ def test_the_reach_oracle_proves_a_box_by_the_ur3_base_ungraspable_and_finds_gra
 
 def test_the_pr2_vision_problem_is_pr2_boxes_with_eyes():
     """benchmarks/problems/pr2_boxes_camera.yaml adds the head camera, a marker on the box
-    and the execution's vision settings to the bundled problem and changes nothing else:
-    its plans are pr2_boxes'."""
+    and the execution's vision settings to the bundled problem, and frees the head (pan
+    and tilt, for the gaze), tilted as pr2_boxes locks it at the start; nothing else."""
     from manipulation.spec import load_problem
 
     bundled = load_problem(BENCH.parent / "problems" / "pr2_boxes.yaml").problem.model_dump()
@@ -118,6 +123,11 @@ def test_the_pr2_vision_problem_is_pr2_boxes_with_eyes():
     assert seeing["cameras"]["head"]["parent"] == "pr2/wide_stereo_optical_frame" and not bundled["cameras"]
     assert seeing["objects"]["box"]["markers"] and seeing["execution"]["vision"]
     seeing["objects"]["box"]["markers"] = bundled["objects"]["box"]["markers"]
+    locked, init = bundled["robots"]["pr2"]["locked_joints"], seeing["init"]["robots"]["pr2"]
+    assert init.pop("head_tilt_joint") == locked["head_tilt_joint"]
+    for joint in ("head_pan_joint", "head_tilt_joint"):
+        assert joint not in seeing["robots"]["pr2"]["locked_joints"]
+        seeing["robots"]["pr2"]["locked_joints"][joint] = locked[joint]
     for key in ("name", "cameras", "execution"):
         seeing.pop(key), bundled.pop(key)
     assert seeing == bundled

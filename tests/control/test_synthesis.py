@@ -197,6 +197,51 @@ def test_a_camera_on_a_free_head_keeps_the_object_in_view():
         # the head the gaze turns off its plan does not hold a transfer back
         assert stack.levels[-1].tasks[0].exclude == (3, 4)
     assert "gaze" not in [lv.name for lv in stack_for_segment(pr2, "transit", traj).levels]
-    plain = scene_of("pr2_boxes")
-    assert "gaze" not in [lv.name for lv in stack_for_segment(plain, "grasp", JointTrajectory.constant(plain.model, plain.q_init, 0.0, 1.0),
-                                                              gripper="pr2/r_gripper", handle="box/side").levels]
+    for name, gripper, handle in (("pr2_boxes", "pr2/r_gripper", "box/side"), ("talos_box", "talos/right_gripper", "box/top")):
+        # no camera; a head locked, whose camera only the torso moves, which carries the hand too
+        other = scene_of(name)
+        still = stack_for_segment(other, "grasp", JointTrajectory.constant(other.model, other.q_init, 0.0, 1.0),
+                                  gripper=gripper, handle=handle)
+        assert "gaze" not in [lv.name for lv in still.levels]
+
+
+def test_a_standing_robot_holds_its_feet_where_the_segment_starts():
+    """The feet's references are the soles where they stand at ``stance`` (in the
+    simulator they settle into the floor's contact below the plan's init), the plan's
+    init without it."""
+    import pinocchio as pin
+
+    from manipulation.control.tasks.balance import FootContactTask
+
+    from .conftest import scene_of
+
+    talos = scene_of("talos_box")
+    traj = JointTrajectory.constant(talos.model, talos.q_init, 0.0, 1.0)
+    sunk = talos.q_init.copy()
+    sunk[2] -= 0.002  # the whole robot 2 mm lower
+    data = talos.model.createData()
+    for stance, q in ((None, talos.q_init), (sunk, sunk)):
+        stack = stack_for_segment(talos, "transit", traj, stance=stance)
+        feet = stack.levels[0].tasks
+        assert stack.levels[0].name == "feet" and all(isinstance(f, FootContactTask) for f in feet)
+        pin.framesForwardKinematics(talos.model, data, q)
+        for f in feet:
+            assert np.allclose(f.target.translation, data.oMf[f.frame_id].translation, atol=1e-12)
+
+
+def test_a_transfer_to_the_goal_servos_the_held_object_in_the_world():
+    """``to_goal``: the transfer's transition task is the object's pose in the world,
+    its frame carried by the gripper that holds it, along the plan."""
+    from .conftest import scene_of, state_at
+
+    romeo = scene_of("romeo_placard")
+    traj = JointTrajectory.constant(romeo.model, romeo.q_init, 0.0, 1.0)
+    assert "transition" not in [lv.name for lv in stack_for_segment(romeo, "transfer", traj).levels]
+    stack = stack_for_segment(romeo, "transfer", traj, gripper="romeo/l_hand", handle="placard/low", to_goal=True)
+    names = [lv.name for lv in stack.levels]
+    assert names == ["feet", "com", "transition", "posture"]
+    task = stack.levels[2].tasks[0]
+    assert isinstance(task, RelativePoseTask) and task.frame_a.frame_id == 0
+    assert task.frame_b.frame_id == romeo.objects["placard"].frame_id and task.frame_b.carrier_name == "romeo/l_hand"
+    assert np.allclose(task.compute_error(state_at(romeo, romeo.q_init, 0.5)), 0.0, atol=1e-9)  # as planned
+    assert stack.levels[-1].tasks[0].tolerance is None  # the object's pose decides completion

@@ -27,6 +27,21 @@ def test_transfer_to_preplace_places_the_object_as_the_put_does() -> None:
     transfer, put = roles[4], roles[5]
     assert (transfer.surface, transfer.support) == (put.surface, put.support) == ("box/bottom", "table/top")
     assert roles[3].surface is None  # preplace -> grasp: posture only
+    assert not any(r.to_goal for r in roles)  # the box ends on the table, placed by the put
+
+
+def test_an_object_the_plan_leaves_in_a_hand_is_carried_to_its_goal_in_the_world() -> None:
+    """romeo_placard ends with the placard in the left hand: its last transfer (a loop of
+    that state) servos the placard's world pose; the transfers while both hands hold it
+    (a closed chain) and the others do not."""
+    from manipulation.planning.planner import plan as run_planner
+
+    scene = scene_of("romeo_placard")
+    plan = run_planner(scene, "sequence", 0, 120.0)
+    roles = classify(graph_of("romeo_placard"), scene, plan)
+    assert [r.index for r in roles if r.to_goal] == [len(roles) - 1]
+    last = roles[-1]
+    assert (last.kind, last.gripper, last.handle, last.obj) == ("transfer", "romeo/l_hand", "placard/low", "placard")
 
 
 @pytest.mark.slow

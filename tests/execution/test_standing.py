@@ -158,19 +158,20 @@ def test_romeo_turns_the_placard_over_with_both_hands_on_its_own_feet():
     """romeo_placard (sequence, seed 0): the right hand takes the placard from the left,
     the left takes it back by its other handle, and the placard is turned by pi. Every
     weld takes and holds (no failure, nothing dropped), Romeo keeps its CoM 1 cm inside
-    its soles and its feet within 1 mm. The placard ends within 1 deg of its goal but
-    8 mm from it (the second handover closes 3 mm / 0.012 rad off, 35 cm from the
-    placard's centre, and the hand ends 4 mm off its plan, the wrists at their torque
-    limits): not a success yet (docs/execution.md)."""
+    its soles and its feet within 1 mm, and the placard ends within 5 mm / 3 deg of its
+    goal: the feet are held where they stand (not 2 mm above, where the plan's init has
+    them), and the last transfer servos the placard's pose in the world, which the left
+    hand carries to where the plan leaves it held (docs/execution.md)."""
     romeo = scene_of("romeo_placard")
     plan = run_planner(romeo, "sequence", 0, 120.0)
     roles = classify(graph_of("romeo_placard"), romeo, plan)
     assert [r.kind for r in roles].count("handover") == 2
+    assert roles[-1].kind == "transfer" and roles[-1].to_goal and roles[-1].gripper == "romeo/l_hand"
     report, _ = execute(romeo, plan, roles, ExecutionOptions(vision=False))
     assert report.failure is None, report.failure
     placard = report.objects["placard"]
     assert not placard.dropped
-    assert placard.angle_error < np.deg2rad(1.0) and placard.position_error < 0.012
+    assert placard.position_error < POSITION_TOLERANCE and placard.angle_error < ANGLE_TOLERANCE and report.success
     for seg in report.segments:
         figures = seg.roots["romeo"]
         assert figures["com_margin"] > 0.01 and figures["foot_slip_mm"] < 1.0 and figures["foot_tilt_deg"] < 1.0

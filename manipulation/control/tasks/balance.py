@@ -2,7 +2,10 @@ r"""Balance of a standing robot, the top of its stacks: each foot's pose held (e
 and its centre of mass over the support polygon (inequality).
 
 Feet: :math:`e = \log_6({}^oM_f^{*-1}\,{}^oM_f)`, :math:`J = J_{\log_6}\,J_f` with
-:math:`{}^oM_f^*` the foot's pose at init (the plan keeps it there, ``fixed_feet``).
+:math:`{}^oM_f^*` the foot's pose where it stands as the segment starts (the plan keeps it
+at its init, ``fixed_feet``; in the simulator the soles settle 1 to 2 mm into the floor's
+contact under the robot's weight, and a reference at the plan's init, which no leg motion
+can reach, pulled the whole body: romeo_placard stood about 5 mm below its plan).
 
 Centre of mass: with :math:`r(q)` the CoM of the robot's own bodies in the first foot's
 frame (``constraints/com.py``) and :math:`N p \le b` the support polygon shrunk by the
@@ -95,7 +98,8 @@ class ComInSupportTask(SystemTask):
 
 
 def balance_levels(scene, data: pin.Data, q_init: np.ndarray) -> tuple[tuple[SystemTask, ...], tuple[SystemTask, ...]]:
-    """The feet tasks (every standing robot's feet at their pose at ``q_init``) and the CoM
+    """The feet tasks (every standing robot's feet at their pose at ``q_init``: the plan's
+    init, or where the segment starts) and the CoM
     tasks (their CoM in their support polygon shrunk by the margin) of a scene."""
     feet, coms = [], []
     pin.framesForwardKinematics(scene.model, data, q_init)
