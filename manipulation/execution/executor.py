@@ -61,6 +61,8 @@ WELD_REACH = (0.01, 0.1)  # m, rad: a weld closes only on a handle this close to
 DROP_DISTANCE = (0.02, 0.35)  # m, rad: a held object this far from where it was grasped has slipped out
 LIMIT_MARGIN = 0.01  # rad or m past a position limit that counts as hitting it
 WINDUP = 0.05  # largest gap kept between the integrated joint reference and the joints
+REST_SPEED = 0.005  # rad/s, m/s: a robot whose joints and root move no faster ...
+REST_TIME = 0.1  # s ... for this long is at rest
 TRACKED_KINDS = ("approach", "grasp")  # segments whose task needs the pose of an object not held
 
 
@@ -336,6 +338,7 @@ class Executor:
                     queue = self.recovery.recover(alarmed.alarm, role, seg, queue)
                     self._previous = None
             self._hold(self.execution.settle_time)
+            self._settle()
         except (_Stop, RecoveryStop) as stop:
             self.report.failure = stop.failure
         self.report.disturbances = [{"t": t, "what": text} for t, text in self.schedule.applied]
@@ -511,6 +514,21 @@ class Executor:
             q, _ = self._composite(self.sim.configuration(), ())
             out = self.controller.step(q, self.t)
             self._advance(out.qdot)
+
+    def _settle(self) -> None:
+        """Keep holding until the robot is at rest (no velocity variable of its joints and
+        root, as its encoders and IMU give them, above :data:`REST_SPEED` for
+        :data:`REST_TIME`: one low reading may be a swing's turning point), at most
+        ``max_extra_time``: an arm whose servo is at its torque limit swings when the
+        motion stops (Romeo's left wrist yaw under the placard: a 0.3 s swing that carried
+        the placard from 0.6 to 2.9 mm off its goal and back to 0.5 mm), and the run is
+        judged once the robot is still."""
+        end, still = self.t + self.options.max_extra_time, 0.0
+        while self.t < end and still < REST_TIME:
+            q, _ = self._composite(self.sim.configuration(), ())
+            self._advance(self.controller.step(q, self.t).qdot)
+            moving = np.abs(self.sim.velocity()[: self._nv]).max(initial=0.0) > REST_SPEED
+            still = 0.0 if moving else still + self.dt
 
     def _advance(self, qdot: np.ndarray) -> None:
         self.schedule.step(self.t, self._segment)
