@@ -92,3 +92,25 @@ def test_a_wall_across_the_planned_drive_stops_the_run_as_a_base_collision(tmp_p
     assert report.failure is not None and report.failure.reason == "base_collision", report.failure
     assert report.failure.task == "base:pr2/root_joint" and "wall/" in report.failure.message
     assert not report.success
+
+
+@pytest.mark.slow
+def test_pr2_s_head_keeps_the_box_in_view_and_the_box_is_grasped_where_it_is() -> None:
+    """pr2_boxes_camera, the box moved 2 cm, -1.5 cm and 10 deg: the gaze turns the head so
+    that the camera sees the marker until the grasp closes (the estimate at the end of the
+    approach and of the grasp is a detection, not a held one), and the box ends within
+    5 mm / 3 deg of its goal."""
+    from manipulation.graph import compile_graph
+    from manipulation.execution.perturbation import Perturbation
+    from manipulation.planning.planner import plan as run_planner
+
+    scene = build_scene(load_problem(PROBLEMS.parent / "benchmarks" / "problems" / "pr2_boxes_camera.yaml"))
+    plan = run_planner(scene, "sequence", 0, scene.problem.planner.timeout)
+    roles = classify(compile_graph(scene), scene, plan)
+    moved = (Perturbation("box", 0.02, -0.015, np.radians(10.0)),)
+    report, _ = execute(scene, plan, roles, ExecutionOptions(vision=True, perturbations=moved))
+    assert report.failure is None and report.success, report.failure
+    seen = [seg for seg in report.segments if seg.kind in ("approach", "grasp")]
+    assert seen and all(seg.vision == {"box": "vision"} for seg in seen)
+    gaze = [seg.task_errors["gaze:head->box/top"]["norm"] for seg in report.segments if "gaze:head->box/top" in seg.task_errors]
+    assert len(gaze) >= 6 and max(gaze) < 0.05  # rad: the marker near the image's centre at every segment's end
