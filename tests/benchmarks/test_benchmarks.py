@@ -81,11 +81,6 @@ def test_the_ur3_recovery_problem_is_ur3_box_table_with_eyes():
     seeing = load_problem(BENCH / "problems" / "ur3_box_table_camera.yaml").problem.model_dump()
     assert seeing["cameras"] and seeing["objects"]["box"]["markers"] and not bundled["cameras"]
     seeing["objects"]["box"]["markers"] = bundled["objects"]["box"]["markers"]
-    locked, init = bundled["robots"]["pr2"]["locked_joints"], seeing["init"]["robots"]["pr2"]
-    assert init.pop("head_tilt_joint") == locked["head_tilt_joint"]
-    for joint in ("head_pan_joint", "head_tilt_joint"):
-        assert joint not in seeing["robots"]["pr2"]["locked_joints"]
-        seeing["robots"]["pr2"]["locked_joints"][joint] = locked[joint]
     for key in ("name", "cameras"):
         seeing.pop(key), bundled.pop(key)
     assert seeing == bundled
