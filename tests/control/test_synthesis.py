@@ -170,3 +170,78 @@ def test_a_mobile_base_follows_its_planned_pose_under_the_transition():
     ep = base.linear_equation(state_at(pr2, pin.integrate(pr2.model, q, h * dq), 1.0))[2]
     em = base.linear_equation(state_at(pr2, pin.integrate(pr2.model, q, -h * dq), 1.0))[2]
     assert np.allclose((ep - em) / (2 * h), J @ dq[: J.shape[1]], atol=1e-6)
+
+
+def test_a_camera_on_a_free_head_keeps_the_object_in_view():
+    """PR2's head camera: a gaze level (pan and tilt) on the box's marker under the
+    transition in every segment that has an object, none in a transit, none for a robot
+    whose camera is fixed or absent (pr2_boxes)."""
+    from manipulation.control.tasks.gaze import GazeTask
+    from manipulation.scene import build_scene
+    from manipulation.spec import load_problem
+
+    from .conftest import PROBLEMS, scene_of
+
+    pr2 = build_scene(load_problem(PROBLEMS.parent / "benchmarks" / "problems" / "pr2_boxes_camera.yaml"))
+    traj = JointTrajectory.constant(pr2.model, pr2.q_init, 0.0, 1.0)
+    for kind in ("grasp", "release", "transfer"):
+        stack = stack_for_segment(pr2, kind, traj, gripper="pr2/r_gripper", handle="box/side")
+        names = [lv.name for lv in stack.levels]
+        # under the transition task (a transfer not ending on a placement has none), over the base and posture
+        assert names == (["gaze"] if kind == "transfer" else ["transition", "gaze"]) + ["base", "posture"]
+        (gaze,) = stack.levels[names.index("gaze")].tasks
+        assert isinstance(gaze, GazeTask) and gaze.name == "gaze:head->box/top"
+        described = json.loads(stacks_to_json([stack]))["stacks"][0]["levels"]
+        (task,) = next(lv for lv in described if lv["name"] == "gaze")["tasks"]
+        assert task["type"] == "gaze" and task["camera"] == "head" and task["velocity_columns"] == [3, 4]
+        # the head the gaze turns off its plan does not hold a transfer back
+        assert stack.levels[-1].tasks[0].exclude == (3, 4)
+    assert "gaze" not in [lv.name for lv in stack_for_segment(pr2, "transit", traj).levels]
+    for name, gripper, handle in (("pr2_boxes", "pr2/r_gripper", "box/side"), ("talos_box", "talos/right_gripper", "box/top")):
+        # no camera; a head locked, whose camera only the torso moves, which carries the hand too
+        other = scene_of(name)
+        still = stack_for_segment(other, "grasp", JointTrajectory.constant(other.model, other.q_init, 0.0, 1.0),
+                                  gripper=gripper, handle=handle)
+        assert "gaze" not in [lv.name for lv in still.levels]
+
+
+def test_a_standing_robot_holds_its_feet_where_the_segment_starts():
+    """The feet's references are the soles where they stand at ``stance`` (in the
+    simulator they settle into the floor's contact below the plan's init), the plan's
+    init without it."""
+    import pinocchio as pin
+
+    from manipulation.control.tasks.balance import FootContactTask
+
+    from .conftest import scene_of
+
+    talos = scene_of("talos_box")
+    traj = JointTrajectory.constant(talos.model, talos.q_init, 0.0, 1.0)
+    sunk = talos.q_init.copy()
+    sunk[2] -= 0.002  # the whole robot 2 mm lower
+    data = talos.model.createData()
+    for stance, q in ((None, talos.q_init), (sunk, sunk)):
+        stack = stack_for_segment(talos, "transit", traj, stance=stance)
+        feet = stack.levels[0].tasks
+        assert stack.levels[0].name == "feet" and all(isinstance(f, FootContactTask) for f in feet)
+        pin.framesForwardKinematics(talos.model, data, q)
+        for f in feet:
+            assert np.allclose(f.target.translation, data.oMf[f.frame_id].translation, atol=1e-12)
+
+
+def test_a_transfer_to_the_goal_servos_the_held_object_in_the_world():
+    """``to_goal``: the transfer's transition task is the object's pose in the world,
+    its frame carried by the gripper that holds it, along the plan."""
+    from .conftest import scene_of, state_at
+
+    romeo = scene_of("romeo_placard")
+    traj = JointTrajectory.constant(romeo.model, romeo.q_init, 0.0, 1.0)
+    assert "transition" not in [lv.name for lv in stack_for_segment(romeo, "transfer", traj).levels]
+    stack = stack_for_segment(romeo, "transfer", traj, gripper="romeo/l_hand", handle="placard/low", to_goal=True)
+    names = [lv.name for lv in stack.levels]
+    assert names == ["feet", "com", "transition", "posture"]
+    task = stack.levels[2].tasks[0]
+    assert isinstance(task, RelativePoseTask) and task.frame_a.frame_id == 0
+    assert task.frame_b.frame_id == romeo.objects["placard"].frame_id and task.frame_b.carrier_name == "romeo/l_hand"
+    assert np.allclose(task.compute_error(state_at(romeo, romeo.q_init, 0.5)), 0.0, atol=1e-9)  # as planned
+    assert stack.levels[-1].tasks[0].tolerance is None  # the object's pose decides completion
