@@ -42,10 +42,21 @@ class Timeout(Exception):
     """The deadline passed (turned into :class:`PlanningFailed` with the diagnostic)."""
 
 
+@dataclass
+class _Checking:
+    """One way of checking a scene's paths (exact shapes or convex hulls): the validator,
+    its views keeping the security margin, and whether the transitions' views, rigid pairs
+    and bounds are built yet (:meth:`PlanningProblem._warm_up`)."""
+
+    validator: SegmentValidator
+    views: MarginViews
+    warm: bool = False
+
+
 @dataclass(frozen=True)
 class _Setup:
     """What a plan needs that depends on the scene only: the graph, its constraint sets
-    (every shape built), the exact and the convex-hull validators. Built once per scene
+    (every shape built), the exact and the convex-hull checking. Built once per scene
     and shared by its plans, as HPP builds its graph once for many ``solve()`` calls:
     0.1-0.35 s per plan on the bundled problems, several times the solve itself on the
     small ones (and the margin views of each transition, 3 ms a plan on ur3_box_table).
@@ -54,13 +65,11 @@ class _Setup:
 
     graph: ConstraintGraph
     constraints: GraphConstraints
-    exact: SegmentValidator
-    hulls: SegmentValidator
-    margin_views: dict[int, MarginViews]  # per validator (id): its views keeping the security margin
+    exact: _Checking
+    hulls: _Checking
     # per transition, the pairs its leaves keep rigid and their span (PlanningProblem.rigid_pairs)
     rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
     joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
-    warm: list[int] = field(default_factory=list)  # the validators (id) whose transitions are set up
 
     @classmethod
     def of(cls, scene: Scene, graph: ConstraintGraph) -> "_Setup":
@@ -68,7 +77,7 @@ class _Setup:
         gc.warm_up()
         step = scene.problem.planner.collision_step
         exact, hulls = SegmentValidator(scene, step), ContinuousValidator(with_convex_hulls(scene), step)
-        return cls(graph, gc, exact, hulls, {id(v): MarginViews(scene, graph, v) for v in (exact, hulls)})
+        return cls(graph, gc, *(_Checking(v, MarginViews(scene, graph, v)) for v in (exact, hulls)))
 
 
 _SETUPS: dict[int, _Setup] = {}
@@ -103,7 +112,7 @@ class PlanningProblem:
     @classmethod
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
         setup = _setup_of(scene) if graph is None else _Setup.of(scene, graph)
-        graph, gc, exact = setup.graph, setup.constraints, setup.exact
+        graph, gc, exact = setup.graph, setup.constraints, setup.exact.validator
         _refuse_collisions(scene, exact)
         start_state, q_start = _state_of(scene, graph, gc, scene.q_init, "init", compare=None)
         compare = _goal_slots(scene)
@@ -113,13 +122,13 @@ class PlanningProblem:
         if contacts:
             raise BadStartOrGoal(_collision_message(exact, q_start, "init", contacts))
         # plan with convex hulls unless they make the start collide (a concave part in use)
-        validator = setup.hulls if setup.hulls.is_free(q_start) else exact
-        pp = cls(scene, graph, gc, validator, np.random.default_rng(seed), time.monotonic() + timeout,
-                 q_start, start_state, goal_state, q_goal, setup.margin_views[id(validator)],
+        checking = setup.hulls if setup.hulls.validator.is_free(q_start) else setup.exact
+        pp = cls(scene, graph, gc, checking.validator, np.random.default_rng(seed), time.monotonic() + timeout,
+                 q_start, start_state, goal_state, q_goal, checking.views,
                  _rigid=setup.rigid, _joints_of_pairs=setup.joints_of_pairs)
-        if id(validator) not in setup.warm:
+        if not checking.warm:
             pp._warm_up()
-            setup.warm.append(id(validator))
+            checking.warm = True
         pp._refuse_start_within_margin()
         return pp
 
