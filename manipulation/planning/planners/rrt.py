@@ -164,6 +164,8 @@ class ManipulationRRT:
         self._holding = {tuple(g): [s.name for s in self.graph.states if tuple(g) in s.grasps]
                          for t in self.graph.transitions if t.grasp is not None for g in [t.grasp]}
         self._chains = [t for t in self.graph.transitions if t.is_waypoint_transition and not t.name.endswith("_ls")]
+        # chain waypoints solved by _connect_across, by (chain, leaf of its first waypoint, other node)
+        self._waypoints_memo: dict[tuple[str, bytes, bytes], list[np.ndarray] | None] = {}
 
     def _goal_root(self) -> np.ndarray | None:
         pp = self.pp
@@ -497,21 +499,44 @@ class ManipulationRRT:
         on their leaves, or ``None``."""
         pp, ex = self.pp, self.extender
         subs = [self.graph.transition(n) for n in t.chain]
-        tolerance = 10 * pp.settings.error_threshold
-        waypoints, previous = [], qa
-        for e in subs[:-1]:
-            cs = pp.constraints.target(e.name, previous)
-            w = qb.copy() if cs.is_satisfied(qb, tolerance) else pp.project(cs, qb, e.name)
-            if w is None or not ex.visibility.accepts(e.target, w):
-                return None
-            waypoints.append(w)
-            previous = w
-        if not pp.constraints.path(subs[-1].name, previous).is_satisfied(qb, tolerance):
+        waypoints = self._chain_waypoints(t, subs, qa, qb)
+        if waypoints is None:
             return None
         gripper = pp.scene.grippers[t.grasp[0]]
         ex._robot = None if gripper.on_object else gripper.robot
         crossed = ex._motions(subs, [qa] + waypoints + [qb])
         return None if crossed is None else self._straight_pending(crossed)
+
+    def _chain_waypoints(self, t: Transition, subs: list[Transition], qa: np.ndarray,
+                         qb: np.ndarray) -> list[np.ndarray] | None:
+        """The waypoints of chain ``t`` between ``qa`` and ``qb``, each projected from
+        ``qb`` on the leaf through the previous one, or ``None``. They depend on ``qa``
+        only through the leaf its first waypoint lies on, so that they are solved once per
+        (chain, that leaf, ``qb``): the nodes of a tree that moved the robot alone share
+        their leaves (an object left where it lies), and each meets the same nearest nodes of the
+        other tree (on dual_arm_handover 60 % of the attempts repeat one, most of them a
+        projection that fails; a memo hit draws nothing from the planner's generator, so
+        the plans are the same)."""
+        pp, ex = self.pp, self.extender
+        tolerance = 10 * pp.settings.error_threshold
+        if len(subs) < 2:  # no waypoint: the check depends on qa's own leaf
+            return [] if pp.constraints.path(subs[0].name, qa).is_satisfied(qb, tolerance) else None
+        first = pp.constraints.target(subs[0].name, qa)
+        key = (t.name, first.rhs_vector().tobytes(), qb.tobytes())
+        if key in self._waypoints_memo:
+            return self._waypoints_memo[key]
+        waypoints: list[np.ndarray] | None = []
+        for e in subs[:-1]:
+            cs = pp.constraints.target(e.name, waypoints[-1]) if waypoints else first
+            w = qb.copy() if cs.is_satisfied(qb, tolerance) else pp.project(cs, qb, e.name)
+            if w is None or not ex.visibility.accepts(e.target, w):
+                waypoints = None
+                break
+            waypoints.append(w)
+        if waypoints is not None and not pp.constraints.path(subs[-1].name, waypoints[-1]).is_satisfied(qb, tolerance):
+            waypoints = None
+        self._waypoints_memo[key] = waypoints
+        return waypoints
 
     def _reversed_all(self, link: list[Segment]) -> list[Segment]:
         """``link`` travelled backwards."""
