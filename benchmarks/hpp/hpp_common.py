@@ -228,6 +228,7 @@ def solve_runs(problem_name: str, planner_kind: str, planner, problem, graph, q_
             if verify_model is not None:
                 run["check"] = path_check(path, problem, verify_model)
         run["nodes"] = len(planner.roadmap().nodes())
+        run["components"] = planner.roadmap().numberConnectedComponents()  # pyhpp does not list the edges
         results.append(run)
         print("RUN " + json.dumps(run), flush=True)
     times = [r["time_s"] for r in results if r["success"]]

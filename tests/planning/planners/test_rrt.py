@@ -65,3 +65,29 @@ def test_every_state_of_a_tree_is_extended_each_iteration():
     assert tree.states() == [pp.start_state, t.target]
     assert tree.nearest(q, rrt.weights, t.target) == deep
     assert tree.nodes[tree.nearest(q, rrt.weights, pp.start_state)].state == pp.start_state
+
+
+def test_chain_waypoints_are_solved_once_per_leaf_and_other_node():
+    # the waypoints of a connection across a chain depend on the new node only through
+    # the leaf of its first waypoint: a second node that moved the robot alone (the box
+    # where it lies) reuses them, and they are those a fresh solve finds
+    pp = PlanningProblem.of(scene_of("ur3_box_table"), 0, 60.0)
+    rrt = ManipulationRRT(pp)
+    t, held = _grasp_end(rrt, pp.q_start)
+    subs = [pp.graph.transition(n) for n in t.chain]
+    first = rrt._chain_waypoints(t, subs, pp.q_start, held)
+    assert first is not None and len(first) == len(subs) - 1
+    moved = pp.random_robot(pp.q_start)  # the robot elsewhere, the box where it lies
+    assert len(rrt._waypoints_memo) == 1
+    again = rrt._chain_waypoints(t, subs, moved, held)
+    assert len(rrt._waypoints_memo) == 1 and again is first
+    fresh = ManipulationRRT(pp)._chain_waypoints(t, subs, moved, held)
+    assert all(np.array_equal(a, b) for a, b in zip(fresh, first))
+    # another leaf (the box moved) is solved on its own: its first waypoint has the box
+    # where that node has it
+    box = moved.copy()
+    i = pp.scene.objects["box"].idx_q
+    box[i] += 0.05
+    other = rrt._chain_waypoints(t, subs, box, held)
+    assert len(rrt._waypoints_memo) == 2
+    assert other is not None and np.allclose(other[0][i:i + 3], box[i:i + 3], atol=1e-6)
