@@ -3,6 +3,9 @@ colliding configuration names."""
 
 from __future__ import annotations
 
+import dataclasses
+
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -110,3 +113,58 @@ def test_no_pair_inside_one_object_or_between_environment_bodies(any_scene: Scen
         a, b = owners[p.first], owners[p.second]
         assert not (kinds[a] == kinds[b] == "environment")
         assert a != b or kinds[a] == "robot"
+
+
+def _pairwise_free(checker: CollisionChecker, q: np.ndarray) -> bool:
+    return not pin.computeCollisions(checker.model, checker.data, checker.geom, checker.gdata, q, True)
+
+
+def test_broad_phase_answers_as_the_pairwise_loop(dual: Scene) -> None:
+    # margins set and pairs switched off after the checker is built: the broad phase
+    # grows its boxes by the margins and skips the pairs at each query
+    checker = CollisionChecker(dual)
+    assert checker._broad is not None
+    rng = np.random.default_rng(3)
+    for margin, off in ((0.0, 0), (0.02, 0), (0.05, 40)):
+        active = np.ones(len(dual.geom.collisionPairs), dtype=bool)
+        active[rng.choice(active.size, off, replace=False)] = False
+        checker.set_active_pairs(active)
+        for req in checker.gdata.collisionRequests:
+            req.security_margin = margin
+        answers = []
+        for scale in (0.02, 0.1, 0.4):
+            for _ in range(60):
+                q = pin.integrate(dual.model, dual.q_init, rng.normal(size=dual.model.nv) * scale)
+                answers.append(checker.is_collision_free(q))
+                assert answers[-1] == _pairwise_free(checker, q)
+        assert 0 < sum(answers) < len(answers)  # both answers were put to the test
+
+
+def test_broad_phase_keeps_the_margin_and_skips_pairs_switched_off(ur3: Scene) -> None:
+    checker = CollisionChecker(ur3)
+    above = with_object_at(ur3, ur3.q_init, "box", [0.25, 0.05, 0.02 + 0.005])  # 5 mm over the top
+    assert checker.is_collision_free(above)
+    for req in checker.gdata.collisionRequests:
+        req.security_margin = 0.01
+    assert not checker.is_collision_free(above)
+    for req in checker.gdata.collisionRequests:
+        req.security_margin = 0.0
+    into = with_object_at(ur3, ur3.q_init, "box", [0.25, 0.05, 0.01])
+    active = np.ones(len(ur3.geom.collisionPairs), dtype=bool)
+    active[checker.pair_indices_between("box", "table")] = False
+    assert not checker.is_collision_free(into)
+    checker.set_active_pairs(active)
+    assert checker.is_collision_free(into)
+
+
+def test_a_flat_geometry_is_checked_pair_by_pair(ur3: Scene) -> None:
+    # pinocchio's broad phase drops a box without volume from every pair: such a scene
+    # is answered by the pairwise loop
+    geom = ur3.geom.copy()
+    table = geom.geometryObjects[geom.getGeometryId("table/shape")]
+    table.geometry = coal.Box(1.0, 1.0, 0.0)
+    flat = dataclasses.replace(ur3, geom=geom)
+    checker = CollisionChecker(flat)
+    assert checker._broad is None
+    top = float(table.placement.translation[2])
+    assert not checker.is_collision_free(with_object_at(flat, flat.q_init, "box", [*table.placement.translation[:2], top]))
