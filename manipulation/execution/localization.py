@@ -69,7 +69,7 @@ def localize(scene, sim, q: np.ndarray, obj: str, frames: int = FRAMES) -> Local
     fits, most = [], 0
     for cam in scene.cameras.values():
         K = Intrinsics.from_mujoco(sim.model, sim.mj.camera_ids[cam.name])
-        detector = MarkerDetector(markers.values(), K)
+        detector = MarkerDetector(markers.values(), K, "edges")
         T_wc = data.oMf[cam.frame_id] if cam.parent is not None else sim.camera_pose(cam.name)
         for _ in range(frames):
             seen = detector.detect(sim.render(cam.name), T_wc, expected)

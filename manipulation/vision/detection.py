@@ -34,15 +34,19 @@ import pinocchio as pin
 
 from manipulation.scene.frames import MarkerFrame
 from manipulation.vision.camera import Intrinsics
-from manipulation.vision.markers import dictionary, marker_corners
+from manipulation.vision.markers import dictionary, marker_corners, modules
 
-Refinement = Literal["apriltag", "subpix", "none"]
+Refinement = Literal["apriltag", "subpix", "none", "edges"]
 _REFINEMENT = {
     "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG,
     "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
     "none": cv2.aruco.CORNER_REFINE_NONE,
+    "edges": cv2.aruco.CORNER_REFINE_APRILTAG,  # then the edges' lines (edge_corners)
 }
-_CORNER_OFFSET = {"apriltag": 0.5, "subpix": 0.0, "none": 0.0}  # pixels to subtract
+_CORNER_OFFSET = {"apriltag": 0.5, "subpix": 0.0, "none": 0.0, "edges": 0.5}  # pixels to subtract
+EDGE_SPAN = (0.15, 0.85)  # the part of a side whose edge points fit its line: clear of the corners
+EDGE_WINDOW = 2.5  # pixels each side of a side's line searched for its edge, at most (less for small cells)
+EDGE_PASSES = 2  # fits of the four lines, each around the corners of the previous one
 SMALL = 160  # pixels: a window this size at most (the marker about a fifth of it) is searched again upsampled
 UPSAMPLE = (2, 3)  # factors tried in turn on a small window where an expected marker was not found
 
@@ -65,6 +69,51 @@ class MarkerObservation:
         """The world pose of the body carrying the marker, ``body_marker`` being the
         marker's pose on that body."""
         return self.world_marker * body_marker.inverse()
+
+
+def edge_corners(gray: np.ndarray, corners: np.ndarray, cells: int) -> np.ndarray:
+    """The corners (4, 2) of a marker's black square as the intersections of the lines
+    fitted to its four outer edges, from ``corners`` (4, 2) found near them; ``cells``
+    across the square.
+
+    A corner refined on its own (AprilTag's quad fit, a saddle point) rests on the few
+    pixels around it; a side's line fitted to an edge point on every pixel row along it
+    averages the rendering's sub-pixel noise over the whole side. Each edge point is the
+    centroid of the squared intensity gradient along the side's normal (bilinear samples
+    a quarter pixel apart) within a window narrower than half a cell, so that the next
+    edge, inside the code or at the plate's rim, stays out of it."""
+    g = gray.astype(np.float32)
+    c = np.asarray(corners, dtype=float)
+    for _ in range(EDGE_PASSES):
+        side = float(np.mean(np.linalg.norm(c - np.roll(c, -1, axis=0), axis=1)))
+        half = min(EDGE_WINDOW, 0.45 * side / cells)
+        lines = [_edge_line(g, c[i], c[(i + 1) % 4], half) for i in range(4)]
+        c = np.array([_intersection(lines[i - 1], lines[i]) for i in range(4)])
+    return c
+
+
+def _edge_line(g: np.ndarray, a: np.ndarray, b: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """A point and the direction of the line fitted (total least squares) to the edge
+    points between ``a`` and ``b``."""
+    length = float(np.linalg.norm(b - a))
+    d = (b - a) / length
+    n = np.array([-d[1], d[0]])
+    t = np.linspace(*EDGE_SPAN, max(int(length * (EDGE_SPAN[1] - EDGE_SPAN[0])), 4))
+    s = np.arange(-half, half + 1e-9, 0.25)
+    pts = (a + t[:, None, None] * (b - a) + s[None, :, None] * n).astype(np.float32)
+    profile = cv2.remap(g, np.ascontiguousarray(pts[..., 0]), np.ascontiguousarray(pts[..., 1]), cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+    w = np.diff(profile, axis=1) ** 2
+    offset = (w * (0.5 * (s[1:] + s[:-1]))).sum(axis=1) / np.maximum(w.sum(axis=1), 1e-9)
+    edge = a + t[:, None] * (b - a) + offset[:, None] * n
+    centre = edge.mean(axis=0)
+    return centre, np.linalg.svd(edge - centre)[2][0]
+
+
+def _intersection(l1: tuple[np.ndarray, np.ndarray], l2: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    (p1, d1), (p2, d2) = l1, l2
+    u = np.linalg.solve(np.column_stack([d1, -d2]), p2 - p1)
+    return p1 + u[0] * d1
 
 
 def _se3(rvec: np.ndarray, tvec: np.ndarray) -> pin.SE3:
@@ -162,6 +211,8 @@ class MarkerDetector:
                 mk = self._by_code.get((name, int(marker_id)))
                 if mk is not None:
                     out[mk.name] = c.reshape(4, 2).astype(float) - _CORNER_OFFSET[self.refinement]
+        if self.refinement == "edges":
+            out = {name: edge_corners(gray, c, modules(self._by_name[name].dictionary)) for name, c in out.items()}
         return out
 
     def pose(self, marker: str, pixels: np.ndarray, camera_pose: pin.SE3 | None = None) -> MarkerObservation | None:
