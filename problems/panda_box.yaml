@@ -28,7 +28,7 @@ objects:
     contact_surfaces:
       bottom: {polygon: [[-0.025, -0.025, -0.025], [-0.025, 0.025, -0.025], [0.025, 0.025, -0.025], [0.025, -0.025, -0.025]]}
     markers:
-      top: {dictionary: DICT_4X4_50, id: 7, size: 0.04, pose: {xyz: [0, 0, 0.025]}}  # 5 mm white border
+      top: {dictionary: DICT_4X4_50, id: 7, size: 0.04, pose: {xyz: [0, 0, 0.025]}}  # 6.7 mm white border (one cell)
 environment:
   table:
     shape: {type: box, size: [0.6, 1.0, 0.04]}

@@ -37,7 +37,7 @@ objects:
     contact_surfaces:
       bottom: {polygon: [[-0.025, -0.025, -0.025], [-0.025, 0.025, -0.025], [0.025, 0.025, -0.025], [0.025, -0.025, -0.025]]}
     markers:
-      top: {dictionary: DICT_4X4_50, id: 3, size: 0.04, pose: {xyz: [0, 0, 0.025]}}  # 5 mm white border
+      top: {dictionary: DICT_4X4_50, id: 3, size: 0.04, pose: {xyz: [0, 0, 0.025]}}  # 6.7 mm white border (one cell)
 environment:
   floor:
     shape: {type: box, size: [3, 3, 0.02]}

@@ -2,10 +2,17 @@
 a marker (its black square plus a white quiet zone), as the simulation textures it.
 
 A marker of side ``size`` is the black square of ``modules`` x ``modules`` cells (the
-code and its one-cell black border). The plate adds a white quiet zone of about
+code and its one-cell black border). The plate adds a white quiet zone of at least
 ``QUIET_ZONE * size`` on each side. Its image is ``TEXTURE_PIXELS`` wide, a power of
 two: GL's mipmaps of other sizes round odd levels down, which shrinks the marker by up
-to a pixel of the level and biases the estimated distance by a few millimetres.
+to a pixel of the level and biases the estimated distance by a few millimetres. Every
+edge of the square and of its cells lies on a multiple of ``ALIGN`` texels, so on texel
+boundaries of the mip levels up to log2(ALIGN): a mip level box-filters the texture, and
+an edge inside one of its texels comes back from the bilinear lookup displaced towards
+the white side by up to a tenth of that texel. With 68-texel cells (52-texel margins) the
+black squares of tiago_panel's markers, seen at 2 m from 35-46 pixels, rendered 0.1-0.2
+pixel too large, mostly at their top and bottom edges, which tilted the fitted panel by
+2-3 mrad about its horizontal axis: 0.4 mm at holes 22 cm above the markers.
 """
 
 from __future__ import annotations
@@ -26,7 +33,8 @@ DICTIONARIES = {
     "DICT_APRILTAG_25h9": cv2.aruco.DICT_APRILTAG_25h9,
     "DICT_APRILTAG_36h11": cv2.aruco.DICT_APRILTAG_36h11,
 }
-QUIET_ZONE = 0.125  # white margin on each side, as a fraction of the marker side
+QUIET_ZONE = 0.125  # white margin on each side, at least, as a fraction of the marker side
+ALIGN = 16  # texels: the cells' edges on the texel grid of the mip levels up to the 4th
 BORDER_BITS = 1
 TEXTURE_PIXELS = 512
 
@@ -56,12 +64,12 @@ class MarkerPlate:
 
 
 def marker_plate(name: str, marker_id: int) -> MarkerPlate:
-    """The plate of marker ``marker_id`` of dictionary ``name``: whole cells, a quiet
-    zone of about ``QUIET_ZONE``, ``TEXTURE_PIXELS`` square."""
+    """The plate of marker ``marker_id`` of dictionary ``name``: cells and equal margins
+    of whole multiples of ``ALIGN`` texels, the widest cells that leave a quiet zone of
+    ``QUIET_ZONE`` at least, ``TEXTURE_PIXELS`` square."""
     n = modules(name)
-    cell = round(TEXTURE_PIXELS / ((1.0 + 2.0 * QUIET_ZONE) * n))
-    if (n * cell) % 2:
-        cell -= 1  # an even square leaves equal margins
+    cell = next(c for c in range(TEXTURE_PIXELS // n // ALIGN * ALIGN, 0, -ALIGN)
+                if (TEXTURE_PIXELS - n * c) % (2 * ALIGN) == 0 and TEXTURE_PIXELS - n * c >= 2 * QUIET_ZONE * n * c)
     square = cv2.aruco.generateImageMarker(dictionary(name), int(marker_id), n * cell, borderBits=BORDER_BITS)
     margin = (TEXTURE_PIXELS - n * cell) // 2
     image = cv2.copyMakeBorder(square, margin, margin, margin, margin, cv2.BORDER_CONSTANT, value=255)

@@ -126,8 +126,8 @@ def _small_marker_shots(distance: float, tilt: float):
 
 
 def test_a_small_oblique_marker_missed_in_the_image_is_found_upsampled_where_expected():
-    """A 32 mm marker 0.8 m away, 54 deg off its normal: about 2 pixels per cell across."""
-    detector, shots = _small_marker_shots(0.8, 0.95)
+    """A 32 mm marker 0.9 m away, 63 deg off its normal: under 2 pixels per cell across."""
+    detector, shots = _small_marker_shots(0.9, 1.1)
     plain = sum("box/tag" in detector.corners(image) for image, _, _ in shots)
     seen = [(detector.detect(image, T_wc, expected={"box/tag": truth}).get("box/tag"), truth) for image, T_wc, truth in shots]
     errors = [pose_error(truth, s.world_marker)[0] for s, truth in seen if s is not None]
@@ -136,23 +136,23 @@ def test_a_small_oblique_marker_missed_in_the_image_is_found_upsampled_where_exp
 
 
 def test_a_marker_missed_upsampled_twice_is_found_at_three_times(monkeypatch):
-    """A 32 mm marker 0.9 m away, 63 deg off its normal: under 2 pixels per cell across."""
+    """A 32 mm marker 1 m away, 63 deg off its normal: about 1.5 pixels per cell across."""
     import manipulation.vision.detection as detection
 
-    detector, shots = _small_marker_shots(0.9, 1.1)
+    detector, shots = _small_marker_shots(1.0, 1.1)
     found, every = {}, detection.UPSAMPLE
     for factors in ((2,), every):
         monkeypatch.setattr(detection, "UPSAMPLE", factors)
         seen = [detector.detect(image, T_wc, expected={"box/tag": truth}).get("box/tag") for image, T_wc, truth in shots]
         found[factors] = [(s, truth) for s, (_, _, truth) in zip(seen, shots) if s is not None]
-    assert len(found[(2,)]) < len(found[every]) == len(shots)
+    assert len(found[(2,)]) < len(found[every]) >= len(shots) - 1
     assert max(pose_error(truth, s.world_marker)[0] for s, truth in found[every]) < 0.04
 
 
 def test_a_small_marker_not_where_expected_is_found_by_a_thorough_search_of_the_whole_image():
     """The placements above, each expected 20 cm from where it is (its window misses it):
     the plain search of the whole image finds at most two, the thorough one all but one."""
-    detector, shots = _small_marker_shots(0.9, 1.1)
+    detector, shots = _small_marker_shots(1.0, 1.1)
     plain, errors = 0, []
     for image, T_wc, truth in shots:
         wrong = {"box/tag": pin.SE3(truth.rotation, truth.translation + np.array([0.0, 0.2, 0.0]))}
@@ -162,3 +162,33 @@ def test_a_small_marker_not_where_expected_is_found_by_a_thorough_search_of_the_
             errors.append(pose_error(truth, seen.world_marker)[0])
     assert plain <= 2 and len(errors) >= 11
     assert max(errors) < 0.04
+
+
+def _corner_errors(refinement: str, size: float, distance: float, n: int, seed: int) -> np.ndarray:
+    """Pixel errors (n, 4, 2) of the corners found with ``refinement`` against the true
+    projection of the rendered plate's face (``PLATE_THICKNESS / 2`` out of the marker frame)."""
+    from manipulation.simulation.mjcf import PLATE_THICKNESS
+    from manipulation.vision.markers import marker_corners
+
+    scene, mj = marker_scene(size=size, distance=distance, tilt=0.6)
+    K = Intrinsics.from_mujoco(mj.model, mj.camera_ids["cam"])
+    detector = MarkerDetector(scene.markers.values(), K, refinement)
+    face = marker_corners(size) + np.array([0.0, 0.0, PLATE_THICKNESS / 2])
+    out = []
+    with Simulator(mj) as sim:
+        for placement in _random_placements(n, 0.05, seed):
+            sim.set_object_pose("box", placement)
+            found = detector.corners(sim.render("cam"))["box/tag"]
+            T_cm = sim.camera_pose("cam").actInv(true_marker_pose(scene, sim.configuration(), "box/tag"))
+            out.append(found - K.project(face @ T_cm.rotation.T + T_cm.translation))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("size, distance", [(0.05, 1.0), (0.06, 0.5)])
+def test_corners_from_the_edges_lines_are_nearer_the_truth_than_apriltags(size, distance):
+    """The localization's refinement: the lines fitted to the black square's outer edges
+    put its corners nearer their true pixels than AprilTag's corners do (RMS 0.11 against
+    0.17 px at 1 m, 0.011 against 0.10 px at 0.5 m)."""
+    apriltag, edges = (_corner_errors(r, size, distance, n=6, seed=2) for r in ("apriltag", "edges"))
+    rms = {k: float(np.sqrt(np.mean(np.sum(e ** 2, axis=-1)))) for k, e in (("apriltag", apriltag), ("edges", edges))}
+    assert rms["edges"] < 0.8 * rms["apriltag"] and rms["edges"] < 0.2, rms

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from manipulation.vision.markers import DICTIONARIES, QUIET_ZONE, TEXTURE_PIXELS, dictionary, marker_corners, marker_plate
+from manipulation.vision.markers import ALIGN, DICTIONARIES, QUIET_ZONE, TEXTURE_PIXELS, dictionary, marker_corners, marker_plate
 
 
 @pytest.mark.parametrize("name", sorted(DICTIONARIES))
@@ -24,10 +24,19 @@ def test_plate_decodes_to_its_id(name):
 def test_quiet_zone_and_plate_side():
     plate = marker_plate("DICT_4X4_50", 7)
     margin = (plate.image.shape[1] - plate.square_pixels) / 2
-    assert margin / plate.square_pixels == pytest.approx(QUIET_ZONE, abs=0.01)
+    assert margin / plate.square_pixels == pytest.approx(1 / 6)  # one cell of the 6
     assert np.all(plate.image[: int(margin)] == 255)  # white all round
     assert plate.side(0.04) == pytest.approx(0.04 * TEXTURE_PIXELS / plate.square_pixels)
-    assert math.isclose(plate.side(0.04), 0.05, rel_tol=0.02)
+    assert math.isclose(plate.side(0.04), 0.0533, rel_tol=0.01)
+
+
+@pytest.mark.parametrize("name", sorted(DICTIONARIES))
+def test_every_cell_edge_on_the_texel_grid_of_the_coarse_mip_levels(name):
+    """A mip level's texel holding an edge would render it displaced (module docstring)."""
+    plate = marker_plate(name, 3)
+    cells = plate.square_pixels // (dictionary(name).markerSize + 2)
+    margin = (plate.image.shape[1] - plate.square_pixels) // 2
+    assert cells % ALIGN == 0 and margin % ALIGN == 0 and margin >= QUIET_ZONE * plate.square_pixels
 
 
 def test_corners_in_opencv_order():
