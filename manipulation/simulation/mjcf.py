@@ -88,7 +88,7 @@ SERVO_BANDWIDTH = 60.0  # rad/s of the joint servos, critically damped
 STANDING_BANDWIDTH = 25.0  # rad/s of a standing robot's leg servos, on the body they carry (torque-limited by the URDF)
 GRIP_FORCE = 20.0  # N (or N m) per finger when closed on an object
 GRIP_SQUEEZE = 0.01  # how far past 'closed' the finger servo aims (m or rad)
-PLATE_THICKNESS = 0.0004  # marker plates stand 0.2 mm out of their face, centred on the marker frame
+PLATE_THICKNESS = 0.0001  # marker plates stand 0.05 mm out of their face, centred on the marker frame (0.2 mm was a 0.2 mm depth error of a localization)
 DEFAULT_OFFSCREEN = (640, 480)
 
 
