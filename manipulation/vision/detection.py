@@ -19,7 +19,11 @@ three times (1.3 ms for a 120 x 90 pixel window on a loaded 2-core machine, agai
 
 AprilTag corner refinement reports corners in the pixel-corner convention (the centre
 of the top-left pixel at (0.5, 0.5)), half a pixel off OpenCV's pixel-centre convention
-of K; the corners are shifted back before PnP.
+of K; the corners are shifted back before PnP. The ``"edges"`` refinement then replaces
+each corner by the intersection of the lines fitted to the two outer edges that meet
+there (:func:`edge_corners`): slower than AprilTag's alone, for a one-time localization
+(0.15 against 0.21 px RMS on tiago_panel's markers at 2 m, 0.011 against 0.10 px at
+0.5 m).
 """
 
 from __future__ import annotations
