@@ -405,6 +405,11 @@ check's)."""
 """A distance query costs about 3.4 collision checks on convex hulls: worth it when it
 certifies at least this many discrete steps."""
 
+MEASURED_KEPT = 512
+"""Configurations whose measured distances a :class:`ContinuousValidator` keeps
+(``_distances``): a search extends from the same node again and again, and each
+extension starts with the distances at that node."""
+
 
 class ContinuousValidator(SegmentValidator):
     r"""Segments checked with distances, as HPP's continuous validation: at a sample where
@@ -419,7 +424,9 @@ class ContinuousValidator(SegmentValidator):
     query where more than half of them are), the others keep their bounds.
     Where that is less than a few discrete steps (close to contact), the rest of the
     piece is checked as :class:`SegmentValidator` does (no body point moving more than
-    :attr:`step` between two checks), which costs less there.
+    :attr:`step` between two checks), which costs less there; the pairs whose bounds
+    certified the rest carry them to the next piece, the close ones a bound of 0 (free at
+    the piece's end, which was sampled), so that the next piece measures those alone.
 
     ``rigid`` pairs (a held object and its gripper's link) keep their relative pose on
     the leaf: along a chord between two lifted samples they drift by the chord's
@@ -449,6 +456,7 @@ class ContinuousValidator(SegmentValidator):
         self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
         self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
         self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
+        self._measured: dict[bytes, np.ndarray] = {}  # q's bytes -> the distances at q
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
@@ -459,9 +467,23 @@ class ContinuousValidator(SegmentValidator):
             # a pair switched off (margin -inf) is never measured: infinitely far
             view._off = np.flatnonzero(~np.isfinite(margin))
             view._margin = np.where(np.isfinite(margin), margin, 0.0)
+            view._measured = {}  # its own pairs switched off
         return view
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
+        """The distances of the active pairs at ``q`` (a new array: callers lower and
+        refresh it in place); those of a configuration measured before are kept
+        (:data:`MEASURED_KEPT`) and not queried again: the same numbers, the same plan."""
+        key = q.tobytes()
+        d = self._measured.get(key)
+        if d is None:
+            d = self._query(q)
+            if len(self._measured) >= MEASURED_KEPT:
+                self._measured.clear()
+            self._measured[key] = d
+        return d.copy()
+
+    def _query(self, q: np.ndarray) -> np.ndarray:
         self.distance_queries += 1
         self.pair_distances += len(self._results)
         c = self.checker
@@ -615,7 +637,14 @@ class ContinuousValidator(SegmentValidator):
                 # close to contact: a distance buys little motion, plain checks are cheaper;
                 # only for the pairs whose bound does not certify the rest of the piece
                 close = moving[steps < 1.0 - s]
-                return self._discrete_rest(q0, q1, s, discrete, certified, close), None
+                if not self._discrete_rest(q0, q1, s, discrete, certified, close):
+                    return False, None
+                # the other pairs' bounds certified the rest of the piece and carry over;
+                # the close ones are free at q1 (its sample was checked) but have no bound
+                # better than 0: the next piece measures them alone, not every pair again
+                left = d - closing * (1.0 - s)
+                left[close] = 0.0
+                return True, left
             s += certified
             d, fresh = d - closing * certified, False
 

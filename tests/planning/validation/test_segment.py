@@ -128,23 +128,8 @@ def test_bounds_carried_along_a_path_never_accept_a_colliding_path(box_table) ->
 
     hulls = with_convex_hulls(box_table)
     continuous, fine = ContinuousValidator(hulls, 0.005), SegmentValidator(hulls, 0.001)
-    rng = np.random.default_rng(5)
-    rejected = accepted = 0
-    for _ in range(60):
-        q = box_table.q_init.copy()
-        q[:6] += rng.uniform(-0.6, 0.6, 6)
-        path = [q]
-        for _ in range(4):
-            path.append(path[-1].copy())
-            path[-1][:6] += rng.uniform(-0.4, 0.4, 6)
-        path = np.array(path)
-        if not fine.is_free(path[0]):
-            continue
-        ok = continuous.is_valid_path(path)
-        if not fine.is_valid_path(path):
-            rejected += 1
-            assert not ok
-        accepted += ok
+    rejected, accepted = _against_fine_sampling(continuous, fine, box_table.q_init, slice(0, 6), 0.4,
+                                                np.random.default_rng(5), 60)
     assert rejected > 3 and accepted > 3
     # some queries measured a few pairs only
     assert continuous.pair_distances < continuous.distance_queries * len(continuous._pairs)
@@ -267,3 +252,48 @@ def test_samples_near_contact_that_check_only_the_close_pairs_never_accept_a_col
         else:
             continuous.is_valid_path(np.array([q0, q1]))
     assert rejected >= 3 and subsets and max(subsets) < len(continuous._pair_ids)
+
+
+def test_bounds_carried_past_samples_near_contact_never_accept_a_colliding_path(monkeypatch) -> None:
+    """After a piece checked by samples near contact, the next piece starts from the other
+    pairs' carried bounds and measures only the close pairs again (no query of every
+    pair): paths of several pieces on panda_box near its table, against a 1 mm sampling."""
+    from manipulation.planning.validation.segment import ContinuousValidator, with_convex_hulls
+
+    scene = scene_of("panda_box")
+    hulls = with_convex_hulls(scene)
+    continuous, fine = ContinuousValidator(hulls, 0.005), SegmentValidator(hulls, 0.001)
+    events: list[str] = []
+    for name, tag in (("_discrete_rest", "sampled"), ("_refresh", "refresh"), ("_query", "query")):
+        original = getattr(ContinuousValidator, name)
+        monkeypatch.setattr(ContinuousValidator, name,
+                            lambda self, *a, _o=original, _t=tag: events.append(_t) or _o(self, *a))
+    rejected, accepted = _against_fine_sampling(continuous, fine, scene.q_init, scene.robot_slice(), 0.1,
+                                                np.random.default_rng(4), 120)
+    assert rejected >= 3 and accepted >= 3
+    # a sampled stretch, then the next piece refreshed from the carried bounds
+    assert any(a == "sampled" and b == "refresh" for a, b in zip(events, events[1:]))
+
+
+def _against_fine_sampling(continuous, fine, q_init, slots: slice, move: float, rng, tries: int) -> tuple[int, int]:
+    """``(rejected, accepted)``: random paths of 4 pieces (the ``slots`` of ``q_init``
+    moved by up to 0.6, then by up to ``move`` per piece) checked by ``continuous``, which
+    must reject each one that the 1 mm sampling ``fine`` rejects."""
+    n = len(range(*slots.indices(len(q_init))))
+    rejected = accepted = 0
+    for _ in range(tries):
+        q = q_init.copy()
+        q[slots] += rng.uniform(-0.6, 0.6, n)
+        path = [q]
+        for _ in range(4):
+            path.append(path[-1].copy())
+            path[-1][slots] += rng.uniform(-move, move, n)
+        path = np.array(path)
+        if not fine.is_free(path[0]):
+            continue
+        ok = continuous.is_valid_path(path)
+        if not fine.is_valid_path(path):
+            rejected += 1
+            assert not ok
+        accepted += ok
+    return rejected, accepted
