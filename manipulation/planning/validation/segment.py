@@ -457,6 +457,7 @@ class ContinuousValidator(SegmentValidator):
         self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
         self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
         self._measured: dict[bytes, np.ndarray] = {}  # q's bytes -> the distances at q
+        self._subset: tuple[CollisionChecker, pin.GeometryData, list] | None = None  # _subset_data
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
@@ -496,17 +497,30 @@ class ContinuousValidator(SegmentValidator):
     def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray) -> np.ndarray:
         """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
         measured at ``q``, the other entries kept; all of them measured where that is
-        cheaper (one batched query costs about as much as a third to a half of its pairs
-        one by one)."""
+        cheaper (more than half of them)."""
         if 2 * stale.size > d.size:
             return self._distances(q)
         self.distance_queries += 1
         self.pair_distances += stale.size
-        c, ids = self.checker, self._pair_ids
-        pin.updateGeometryPlacements(c.model, c.data, c.geom, c.gdata, q)
-        for i in stale.tolist():
-            d[i] = pin.computeDistance(c.geom, c.gdata, ids[i]).min_distance
+        c = self.checker
+        gdata, results = self._subset_data()
+        # one batched query over these pairs only: a third cheaper than one call per pair
+        # from Python, the same distances
+        active = np.zeros((len(c.geom.geometryObjects),) * 2, dtype=bool)
+        active[self._a[stale], self._b[stale]] = active[self._b[stale], self._a[stale]] = True  # either order
+        gdata.setActiveCollisionPairs(c.geom, active, True)
+        pin.computeDistances(c.model, c.data, c.geom, gdata, q)
+        d[stale] = [results[i].min_distance for i in stale.tolist()]
         return d
+
+    def _subset_data(self) -> tuple[pin.GeometryData, list]:
+        """A second ``GeometryData`` of the checker's geometry for :meth:`_refresh` (its
+        active pairs are the stale ones of the last refresh) and its distance results per
+        active pair, made on first use per checker (a margin view has its own)."""
+        if self._subset is None or self._subset[0] is not self.checker:
+            gdata = pin.GeometryData(self.checker.geom)
+            self._subset = (self.checker, gdata, [gdata.distanceResults[k] for k in self._pair_ids])
+        return self._subset[1], self._subset[2]
 
     def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
         """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
