@@ -398,12 +398,13 @@ QUICK_SAMPLES = 3
 """Configurations of a path checked before its pieces (``ContinuousValidator._quick_reject``)."""
 
 DISTANCE_PAYS = 4.0
+"""A distance query costs about 3.4 collision checks on convex hulls: worth it when it
+certifies at least this many discrete steps."""
+
 SUBSET_PAYS = 8
 """A sample checks only the pairs close to contact when they are fewer than the active
 pairs over this factor (a pair checked alone from Python costs several of a batched
 check's)."""
-"""A distance query costs about 3.4 collision checks on convex hulls: worth it when it
-certifies at least this many discrete steps."""
 
 MEASURED_KEPT = 512
 """Configurations whose measured distances a :class:`ContinuousValidator` keeps
