@@ -14,10 +14,8 @@ best; below 1 is faster).
                                         [--planners sequence rrt] [--hpp-peer DIR] [--no-hpp]
                                         [--security-margin M]
 
-Runs are in one process, seeds 1..runs. A run depends only on its seed where its leaves
-draw from the plan's generator (closed chains, ``--leaf-planner builtin``); OMPL's leaves
-draw from OMPL's process-wide generator, so there a run also depends on the runs before
-it in the process (``planning/leaves/ompl.py``). With
+Runs are in one process, seeds 1..runs; a run depends only on its seed (OMPL's
+generator is reseeded at each plan, ``planning/leaves/ompl.py``). With
 ``--chunk K`` ours and HPP's alternate every K seeds, so that a change of the machine's
 load during the benchmark falls on both sides alike (the ratios of a loaded machine are
 otherwise those of two different loads).

@@ -13,12 +13,10 @@ two trees, from the start and from the goal, take turns; the growing tree extend
 node nearest (Euclidean in the box) to a uniform sample by at most ``range``; the other
 tree then extends toward the new node greedily until it reaches it (a path) or is
 trapped. It is ``planner.leaf_planner: builtin``, the alternative to OMPL's own
-(``ompl_leaf.py``, the default): OMPL's random numbers come from one process-wide seed
-that only its first draw honours, and the installed python bindings cannot give a
-planner another state sampler (no state sampler allocator, no Python override of a
-state space's sampler), so with OMPL the same seed gives the same plan in a fresh
-process only. Every sample here comes from the ``np.random.Generator`` it is given, so
-the same seed gives the same plan in any process, after any other plan. The nearest
+(``leaves/ompl.py``, the default), whose samples come from OMPL's process-wide generator
+(reseeded from the plan's seed) since the installed python bindings cannot give a
+planner another state sampler. Every sample here comes from the ``np.random.Generator``
+it is given. The nearest
 node is the first of the smallest distances, so ties are broken the same way every time.
 
 A leaf with implicit constraints left (a closed chain: an object held by two grippers)

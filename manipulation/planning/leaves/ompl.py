@@ -11,11 +11,13 @@ the proven motion bound (``validation.py``), so that what OMPL accepts is exactl
 the plan file will hold (``leaf_rrt.lifted_motion_valid``, shared with the built-in
 planner).
 
-OMPL's random numbers come from one process-wide seed that must be set before any other
-OMPL call (:func:`seed_ompl`), and the python bindings cannot give a planner a sampler of
-ours: the same seed gives the same plan in a fresh process (every ``manip plan``), and
-only the first plan of a process repeats when several are planned in one.
-``planner.leaf_planner: builtin`` (``leaf_rrt.py``) runs the same algorithm on the
+OMPL's random numbers come from one process-wide generator of seeds: every RNG that OMPL
+creates (a planner's, a state sampler's) takes the next seed it draws. The python
+bindings cannot give a planner a sampler of ours, but every leaf builds its planner and
+space anew, so reseeding that generator at the start of each plan (:func:`seed_ompl`)
+gives every OMPL draw of the plan from the plan's seed alone: the same seed gives the
+same plan in a fresh process and after any other plan in the same one.
+``planner.leaf_planner: builtin`` (``leaves/builtin.py``) runs the same algorithm on the
 plan's own generator.
 """
 
@@ -27,19 +29,18 @@ from manipulation.planning.leaves.base import ReducedLeaf, lifted_polyline
 from manipulation.planning.leaves.builtin import lifted_motion_valid
 from manipulation.planning.validation.segment import SegmentValidator
 
-_seeded: int | None = None
-
-
 def seed_ompl(seed: int) -> None:
-    """Seed OMPL, once per process: a later call changes nothing (OMPL ignores seeds set
-    after its first random draw)."""
-    global _seeded
+    """Restart OMPL's generator of seeds from ``seed``: the RNGs created from now on (those
+    of the leaves planned next) draw what they draw in a fresh process seeded so.
+
+    OMPL logs an error when its generator is reseeded after a first draw (RNGs created
+    before keep their streams); no RNG outlives a leaf here, so the log is silenced for
+    the call."""
     from ompl import util as ou
 
-    if _seeded is None:
-        ou.RNG.setSeed(int(seed) + 1)  # OMPL treats 0 as "no seed given"
-        ou.setLogLevel(ou.LOG_ERROR)
-        _seeded = int(seed)
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(int(seed) + 1)  # OMPL treats 0 as "no seed given"
+    ou.setLogLevel(ou.LOG_ERROR)
 
 
 def plan_in_reduced_leaf_ompl(leaf: ReducedLeaf, q0: np.ndarray, q1: np.ndarray, validator: SegmentValidator,

@@ -1,5 +1,6 @@
 import numpy as np
 import pinocchio as pin
+import pytest
 
 import manipulation.planning.problem as problem_module
 from manipulation.planning.leaves.base import LeafMotion
@@ -33,15 +34,22 @@ def _first_plan_with_a_leaf_planned(scene, calls: list):
     raise AssertionError("no seed of 1-20 needed a leaf planned")
 
 
-def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch) -> None:
-    calls = _count_calls(monkeypatch, "plan_in_reduced_leaf", plan_in_reduced_leaf)
-    scene = scene_of("ur3_spheres").with_planner_settings(leaf_planner="builtin")
+@pytest.mark.parametrize("leaf_planner", ["builtin", "ompl"])
+def test_same_seed_same_plan_in_one_process_after_another_seed(monkeypatch, leaf_planner: str) -> None:
+    """A plan whose leaf needs RRTConnect repeats after another seed's plan in the same
+    process, with either leaf planner (OMPL's generator of seeds restarts with each plan)."""
+    planned_by = {"builtin": ("plan_in_reduced_leaf", plan_in_reduced_leaf),
+                  "ompl": ("plan_in_reduced_leaf_ompl", plan_in_reduced_leaf_ompl)}[leaf_planner]
+    calls = _count_calls(monkeypatch, *planned_by)
+    scene = scene_of("ur3_spheres").with_planner_settings(leaf_planner=leaf_planner)
     seed, first = _first_plan_with_a_leaf_planned(scene, calls)
-    plan(scene, "sequence", seed + 100, 60)
+    other = plan(scene, "sequence", seed + 100, 60)
     again = plan(scene, "sequence", seed, 60)
     assert len(first.segments) == len(again.segments)
     for a, b in zip(first.segments, again.segments):
         assert a.transition == b.transition and np.array_equal(a.waypoints, b.waypoints) and np.array_equal(a.times, b.times)
+    # the other seed planned its own leaves: the repeat is not one fixed answer
+    assert not np.array_equal(other.configurations, first.configurations)
 
 
 def test_default_leaf_planner_is_ompl(monkeypatch) -> None:
