@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.errors import ManipError, PlanningFailed
-from manipulation.graph import ConstraintGraph, compile_graph
+from manipulation.graph import ConstraintGraph, Fixed, Grasp, Placement, PreGrasp, compile_graph
 from manipulation.graph.checks import grasps_at
 from manipulation.planning.validation.clearance import MarginViews, is_grasp_contact
 from manipulation.planning.leaves.closed_chain import closed_chain_iterations, lazy_straight, plan_in_closed_chain_leaf, rigid_drift
@@ -53,6 +53,56 @@ class _Checking:
     warm: bool = False
 
 
+REACH_SLACK = 1e-3
+"""m added to a gripper's reach before a waypoint is found out of it: the projection's
+threshold lets the gripper frame miss its target by far less."""
+
+
+@dataclass(frozen=True)
+class Reach:
+    r"""How far a gripper can get from its arm's base: the arm's joints from the world to
+    the gripper are revolute or prismatic (a fixed base), so that the origin of the
+    gripper's joint lies within ``span`` of ``anchor`` (the first joint's origin, fixed in
+    the world) whatever the joints: the sum of the distances between consecutive joint
+    origins (constant under a rotation) and of the prismatic joints' strokes. A grasp or
+    pregrasp whose gripper frame must be farther cannot be projected, which this tells for
+    a few flops where a failed projection costs a millisecond or more (a handle on the
+    other arm's table)."""
+
+    anchor: np.ndarray
+    span: float
+    wrist: pin.SE3  # the gripper frame in its joint's frame
+
+    @classmethod
+    def of(cls, model: pin.Model, frame_id: int) -> "Reach | None":
+        """The reach of the gripper at frame ``frame_id``; ``None`` when a joint of its
+        chain moves it unboundedly (a floating or planar root: a mobile or standing robot)."""
+        frame = model.frames[frame_id]
+        chain = [int(j) for j in model.supports[frame.parentJoint]][1:]
+        if not chain:
+            return None
+        span = 0.0
+        for k, j in enumerate(chain):
+            kind = model.joints[j].shortname()
+            if k > 0:
+                span += float(np.linalg.norm(model.jointPlacements[j].translation))
+            if kind.startswith("JointModelP") and not kind.startswith("JointModelPlanar"):  # prismatic: its stroke
+                i = model.joints[j].idx_q
+                span += float(max(abs(model.lowerPositionLimit[i]), abs(model.upperPositionLimit[i])))
+            elif not kind.startswith(("JointModelR", "JointModelSpherical")):
+                return None
+        return cls(model.jointPlacements[chain[0]].translation.copy(), span, frame.placement)
+
+    def reaches(self, target: pin.SE3, full: bool, slack: float = 0.0) -> bool:
+        """Whether the gripper frame can be at ``target``: its joint's origin is then at a
+        known point when the whole pose is given (``full``); otherwise the frame's origin
+        must be within ``slack`` of the target's, a wrist's length farther."""
+        if full:
+            return float(np.linalg.norm((target * self.wrist.inverse()).translation - self.anchor)) <= self.span + REACH_SLACK
+        reach = self.span + float(np.linalg.norm(self.wrist.translation)) + slack
+        return float(np.linalg.norm(target.translation - self.anchor)) <= reach + REACH_SLACK
+
+
 @dataclass(frozen=True)
 class _Setup:
     """What a plan needs that depends on the scene only: the graph, its constraint sets
@@ -70,6 +120,9 @@ class _Setup:
     # per transition, the pairs its leaves keep rigid and their span (PlanningProblem.rigid_pairs)
     rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
     joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
+    # per gripper, its reach (None: a mobile base); per transition, the grasps to test (PlanningProblem.reachable)
+    reach: dict[str, Reach | None] = field(default_factory=dict)
+    reach_tests: dict[str, tuple] = field(default_factory=dict)
 
     @classmethod
     def of(cls, scene: Scene, graph: ConstraintGraph) -> "_Setup":
@@ -77,7 +130,8 @@ class _Setup:
         gc.warm_up()
         step = scene.problem.planner.collision_step
         exact, hulls = SegmentValidator(scene, step), ContinuousValidator(with_convex_hulls(scene), step)
-        return cls(graph, gc, *(_Checking(v, MarginViews(scene, graph, v)) for v in (exact, hulls)))
+        reach = {name: None if g.on_object else Reach.of(scene.model, g.frame_id) for name, g in scene.grippers.items()}
+        return cls(graph, gc, *(_Checking(v, MarginViews(scene, graph, v)) for v in (exact, hulls)), reach=reach)
 
 
 _SETUPS: dict[int, _Setup] = {}
@@ -108,6 +162,8 @@ class PlanningProblem:
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
     _rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
     _joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
+    _reach: dict[str, Reach | None] = field(default_factory=dict)
+    _reach_tests: dict[str, tuple] = field(default_factory=dict)
 
     @classmethod
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
@@ -125,7 +181,8 @@ class PlanningProblem:
         checking = setup.hulls if setup.hulls.validator.is_free(q_start) else setup.exact
         pp = cls(scene, graph, gc, checking.validator, np.random.default_rng(seed), time.monotonic() + timeout,
                  q_start, start_state, goal_state, q_goal, checking.views,
-                 _rigid=setup.rigid, _joints_of_pairs=setup.joints_of_pairs)
+                 _rigid=setup.rigid, _joints_of_pairs=setup.joints_of_pairs, _reach=setup.reach,
+                 _reach_tests=setup.reach_tests)
         if not checking.warm:
             pp._warm_up()
             checking.warm = True
@@ -340,6 +397,53 @@ class PlanningProblem:
             parents = [go.parentJoint for go in geom.geometryObjects]
             self._joints_of_pairs.extend((parents[p.first], parents[p.second]) for p in geom.collisionPairs)
         return self._joints_of_pairs
+
+    def reachable(self, transition: str, q: np.ndarray) -> bool:
+        """``False`` when the target of ``transition`` (a sub-transition) from ``q`` needs a
+        gripper on a handle out of the gripper's :class:`Reach`: a handle of an object that
+        lies still on the leaf (placed on the environment or not movable, held by no
+        gripper), at its pose in ``q``. ``True`` says nothing: the projection decides."""
+        for reach, handle, offset, full, slack in self._reach_test(transition):
+            target = self.scene.object_pose(q, handle.object) * handle.placement * offset
+            if not reach.reaches(target, full, slack):
+                return False
+        return True
+
+    def _reach_test(self, transition: str) -> tuple:
+        """``(reach, handle, offset, full, slack)`` per grasp or pregrasp of ``transition``'s
+        target that :meth:`reachable` can test: the gripper frame is at the handle frame
+        times ``offset`` when the grasp holds every row (``full``); otherwise (a free
+        rotation) its origin is within ``slack`` of the handle's."""
+        if transition not in self._reach_tests:
+            t = self.graph.transition(transition)
+            source, target = self.graph.state(t.source), self.graph.state(t.target)
+            still = {o for o in self.scene.objects if self.lies_still(source, o)}
+            tests = []
+            for c in target.constraints:
+                if not isinstance(c, (Grasp, PreGrasp)) or not all(c.mask[:3]):
+                    continue
+                reach, handle = self._reach.get(c.gripper), self.scene.handles[c.handle]
+                if reach is None or handle.object not in still:
+                    continue
+                back = c.clearance if isinstance(c, PreGrasp) else 0.0  # the gripper backed off along its x
+                if all(c.mask):
+                    tests.append((reach, handle, pin.SE3(np.eye(3), np.array([-back, 0.0, 0.0])), True, 0.0))
+                else:
+                    tests.append((reach, handle, pin.SE3.Identity(), False, back))
+            self._reach_tests[transition] = tuple(tests)
+        return self._reach_tests[transition]
+
+    def lies_still(self, state, obj: str) -> bool:
+        """Whether ``obj`` keeps its pose on every leaf of ``state``: no gripper holds it and
+        it lies on environment surfaces only (or cannot move)."""
+        if any(self.scene.handles[h].object == obj for _, h in state.grasps):
+            return False
+        for c in state.constraints:
+            if isinstance(c, Fixed) and c.object == obj:
+                return True
+            if isinstance(c, Placement) and c.object == obj:
+                return all(s in self.scene.surfaces and not self.scene.surfaces[s].on_object for s in c.supports)
+        return False
 
     def project(self, cs, guess: np.ndarray, transition: str) -> np.ndarray | None:
         """A collision-free projection of ``guess`` on ``cs`` (counted in the diagnostics)."""

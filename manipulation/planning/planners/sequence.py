@@ -192,12 +192,23 @@ class SequenceSolver:
         self._robot: str | None = None
         self._attempts_left: float = np.inf
         self.cut = False  # the last :meth:`solve` ran out of its attempts
+        # per sequence (its transitions), the final releases whose goal placement is known
+        # free (None: one is taken for good), found once for every round (_free_goals)
+        self._free_goals: dict[tuple[str, ...], tuple[Step, ...] | None] = {}
+        self._settled: tuple[Step, ...] = ()
 
     def solve(self, steps: list[Step], attempts: float = np.inf) -> list[Segment] | None:
         """The plan along ``steps`` within ``attempts`` waypoint-transition attempts, or
         ``None`` (then :attr:`cut` says whether it only ran out of attempts)."""
         self._attempts_left = attempts
         self.cut = False
+        key = tuple(step.transition.name for step in steps)
+        if key not in self._free_goals:
+            self._free_goals[key] = self._free_goals_of(steps)
+        settled = self._free_goals[key]
+        if settled is None:
+            return None
+        self._settled = settled
         try:
             segments, _ = self._solve_from(steps, 0, self.pp.q_start, [])
         except _Blocked:
@@ -244,6 +255,33 @@ class SequenceSolver:
             # aside), and nothing an earlier step chose changes that: the grasp is full
             raise _Blocked()
         return None, k - 1
+
+    def _free_goals_of(self, steps: list[Step]) -> tuple[Step, ...] | None:
+        """The final releases of ``steps`` whose goal placement is free whatever the search
+        does before them, or ``None`` when one is taken by a body that stays where it is
+        until then: the environment, or an object lying still at its start pose that no
+        earlier step moves (the other sphere on the goal of the one a short sequence moves
+        first). The search would find that out at the release, after crossing every step
+        before it, and in every round; a placement free here is free at the release when
+        every other object lies still and no earlier step moves one (nothing can come in
+        its way), and the release does not check it again."""
+        pp = self.pp
+        start = self.graph.state(pp.start_state)
+        still = {o for o in pp.scene.objects if pp.lies_still(start, o)}
+        moved: set[str] = set()
+        free = []
+        for step in steps:
+            subs = [self.graph.transition(n) for n in step.transition.chain]
+            if step.final_release and step.obj in pp.scene.goal_objects and self._anchor(step, subs) is not None:
+                placed = _with_object(pp.q_start, pp.q_goal, pp.scene.objects[step.obj].idx_q)
+                blockers = self._blockers(step.obj, placed)
+                if any(b not in pp.scene.objects or (b in still and b not in moved) for b in blockers):
+                    pp.diagnostics.collision_failures[f"place {step.obj}"] += 1
+                    return None
+                if not blockers and moved <= {step.obj} and still >= set(pp.scene.objects) - {step.obj}:
+                    free.append(step)
+            moved.add(step.obj)
+        return tuple(free)
 
     def _places(self, step: Step) -> bool:
         """Whether ``step`` lets its object go onto a support (a placement it must reach),
@@ -330,6 +368,9 @@ class SequenceSolver:
                 out.append(previous.copy())
                 continue
             guess = previous if i > 0 or attempt == 0 else self._guess(previous, attempt)
+            if i == 0 and not pp.reachable(e.name, previous):
+                pp.diagnostics.projection_failures[e.name] += 1  # what the projection would have found
+                return None
             qi = pp.project(cs, guess, e.name)
             if qi is None:
                 return None
@@ -349,7 +390,7 @@ class SequenceSolver:
         placed = self._placement_source(step, q, attempt)
         if placed is None:
             return None
-        if self._placement_blocked(step.obj, placed):
+        if not any(step is s for s in self._settled) and self._placement_blocked(step.obj, placed):
             if step.final_release:
                 # the goal pose is taken by a body that stays put during this release: no
                 # other attempt of this step can do better, the sequence is hopeless
@@ -426,13 +467,20 @@ class SequenceSolver:
 
     def _placement_blocked(self, obj: str, q: np.ndarray) -> bool:
         """Whether ``obj`` placed as in ``q`` collides with a body other than a robot."""
+        if self._blockers(obj, q):
+            self.pp.diagnostics.collision_failures[f"place {obj}"] += 1
+            return True
+        return False
+
+    def _blockers(self, obj: str, q: np.ndarray) -> set[str]:
+        """The bodies other than robots that ``obj`` placed as in ``q`` collides with."""
         scene = self.pp.scene
+        out: set[str] = set()
         for c in self.pp.validator.checker.contacts(q):
             owners = {c.owner_a, c.owner_b}
             if obj in owners and not any(scene.owner_kind.get(o) == "robot" for o in owners):
-                self.pp.diagnostics.collision_failures[f"place {obj}"] += 1
-                return True
-        return False
+                out |= (owners - {obj}) or {obj}
+        return out
 
     def _blocks_a_goal(self, obj: str, q: np.ndarray) -> bool:
         """Whether ``obj`` placed in ``q`` sits where another object must go."""

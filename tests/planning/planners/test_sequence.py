@@ -62,3 +62,28 @@ def test_only_a_release_onto_a_support_can_be_found_blocked() -> None:
     assert releases[("r0/gripper", "sphere0/handle")] is False  # sphere0 stays on magnet0
     assert releases[("r1/gripper", "cylinder0/handle")] is True  # the assembly put on the ground
 
+
+
+def test_a_sequence_whose_goal_placement_an_unmoved_object_takes_is_dropped_before_its_first_step(monkeypatch) -> None:
+    """ur3_spheres swaps two spheres: a sequence that puts the first sphere down at its goal
+    before the other has moved finds that goal taken; it is dropped before any step is
+    crossed, in every round, and the sequence that moves the other sphere out first is not."""
+    pp = PlanningProblem.of(scene_of("ur3_spheres"), seed=0, timeout=30)
+    solver = SequenceSolver(pp)
+    crossed: list[str] = []
+    monkeypatch.setattr(SequenceSolver, "cross", lambda self, step, q, attempt: crossed.append(step.obj))
+    sequences = list(state_sequences(pp, 6))
+    direct = [s for s in sequences if len(s) == 4]
+    assert direct and all(solver.solve(s) is None for s in direct)
+    assert crossed == [] and all(solver._free_goals[tuple(st.transition.name for st in s)] is None for s in direct)
+    detour = next(s for s in sequences if len(s) == 6 and s[1].obj == s[0].obj and not s[1].final_release)
+    assert solver._free_goals_of(detour) is not None
+
+
+def test_a_goal_placement_found_free_is_not_checked_again_at_its_release() -> None:
+    """With one object (ur3_box_table) nothing can come onto its goal: its release is
+    settled before the search."""
+    pp = PlanningProblem.of(scene_of("ur3_box_table"), seed=0, timeout=30)
+    solver = SequenceSolver(pp)
+    steps = next(iter(state_sequences(pp, 2)))
+    assert solver._free_goals_of(steps) == (steps[-1],)
