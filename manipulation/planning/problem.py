@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from manipulation.constraints import ConstraintSet
 from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, Fixed, Grasp, Placement, PreGrasp, compile_graph
 from manipulation.graph.checks import grasps_at
@@ -52,6 +53,9 @@ class _Checking:
     views: MarginViews
     warm: bool = False
 
+
+LEAF_SETS_KEPT = 512
+"""Constraint sets of leaves a plan keeps for its next requests (:meth:`PlanningProblem.leaf_set`)."""
 
 REACH_SLACK = 1e-3
 """m added to a gripper's reach before a waypoint is found out of it: the projection's
@@ -164,6 +168,7 @@ class PlanningProblem:
     _joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
     _reach: dict[str, Reach | None] = field(default_factory=dict)
     _reach_tests: dict[str, tuple] = field(default_factory=dict)
+    _leaf_sets: dict[tuple[str, bool, bytes], ConstraintSet] = field(default_factory=dict)
 
     @classmethod
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
@@ -294,14 +299,15 @@ class PlanningProblem:
 
     # -- motions inside one leaf ---------------------------------------------------------
     def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0,
-                closed_chains: bool = True) -> np.ndarray | None:
+                closed_chains: bool = True, leaf: ConstraintSet | None = None) -> np.ndarray | None:
         """Waypoints of a valid path along ``transition`` from ``qa`` to ``qb`` (``qb`` on
         the leaf through ``qa``): the straight move if valid, else (``plan_budget`` > 0)
         RRTConnect in the leaf for at most that many seconds (on a closed chain, as many
         iterations as ``closed_chain_iterations`` gives it, and only with
-        ``closed_chains``), shortened by shortcuts."""
+        ``closed_chains``), shortened by shortcuts. ``leaf``: the constraint set of the
+        paths along ``transition`` through ``qa`` when the caller has it (read only)."""
         self.check_time()
-        cs = self.constraints.path(transition, qa)
+        cs = leaf if leaf is not None else self.leaf_set(transition, qa)
         if not cs.is_satisfied(qb, 10 * cs.settings.error_threshold):
             self.diagnostics.projection_failures[transition] += 1
             return None
@@ -339,6 +345,20 @@ class PlanningProblem:
             return path
         # its straight move was found invalid above: no shortcut tries it again
         return shortcut(path, motion, validator, self.rng, rigid=rigid, whole_first=False)
+
+    def leaf_set(self, transition: str, q: np.ndarray, target: bool = False) -> ConstraintSet:
+        """``constraints.path(transition, q)`` (``constraints.target`` with ``target``),
+        kept for the next request with the same arguments: a search asks for one leaf
+        several times (a motion's ends checked, then the motion planned; a node extended
+        along the same chain again), and setting a set's right-hand sides from a
+        configuration costs a tenth of a millisecond. Read only: no caller sets its rhs."""
+        key = (transition, target, np.ascontiguousarray(q).tobytes())
+        cs = self._leaf_sets.get(key)
+        if cs is None:
+            if len(self._leaf_sets) >= LEAF_SETS_KEPT:
+                self._leaf_sets.clear()
+            cs = self._leaf_sets[key] = (self.constraints.target if target else self.constraints.path)(transition, q)
+        return cs
 
     def validator_for(self, transition: str) -> SegmentValidator:
         """The validator of paths along ``transition``: :attr:`validator` keeping

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from manipulation.constraints import ConstraintSet
 from manipulation.graph import Transition
 from manipulation.planning.plan_file import Segment
 from manipulation.planning.problem import PlanningProblem, explicit_errors
@@ -73,6 +74,9 @@ class Node:
     parent: int  # -1 for the root
     segments: tuple[Segment, ...]  # from the parent to this node
     leaf: np.ndarray = field(default_factory=lambda: np.zeros(0))  # rhs of its state's loop through q
+    # the constraint set of its state's loop through q (the node's leaf): the extensions
+    # along the loop and the connections from the node read it, none sets its rhs
+    leaf_set: ConstraintSet | None = None
     met: frozenset[str] = frozenset()  # objects lying where the other tree placed them (level-set releases)
 
 
@@ -166,6 +170,7 @@ class ManipulationRRT:
         self._chains = [t for t in self.graph.transitions if t.is_waypoint_transition and not t.name.endswith("_ls")]
         # chain waypoints solved by _connect_across, by (chain, leaf of its first waypoint, other node)
         self._waypoints_memo: dict[tuple[str, bytes, bytes], list[np.ndarray] | None] = {}
+        self._kept: dict[str, set[str]] = {}  # per chain, _kept_names
 
     def _goal_root(self) -> np.ndarray | None:
         pp = self.pp
@@ -236,9 +241,9 @@ class ManipulationRRT:
         pp.diagnostics.tried[e.name] += 1
         met = near.met
         if e.is_loop:
-            segments = self._extend_loop(e, near.q, q_rand)
+            segments = self._extend_loop(e, near.q, q_rand, near.leaf_set)
         else:
-            segments, level_set = self._extend_chain(e, near.q, q_rand, other)
+            segments, level_set = self._extend_chain(e, near.q, q_rand, other, near.leaf_set)
             obj = pp.scene.handles[e.grasp[1]].object
             if segments is not None and segments[-1].to_state != near.state:
                 met = met | {obj} if level_set else met - {obj}
@@ -260,9 +265,9 @@ class ManipulationRRT:
 
     def _node(self, q: np.ndarray, state: str, parent: int, segments: tuple[Segment, ...],
               met: frozenset[str] = frozenset()) -> Node:
-        loop = next((t for t in self.graph.out_transitions(state) if t.is_loop), None)
-        leaf = self.pp.constraints.path(loop.name, q).rhs_vector() if loop is not None else np.zeros(0)
-        return Node(q, state, parent, segments, leaf, met)
+        loop = self._loop_of(state)
+        cs = self.pp.leaf_set(loop.name, q) if loop is not None else None
+        return Node(q, state, parent, segments, cs.rhs_vector() if cs is not None else np.zeros(0), met=met, leaf_set=cs)
 
     def _shoot(self) -> np.ndarray:
         """Robot joints uniform in their bounds, objects' positions uniform in the
@@ -280,23 +285,28 @@ class ManipulationRRT:
         w = np.array([max(1.0, float(t.weight)) if t.is_loop else float(t.weight) for t in out])
         return out[int(self.pp.rng.choice(len(out), p=w / w.sum()))]
 
-    def _extend_loop(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray) -> list[Segment] | None:
+    def _extend_loop(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray,
+                     leaf: ConstraintSet | None = None) -> list[Segment] | None:
+        """The valid prefix of the straight move along loop ``e`` toward ``q_rand`` projected
+        on the leaf through ``q_near`` (``leaf``, the node's, when given)."""
         pp = self.pp
-        cs = pp.constraints.path(e.name, q_near)
+        cs = leaf if leaf is not None else pp.leaf_set(e.name, q_near)
         guess = q_near.copy()
         guess[pp.scene.robot_slice()] = q_rand[pp.scene.robot_slice()]
         target = pp.project(cs, guess, e.name) if cs.implicit else cs.apply_explicit(guess)
         if target is None:
             return None
-        return self._toward(e, q_near, target)
+        return self._toward(e, q_near, target, cs)
 
-    def _toward(self, e: Transition, q_near: np.ndarray, target: np.ndarray) -> list[Segment] | None:
+    def _toward(self, e: Transition, q_near: np.ndarray, target: np.ndarray,
+                leaf: ConstraintSet | None = None) -> list[Segment] | None:
         """The valid prefix of the straight move along loop ``e`` from ``q_near`` to
-        ``target`` (on its leaf), as one segment; ``None`` when it is too short."""
+        ``target`` (on its leaf, ``leaf`` when given), as one segment; ``None`` when it is
+        too short."""
         from manipulation.planning.leaves.base import LeafMotion
 
         pp = self.pp
-        cs = pp.constraints.path(e.name, q_near)
+        cs = leaf if leaf is not None else pp.leaf_set(e.name, q_near)
         motion = LeafMotion.of(cs, q_near, pp.settings.projection_step, pp.yaw_bounds)
         path = motion.straight(q_near, target)
         if path is None:
@@ -311,9 +321,10 @@ class ManipulationRRT:
         return [Segment(e.name, e.source, e.target, np.array(kept), np.zeros(len(kept)))]
 
     def _extend_chain(self, e: Transition, q_near: np.ndarray, q_rand: np.ndarray,
-                      other: Tree) -> tuple[list[Segment] | None, bool]:
+                      other: Tree, leaf: ConstraintSet | None = None) -> tuple[list[Segment] | None, bool]:
         """The segments crossing waypoint transition ``e`` from ``q_near``, and whether a
-        release put the object where ``other`` has it (a level-set release)."""
+        release put the object where ``other`` has it (a level-set release); ``leaf``: the
+        leaf of ``q_near``'s state loop through it, when known."""
         pp, ex = self.pp, self.extender
         ex.q_rand = q_rand
         ex.placement, ex.rotation = None, None
@@ -336,8 +347,9 @@ class ManipulationRRT:
             # an extension whatever transition it follows)
             loop = self._loop_of(e.source)
             first = crossed[0][0].waypoints[-1]
-            if loop is not None and pp.constraints.path(loop.name, q_near).is_satisfied(first, 10 * pp.settings.error_threshold):
-                return self._toward(loop, q_near, first), False
+            cs = None if loop is None else leaf if leaf is not None else pp.leaf_set(loop.name, q_near)
+            if cs is not None and cs.is_satisfied(first, 10 * pp.settings.error_threshold):
+                return self._toward(loop, q_near, first, cs), False
         return segments, matching
 
     def _straight_pending(self, crossed: list[tuple[Segment, bool]], budget: float = 0.0) -> list[Segment] | None:
@@ -430,12 +442,12 @@ class ManipulationRRT:
         loop = next((t for t in self.graph.out_transitions(node.state) if t.is_loop), None)
         if loop is None:
             return None
-        cs = pp.constraints.path(loop.name, node.q)
+        cs = node.leaf_set if node.leaf_set is not None else pp.leaf_set(loop.name, node.q)
         candidates = only if only is not None else other.on_leaf(node.state, node.leaf)
         candidates = [j for j in candidates if cs.is_satisfied(other.nodes[j].q, 10 * pp.settings.error_threshold)]
         candidates.sort(key=lambda j: float(pin.distance(pp.model, node.q, other.nodes[j].q)))
         for j in candidates[:CONNECT_CANDIDATES]:
-            path = pp.connect(loop.name, node.q, other.nodes[j].q, plan_budget=0.0)
+            path = pp.connect(loop.name, node.q, other.nodes[j].q, plan_budget=0.0, leaf=cs)
             if path is not None:
                 return i, j, [Segment(loop.name, loop.source, loop.target, path, np.zeros(len(path)))]
         return None
@@ -481,11 +493,18 @@ class ManipulationRRT:
         # the leaf is taken through q whichever end of the chain q is: two configurations
         # share a leaf when each constraint's value is the same at both, a symmetric test,
         # so one constraint set serves every candidate
-        first = pp.constraints.path(t.chain[0], q)
-        kept = set(first.names) & set(pp.constraints.path(t.chain[-1], q).names)
+        first = pp.leaf_set(t.chain[0], q)
+        kept = self._kept_names(t, first)
         ok = [j for j in ids if self._on_leaf_of(first, kept, other.nodes[j].q)]
         ok.sort(key=lambda j: float(pin.distance(pp.model, q, other.nodes[j].q)))
         return ok
+
+    def _kept_names(self, t: Transition, first: ConstraintSet) -> set[str]:
+        """The constraints of ``first`` (the leaf of chain ``t``'s first sub-transition)
+        that its last sub-transition's leaf has too: names only, the same for every leaf."""
+        if t.name not in self._kept:
+            self._kept[t.name] = set(first.names) & set(self.pp.constraints.path(t.chain[-1], self.pp.q_start).names)
+        return self._kept[t.name]
 
     def _on_leaf_of(self, cs, kept: set[str], q: np.ndarray) -> bool:
         """Whether ``q`` satisfies the constraints ``kept`` of leaf ``cs``."""
@@ -520,20 +539,20 @@ class ManipulationRRT:
         pp, ex = self.pp, self.extender
         tolerance = 10 * pp.settings.error_threshold
         if len(subs) < 2:  # no waypoint: the check depends on qa's own leaf
-            return [] if pp.constraints.path(subs[0].name, qa).is_satisfied(qb, tolerance) else None
-        first = pp.constraints.target(subs[0].name, qa)
+            return [] if pp.leaf_set(subs[0].name, qa).is_satisfied(qb, tolerance) else None
+        first = pp.leaf_set(subs[0].name, qa, target=True)
         key = (t.name, first.rhs_vector().tobytes(), qb.tobytes())
         if key in self._waypoints_memo:
             return self._waypoints_memo[key]
         waypoints: list[np.ndarray] | None = []
         for e in subs[:-1]:
-            cs = pp.constraints.target(e.name, waypoints[-1]) if waypoints else first
+            cs = pp.leaf_set(e.name, waypoints[-1], target=True) if waypoints else first
             w = qb.copy() if cs.is_satisfied(qb, tolerance) else pp.project(cs, qb, e.name)
             if w is None or not ex.visibility.accepts(e.target, w):
                 waypoints = None
                 break
             waypoints.append(w)
-        if waypoints is not None and not pp.constraints.path(subs[-1].name, waypoints[-1]).is_satisfied(qb, tolerance):
+        if waypoints is not None and not pp.leaf_set(subs[-1].name, waypoints[-1]).is_satisfied(qb, tolerance):
             waypoints = None
         self._waypoints_memo[key] = waypoints
         return waypoints

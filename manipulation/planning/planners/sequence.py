@@ -363,7 +363,7 @@ class SequenceSolver:
             if i == 0 and rotation is not None and len(subs) > 1:
                 cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={rotation[0]: rotation[1]})
             else:
-                cs = self.gc.target(e.name, previous)
+                cs = pp.leaf_set(e.name, previous, target=True)
             if cs.is_satisfied(previous):
                 out.append(previous.copy())
                 continue
@@ -425,14 +425,14 @@ class SequenceSolver:
             out[i] = qi
         previous = q_anchor
         for i in range(anchor + 1, len(subs)):
-            cs = self.gc.target(subs[i].name, previous)
+            cs = pp.leaf_set(subs[i].name, previous, target=True)
             qi = previous.copy() if cs.is_satisfied(previous) else pp.project(cs, previous, subs[i].name)
             if qi is None:
                 return None
             out[i] = qi
             previous = qi
         # the transfer reaches the first waypoint on the grasp leaf of the current configuration
-        if not self.gc.path(subs[0].name, q).is_satisfied(out[0], 10 * pp.settings.error_threshold):
+        if not pp.leaf_set(subs[0].name, q).is_satisfied(out[0], 10 * pp.settings.error_threshold):
             pp.diagnostics.projection_failures[subs[0].name] += 1
             return None
         return out  # type: ignore[return-value]
@@ -508,7 +508,7 @@ class SequenceSolver:
             elif i == 0:
                 # the transit or transfer: planned once every waypoint of the sequence is
                 # solved; only its ends are checked now (on one leaf)
-                if not pp.constraints.path(e.name, qa).is_satisfied(qb, 10 * pp.settings.error_threshold):
+                if not pp.leaf_set(e.name, qa).is_satisfied(qb, 10 * pp.settings.error_threshold):
                     pp.diagnostics.projection_failures[e.name] += 1
                     return None
                 # its ends must keep the margin it keeps, with the room a sample needs
