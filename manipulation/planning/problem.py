@@ -423,11 +423,29 @@ class PlanningProblem:
         gripper on a handle out of the gripper's :class:`Reach`: a handle of an object that
         lies still on the leaf (placed on the environment or not movable, held by no
         gripper), at its pose in ``q``. ``True`` says nothing: the projection decides."""
-        for reach, handle, offset, full, slack in self._reach_test(transition):
-            target = self.scene.object_pose(q, handle.object) * handle.placement * offset
-            if not reach.reaches(target, full, slack):
-                return False
-        return True
+        return all(self._within_reach(test, q) for test in self._reach_test(transition))
+
+    def grasp_reachable(self, grasp: Grasp, q: np.ndarray) -> bool:
+        """``False`` when ``grasp`` cannot hold with its handle's object where ``q`` has it
+        (a release's placement out of the gripper's :class:`Reach`; the caller knows the
+        object stays there); ``True`` says nothing."""
+        test = self._grasp_test(grasp)
+        return test is None or self._within_reach(test, q)
+
+    def _within_reach(self, test: tuple, q: np.ndarray) -> bool:
+        reach, handle, offset, full, slack = test
+        return reach.reaches(self.scene.object_pose(q, handle.object) * handle.placement * offset, full, slack)
+
+    def _grasp_test(self, c: Grasp | PreGrasp) -> tuple | None:
+        """:meth:`_reach_test`'s entry for ``c``, ``None`` when its gripper has no reach
+        or it leaves a translation free."""
+        reach, handle = self._reach.get(c.gripper), self.scene.handles[c.handle]
+        if reach is None or not all(c.mask[:3]):
+            return None
+        back = c.clearance if isinstance(c, PreGrasp) else 0.0  # the gripper backed off along its x
+        if all(c.mask):
+            return reach, handle, pin.SE3(np.eye(3), np.array([-back, 0.0, 0.0])), True, 0.0
+        return reach, handle, pin.SE3.Identity(), False, back
 
     def _reach_test(self, transition: str) -> tuple:
         """``(reach, handle, offset, full, slack)`` per grasp or pregrasp of ``transition``'s
@@ -438,19 +456,9 @@ class PlanningProblem:
             t = self.graph.transition(transition)
             source, target = self.graph.state(t.source), self.graph.state(t.target)
             still = {o for o in self.scene.objects if self.lies_still(source, o)}
-            tests = []
-            for c in target.constraints:
-                if not isinstance(c, (Grasp, PreGrasp)) or not all(c.mask[:3]):
-                    continue
-                reach, handle = self._reach.get(c.gripper), self.scene.handles[c.handle]
-                if reach is None or handle.object not in still:
-                    continue
-                back = c.clearance if isinstance(c, PreGrasp) else 0.0  # the gripper backed off along its x
-                if all(c.mask):
-                    tests.append((reach, handle, pin.SE3(np.eye(3), np.array([-back, 0.0, 0.0])), True, 0.0))
-                else:
-                    tests.append((reach, handle, pin.SE3.Identity(), False, back))
-            self._reach_tests[transition] = tuple(tests)
+            tests = [self._grasp_test(c) for c in target.constraints
+                     if isinstance(c, (Grasp, PreGrasp)) and self.scene.handles[c.handle].object in still]
+            self._reach_tests[transition] = tuple(t for t in tests if t is not None)
         return self._reach_tests[transition]
 
     def lies_still(self, state, obj: str) -> bool:
@@ -458,6 +466,11 @@ class PlanningProblem:
         it lies on environment surfaces only (or cannot move)."""
         if any(self.scene.handles[h].object == obj for _, h in state.grasps):
             return False
+        return self.on_environment(state, obj)
+
+    def on_environment(self, state, obj: str) -> bool:
+        """Whether ``state`` places ``obj`` on environment surfaces only (or fixes it):
+        its pose is then the same all along a leaf of a state that does not hold it."""
         for c in state.constraints:
             if isinstance(c, Fixed) and c.object == obj:
                 return True

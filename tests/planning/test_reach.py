@@ -41,3 +41,14 @@ def test_a_handle_on_the_other_arms_table_is_out_of_reach_and_its_projection_fai
     assert pp.reachable(left.name, pp.q_start) and not pp.reachable(right.name, pp.q_start)
     cs = pp.constraints.target(right.name, pp.q_start)
     assert not any(cs.project(pp.random_robot(pp.q_start)).success for _ in range(20))
+
+
+def test_a_release_onto_the_other_arms_table_is_out_of_reach() -> None:
+    """The left arm cannot put the bar down where the goal has it (the right arm's table):
+    the release's anchor is refused before its projection."""
+    from manipulation.graph import Grasp
+
+    pp = PlanningProblem.of(scene_of("dual_arm_handover"), seed=0, timeout=30)
+    left = next(c for s in pp.graph.states for c in s.constraints
+                if isinstance(c, Grasp) and c.gripper == "left/gripper" and c.handle == "bar/left_end")
+    assert pp.grasp_reachable(left, pp.q_start) and not pp.grasp_reachable(left, pp.q_goal)

@@ -398,13 +398,18 @@ class SequenceSolver:
             return None
         e = subs[anchor]
         state = e.target
-        grasp_name = next(c.name for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
+        grasp = next(c for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
+        guess = q if attempt == 0 else self._guess(q, attempt)
+        guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
+        # the placement fixes the object where ``placed`` has it: a gripper that cannot get
+        # there is found out without the projection
+        if pp.on_environment(self.graph.state(state), step.obj) and not pp.grasp_reachable(grasp, placed):
+            pp.diagnostics.projection_failures[e.name] += 1
+            return None
         # every grasp keeps the rotation a symmetric handle has in its gripper now (the
         # transfer's leaf): also those of objects riding on the released one (a magnet's)
         kept = {c.name: q for c in self.graph.state(state).constraints if isinstance(c, Grasp) and not all(c.mask)}
-        cs = self.gc.waypoint(state, fixed={**kept, f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
-        guess = q if attempt == 0 else self._guess(q, attempt)
-        guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
+        cs = self.gc.waypoint(state, fixed={**kept, f"place_{step.obj}": placed, grasp.name: q}, first=f"place_{step.obj}")
         r = cs.project(guess)
         if not r.success:
             pp.diagnostics.projection_failures[e.name] += 1
