@@ -546,8 +546,15 @@ class ManipulationRRT:
             return self._waypoints_memo[key]
         waypoints: list[np.ndarray] | None = []
         for e in subs[:-1]:
-            cs = pp.leaf_set(e.name, waypoints[-1], target=True) if waypoints else first
-            w = qb.copy() if cs.is_satisfied(qb, tolerance) else pp.project(cs, qb, e.name)
+            previous = waypoints[-1] if waypoints else qa
+            cs = pp.leaf_set(e.name, previous, target=True) if waypoints else first
+            if cs.is_satisfied(qb, tolerance):
+                w = qb.copy()
+            elif not pp.reachable(e.name, previous):  # the same leaf, the same answer: memoized too
+                pp.diagnostics.projection_failures[e.name] += 1
+                w = None
+            else:
+                w = pp.project(cs, qb, e.name)
             if w is None or not ex.visibility.accepts(e.target, w):
                 waypoints = None
                 break
