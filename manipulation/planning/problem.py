@@ -13,7 +13,7 @@ import pinocchio as pin
 
 from manipulation.constraints import ConstraintSet
 from manipulation.errors import ManipError, PlanningFailed
-from manipulation.graph import ConstraintGraph, Fixed, Grasp, Placement, PreGrasp, compile_graph
+from manipulation.graph import ConstraintGraph, Fixed, Grasp, Placement, PlacementComplement, PreGrasp, compile_graph
 from manipulation.graph.checks import grasps_at
 from manipulation.planning.validation.clearance import MarginViews, is_grasp_contact
 from manipulation.planning.leaves.closed_chain import closed_chain_iterations, lazy_straight, plan_in_closed_chain_leaf, rigid_drift
@@ -455,7 +455,9 @@ class PlanningProblem:
         if transition not in self._reach_tests:
             t = self.graph.transition(transition)
             source, target = self.graph.state(t.source), self.graph.state(t.target)
-            still = {o for o in self.scene.objects if self.lies_still(source, o)}
+            # the leaf keeps the object where it lies (its placement's complement, or its lock)
+            kept = {c.object for c in t.leaf if isinstance(c, (PlacementComplement, Fixed))}
+            still = {o for o in kept if self.lies_still(source, o)}
             tests = [self._grasp_test(c) for c in target.constraints
                      if isinstance(c, (Grasp, PreGrasp)) and self.scene.handles[c.handle].object in still]
             self._reach_tests[transition] = tuple(t for t in tests if t is not None)
