@@ -128,16 +128,16 @@ def _grasps_to_redo(pp: PlanningProblem) -> set[tuple[str, str]]:
     grasp and take it again."""
     start = set(pp.graph.state(pp.start_state).grasps)
     out = set()
-    data = pp.model.createData()
-    for g, h in pp.graph.state(pp.goal_state).grasps:
-        if (g, h) in start:
-            gripper, handle = pp.scene.grippers[g].frame_id, pp.scene.handles[h].frame_id
-            poses = []
-            for q in (pp.q_start, pp.q_goal):
-                pin.framesForwardKinematics(pp.model, data, q)
-                poses.append(data.oMf[gripper].actInv(data.oMf[handle]))
-            if np.max(np.abs(pin.log6(poses[0].actInv(poses[1])).vector)) > 1e-3:
-                out.add((g, h))
+    both = [gh for gh in pp.graph.state(pp.goal_state).grasps if gh in start]
+    data = pp.model.createData() if both else None  # a tenth of a millisecond: only when needed
+    for g, h in both:
+        gripper, handle = pp.scene.grippers[g].frame_id, pp.scene.handles[h].frame_id
+        poses = []
+        for q in (pp.q_start, pp.q_goal):
+            pin.framesForwardKinematics(pp.model, data, q)
+            poses.append(data.oMf[gripper].actInv(data.oMf[handle]))
+        if np.max(np.abs(pin.log6(poses[0].actInv(poses[1])).vector)) > 1e-3:
+            out.add((g, h))
     return out
 
 
