@@ -11,8 +11,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from manipulation.constraints import ConstraintSet
 from manipulation.errors import ManipError, PlanningFailed
-from manipulation.graph import ConstraintGraph, compile_graph
+from manipulation.graph import ConstraintGraph, Fixed, Grasp, Placement, PlacementComplement, PreGrasp, compile_graph
 from manipulation.graph.checks import grasps_at
 from manipulation.planning.validation.clearance import MarginViews, is_grasp_contact
 from manipulation.planning.leaves.closed_chain import closed_chain_iterations, lazy_straight, plan_in_closed_chain_leaf, rigid_drift
@@ -53,6 +54,59 @@ class _Checking:
     warm: bool = False
 
 
+LEAF_SETS_KEPT = 512
+"""Constraint sets of leaves a plan keeps for its next requests (:meth:`PlanningProblem.leaf_set`)."""
+
+REACH_SLACK = 1e-3
+"""m added to a gripper's reach before a waypoint is found out of it: the projection's
+threshold lets the gripper frame miss its target by far less."""
+
+
+@dataclass(frozen=True)
+class Reach:
+    r"""How far a gripper can get from its arm's base: the arm's joints from the world to
+    the gripper are revolute or prismatic (a fixed base), so that the origin of the
+    gripper's joint lies within ``span`` of ``anchor`` (the first joint's origin, fixed in
+    the world) whatever the joints: the sum of the distances between consecutive joint
+    origins (constant under a rotation) and of the prismatic joints' strokes. A grasp or
+    pregrasp whose gripper frame must be farther cannot be projected, which this tells for
+    a few flops where a failed projection costs a millisecond or more (a handle on the
+    other arm's table)."""
+
+    anchor: np.ndarray
+    span: float
+    wrist: pin.SE3  # the gripper frame in its joint's frame
+
+    @classmethod
+    def of(cls, model: pin.Model, frame_id: int) -> "Reach | None":
+        """The reach of the gripper at frame ``frame_id``; ``None`` when a joint of its
+        chain moves it unboundedly (a floating or planar root: a mobile or standing robot)."""
+        frame = model.frames[frame_id]
+        chain = [int(j) for j in model.supports[frame.parentJoint]][1:]
+        if not chain:
+            return None
+        span = 0.0
+        for k, j in enumerate(chain):
+            kind = model.joints[j].shortname()
+            if k > 0:
+                span += float(np.linalg.norm(model.jointPlacements[j].translation))
+            if kind.startswith("JointModelP") and not kind.startswith("JointModelPlanar"):  # prismatic: its stroke
+                i = model.joints[j].idx_q
+                span += float(max(abs(model.lowerPositionLimit[i]), abs(model.upperPositionLimit[i])))
+            elif not kind.startswith(("JointModelR", "JointModelSpherical")):
+                return None
+        return cls(model.jointPlacements[chain[0]].translation.copy(), span, frame.placement)
+
+    def reaches(self, target: pin.SE3, full: bool, slack: float = 0.0) -> bool:
+        """Whether the gripper frame can be at ``target``: its joint's origin is then at a
+        known point when the whole pose is given (``full``); otherwise the frame's origin
+        must be within ``slack`` of the target's, a wrist's length farther."""
+        if full:
+            return float(np.linalg.norm((target * self.wrist.inverse()).translation - self.anchor)) <= self.span + REACH_SLACK
+        reach = self.span + float(np.linalg.norm(self.wrist.translation)) + slack
+        return float(np.linalg.norm(target.translation - self.anchor)) <= reach + REACH_SLACK
+
+
 @dataclass(frozen=True)
 class _Setup:
     """What a plan needs that depends on the scene only: the graph, its constraint sets
@@ -70,6 +124,9 @@ class _Setup:
     # per transition, the pairs its leaves keep rigid and their span (PlanningProblem.rigid_pairs)
     rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
     joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
+    # per gripper, its reach (None: a mobile base); per transition, the grasps to test (PlanningProblem.reachable)
+    reach: dict[str, Reach | None] = field(default_factory=dict)
+    reach_tests: dict[str, tuple] = field(default_factory=dict)
 
     @classmethod
     def of(cls, scene: Scene, graph: ConstraintGraph) -> "_Setup":
@@ -77,7 +134,8 @@ class _Setup:
         gc.warm_up()
         step = scene.problem.planner.collision_step
         exact, hulls = SegmentValidator(scene, step), ContinuousValidator(with_convex_hulls(scene), step)
-        return cls(graph, gc, *(_Checking(v, MarginViews(scene, graph, v)) for v in (exact, hulls)))
+        reach = {name: None if g.on_object else Reach.of(scene.model, g.frame_id) for name, g in scene.grippers.items()}
+        return cls(graph, gc, *(_Checking(v, MarginViews(scene, graph, v)) for v in (exact, hulls)), reach=reach)
 
 
 _SETUPS: dict[int, _Setup] = {}
@@ -108,6 +166,9 @@ class PlanningProblem:
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
     _rigid: dict[str, tuple[frozenset[int], float]] = field(default_factory=dict)
     _joints_of_pairs: list[tuple[int, int]] = field(default_factory=list)
+    _reach: dict[str, Reach | None] = field(default_factory=dict)
+    _reach_tests: dict[str, tuple] = field(default_factory=dict)
+    _leaf_sets: dict[tuple[str, bool, bytes], ConstraintSet] = field(default_factory=dict)
 
     @classmethod
     def of(cls, scene: Scene, seed: int, timeout: float, graph: ConstraintGraph | None = None) -> "PlanningProblem":
@@ -125,7 +186,8 @@ class PlanningProblem:
         checking = setup.hulls if setup.hulls.validator.is_free(q_start) else setup.exact
         pp = cls(scene, graph, gc, checking.validator, np.random.default_rng(seed), time.monotonic() + timeout,
                  q_start, start_state, goal_state, q_goal, checking.views,
-                 _rigid=setup.rigid, _joints_of_pairs=setup.joints_of_pairs)
+                 _rigid=setup.rigid, _joints_of_pairs=setup.joints_of_pairs, _reach=setup.reach,
+                 _reach_tests=setup.reach_tests)
         if not checking.warm:
             pp._warm_up()
             checking.warm = True
@@ -237,14 +299,15 @@ class PlanningProblem:
 
     # -- motions inside one leaf ---------------------------------------------------------
     def connect(self, transition: str, qa: np.ndarray, qb: np.ndarray, plan_budget: float = 0.0,
-                closed_chains: bool = True) -> np.ndarray | None:
+                closed_chains: bool = True, leaf: ConstraintSet | None = None) -> np.ndarray | None:
         """Waypoints of a valid path along ``transition`` from ``qa`` to ``qb`` (``qb`` on
         the leaf through ``qa``): the straight move if valid, else (``plan_budget`` > 0)
         RRTConnect in the leaf for at most that many seconds (on a closed chain, as many
         iterations as ``closed_chain_iterations`` gives it, and only with
-        ``closed_chains``), shortened by shortcuts."""
+        ``closed_chains``), shortened by shortcuts. ``leaf``: the constraint set of the
+        paths along ``transition`` through ``qa`` when the caller has it (read only)."""
         self.check_time()
-        cs = self.constraints.path(transition, qa)
+        cs = leaf if leaf is not None else self.leaf_set(transition, qa)
         if not cs.is_satisfied(qb, 10 * cs.settings.error_threshold):
             self.diagnostics.projection_failures[transition] += 1
             return None
@@ -282,6 +345,20 @@ class PlanningProblem:
             return path
         # its straight move was found invalid above: no shortcut tries it again
         return shortcut(path, motion, validator, self.rng, rigid=rigid, whole_first=False)
+
+    def leaf_set(self, transition: str, q: np.ndarray, target: bool = False) -> ConstraintSet:
+        """``constraints.path(transition, q)`` (``constraints.target`` with ``target``),
+        kept for the next request with the same arguments: a search asks for one leaf
+        several times (a motion's ends checked, then the motion planned; a node extended
+        along the same chain again), and setting a set's right-hand sides from a
+        configuration costs a tenth of a millisecond. Read only: no caller sets its rhs."""
+        key = (transition, target, np.ascontiguousarray(q).tobytes())
+        cs = self._leaf_sets.get(key)
+        if cs is None:
+            if len(self._leaf_sets) >= LEAF_SETS_KEPT:
+                self._leaf_sets.clear()
+            cs = self._leaf_sets[key] = (self.constraints.target if target else self.constraints.path)(transition, q)
+        return cs
 
     def validator_for(self, transition: str) -> SegmentValidator:
         """The validator of paths along ``transition``: :attr:`validator` keeping
@@ -340,6 +417,68 @@ class PlanningProblem:
             parents = [go.parentJoint for go in geom.geometryObjects]
             self._joints_of_pairs.extend((parents[p.first], parents[p.second]) for p in geom.collisionPairs)
         return self._joints_of_pairs
+
+    def reachable(self, transition: str, q: np.ndarray) -> bool:
+        """``False`` when the target of ``transition`` (a sub-transition) from ``q`` needs a
+        gripper on a handle out of the gripper's :class:`Reach`: a handle of an object that
+        lies still on the leaf (placed on the environment or not movable, held by no
+        gripper), at its pose in ``q``. ``True`` says nothing: the projection decides."""
+        return all(self._within_reach(test, q) for test in self._reach_test(transition))
+
+    def grasp_reachable(self, grasp: Grasp, q: np.ndarray) -> bool:
+        """``False`` when ``grasp`` cannot hold with its handle's object where ``q`` has it
+        (a release's placement out of the gripper's :class:`Reach`; the caller knows the
+        object stays there); ``True`` says nothing."""
+        test = self._grasp_test(grasp)
+        return test is None or self._within_reach(test, q)
+
+    def _within_reach(self, test: tuple, q: np.ndarray) -> bool:
+        reach, handle, offset, full, slack = test
+        return reach.reaches(self.scene.object_pose(q, handle.object) * handle.placement * offset, full, slack)
+
+    def _grasp_test(self, c: Grasp | PreGrasp) -> tuple | None:
+        """:meth:`_reach_test`'s entry for ``c``, ``None`` when its gripper has no reach
+        or it leaves a translation free."""
+        reach, handle = self._reach.get(c.gripper), self.scene.handles[c.handle]
+        if reach is None or not all(c.mask[:3]):
+            return None
+        back = c.clearance if isinstance(c, PreGrasp) else 0.0  # the gripper backed off along its x
+        if all(c.mask):
+            return reach, handle, pin.SE3(np.eye(3), np.array([-back, 0.0, 0.0])), True, 0.0
+        return reach, handle, pin.SE3.Identity(), False, back
+
+    def _reach_test(self, transition: str) -> tuple:
+        """``(reach, handle, offset, full, slack)`` per grasp or pregrasp of ``transition``'s
+        target that :meth:`reachable` can test: the gripper frame is at the handle frame
+        times ``offset`` when the grasp holds every row (``full``); otherwise (a free
+        rotation) its origin is within ``slack`` of the handle's."""
+        if transition not in self._reach_tests:
+            t = self.graph.transition(transition)
+            source, target = self.graph.state(t.source), self.graph.state(t.target)
+            # the leaf keeps the object where it lies (its placement's complement, or its lock)
+            kept = {c.object for c in t.leaf if isinstance(c, (PlacementComplement, Fixed))}
+            still = {o for o in kept if self.lies_still(source, o)}
+            tests = [self._grasp_test(c) for c in target.constraints
+                     if isinstance(c, (Grasp, PreGrasp)) and self.scene.handles[c.handle].object in still]
+            self._reach_tests[transition] = tuple(t for t in tests if t is not None)
+        return self._reach_tests[transition]
+
+    def lies_still(self, state, obj: str) -> bool:
+        """Whether ``obj`` keeps its pose on every leaf of ``state``: no gripper holds it and
+        it lies on environment surfaces only (or cannot move)."""
+        if any(self.scene.handles[h].object == obj for _, h in state.grasps):
+            return False
+        return self.on_environment(state, obj)
+
+    def on_environment(self, state, obj: str) -> bool:
+        """Whether ``state`` places ``obj`` on environment surfaces only (or fixes it):
+        its pose is then the same all along a leaf of a state that does not hold it."""
+        for c in state.constraints:
+            if isinstance(c, Fixed) and c.object == obj:
+                return True
+            if isinstance(c, Placement) and c.object == obj:
+                return all(s in self.scene.surfaces and not self.scene.surfaces[s].on_object for s in c.supports)
+        return False
 
     def project(self, cs, guess: np.ndarray, transition: str) -> np.ndarray | None:
         """A collision-free projection of ``guess`` on ``cs`` (counted in the diagnostics)."""

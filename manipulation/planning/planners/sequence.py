@@ -128,16 +128,16 @@ def _grasps_to_redo(pp: PlanningProblem) -> set[tuple[str, str]]:
     grasp and take it again."""
     start = set(pp.graph.state(pp.start_state).grasps)
     out = set()
-    data = pp.model.createData()
-    for g, h in pp.graph.state(pp.goal_state).grasps:
-        if (g, h) in start:
-            gripper, handle = pp.scene.grippers[g].frame_id, pp.scene.handles[h].frame_id
-            poses = []
-            for q in (pp.q_start, pp.q_goal):
-                pin.framesForwardKinematics(pp.model, data, q)
-                poses.append(data.oMf[gripper].actInv(data.oMf[handle]))
-            if np.max(np.abs(pin.log6(poses[0].actInv(poses[1])).vector)) > 1e-3:
-                out.add((g, h))
+    both = [gh for gh in pp.graph.state(pp.goal_state).grasps if gh in start]
+    data = pp.model.createData() if both else None  # a tenth of a millisecond: only when needed
+    for g, h in both:
+        gripper, handle = pp.scene.grippers[g].frame_id, pp.scene.handles[h].frame_id
+        poses = []
+        for q in (pp.q_start, pp.q_goal):
+            pin.framesForwardKinematics(pp.model, data, q)
+            poses.append(data.oMf[gripper].actInv(data.oMf[handle]))
+        if np.max(np.abs(pin.log6(poses[0].actInv(poses[1])).vector)) > 1e-3:
+            out.add((g, h))
     return out
 
 
@@ -192,12 +192,23 @@ class SequenceSolver:
         self._robot: str | None = None
         self._attempts_left: float = np.inf
         self.cut = False  # the last :meth:`solve` ran out of its attempts
+        # per sequence (its transitions), the final releases whose goal placement is known
+        # free (None: one is taken for good), found once for every round (_free_goals)
+        self._free_goals: dict[tuple[str, ...], tuple[Step, ...] | None] = {}
+        self._settled: tuple[Step, ...] = ()
 
     def solve(self, steps: list[Step], attempts: float = np.inf) -> list[Segment] | None:
         """The plan along ``steps`` within ``attempts`` waypoint-transition attempts, or
         ``None`` (then :attr:`cut` says whether it only ran out of attempts)."""
         self._attempts_left = attempts
         self.cut = False
+        key = tuple(step.transition.name for step in steps)
+        if key not in self._free_goals:
+            self._free_goals[key] = self._free_goals_of(steps)
+        settled = self._free_goals[key]
+        if settled is None:
+            return None
+        self._settled = settled
         try:
             segments, _ = self._solve_from(steps, 0, self.pp.q_start, [])
         except _Blocked:
@@ -244,6 +255,33 @@ class SequenceSolver:
             # aside), and nothing an earlier step chose changes that: the grasp is full
             raise _Blocked()
         return None, k - 1
+
+    def _free_goals_of(self, steps: list[Step]) -> tuple[Step, ...] | None:
+        """The final releases of ``steps`` whose goal placement is free whatever the search
+        does before them, or ``None`` when one is taken by a body that stays where it is
+        until then: the environment, or an object lying still at its start pose that no
+        earlier step moves (the other sphere on the goal of the one a short sequence moves
+        first). The search would find that out at the release, after crossing every step
+        before it, and in every round; a placement free here is free at the release when
+        every other object lies still and no earlier step moves one (nothing can come in
+        its way), and the release does not check it again."""
+        pp = self.pp
+        start = self.graph.state(pp.start_state)
+        still = {o for o in pp.scene.objects if pp.lies_still(start, o)}
+        moved: set[str] = set()
+        free = []
+        for step in steps:
+            subs = [self.graph.transition(n) for n in step.transition.chain]
+            if step.final_release and step.obj in pp.scene.goal_objects and self._anchor(step, subs) is not None:
+                placed = _with_object(pp.q_start, pp.q_goal, pp.scene.objects[step.obj].idx_q)
+                blockers = self._blockers(step.obj, placed)
+                if any(b not in pp.scene.objects or (b in still and b not in moved) for b in blockers):
+                    pp.diagnostics.collision_failures[f"place {step.obj}"] += 1
+                    return None
+                if not blockers and moved <= {step.obj} and still >= set(pp.scene.objects) - {step.obj}:
+                    free.append(step)
+            moved.add(step.obj)
+        return tuple(free)
 
     def _places(self, step: Step) -> bool:
         """Whether ``step`` lets its object go onto a support (a placement it must reach),
@@ -325,11 +363,14 @@ class SequenceSolver:
             if i == 0 and rotation is not None and len(subs) > 1:
                 cs = self.gc.waypoint(e.target, subs[1].name, previous, fixed={rotation[0]: rotation[1]})
             else:
-                cs = self.gc.target(e.name, previous)
+                cs = pp.leaf_set(e.name, previous, target=True)
             if cs.is_satisfied(previous):
                 out.append(previous.copy())
                 continue
             guess = previous if i > 0 or attempt == 0 else self._guess(previous, attempt)
+            if i == 0 and not pp.reachable(e.name, previous):
+                pp.diagnostics.projection_failures[e.name] += 1  # what the projection would have found
+                return None
             qi = pp.project(cs, guess, e.name)
             if qi is None:
                 return None
@@ -349,7 +390,7 @@ class SequenceSolver:
         placed = self._placement_source(step, q, attempt)
         if placed is None:
             return None
-        if self._placement_blocked(step.obj, placed):
+        if not any(step is s for s in self._settled) and self._placement_blocked(step.obj, placed):
             if step.final_release:
                 # the goal pose is taken by a body that stays put during this release: no
                 # other attempt of this step can do better, the sequence is hopeless
@@ -357,13 +398,18 @@ class SequenceSolver:
             return None
         e = subs[anchor]
         state = e.target
-        grasp_name = next(c.name for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
+        grasp = next(c for c in self.graph.state(state).constraints if isinstance(c, Grasp) and c.handle == step.transition.grasp[1])
+        guess = q if attempt == 0 else self._guess(q, attempt)
+        guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
+        # the placement fixes the object where ``placed`` has it: a gripper that cannot get
+        # there is found out without the projection
+        if pp.on_environment(self.graph.state(state), step.obj) and not pp.grasp_reachable(grasp, placed):
+            pp.diagnostics.projection_failures[e.name] += 1
+            return None
         # every grasp keeps the rotation a symmetric handle has in its gripper now (the
         # transfer's leaf): also those of objects riding on the released one (a magnet's)
         kept = {c.name: q for c in self.graph.state(state).constraints if isinstance(c, Grasp) and not all(c.mask)}
-        cs = self.gc.waypoint(state, fixed={**kept, f"place_{step.obj}": placed, grasp_name: q}, first=f"place_{step.obj}")
-        guess = q if attempt == 0 else self._guess(q, attempt)
-        guess = _with_object(guess, placed, pp.scene.objects[step.obj].idx_q)
+        cs = self.gc.waypoint(state, fixed={**kept, f"place_{step.obj}": placed, grasp.name: q}, first=f"place_{step.obj}")
         r = cs.project(guess)
         if not r.success:
             pp.diagnostics.projection_failures[e.name] += 1
@@ -384,14 +430,14 @@ class SequenceSolver:
             out[i] = qi
         previous = q_anchor
         for i in range(anchor + 1, len(subs)):
-            cs = self.gc.target(subs[i].name, previous)
+            cs = pp.leaf_set(subs[i].name, previous, target=True)
             qi = previous.copy() if cs.is_satisfied(previous) else pp.project(cs, previous, subs[i].name)
             if qi is None:
                 return None
             out[i] = qi
             previous = qi
         # the transfer reaches the first waypoint on the grasp leaf of the current configuration
-        if not self.gc.path(subs[0].name, q).is_satisfied(out[0], 10 * pp.settings.error_threshold):
+        if not pp.leaf_set(subs[0].name, q).is_satisfied(out[0], 10 * pp.settings.error_threshold):
             pp.diagnostics.projection_failures[subs[0].name] += 1
             return None
         return out  # type: ignore[return-value]
@@ -426,13 +472,20 @@ class SequenceSolver:
 
     def _placement_blocked(self, obj: str, q: np.ndarray) -> bool:
         """Whether ``obj`` placed as in ``q`` collides with a body other than a robot."""
+        if self._blockers(obj, q):
+            self.pp.diagnostics.collision_failures[f"place {obj}"] += 1
+            return True
+        return False
+
+    def _blockers(self, obj: str, q: np.ndarray) -> set[str]:
+        """The bodies other than robots that ``obj`` placed as in ``q`` collides with."""
         scene = self.pp.scene
+        out: set[str] = set()
         for c in self.pp.validator.checker.contacts(q):
             owners = {c.owner_a, c.owner_b}
             if obj in owners and not any(scene.owner_kind.get(o) == "robot" for o in owners):
-                self.pp.diagnostics.collision_failures[f"place {obj}"] += 1
-                return True
-        return False
+                out |= (owners - {obj}) or {obj}
+        return out
 
     def _blocks_a_goal(self, obj: str, q: np.ndarray) -> bool:
         """Whether ``obj`` placed in ``q`` sits where another object must go."""
@@ -460,7 +513,7 @@ class SequenceSolver:
             elif i == 0:
                 # the transit or transfer: planned once every waypoint of the sequence is
                 # solved; only its ends are checked now (on one leaf)
-                if not pp.constraints.path(e.name, qa).is_satisfied(qb, 10 * pp.settings.error_threshold):
+                if not pp.leaf_set(e.name, qa).is_satisfied(qb, 10 * pp.settings.error_threshold):
                     pp.diagnostics.projection_failures[e.name] += 1
                     return None
                 # its ends must keep the margin it keeps, with the room a sample needs
