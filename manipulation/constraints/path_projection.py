@@ -10,10 +10,16 @@ projected end by ``min_progress`` times the targets' motion: the leaf does not l
 e.g. two inverse-kinematics branches of a rigid leaf). A path is complete when its last sample is the projected end
 (within ``end_tolerance``); the last sample is the projected end itself, when it is
 within the jump bound of the sample before.
+
+A caller that keeps only a valid prefix of the samples (a planner's extension, a
+shortcut that needs all of them) passes ``accept``, a necessary condition on a sample
+(collision-free): the projection stops before the first sample that fails it, since no
+chord into it can be valid, and the samples beyond are not projected.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +42,8 @@ class ProjectedPath:
     success: bool
     reason: str
     """``"complete"``, ``"start not on the leaf"``, ``"projection failed"``, ``"jump"``,
-    ``"no progress"`` or ``"end not reached"``."""
+    ``"no progress"``, ``"end not reached"`` or ``"rejected"`` (a sample failed
+    ``accept``)."""
 
     @property
     def end(self) -> np.ndarray:
@@ -59,7 +66,10 @@ class ProgressiveProjector:
     progress_window: int = 5
     end_tolerance: float = 1e-3
 
-    def project(self, q0: np.ndarray, q1: np.ndarray) -> ProjectedPath:
+    def project(self, q0: np.ndarray, q1: np.ndarray,
+                accept: Callable[[np.ndarray], bool] | None = None) -> ProjectedPath:
+        """The projected samples of ``q0 -> q1`` (module docstring); with ``accept``, cut
+        before the first sample that fails it (reason ``"rejected"``)."""
         model = self.constraints.model
         cs = self.constraints
         q0 = np.asarray(q0, dtype=float)
@@ -95,6 +105,8 @@ class ProgressiveProjector:
             step_k = float(pin.distance(model, previous_target, target))
             if jump > self.jump_factor * max(step_k, 1e-12) + 1e-9:
                 return self._prefix(samples, (k - 1) / n, "jump")
+            if accept is not None and not accept(res.q):
+                return self._prefix(samples, (k - 1) / n, "rejected")
             samples.append(res.q)
             step_free = self._free_distance(previous_target, target)
             previous_target, previous_to_goal = target, to_goal

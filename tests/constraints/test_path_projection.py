@@ -99,6 +99,23 @@ def test_implicit_grasp_path_is_projected_sample_by_sample(scene, rng, step):
     assert tried >= 5 and done >= 0.6 * tried
 
 
+def test_a_rejected_sample_ends_the_projection_before_it(scene, rng):
+    """``accept`` failing at the k-th sample: the samples before it, as the projection
+    without ``accept`` has them, and no sample projected beyond it."""
+    checked = 0
+    for cs, q0, q1 in implicit_grasp_moves(scene, rng):
+        projector = ProgressiveProjector(cs, step=0.05)
+        whole = projector.project(q0, q1)
+        if len(whole.waypoints) < 4:
+            continue
+        seen = []
+        path = projector.project(q0, q1, accept=lambda q: seen.append(q) is None and len(seen) < 3)
+        assert not path.success and path.reason == "rejected" and len(seen) == 3
+        np.testing.assert_array_equal(path.waypoints, whole.waypoints[:3])
+        checked += 1
+    assert checked >= 3
+
+
 def test_path_to_an_unreachable_end_returns_the_valid_prefix(scene, rng):
     """Gripper held at a point 0.3 m from the base: a straight path towards arm
     configurations that stretch the arm elsewhere ends early, cleanly."""

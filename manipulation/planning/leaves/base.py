@@ -14,12 +14,13 @@ largest near its middle and shrinks as the square of the piece's length).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
-from manipulation.constraints import ConstraintSet
+from manipulation.constraints import ConstraintSet, ProgressiveProjector, ProjectedPath
 
 
 def free_slots(constraints: ConstraintSet) -> np.ndarray | None:
@@ -178,18 +179,20 @@ class LeafMotion:
            yaw_bounds: dict[int, tuple[float, float]] | None = None) -> "LeafMotion":
         return cls(constraints, ReducedLeaf.of(constraints, template, yaw_bounds=yaw_bounds), projection_step)
 
-    def straight(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray | None:
+    def straight(self, qa: np.ndarray, qb: np.ndarray,
+                 accept: Callable[[np.ndarray], bool] | None = None) -> np.ndarray | None:
+        """The waypoints of the move ``qa -> qb`` or ``None``; ``accept``: a necessary
+        condition on every waypoint (collision-free) that a projected move checks sample by
+        sample, giving up at the first that fails (:meth:`projected`)."""
         if self.reduced is not None:
             w = self.reduced.lifted_path(self.reduced.coordinates(qa), self.reduced.coordinates(qb))
             # the ends are qa and qb themselves (on the leaf up to the solver's threshold), so
             # that consecutive segments meet exactly
             w[0], w[-1] = qa, qb
             return w
-        from manipulation.constraints import ProgressiveProjector
-
         from manipulation.planning.leaves.closed_chain import chords_on_leaf
 
-        path = ProgressiveProjector(self.constraints, self.projection_step).project(qa, qb)
+        path = self.projected(qa, qb, accept)
         if not path.success:
             return None
         w = path.waypoints.copy()
@@ -197,6 +200,13 @@ class LeafMotion:
         # the plan file means straight chords between the samples: each is cut until its
         # midpoint is on the leaf (a curved leaf, a whole body balancing, bends them away)
         return chords_on_leaf(self.constraints, w) if self.refine_chords else w
+
+    def projected(self, qa: np.ndarray, qb: np.ndarray, accept: Callable[[np.ndarray], bool] | None = None) -> ProjectedPath:
+        """The move ``qa -> qb`` projected on an implicit leaf (``ProgressiveProjector``),
+        its chords not refined; cut before the first sample that fails ``accept`` (its
+        reason ``"rejected"``): a move that must be valid as a whole, or whose valid prefix
+        only is kept, needs no sample beyond."""
+        return ProgressiveProjector(self.constraints, self.projection_step).project(qa, qb, accept)
 
     def length(self, waypoints: np.ndarray) -> float:
         """Length in the coordinates the planner moves (the free joints when explicit)."""

@@ -207,7 +207,8 @@ class ClosedChainRRT:
             return i, True
         whole = d <= length
         q1 = target if whole else pin.interpolate(self.model, q0, target, length / d)
-        projected = self._projector.project(q0, q1)
+        # no chord into a sample in collision is valid: the samples beyond are not projected
+        projected = self._projector.project(q0, q1, self.validator.is_free)
         waypoints = projected.waypoints
         reached = whole and projected.success
         if reached:
@@ -362,10 +363,14 @@ def lazy_straight(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator:
     (most straight moves a planner tries collide: those cost a coarse projection only).
     A coarse projection that fails (a jump at the coarse step) leaves it to the fine one."""
     coarse, lazy = _lazy(motion, validator, rigid)
-    w = coarse.straight(qa, qb)
-    if w is None:
-        w = motion.straight(qa, qb)
+    projected = coarse.projected(qa, qb, lazy.is_free)
+    if projected.reason == "rejected":  # a coarse sample collides: so does the move
+        return None
+    if not projected.success:
+        w = motion.straight(qa, qb, validator.is_free)
         return w if w is not None and validator.is_valid_path(w, check_start=False, rigid=rigid) else None
+    w = projected.waypoints.copy()
+    w[-1] = qb  # the projected end is qb itself, up to the solver's threshold
     if not lazy.is_valid_path(w, check_start=False, rigid=rigid):
         return None
     return densified(w, motion, validator, rigid)

@@ -5,6 +5,8 @@ transition: the path stays in the leaf it was planned in."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from manipulation.planning.leaves.base import LeafMotion
@@ -36,7 +38,7 @@ def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValida
                 continue
         if slack > 0.0 and _nearly_straight(path[i:j + 1], motion, slack):
             continue
-        new = _shorter_straight(path[i:j + 1], motion)
+        new = _shorter_straight(path[i:j + 1], motion, validator.is_free)
         # the length first: a collision check of a move that would not be kept is wasted
         if new is None or not validator.is_valid_path(new, check_start=False, rigid=rigid):
             continue
@@ -49,9 +51,10 @@ def _nearly_straight(sub: np.ndarray, motion: LeafMotion, slack: float) -> bool:
     return motion.length(sub) <= (1.0 + slack) * motion.length(sub[[0, -1]])
 
 
-def _shorter_straight(sub: np.ndarray, motion: LeafMotion) -> np.ndarray | None:
-    """The straight move between the ends of ``sub`` when it is on the leaf and shorter."""
-    new = motion.straight(sub[0], sub[-1])
+def _shorter_straight(sub: np.ndarray, motion: LeafMotion, accept: Callable[[np.ndarray], bool]) -> np.ndarray | None:
+    """The straight move between the ends of ``sub`` when it is on the leaf and shorter
+    (``None`` too when a projected sample fails ``accept``: the move would be invalid)."""
+    new = motion.straight(sub[0], sub[-1], accept)
     if new is None or motion.length(new) >= motion.length(sub) - 1e-9:
         return None
     return new

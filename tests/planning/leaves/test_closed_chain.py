@@ -116,7 +116,7 @@ def test_a_shortcut_on_a_nearly_straight_sub_path_is_given_up_before_its_move_is
     assert raw is not None and len(raw) > 3
     moves = []
     straight = LeafMotion.straight
-    monkeypatch.setattr(LeafMotion, "straight", lambda self, qa, qb: moves.append(1) or straight(self, qa, qb))
+    monkeypatch.setattr(LeafMotion, "straight", lambda self, qa, qb, accept=None: moves.append(1) or straight(self, qa, qb, accept))
     # every sub-path is within a slack that large of its ends' distance: every attempt is
     # given up, no move projected
     same = shortcut(raw, motion, pp.validator, np.random.default_rng(0), slack=1e9, whole_first=False)
