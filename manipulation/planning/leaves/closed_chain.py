@@ -62,7 +62,11 @@ from manipulation.planning.validation.segment import SegmentValidator
 RANGE = 0.5
 """Largest joint distance (rad) one extension moves toward a sample (OMPL's range)."""
 REFINEMENTS = 4
-"""How many times a chord may be halved before its midpoint is on the leaf."""
+"""A chord is cut into at most ``2**REFINEMENTS`` pieces to bring their midpoints on the
+leaf (:func:`chord_on_leaf`)."""
+CHORD_PIECES_MARGIN = 1.25
+"""Safety factor on the midpoint residual from which :func:`chord_on_leaf` predicts how many
+pieces a chord needs (a curvature that varies along the chord)."""
 ITERATIONS_PER_SECOND = 40.0
 """Iteration budget per second of a motion's planning budget (``PlanningProblem.connect``):
 about what a quiet machine runs on the two-arm problems, where most searches meet
@@ -271,23 +275,42 @@ def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: 
 
 
 def chord_on_leaf(constraints: ConstraintSet, a: np.ndarray, b: np.ndarray, depth: int = REFINEMENTS) -> np.ndarray | None:
-    """``[a, ..., b]``: the chord ``a -> b`` (both on the leaf) cut at projected midpoints
-    until the midpoint of every piece is within the leaf's error threshold; ``None`` when
-    ``depth`` halvings do not do or a midpoint projects far from the chord (a jump)."""
+    r"""``[a, ..., b]``: the chord ``a -> b`` (both on the leaf) cut at projected points
+    until the midpoint of every piece is within the leaf's error threshold :math:`\tau`;
+    ``None`` when that takes more than ``2**depth`` pieces or a point projects far from
+    the chord (a jump).
+
+    The residual along a chord between two points of the leaf is quadratic in its length
+    to leading order: a chord whose midpoint residual is :math:`r` is cut at once into
+    :math:`n = \lceil \sqrt{}` :data:`CHORD_PIECES_MARGIN` :math:`r / \tau \rceil` even
+    pieces (their midpoints :math:`\approx r / n^2`), where halving it again and again
+    would project :math:`2^k - 1` points for the first power of two above that; a piece
+    that is still off (a curvature that varies along the chord) is cut the same way."""
     model = constraints.model
-    mid = pin.interpolate(model, a, b, 0.5)
-    if constraints.is_satisfied(mid):
+    tau = constraints.settings.error_threshold
+    r = constraints.residual(pin.interpolate(model, a, b, 0.5))
+    if r <= tau:
         return np.array([a, b])
-    if depth == 0:
+    if depth <= 0:
         return None
-    r = constraints.project(mid, wrap_angles=False)
-    if not r.success or pin.distance(model, r.q, mid) > 0.5 * float(pin.distance(model, a, b)):
-        return None
-    first = chord_on_leaf(constraints, a, r.q, depth - 1)
-    second = chord_on_leaf(constraints, r.q, b, depth - 1) if first is not None else None
-    if second is None:
-        return None
-    return np.vstack([first, second[1:]])
+    n = min(2 ** depth, max(2, int(math.ceil(math.sqrt(CHORD_PIECES_MARGIN * r / tau)))))
+    length = float(pin.distance(model, a, b))
+    points = [a]
+    for i in range(1, n):
+        guess = pin.interpolate(model, a, b, i / n)
+        p = constraints.project(guess, wrap_angles=False)
+        if not p.success or pin.distance(model, p.q, guess) > 0.5 * length / (n - 1):
+            return None
+        points.append(p.q)
+    points.append(b)
+    left = depth - int(math.ceil(math.log2(n)))
+    out = [a]
+    for p, q in zip(points[:-1], points[1:]):
+        piece = chord_on_leaf(constraints, p, q, left)
+        if piece is None:
+            return None
+        out.extend(piece[1:])
+    return np.array(out)
 
 
 def chords_on_leaf(constraints: ConstraintSet, waypoints: np.ndarray) -> np.ndarray | None:

@@ -6,6 +6,7 @@ between waypoints."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -180,3 +181,27 @@ def test_the_iteration_budget_and_the_deadline_are_honoured(problem_variant) -> 
     assert planner.iterations == 0
     assert pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=0.1) is None
     assert pp.diagnostics.collision_failures[_loop(pp)] == 1
+
+
+def test_a_chord_is_cut_at_once_into_the_pieces_its_midpoint_residual_asks_for() -> None:
+    """The coarse chords of a lazy path (0.2 rad): each refined chord is on the leaf at
+    every piece's midpoint and the points are on it; a chord whose midpoint residual is
+    r times the threshold is cut into about sqrt(r) pieces, fewer than the power of two
+    above that which halving would give."""
+    pp = _problem(seed=1)
+    motion = _motion(pp)
+    cs, model = motion.constraints, pp.scene.model
+    tau = cs.settings.error_threshold
+    lazy = dataclasses.replace(motion, projection_step=closed_chain.LAZY_STEPS * motion.projection_step)
+    coarse = lazy.projected(pp.q_start, pp.q_goal)
+    assert coarse.success
+    halving = cut = 0
+    for a, b in zip(coarse.waypoints[:-1], coarse.waypoints[1:]):
+        r = cs.residual(pin.interpolate(model, a, b, 0.5)) / tau
+        chord = closed_chain.chord_on_leaf(cs, a, b)
+        assert chord is not None and np.array_equal(chord[0], a) and np.array_equal(chord[-1], b)
+        assert all(cs.is_satisfied(q) for q in chord)
+        assert all(cs.is_satisfied(pin.interpolate(model, p, q, 0.5)) for p, q in zip(chord[:-1], chord[1:]))
+        cut += len(chord) - 1
+        halving += 1 if r <= 1.0 else 2 ** int(np.ceil(np.log2(np.sqrt(r))))
+    assert cut < halving
