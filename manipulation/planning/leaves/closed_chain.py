@@ -387,25 +387,28 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
 
 
 def lazy_straight(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
-                  rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
+                  rigid: frozenset[int] = frozenset(), shorter_than: float = math.inf) -> np.ndarray | None:
     """The straight move ``qa -> qb`` on the closed-chain leaf of ``motion`` when it is
     valid (``motion.straight``'s waypoints, refined), else ``None``, found lazily: the move
     is projected at :data:`LAZY_STEPS` times the step and checked as :func:`lazy_path`'s
     search checks, and only a move that passes is refined and checked with ``validator``
     (most straight moves a planner tries collide: those cost a coarse projection only).
-    A coarse projection that fails (a jump at the coarse step) leaves it to the fine one."""
+    A coarse projection that fails (a jump at the coarse step) leaves it to the fine one.
+    ``shorter_than``: ``None`` too when the move is not shorter than that (a shortcut),
+    found before it is checked (the coarse move first: refining only lengthens it)."""
     coarse, lazy = _lazy(motion, validator, rigid)
     projected = coarse.projected(qa, qb, lazy.is_free)
     if projected.reason == "rejected":  # a coarse sample collides: so does the move
         return None
     if not projected.success:
         w = motion.straight(qa, qb, validator.is_free)
-        return w if w is not None and validator.is_valid_path(w, check_start=False, rigid=rigid) else None
+        return w if w is not None and motion.length(w) < shorter_than and validator.is_valid_path(w, check_start=False, rigid=rigid) else None
     w = projected.waypoints.copy()
     w[-1] = qb  # the projected end is qb itself, up to the solver's threshold
-    if not lazy.is_valid_path(w, check_start=False, rigid=rigid):
+    if motion.length(w) >= shorter_than or not lazy.is_valid_path(w, check_start=False, rigid=rigid):
         return None
-    return densified(w, motion, validator, rigid)
+    dense = densified(w, motion, validator, rigid)
+    return dense if dense is not None and motion.length(dense) < shorter_than else None
 
 
 def _lazy(motion: LeafMotion, validator: SegmentValidator, rigid: frozenset[int]) -> tuple[LeafMotion, SegmentValidator]:

@@ -5,8 +5,6 @@ transition: the path stays in the leaf it was planned in."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from manipulation.planning.leaves.base import LeafMotion
@@ -38,11 +36,9 @@ def shortcut(waypoints: np.ndarray, motion: LeafMotion, validator: SegmentValida
                 continue
         if slack > 0.0 and _nearly_straight(path[i:j + 1], motion, slack):
             continue
-        new = _shorter_straight(path[i:j + 1], motion, validator.is_free)
-        # the length first: a collision check of a move that would not be kept is wasted
-        if new is None or not validator.is_valid_path(new, check_start=False, rigid=rigid):
-            continue
-        path = np.vstack([path[:i], new, path[j + 1:]])
+        new = _shorter_valid_straight(path[i:j + 1], motion, validator, rigid)
+        if new is not None:
+            path = np.vstack([path[:i], new, path[j + 1:]])
     return path
 
 
@@ -51,10 +47,19 @@ def _nearly_straight(sub: np.ndarray, motion: LeafMotion, slack: float) -> bool:
     return motion.length(sub) <= (1.0 + slack) * motion.length(sub[[0, -1]])
 
 
-def _shorter_straight(sub: np.ndarray, motion: LeafMotion, accept: Callable[[np.ndarray], bool]) -> np.ndarray | None:
-    """The straight move between the ends of ``sub`` when it is on the leaf and shorter
-    (``None`` too when a projected sample fails ``accept``: the move would be invalid)."""
-    new = motion.straight(sub[0], sub[-1], accept)
+def _shorter_valid_straight(sub: np.ndarray, motion: LeafMotion, validator: SegmentValidator,
+                            rigid: frozenset[int]) -> np.ndarray | None:
+    """The straight move between the ends of ``sub`` when it is on the leaf, shorter and
+    valid. The length first: a collision check of a move that would not be kept is wasted;
+    a projected move gives up at its first sample in collision. On a closed chain whose
+    moves are refined (a plan's, not a lazy search's) the move is found lazily
+    (``closed_chain.lazy_straight``): most attempts collide, and a coarse projection finds
+    that for a fraction of the refined move's projections."""
+    if motion.reduced is None and motion.refine_chords:
+        from manipulation.planning.leaves.closed_chain import lazy_straight
+
+        return lazy_straight(motion, sub[0], sub[-1], validator, rigid, shorter_than=motion.length(sub) - 1e-9)
+    new = motion.straight(sub[0], sub[-1], validator.is_free)
     if new is None or motion.length(new) >= motion.length(sub) - 1e-9:
         return None
-    return new
+    return new if validator.is_valid_path(new, check_start=False, rigid=rigid) else None

@@ -116,8 +116,8 @@ def test_a_shortcut_on_a_nearly_straight_sub_path_is_given_up_before_its_move_is
     raw = planner.plan(pp.q_start, pp.q_goal, 500)
     assert raw is not None and len(raw) > 3
     moves = []
-    straight = LeafMotion.straight
-    monkeypatch.setattr(LeafMotion, "straight", lambda self, qa, qb, accept=None: moves.append(1) or straight(self, qa, qb, accept))
+    projected = LeafMotion.projected
+    monkeypatch.setattr(LeafMotion, "projected", lambda self, qa, qb, accept=None: moves.append(1) or projected(self, qa, qb, accept))
     # every sub-path is within a slack that large of its ends' distance: every attempt is
     # given up, no move projected
     same = shortcut(raw, motion, pp.validator, np.random.default_rng(0), slack=1e9, whole_first=False)
@@ -205,3 +205,24 @@ def test_a_chord_is_cut_at_once_into_the_pieces_its_midpoint_residual_asks_for()
         cut += len(chord) - 1
         halving += 1 if r <= 1.0 else 2 ** int(np.ceil(np.log2(np.sqrt(r))))
     assert cut < halving
+
+
+def test_a_plan_s_shortcut_on_a_closed_chain_is_tried_coarse_first(monkeypatch) -> None:
+    """``shortcut`` with a plan's motion (chords refined): each attempt is projected at the
+    lazy step first and refined only when it passes, fewer projections than the refined
+    move's; the path is shorter, its chords on the leaf and valid."""
+    pp = _problem(seed=1)
+    planner, motion = _planner(pp), _motion(pp)
+    raw = planner.plan(pp.q_start, pp.q_goal, 500)
+    assert raw is not None and len(raw) > 3
+    validator, rigid = pp.leaf_validator(_loop(pp), motion)
+    steps = []
+    projected = LeafMotion.projected
+    monkeypatch.setattr(LeafMotion, "projected", lambda self, qa, qb, accept=None: steps.append(self.projection_step) or projected(self, qa, qb, accept))
+    short = shortcut(raw, motion, validator, np.random.default_rng(0), rigid=rigid, whole_first=False)
+    assert steps and steps[0] == closed_chain.LAZY_STEPS * motion.projection_step
+    assert motion.length(short) < motion.length(raw)
+    assert np.array_equal(short[0], raw[0]) and np.array_equal(short[-1], raw[-1])
+    cs, model = motion.constraints, pp.scene.model
+    assert all(cs.is_satisfied(pin.interpolate(model, a, b, 0.5)) for a, b in zip(short[:-1], short[1:]))
+    assert validator.is_valid_path(short, check_start=False, rigid=rigid)
