@@ -14,7 +14,10 @@ within the jump bound of the sample before.
 A caller that keeps only a valid prefix of the samples (a planner's extension, a
 shortcut that needs all of them) passes ``accept``, a necessary condition on a sample
 (collision-free): the projection stops before the first sample that fails it, since no
-chord into it can be valid, and the samples beyond are not projected.
+chord into it can be valid, and the samples beyond are not projected. The end itself is
+projected when the progress test first needs it (``progress_window`` samples on) or at the
+last target, so that a move stopped before costs no projection of an end it never reaches
+(most of a planner's extensions stop at their first samples).
 """
 
 from __future__ import annotations
@@ -78,18 +81,23 @@ class ProgressiveProjector:
             return ProjectedPath(np.array([q0]), 0.0, False, "start not on the leaf")
         length = float(pin.distance(model, q0, q1))
         n = max(1, int(np.ceil(length / self.step)))
+        w = self.progress_window
         samples = [q0]
         previous_target = q0
-        end = cs.project(q1, wrap_angles=False)
-        goal = end.q if end.success else q1
-        previous_to_goal = float(pin.distance(model, q0, goal))
+        # the end's projection is made when first needed (the progress window's first test
+        # or the last target): a move that stops before (a jump, a rejected sample) does
+        # without it
+        end, goal = None, q1
         # progress is measured on the free coordinates: those follow the straight path,
         # an explicit output (an object following the arm) need not approach its end pose
-        to_goal_history, step_history = [self._free_distance(q0, goal)], []
+        to_goal_history, step_history = [], []
         levels = None  # at the last sample, from its projection
         for k in range(1, n + 1):
             t = k / n
             target = pin.interpolate(model, q0, q1, t)
+            if end is None and (k >= w or k == n):
+                end = cs.project(q1, wrap_angles=False)
+                goal = end.q if end.success else q1
             if k == n and end.success:
                 # the last target is q1, projected above: Newton from the previous sample
                 # would land on the leaf near it, not on it (at a coarse step, farther than
@@ -101,26 +109,25 @@ class ProgressiveProjector:
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")
             jump = float(pin.distance(model, samples[-1], res.q))
-            to_goal = float(pin.distance(model, res.q, goal))
             step_k = float(pin.distance(model, previous_target, target))
             if jump > self.jump_factor * max(step_k, 1e-12) + 1e-9:
                 return self._prefix(samples, (k - 1) / n, "jump")
             if accept is not None and not accept(res.q):
                 return self._prefix(samples, (k - 1) / n, "rejected")
             samples.append(res.q)
-            step_free = self._free_distance(previous_target, target)
-            previous_target, previous_to_goal = target, to_goal
-            free_to_goal = self._free_distance(res.q, goal)
-            to_goal_history.append(free_to_goal)
-            step_history.append(step_free)
-            w = self.progress_window
+            step_history.append(self._free_distance(previous_target, target))
+            previous_target = target
+            if end is None:
+                continue
+            to_goal_history.extend(self._free_distance(q, goal) for q in samples[len(to_goal_history):])
+            to_goal = float(pin.distance(model, res.q, goal))
             # over a window, not per step: Newton may trade a little progress for staying
             # on the leaf
             if len(to_goal_history) > w and to_goal > self.end_tolerance and (
-                free_to_goal > to_goal_history[-1 - w] - self.min_progress * sum(step_history[-w:])
+                to_goal_history[-1] > to_goal_history[-1 - w] - self.min_progress * sum(step_history[-w:])
             ):
                 return self._prefix(samples, k / n, "no progress")
-        if previous_to_goal > self.end_tolerance:
+        if float(pin.distance(model, samples[-1], goal)) > self.end_tolerance:
             return self._prefix(samples, 1.0, "end not reached")
         return self._prefix(samples, 1.0, "complete")
 

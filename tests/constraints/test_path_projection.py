@@ -116,6 +116,24 @@ def test_a_rejected_sample_ends_the_projection_before_it(scene, rng):
     assert checked >= 3
 
 
+def test_a_move_stopped_before_its_progress_is_measured_never_projects_its_end(scene, rng, monkeypatch):
+    """The end's projection is made when the progress window first needs it: a move whose
+    first sample is rejected costs that sample's projection only."""
+    solves = []
+    project = ConstraintSet.project
+    monkeypatch.setattr(ConstraintSet, "project", lambda self, q, *a, **k: solves.append(1) or project(self, q, *a, **k))
+    checked = 0
+    for cs, q0, q1 in implicit_grasp_moves(scene, rng):
+        projector = ProgressiveProjector(cs, step=0.05)
+        if pin.distance(scene.model, q0, q1) < 2 * projector.progress_window * projector.step:
+            continue
+        solves.clear()
+        path = projector.project(q0, q1, accept=lambda q: False)
+        assert path.reason == "rejected" and len(path.waypoints) == 1 and len(solves) == 1
+        checked += 1
+    assert checked >= 3
+
+
 def test_path_to_an_unreachable_end_returns_the_valid_prefix(scene, rng):
     """Gripper held at a point 0.3 m from the base: a straight path towards arm
     configurations that stretch the arm elsewhere ends early, cleanly."""
