@@ -22,6 +22,7 @@ last target, so that a move stopped before costs no projection of an end it neve
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -162,15 +163,19 @@ def _on_kernel(J: np.ndarray, d: np.ndarray) -> np.ndarray:
     r""":math:`(I - J^+ J)\,d`, the orthogonal projection of ``d`` on the kernel of ``J``:
     :math:`d - J^T (J J^T)^{-1} J d` for a wide ``J`` of full row rank (one small solve,
     a tenth of ``lstsq``'s cost), checked (finite, no longer than ``d``, in the kernel),
-    else ``lstsq``'s minimum-norm solution (a singular or tall ``J``)."""
+    else ``lstsq``'s minimum-norm solution (a singular or tall ``J``). The norms are
+    square roots of dot products (what ``np.linalg.norm`` computes for a vector, without
+    its overhead: this runs once per projected sample)."""
     Jd = J @ d
     if J.shape[0] < J.shape[1]:
         try:
             out = d - J.T @ np.linalg.solve(J @ J.T, Jd)
         except np.linalg.LinAlgError:
             out = None
-        if out is not None and np.isfinite(out).all():
-            scale = float(np.linalg.norm(d))
-            if np.linalg.norm(out) <= scale * (1.0 + 1e-9) + 1e-15 and np.linalg.norm(J @ out) <= 1e-9 * (1.0 + float(np.linalg.norm(Jd))):
+        if out is not None:
+            length = math.sqrt(float(out @ out))  # nan or inf when out is not finite
+            residual = J @ out
+            if (math.isfinite(length) and length <= math.sqrt(float(d @ d)) * (1.0 + 1e-9) + 1e-15
+                    and math.sqrt(float(residual @ residual)) <= 1e-9 * (1.0 + math.sqrt(float(Jd @ Jd)))):
                 return out
     return d - np.linalg.lstsq(J, Jd, rcond=1e-10)[0]
