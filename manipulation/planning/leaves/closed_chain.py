@@ -77,8 +77,8 @@ refined once at the end (:func:`densified`: as many pieces as the leaf's curvatu
 whatever the step), so a longer step saves the projections of the moves the path does not
 keep: 8 (0.4 rad) takes 29 % fewer projections per plan than 4 on dual_arm_carry (seeds
 1-20, path lengths within 1 %), 19 % on romeo_placard (1-10), 30 % on pr2_two_hand (1-3),
-none of their lazy paths failing the final check; at 10 the coarse moves jump or collide
-more often and the searches run longer."""
+none of their lazy paths failing the final check; at 10 romeo_placard's searches take
+more iterations (40 against 23 per plan) and more projections than at 8."""
 LAZY_RANGE = 4 * RANGE
 """Largest joint distance (rad) of one extension of the lazy search: 5 projected samples at
 its step (a longer one gives longer paths, a shorter one more iterations)."""
@@ -398,7 +398,7 @@ def lazy_straight(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator:
     found before it is checked (the coarse move first: refining only lengthens it)."""
     coarse, lazy = _lazy(motion, validator, rigid)
     projected = coarse.projected(qa, qb, lazy.is_free)
-    if projected.reason == "rejected":  # a coarse sample collides: so does the move
+    if projected.reason == "rejected":  # a coarse sample collides: so does the move refined from them
         return None
     if not projected.success:
         w = motion.straight(qa, qb, validator.is_free)
