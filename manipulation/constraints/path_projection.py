@@ -10,10 +10,20 @@ projected end by ``min_progress`` times the targets' motion: the leaf does not l
 e.g. two inverse-kinematics branches of a rigid leaf). A path is complete when its last sample is the projected end
 (within ``end_tolerance``); the last sample is the projected end itself, when it is
 within the jump bound of the sample before.
+
+A caller that keeps only a valid prefix of the samples (a planner's extension, a
+shortcut that needs all of them) passes ``accept``, a necessary condition on a sample
+(collision-free): the projection stops before the first sample that fails it, since no
+chord into it can be valid, and the samples beyond are not projected. The end itself is
+projected when the progress test first needs it (``progress_window`` samples on) or at the
+last target, so that a move stopped before costs no projection of an end it never reaches
+(most of a planner's extensions stop at their first samples).
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +46,8 @@ class ProjectedPath:
     success: bool
     reason: str
     """``"complete"``, ``"start not on the leaf"``, ``"projection failed"``, ``"jump"``,
-    ``"no progress"`` or ``"end not reached"``."""
+    ``"no progress"``, ``"end not reached"`` or ``"rejected"`` (a sample failed
+    ``accept``)."""
 
     @property
     def end(self) -> np.ndarray:
@@ -59,7 +70,10 @@ class ProgressiveProjector:
     progress_window: int = 5
     end_tolerance: float = 1e-3
 
-    def project(self, q0: np.ndarray, q1: np.ndarray) -> ProjectedPath:
+    def project(self, q0: np.ndarray, q1: np.ndarray,
+                accept: Callable[[np.ndarray], bool] | None = None) -> ProjectedPath:
+        """The projected samples of ``q0 -> q1`` (module docstring); with ``accept``, cut
+        before the first sample that fails it (reason ``"rejected"``)."""
         model = self.constraints.model
         cs = self.constraints
         q0 = np.asarray(q0, dtype=float)
@@ -68,18 +82,23 @@ class ProgressiveProjector:
             return ProjectedPath(np.array([q0]), 0.0, False, "start not on the leaf")
         length = float(pin.distance(model, q0, q1))
         n = max(1, int(np.ceil(length / self.step)))
+        w = self.progress_window
         samples = [q0]
         previous_target = q0
-        end = cs.project(q1, wrap_angles=False)
-        goal = end.q if end.success else q1
-        previous_to_goal = float(pin.distance(model, q0, goal))
+        # the end's projection is made when first needed (the progress window's first test
+        # or the last target): a move that stops before (a jump, a rejected sample) does
+        # without it
+        end, goal = None, q1
         # progress is measured on the free coordinates: those follow the straight path,
         # an explicit output (an object following the arm) need not approach its end pose
-        to_goal_history, step_history = [self._free_distance(q0, goal)], []
+        to_goal_history, step_history = [], []
         levels = None  # at the last sample, from its projection
         for k in range(1, n + 1):
             t = k / n
             target = pin.interpolate(model, q0, q1, t)
+            if end is None and (k >= w or k == n):
+                end = cs.project(q1, wrap_angles=False)
+                goal = end.q if end.success else q1
             if k == n and end.success:
                 # the last target is q1, projected above: Newton from the previous sample
                 # would land on the leaf near it, not on it (at a coarse step, farther than
@@ -91,24 +110,25 @@ class ProgressiveProjector:
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")
             jump = float(pin.distance(model, samples[-1], res.q))
-            to_goal = float(pin.distance(model, res.q, goal))
             step_k = float(pin.distance(model, previous_target, target))
             if jump > self.jump_factor * max(step_k, 1e-12) + 1e-9:
                 return self._prefix(samples, (k - 1) / n, "jump")
+            if accept is not None and not accept(res.q):
+                return self._prefix(samples, (k - 1) / n, "rejected")
             samples.append(res.q)
-            step_free = self._free_distance(previous_target, target)
-            previous_target, previous_to_goal = target, to_goal
-            free_to_goal = self._free_distance(res.q, goal)
-            to_goal_history.append(free_to_goal)
-            step_history.append(step_free)
-            w = self.progress_window
+            step_history.append(self._free_distance(previous_target, target))
+            previous_target = target
+            if end is None:
+                continue
+            to_goal_history.extend(self._free_distance(q, goal) for q in samples[len(to_goal_history):])
+            to_goal = float(pin.distance(model, res.q, goal))
             # over a window, not per step: Newton may trade a little progress for staying
             # on the leaf
             if len(to_goal_history) > w and to_goal > self.end_tolerance and (
-                free_to_goal > to_goal_history[-1 - w] - self.min_progress * sum(step_history[-w:])
+                to_goal_history[-1] > to_goal_history[-1 - w] - self.min_progress * sum(step_history[-w:])
             ):
                 return self._prefix(samples, k / n, "no progress")
-        if previous_to_goal > self.end_tolerance:
+        if float(pin.distance(model, samples[-1], goal)) > self.end_tolerance:
             return self._prefix(samples, 1.0, "end not reached")
         return self._prefix(samples, 1.0, "complete")
 
@@ -143,15 +163,19 @@ def _on_kernel(J: np.ndarray, d: np.ndarray) -> np.ndarray:
     r""":math:`(I - J^+ J)\,d`, the orthogonal projection of ``d`` on the kernel of ``J``:
     :math:`d - J^T (J J^T)^{-1} J d` for a wide ``J`` of full row rank (one small solve,
     a tenth of ``lstsq``'s cost), checked (finite, no longer than ``d``, in the kernel),
-    else ``lstsq``'s minimum-norm solution (a singular or tall ``J``)."""
+    else ``lstsq``'s minimum-norm solution (a singular or tall ``J``). The norms are
+    square roots of dot products (what ``np.linalg.norm`` computes for a vector, without
+    its overhead: this runs once per projected sample)."""
     Jd = J @ d
     if J.shape[0] < J.shape[1]:
         try:
             out = d - J.T @ np.linalg.solve(J @ J.T, Jd)
         except np.linalg.LinAlgError:
             out = None
-        if out is not None and np.isfinite(out).all():
-            scale = float(np.linalg.norm(d))
-            if np.linalg.norm(out) <= scale * (1.0 + 1e-9) + 1e-15 and np.linalg.norm(J @ out) <= 1e-9 * (1.0 + float(np.linalg.norm(Jd))):
+        if out is not None:
+            length = math.sqrt(float(out @ out))  # nan or inf when out is not finite
+            residual = J @ out
+            if (math.isfinite(length) and length <= math.sqrt(float(d @ d)) * (1.0 + 1e-9) + 1e-15
+                    and math.sqrt(float(residual @ residual)) <= 1e-9 * (1.0 + math.sqrt(float(Jd @ Jd)))):
                 return out
     return d - np.linalg.lstsq(J, Jd, rcond=1e-10)[0]

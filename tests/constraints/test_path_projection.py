@@ -99,6 +99,41 @@ def test_implicit_grasp_path_is_projected_sample_by_sample(scene, rng, step):
     assert tried >= 5 and done >= 0.6 * tried
 
 
+def test_a_rejected_sample_ends_the_projection_before_it(scene, rng):
+    """``accept`` failing at the k-th sample: the samples before it, as the projection
+    without ``accept`` has them, and no sample projected beyond it."""
+    checked = 0
+    for cs, q0, q1 in implicit_grasp_moves(scene, rng):
+        projector = ProgressiveProjector(cs, step=0.05)
+        whole = projector.project(q0, q1)
+        if len(whole.waypoints) < 4:
+            continue
+        seen = []
+        path = projector.project(q0, q1, accept=lambda q: seen.append(q) is None and len(seen) < 3)
+        assert not path.success and path.reason == "rejected" and len(seen) == 3
+        np.testing.assert_array_equal(path.waypoints, whole.waypoints[:3])
+        checked += 1
+    assert checked >= 3
+
+
+def test_a_move_stopped_before_its_progress_is_measured_never_projects_its_end(scene, rng, monkeypatch):
+    """The end's projection is made when the progress window first needs it: a move whose
+    first sample is rejected costs that sample's projection only."""
+    solves = []
+    project = ConstraintSet.project
+    monkeypatch.setattr(ConstraintSet, "project", lambda self, q, *a, **k: solves.append(1) or project(self, q, *a, **k))
+    checked = 0
+    for cs, q0, q1 in implicit_grasp_moves(scene, rng):
+        projector = ProgressiveProjector(cs, step=0.05)
+        if pin.distance(scene.model, q0, q1) < 2 * projector.progress_window * projector.step:
+            continue
+        solves.clear()
+        path = projector.project(q0, q1, accept=lambda q: False)
+        assert path.reason == "rejected" and len(path.waypoints) == 1 and len(solves) == 1
+        checked += 1
+    assert checked >= 3
+
+
 def test_path_to_an_unreachable_end_returns_the_valid_prefix(scene, rng):
     """Gripper held at a point 0.3 m from the base: a straight path towards arm
     configurations that stretch the arm elsewhere ends early, cleanly."""

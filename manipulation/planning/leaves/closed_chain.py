@@ -33,7 +33,7 @@ and the goal tree's branch reversed; ``shortcut.py`` then shortens it with the s
 projected straight moves (``leaf.LeafMotion``), whose chords are refined the same way.
 
 The search is lazy first (:func:`lazy_path`): the trees and the shortcuts move at
-:data:`LAZY_STEPS` times the projection step (and range) with coarse chords, checked without the pairs
+:data:`LAZY_STEPS` times the projection step, :data:`LAZY_RANGE` far, with coarse chords, checked without the pairs
 the grasps keep rigid, and only the path found is refined (every chord as above) and
 checked with the proven bounds; when that check fails, the fine search runs with the
 iterations left. Most projections of a search go into moves the path does not keep, and
@@ -62,13 +62,26 @@ from manipulation.planning.validation.segment import SegmentValidator
 RANGE = 0.5
 """Largest joint distance (rad) one extension moves toward a sample (OMPL's range)."""
 REFINEMENTS = 4
-"""How many times a chord may be halved before its midpoint is on the leaf."""
+"""A chord is cut into at most ``2**REFINEMENTS`` pieces to bring their midpoints on the
+leaf (:func:`chord_on_leaf`)."""
+CHORD_PIECES_MARGIN = 1.25
+"""Safety factor on the midpoint residual from which :func:`chord_on_leaf` predicts how many
+pieces a chord needs (a curvature that varies along the chord)."""
 ITERATIONS_PER_SECOND = 40.0
 """Iteration budget per second of a motion's planning budget (``PlanningProblem.connect``):
 about what a quiet machine runs on the two-arm problems, where most searches meet
 within 30 iterations."""
-LAZY_STEPS = 4
-"""Projection steps of the lazy search's one (:func:`lazy_path`)."""
+LAZY_STEPS = 8
+"""Projection steps of the lazy search's one (:func:`lazy_path`). The lazy path's chords are
+refined once at the end (:func:`densified`: as many pieces as the leaf's curvature asks,
+whatever the step), so a longer step saves the projections of the moves the path does not
+keep: 8 (0.4 rad) takes 29 % fewer projections per plan than 4 on dual_arm_carry (seeds
+1-20, path lengths within 1 %), 19 % on romeo_placard (1-10), 30 % on pr2_two_hand (1-3),
+none of their lazy paths failing the final check; at 10 romeo_placard's searches take
+more iterations (40 against 23 per plan) and more projections than at 8."""
+LAZY_RANGE = 4 * RANGE
+"""Largest joint distance (rad) of one extension of the lazy search: 5 projected samples at
+its step (a longer one gives longer paths, a shorter one more iterations)."""
 LAZY_DRIFT = 0.005
 """The lazy search's guess (m) of how far a coarse chord moves the bodies bound together
 by the grasps relative to each other (its deviation from the leaf; the refined path is
@@ -207,7 +220,8 @@ class ClosedChainRRT:
             return i, True
         whole = d <= length
         q1 = target if whole else pin.interpolate(self.model, q0, target, length / d)
-        projected = self._projector.project(q0, q1)
+        # no chord into a sample in collision is valid: the samples beyond are not projected
+        projected = self._projector.project(q0, q1, self.validator.is_free)
         waypoints = projected.waypoints
         reached = whole and projected.success
         if reached:
@@ -270,23 +284,42 @@ def rigid_drift(constraints: ConstraintSet, validator: SegmentValidator, rigid: 
 
 
 def chord_on_leaf(constraints: ConstraintSet, a: np.ndarray, b: np.ndarray, depth: int = REFINEMENTS) -> np.ndarray | None:
-    """``[a, ..., b]``: the chord ``a -> b`` (both on the leaf) cut at projected midpoints
-    until the midpoint of every piece is within the leaf's error threshold; ``None`` when
-    ``depth`` halvings do not do or a midpoint projects far from the chord (a jump)."""
+    r"""``[a, ..., b]``: the chord ``a -> b`` (both on the leaf) cut at projected points
+    until the midpoint of every piece is within the leaf's error threshold :math:`\tau`;
+    ``None`` when that takes more than ``2**depth`` pieces or a point projects far from
+    the chord (a jump).
+
+    The residual along a chord between two points of the leaf is quadratic in its length
+    to leading order: a chord whose midpoint residual is :math:`r` is cut at once into
+    :math:`n = \lceil \sqrt{}` :data:`CHORD_PIECES_MARGIN` :math:`r / \tau \rceil` even
+    pieces (their midpoints :math:`\approx r / n^2`), where halving it again and again
+    would project :math:`2^k - 1` points for the first power of two above that; a piece
+    that is still off (a curvature that varies along the chord) is cut the same way."""
     model = constraints.model
-    mid = pin.interpolate(model, a, b, 0.5)
-    if constraints.is_satisfied(mid):
+    tau = constraints.settings.error_threshold
+    r = constraints.residual(pin.interpolate(model, a, b, 0.5))
+    if r <= tau:
         return np.array([a, b])
-    if depth == 0:
+    if depth <= 0:
         return None
-    r = constraints.project(mid, wrap_angles=False)
-    if not r.success or pin.distance(model, r.q, mid) > 0.5 * float(pin.distance(model, a, b)):
-        return None
-    first = chord_on_leaf(constraints, a, r.q, depth - 1)
-    second = chord_on_leaf(constraints, r.q, b, depth - 1) if first is not None else None
-    if second is None:
-        return None
-    return np.vstack([first, second[1:]])
+    n = min(2 ** depth, max(2, int(math.ceil(math.sqrt(CHORD_PIECES_MARGIN * r / tau)))))
+    length = float(pin.distance(model, a, b))
+    points = [a]
+    for i in range(1, n):
+        guess = pin.interpolate(model, a, b, i / n)
+        p = constraints.project(guess, wrap_angles=False)
+        if not p.success or pin.distance(model, p.q, guess) > 0.5 * length / (n - 1):
+            return None
+        points.append(p.q)
+    points.append(b)
+    left = depth - int(math.ceil(math.log2(n)))
+    out = [a]
+    for p, q in zip(points[:-1], points[1:]):
+        piece = chord_on_leaf(constraints, p, q, left)
+        if piece is None:
+            return None
+        out.extend(piece[1:])
+    return np.array(out)
 
 
 def chords_on_leaf(constraints: ConstraintSet, waypoints: np.ndarray) -> np.ndarray | None:
@@ -335,8 +368,8 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
     search's projections go into extensions and shortcuts that the path found does not
     keep, and at the fine step the leaf's curvature, not the step, decides how many
     samples a chord needs; so the search (:class:`ClosedChainRRT`) and its shortcuts
-    project at :data:`LAZY_STEPS` times the step, their extensions that many times
-    :data:`RANGE` long, without refining chords, the pairs
+    project at :data:`LAZY_STEPS` times the step, their extensions :data:`LAZY_RANGE`
+    long, without refining chords, the pairs
     ``rigid`` switched off (off the leaf, a coarse chord moves the bar against the fingers
     holding it by its deviation, of a few millimetres). The path they find is then made
     what a plan needs once: each coarse chord refined (:func:`densified`), the whole
@@ -344,7 +377,7 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
     fails or that check does (a coarse chord close to an obstacle)."""
     coarse, lazy = _lazy(motion, validator, rigid)
     # an extension as long as its step is coarse: as many projected samples as the fine one's
-    planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, LAZY_STEPS * RANGE, rigid, refine=False)
+    planner = ClosedChainRRT(motion.constraints, lazy, rng, slots, coarse.projection_step, LAZY_RANGE, rigid, refine=False)
     path = planner.plan(qa, qb, iterations, deadline)
     if path is None:
         return None, planner.iterations
@@ -354,21 +387,28 @@ def lazy_path(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: Seg
 
 
 def lazy_straight(motion: LeafMotion, qa: np.ndarray, qb: np.ndarray, validator: SegmentValidator,
-                  rigid: frozenset[int] = frozenset()) -> np.ndarray | None:
+                  rigid: frozenset[int] = frozenset(), shorter_than: float = math.inf) -> np.ndarray | None:
     """The straight move ``qa -> qb`` on the closed-chain leaf of ``motion`` when it is
     valid (``motion.straight``'s waypoints, refined), else ``None``, found lazily: the move
     is projected at :data:`LAZY_STEPS` times the step and checked as :func:`lazy_path`'s
     search checks, and only a move that passes is refined and checked with ``validator``
     (most straight moves a planner tries collide: those cost a coarse projection only).
-    A coarse projection that fails (a jump at the coarse step) leaves it to the fine one."""
+    A coarse projection that fails (a jump at the coarse step) leaves it to the fine one.
+    ``shorter_than``: ``None`` too when the move is not shorter than that (a shortcut),
+    found before it is checked (the coarse move first: refining only lengthens it)."""
     coarse, lazy = _lazy(motion, validator, rigid)
-    w = coarse.straight(qa, qb)
-    if w is None:
-        w = motion.straight(qa, qb)
-        return w if w is not None and validator.is_valid_path(w, check_start=False, rigid=rigid) else None
-    if not lazy.is_valid_path(w, check_start=False, rigid=rigid):
+    projected = coarse.projected(qa, qb, lazy.is_free)
+    if projected.reason == "rejected":  # a coarse sample collides: so does the move refined from them
         return None
-    return densified(w, motion, validator, rigid)
+    if not projected.success:
+        w = motion.straight(qa, qb, validator.is_free)
+        return w if w is not None and motion.length(w) < shorter_than and validator.is_valid_path(w, check_start=False, rigid=rigid) else None
+    w = projected.waypoints.copy()
+    w[-1] = qb  # the projected end is qb itself, up to the solver's threshold
+    if motion.length(w) >= shorter_than or not lazy.is_valid_path(w, check_start=False, rigid=rigid):
+        return None
+    dense = densified(w, motion, validator, rigid)
+    return dense if dense is not None and motion.length(dense) < shorter_than else None
 
 
 def _lazy(motion: LeafMotion, validator: SegmentValidator, rigid: frozenset[int]) -> tuple[LeafMotion, SegmentValidator]:
