@@ -458,7 +458,9 @@ class ContinuousValidator(SegmentValidator):
         self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
         self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
         self._measured: dict[bytes, np.ndarray] = {}  # q's bytes -> the distances at q
-        self._subset: tuple[CollisionChecker, pin.GeometryData, list] | None = None  # _subset_data
+        # _subset_data, per checker (id): shared with every view, the rigid-drift ones
+        # included (a copy per leaf motion, each of which would build its own otherwise)
+        self._subsets: dict[int, tuple[CollisionChecker, pin.GeometryData, list]] = {}
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
@@ -517,11 +519,14 @@ class ContinuousValidator(SegmentValidator):
     def _subset_data(self) -> tuple[pin.GeometryData, list]:
         """A second ``GeometryData`` of the checker's geometry for :meth:`_refresh` (its
         active pairs are the stale ones of the last refresh) and its distance results per
-        active pair, made on first use per checker (a margin view has its own)."""
-        if self._subset is None or self._subset[0] is not self.checker:
+        active pair, made on first use per checker (a margin view has its own) and kept
+        by every view of the validator that shares that checker."""
+        subset = self._subsets.get(id(self.checker))
+        if subset is None:
             gdata = pin.GeometryData(self.checker.geom)
-            self._subset = (self.checker, gdata, [gdata.distanceResults[k] for k in self._pair_ids])
-        return self._subset[1], self._subset[2]
+            # the checker is kept with it: its id stays its own while the entry lives
+            subset = self._subsets[id(self.checker)] = (self.checker, gdata, [gdata.distanceResults[k] for k in self._pair_ids])
+        return subset[1], subset[2]
 
     def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
         """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
