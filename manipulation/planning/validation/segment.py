@@ -460,7 +460,9 @@ class ContinuousValidator(SegmentValidator):
         self._measured: dict[bytes, np.ndarray] = {}  # q's bytes -> the distances at q
         # _subset_data, per checker (id): shared with every view, the rigid-drift ones
         # included (a copy per leaf motion, each of which would build its own otherwise)
-        self._subsets: dict[int, tuple[CollisionChecker, pin.GeometryData, list]] = {}
+        self._subsets: dict[int, _Subset] = {}
+        self._centres, radii = _bounding_spheres(geom)
+        self._radii = radii[self._a] + radii[self._b]  # per active pair, both spheres
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
@@ -497,36 +499,41 @@ class ContinuousValidator(SegmentValidator):
             d[self._off] = np.inf
         return d
 
-    def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray) -> np.ndarray:
+    def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray, need: np.ndarray) -> np.ndarray:
         """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
-        measured at ``q``, the other entries kept; all of them measured where that is
-        cheaper (more than half of them)."""
-        if 2 * stale.size > d.size:
+        measured at ``q``, the other entries kept. ``need`` (per stale pair): a distance
+        that certifies the rest of the piece; a pair whose bounding spheres are at least
+        that far apart gets their gap instead of its distance (a lower bound: the same
+        steps as its distance would give, the rest of the piece) and costs no narrow-phase
+        query. The others are measured, all the active pairs at once where that is cheaper
+        (more than half of them)."""
+        c, sub = self.checker, self._subset_data()
+        near, placed = stale, stale.size >= SPHERES_PAY
+        if placed:
+            pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
+            gap = sub.sphere_gaps(self._a.take(stale), self._b.take(stale), self._radii.take(stale))
+            far = gap >= need
+            d[stale[far]] = gap[far]
+            near = stale[~far]
+        if 2 * near.size > d.size:
             return self._distances(q)
+        if not placed:
+            pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
         self.distance_queries += 1
-        self.pair_distances += stale.size
-        c = self.checker
-        gdata, results = self._subset_data()
-        # one batched query over these pairs only: a third cheaper than one call per pair
-        # from Python, the same distances
-        active = np.zeros((len(c.geom.geometryObjects),) * 2, dtype=bool)
-        active[self._a[stale], self._b[stale]] = active[self._b[stale], self._a[stale]] = True  # either order
-        gdata.setActiveCollisionPairs(c.geom, active, True)
-        pin.computeDistances(c.model, c.data, c.geom, gdata, q)
-        d[stale] = [results[i].min_distance for i in stale.tolist()]
+        self.pair_distances += near.size
+        if near.size:
+            d[near] = sub.distances(c.geom, near, self._a[near], self._b[near])
         return d
 
-    def _subset_data(self) -> tuple[pin.GeometryData, list]:
-        """A second ``GeometryData`` of the checker's geometry for :meth:`_refresh` (its
-        active pairs are the stale ones of the last refresh) and its distance results per
-        active pair, made on first use per checker (a margin view has its own) and kept
-        by every view of the validator that shares that checker."""
+    def _subset_data(self) -> "_Subset":
+        """A second ``GeometryData`` of the checker's geometry for :meth:`_refresh`, made on
+        first use per checker (a margin view has its own) and kept by every view of the
+        validator that shares that checker."""
         subset = self._subsets.get(id(self.checker))
         if subset is None:
-            gdata = pin.GeometryData(self.checker.geom)
             # the checker is kept with it: its id stays its own while the entry lives
-            subset = self._subsets[id(self.checker)] = (self.checker, gdata, [gdata.distanceResults[k] for k in self._pair_ids])
-        return subset[1], subset[2]
+            subset = self._subsets[id(self.checker)] = _Subset(self.checker, self._pair_ids, self._centres)
+        return subset
 
     def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
         """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
@@ -649,7 +656,8 @@ class ContinuousValidator(SegmentValidator):
                 if not fresh:
                     # the bounds of the pairs that limit the step are stale: measure those
                     stale = moving[steps < 1.0 - s]
-                    d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale)
+                    need = margin[stale] + closing[stale] * (1.0 - s)
+                    d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale, need)
                     fresh = True
                     if _min(d[stale]) <= 0.0 or _min(d[stale] - margin[stale]) < 0.0:
                         return False, None
@@ -698,6 +706,109 @@ class ContinuousValidator(SegmentValidator):
         c = self.sampler
         pin.updateGeometryPlacements(c.model, c.data, c.geom, c.gdata, q)
         return not any(pin.computeCollision(c.geom, c.gdata, k) for k in pairs)
+
+
+SPHERES_PAY = 20
+"""A refresh tries the bounding spheres first when it has at least this many stale pairs:
+their gaps cost about ten narrow-phase queries on convex hulls, and certify half of the
+stale pairs or more on the bundled problems with many pairs (a third on a single arm)."""
+
+PAIRWISE_REFRESH = 8
+"""A refresh measures its near pairs one call each when they are at most this many, else
+in one batched query over them (``setActiveCollisionPairs`` costs about as much as that
+many calls from Python)."""
+
+
+def _bounding_spheres(geom: pin.GeometryModel) -> tuple[np.ndarray, np.ndarray]:
+    """Per geometry, the centre (in its own frame) and the radius of a sphere that holds
+    it: about its local box's centre, through the farthest vertex of a convex shape or the
+    box's corners, plus the shape's swept-sphere inflation; an unbounded shape (a plane)
+    gets an infinite radius (never certified by it)."""
+    centres, radii = np.zeros((len(geom.geometryObjects), 3)), np.zeros(len(geom.geometryObjects))
+    for g, go in enumerate(geom.geometryObjects):
+        shape = go.geometry
+        shape.computeLocalAABB()
+        centre, radius = np.asarray(shape.aabb_center, dtype=float), float(shape.aabb_radius)
+        if isinstance(shape, coal.ConvexBase) and shape.num_points:
+            points = np.asarray(shape.points(), dtype=float).reshape(-1, 3)
+            radius = min(radius, float(np.max(np.linalg.norm(points - centre, axis=1))))
+        if hasattr(shape, "getSweptSphereRadius"):
+            radius += float(shape.getSweptSphereRadius())
+        if np.isfinite(centre).all() and np.isfinite(radius):
+            centres[g], radii[g] = centre, radius
+        else:
+            radii[g] = np.inf
+    return centres, radii
+
+
+def _placement_views(placements: list) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(rotations, translations)`` (n x 3 x 3, n x 3) of a ``GeometryData``'s placements
+    (``oMg.tolist()``: references into one vector of SE3): two numpy views on that memory,
+    current after each ``updateGeometryPlacements``, so that reading every placement costs
+    no Python call per geometry; ``None`` where pinocchio's arrays are not views evenly
+    spaced in one block (copies: the caller stacks them instead)."""
+    rotations, translations = [m.rotation for m in placements], [m.translation for m in placements]
+    if len(placements) < 2:
+        return None
+    at = np.array([t.__array_interface__["data"][0] for t in translations])
+    rot_at = np.array([r.__array_interface__["data"][0] for r in rotations])
+    stride = int(at[1] - at[0])
+    if not ((np.diff(at) == stride).all() and (rot_at - at == rot_at[0] - at[0]).all()
+            and translations[0].strides == (8,) and rotations[0].strides == (8, 24)):
+        return None
+    n = len(placements)
+    views = (np.lib.stride_tricks.as_strided(rotations[0], (n, 3, 3), (stride, 8, 24), writeable=False),
+             np.lib.stride_tricks.as_strided(translations[0], (n, 3), (stride, 8), writeable=False))
+    if not (np.array_equal(views[0], np.array(rotations)) and np.array_equal(views[1], np.array(translations))):
+        return None
+    return views
+
+
+class _Subset:
+    """The geometry data of :meth:`ContinuousValidator._refresh`: its distance results per
+    active pair, and its geometries' world placements as arrays (:func:`_placement_views`)
+    for the bounding spheres' gaps in a few vectorized operations."""
+
+    def __init__(self, checker: CollisionChecker, pair_ids: list[int], centres: np.ndarray) -> None:
+        self.checker = checker  # kept alive: the validator's cache is keyed by its id
+        self.gdata = pin.GeometryData(checker.geom)
+        self.pair_ids = pair_ids
+        self.results = [self.gdata.distanceResults[k] for k in pair_ids]
+        self._placements = self.gdata.oMg.tolist()  # references into gdata, kept with the views
+        self._views = _placement_views(self._placements)
+        self._centres = centres[:, :, None]
+
+    def sphere_gaps(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """Per pair ``(a[k], b[k])`` of geometries, the distance of their bounding spheres
+        (``radii[k]``: the sum of theirs) at the last placements: a lower bound of their
+        distance (negative where the spheres overlap)."""
+        if self._views is None:
+            rotations = np.array([m.rotation for m in self._placements])
+            translations = np.array([m.translation for m in self._placements])
+        else:
+            rotations, translations = self._views
+        # ``take`` and ufunc reductions: a fraction of the overhead of fancy indexing and
+        # of the ndarray methods on these small arrays
+        world = np.matmul(rotations, self._centres)[:, :, 0]
+        world += translations
+        gap = world.take(a, axis=0)
+        gap -= world.take(b, axis=0)
+        gap *= gap
+        return np.sqrt(np.add.reduce(gap, axis=1)) - radii
+
+    def distances(self, geom: pin.GeometryModel, pairs: np.ndarray, a: np.ndarray, b: np.ndarray) -> list[float]:
+        """The distances of ``pairs`` (positions among the active pairs, of geometries
+        ``a`` and ``b``) at the last placements."""
+        if pairs.size <= PAIRWISE_REFRESH:
+            ids = self.pair_ids
+            return [pin.computeDistance(geom, self.gdata, ids[i]).min_distance for i in pairs.tolist()]
+        # one batched query over these pairs only: a third cheaper than one call per pair
+        # from Python, the same distances
+        active = np.zeros((len(geom.geometryObjects),) * 2, dtype=bool)
+        active[a, b] = active[b, a] = True  # either order
+        self.gdata.setActiveCollisionPairs(geom, active, True)
+        pin.computeDistances(geom, self.gdata)
+        return [self.results[i].min_distance for i in pairs.tolist()]
 
 
 def _checker_with_margins(checker: CollisionChecker, margins: np.ndarray) -> CollisionChecker:

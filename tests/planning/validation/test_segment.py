@@ -297,3 +297,28 @@ def _against_fine_sampling(continuous, fine, q_init, slots: slice, move: float, 
             assert not ok
         accepted += ok
     return rejected, accepted
+
+
+def test_bounding_sphere_gaps_never_exceed_the_distance_of_a_pair() -> None:
+    """The gaps a refresh takes instead of a distance (``_Subset.sphere_gaps``) are lower
+    bounds of every active pair's distance, on convex hulls of meshes and on primitives,
+    at random configurations of a two-arm scene."""
+    from manipulation.planning.validation.segment import ContinuousValidator, with_convex_hulls
+
+    scene = with_convex_hulls(scene_of("dual_arm_carry"))
+    validator = ContinuousValidator(scene, 0.005)
+    subset, c = validator._subset_data(), validator.checker
+    rng, certified = np.random.default_rng(5), 0
+    for _ in range(30):
+        q, r = scene.q_init.copy(), scene.robot_slice()
+        q[r] += rng.uniform(-1.5, 1.5, r.stop)
+        for obj in scene.objects.values():  # the bar anywhere near, turned at random
+            q[obj.idx_q:obj.idx_q + 3] += rng.uniform(-0.5, 0.5, 3)
+            quat = rng.normal(size=4)
+            q[obj.idx_q + 3:obj.idx_q + 7] = quat / np.linalg.norm(quat)
+        pin.updateGeometryPlacements(c.model, c.data, c.geom, subset.gdata, q)
+        gaps = subset.sphere_gaps(validator._a, validator._b, validator._radii)
+        exact = np.array([pin.computeDistance(c.geom, subset.gdata, k).min_distance for k in validator._pair_ids])
+        assert (gaps <= exact + 1e-9).all()
+        certified += int((gaps > 0.0).sum())
+    assert certified > 0  # the bound is not vacuous
