@@ -65,10 +65,10 @@ def record(problem: str, planner: str, seeds: int):
         owner[id(self)] = self
         return free(self, q)
 
-    def dist_rec(self, q):
+    def dist_rec(self, q, *need):
         distances[id(self)].append(q.copy())
         owner[id(self)] = self
-        return dist(self, q)
+        return dist(self, q, *need)
 
     CollisionChecker.is_collision_free, segment.ContinuousValidator._distances = free_rec, dist_rec
     try:

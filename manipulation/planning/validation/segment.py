@@ -457,7 +457,8 @@ class ContinuousValidator(SegmentValidator):
         self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
         self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
         self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
-        self._measured: dict[bytes, np.ndarray] = {}  # q's bytes -> the distances at q
+        # q's bytes -> the distances at q and which of them are spheres' gaps (None: none)
+        self._measured: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
         # _subset_data, per checker (id): shared with every view, the rigid-drift ones
         # included (a copy per leaf motion, each of which would build its own otherwise)
         self._subsets: dict[int, _Subset] = {}
@@ -476,20 +477,31 @@ class ContinuousValidator(SegmentValidator):
             view._measured = {}  # its own pairs switched off
         return view
 
-    def _distances(self, q: np.ndarray) -> np.ndarray:
+    def _distances(self, q: np.ndarray, need: np.ndarray | None = None) -> np.ndarray:
         """The distances of the active pairs at ``q`` (a new array: callers lower and
-        refresh it in place); those of a configuration measured before are kept
-        (:data:`MEASURED_KEPT`) and not queried again: the same numbers, the same plan."""
+        refresh it in place). ``need`` (per active pair): a distance that certifies what
+        the caller asks of the pair; one whose bounding spheres are more than that apart
+        may get their gap instead (a lower bound, as in :meth:`_refresh`). Those of a
+        configuration measured before are kept (:data:`MEASURED_KEPT`) and not queried
+        again, with which of them are gaps: a gap short of a later ``need`` (or any gap,
+        without one) is measured then, and kept."""
         key = q.tobytes()
-        d = self._measured.get(key)
-        if d is None:
-            d = self._query(q)
+        entry = self._measured.get(key)
+        if entry is None:
+            entry = self._query(q) if need is None else self._sphered_query(q, need)
             if len(self._measured) >= MEASURED_KEPT:
                 self._measured.clear()
-            self._measured[key] = d
+            self._measured[key] = entry
+        d, gaps = entry
+        if gaps is not None:
+            short = np.flatnonzero(gaps if need is None else gaps & ~(d > need))
+            if short.size:  # the cached arrays themselves: the measures are kept
+                d[short] = self._measure(q, short)
+                gaps[short] = False
         return d.copy()
 
-    def _query(self, q: np.ndarray) -> np.ndarray:
+    def _query(self, q: np.ndarray) -> tuple[np.ndarray, None]:
+        """Every active pair measured at ``q`` (no gap)."""
         self.distance_queries += 1
         self.pair_distances += len(self._results)
         c = self.checker
@@ -497,14 +509,34 @@ class ContinuousValidator(SegmentValidator):
         d = np.array([r.min_distance for r in self._results])
         if self._off.size:
             d[self._off] = np.inf
-        return d
+        return d, None
+
+    def _sphered_query(self, q: np.ndarray, need: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(distances, gaps)`` at ``q``: the gap of the bounding spheres for the pairs
+        where it exceeds ``need`` (``gaps`` marks them), the distance for the others; every
+        pair measured (:meth:`_query`) where more than half of them fall short."""
+        c, sub = self.checker, self._subset_data()
+        pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
+        d = sub.sphere_gaps(self._a, self._b, self._radii)
+        gaps = d > need
+        gaps[self._off] = False
+        near = np.flatnonzero(~gaps)
+        if self._off.size:
+            d[self._off] = np.inf  # never measured: infinitely far
+            near = np.setdiff1d(near, self._off, assume_unique=True)
+        if 2 * near.size > d.size:
+            return self._query(q)
+        self.distance_queries += 1
+        if near.size:
+            d[near] = self._measure(q, near, placed=True)
+        return d, gaps
 
     def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray, need: np.ndarray) -> np.ndarray:
         """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
         measured at ``q``, the other entries kept. ``need`` (per stale pair): a distance
-        that certifies the rest of the piece; a pair whose bounding spheres are at least
-        that far apart gets their gap instead of its distance (a lower bound: the same
-        steps as its distance would give, the rest of the piece) and costs no narrow-phase
+        that certifies the rest of the piece; a pair whose bounding spheres are more than
+        that apart gets their gap instead of its distance (a lower bound: the same steps
+        as its distance would give, the rest of the piece) and costs no narrow-phase
         query. The others are measured, all the active pairs at once where that is cheaper
         (more than half of them)."""
         c, sub = self.checker, self._subset_data()
@@ -512,18 +544,24 @@ class ContinuousValidator(SegmentValidator):
         if placed:
             pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
             gap = sub.sphere_gaps(self._a.take(stale), self._b.take(stale), self._radii.take(stale))
-            far = gap >= need
+            far = gap > need
             d[stale[far]] = gap[far]
             near = stale[~far]
         if 2 * near.size > d.size:
             return self._distances(q)
+        self.distance_queries += 1
+        if near.size:
+            d[near] = self._measure(q, near, placed)
+        return d
+
+    def _measure(self, q: np.ndarray, pairs: np.ndarray, placed: bool = False) -> list[float]:
+        """The distances of ``pairs`` (positions among the active pairs) at ``q``, on the
+        subset data (``placed``: its placements are at ``q`` already)."""
+        c, sub = self.checker, self._subset_data()
         if not placed:
             pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
-        self.distance_queries += 1
-        self.pair_distances += near.size
-        if near.size:
-            d[near] = sub.distances(c.geom, near, self._a[near], self._b[near])
-        return d
+        self.pair_distances += pairs.size
+        return sub.distances(c.geom, pairs, self._a[pairs], self._b[pairs])
 
     def _subset_data(self) -> "_Subset":
         """A second ``GeometryData`` of the checker's geometry for :meth:`_refresh`, made on
@@ -642,7 +680,8 @@ class ContinuousValidator(SegmentValidator):
         s, d, fresh = 0.0, carried, False
         while True:
             if d is None:
-                d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s))
+                # the pairs whose spheres certify the piece need no narrow phase
+                d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), margin + closing * (1.0 - s))
                 fresh = True
                 if _min(d, initial=np.inf) <= 0.0 or _min(d - margin, initial=np.inf) < 0.0:
                     return False, None
