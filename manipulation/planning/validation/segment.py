@@ -519,11 +519,12 @@ class ContinuousValidator(SegmentValidator):
         pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
         d = sub.sphere_gaps(self._a, self._b, self._radii)
         gaps = d > need
-        gaps[self._off] = False
-        near = np.flatnonzero(~gaps)
-        if self._off.size:
-            d[self._off] = np.inf  # never measured: infinitely far
-            near = np.setdiff1d(near, self._off, assume_unique=True)
+        if self._off.size:  # never measured: infinitely far (a distance, not a gap)
+            gaps[self._off] = True
+            near = np.flatnonzero(~gaps)
+            d[self._off], gaps[self._off] = np.inf, False
+        else:
+            near = np.flatnonzero(~gaps)
         if 2 * near.size > d.size:
             return self._query(q)
         self.distance_queries += 1
@@ -531,27 +532,29 @@ class ContinuousValidator(SegmentValidator):
             d[near] = self._measure(q, near, placed=True)
         return d, gaps
 
-    def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray, need: np.ndarray) -> np.ndarray:
+    def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray, closing: np.ndarray, rest: float) -> np.ndarray:
         """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
-        measured at ``q``, the other entries kept. ``need`` (per stale pair): a distance
-        that certifies the rest of the piece; a pair whose bounding spheres are more than
-        that apart gets their gap instead of its distance (a lower bound: the same steps
-        as its distance would give, the rest of the piece) and costs no narrow-phase
-        query. The others are measured, all the active pairs at once where that is cheaper
-        (more than half of them)."""
+        measured at ``q``, the other entries kept. ``closing`` (per active pair) times
+        ``rest`` (what is left of the piece) plus the margin certifies the rest of the
+        piece; a pair whose bounding spheres are more than that apart gets their gap
+        instead of its distance (a lower bound: the same steps as its distance would
+        give, the rest of the piece) and costs no narrow-phase query. The others are
+        measured, all the active pairs at once where that is cheaper (more than half of
+        them)."""
+        if 2 * stale.size > d.size:
+            return self._distances(q, self._margin + closing * rest)
         c, sub = self.checker, self._subset_data()
-        near, placed = stale, stale.size >= SPHERES_PAY
-        if placed:
-            pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
+        pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
+        near = stale
+        if stale.size >= SPHERES_PAY:
             gap = sub.sphere_gaps(self._a.take(stale), self._b.take(stale), self._radii.take(stale))
-            far = gap > need
+            far = gap > self._margin.take(stale) + closing.take(stale) * rest
             d[stale[far]] = gap[far]
             near = stale[~far]
-        if 2 * near.size > d.size:
-            return self._distances(q)
         self.distance_queries += 1
+        self.pair_distances += near.size
         if near.size:
-            d[near] = self._measure(q, near, placed)
+            d[near] = sub.distances(c.geom, near, self._a, self._b)
         return d
 
     def _measure(self, q: np.ndarray, pairs: np.ndarray, placed: bool = False) -> list[float]:
@@ -561,7 +564,7 @@ class ContinuousValidator(SegmentValidator):
         if not placed:
             pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
         self.pair_distances += pairs.size
-        return sub.distances(c.geom, pairs, self._a[pairs], self._b[pairs])
+        return sub.distances(c.geom, pairs, self._a, self._b)
 
     def _subset_data(self) -> "_Subset":
         """A second ``GeometryData`` of the checker's geometry for :meth:`_refresh`, made on
@@ -695,10 +698,10 @@ class ContinuousValidator(SegmentValidator):
                 if not fresh:
                     # the bounds of the pairs that limit the step are stale: measure those
                     stale = moving[steps < 1.0 - s]
-                    need = margin[stale] + closing[stale] * (1.0 - s)
-                    d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale, need)
+                    d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale, closing, 1.0 - s)
                     fresh = True
-                    if _min(d[stale]) <= 0.0 or _min(d[stale] - margin[stale]) < 0.0:
+                    measured = d.take(stale)
+                    if _min(measured) <= 0.0 or _min(measured - margin.take(stale)) < 0.0:
                         return False, None
                     continue
                 # close to contact: a distance buys little motion, plain checks are cheaper;
@@ -836,14 +839,15 @@ class _Subset:
         return np.sqrt(np.add.reduce(gap, axis=1)) - radii
 
     def distances(self, geom: pin.GeometryModel, pairs: np.ndarray, a: np.ndarray, b: np.ndarray) -> list[float]:
-        """The distances of ``pairs`` (positions among the active pairs, of geometries
-        ``a`` and ``b``) at the last placements."""
+        """The distances of ``pairs`` (positions among the active pairs, ``a[k]`` and
+        ``b[k]`` the geometries of active pair ``k``) at the last placements."""
         if pairs.size <= PAIRWISE_REFRESH:
             ids = self.pair_ids
             return [pin.computeDistance(geom, self.gdata, ids[i]).min_distance for i in pairs.tolist()]
         # one batched query over these pairs only: a third cheaper than one call per pair
         # from Python, the same distances
         active = np.zeros((len(geom.geometryObjects),) * 2, dtype=bool)
+        a, b = a[pairs], b[pairs]
         active[a, b] = active[b, a] = True  # either order
         self.gdata.setActiveCollisionPairs(geom, active, True)
         pin.computeDistances(geom, self.gdata)
