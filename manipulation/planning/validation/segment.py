@@ -422,7 +422,9 @@ class ContinuousValidator(SegmentValidator):
     Between two samples every distance is carried as a lower bound,
     :math:`d_k - c_k \Delta s`: at the next sample only the pairs whose bound no longer
     certifies the rest of the piece are measured again (one by one, or all in one batched
-    query where more than half of them are), the others keep their bounds.
+    query where more than half of them are), the others keep their bounds; a pair whose
+    bounding spheres are far enough apart to certify the rest of the piece takes their
+    gap instead (:meth:`_refresh`), which gives the same steps for no narrow-phase query.
     Where that is less than a few discrete steps (close to contact), the rest of the
     piece is checked as :class:`SegmentValidator` does (no body point moving more than
     :attr:`step` between two checks), which costs less there; the pairs whose bounds
