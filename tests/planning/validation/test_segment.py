@@ -322,3 +322,25 @@ def test_bounding_sphere_gaps_never_exceed_the_distance_of_a_pair() -> None:
         assert (gaps <= exact + 1e-9).all()
         certified += int((gaps > 0.0).sum())
     assert certified > 0  # the bound is not vacuous
+
+
+def test_refreshes_certified_by_bounding_spheres_never_accept_a_colliding_path(monkeypatch) -> None:
+    """Paths of two arms (many stale pairs at each refresh, most far apart: the spheres'
+    gaps stand in for their distances) are rejected whenever a 1 mm sampling rejects them."""
+    from manipulation.planning.validation import segment
+
+    hulls = segment.with_convex_hulls(scene_of("dual_arm_carry"))
+    continuous, fine = segment.ContinuousValidator(hulls, 0.005), SegmentValidator(hulls, 0.001)
+    certified = []
+    original = segment._Subset.sphere_gaps
+
+    def counted(self, a, b, radii):
+        gaps = original(self, a, b, radii)
+        certified.append(int((gaps > 0.0).sum()))
+        return gaps
+
+    monkeypatch.setattr(segment._Subset, "sphere_gaps", counted)
+    rejected, accepted = _against_fine_sampling(continuous, fine, hulls.q_init, hulls.robot_slice(), 0.15,
+                                                np.random.default_rng(6), 60)
+    assert rejected >= 3 and accepted >= 3
+    assert sum(certified) > 0
