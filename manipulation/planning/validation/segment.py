@@ -452,12 +452,18 @@ class ContinuousValidator(SegmentValidator):
         self._b = np.array([geom.collisionPairs[k].second for k in active], dtype=int)
         self._results = [self.checker.gdata.distanceResults[k] for k in active]
         self._closing = self.bound.relative(self._a, self._b)
+        # both bounds of a piece from the joints' speeds in two matrix products, not
+        # six (_piece_free's per-call overhead): speeds = sqrt(rows @ v^2), then
+        # [closing per pair; motion per geometry] = map @ speeds
+        b = self.bound
+        self._speed_rows = np.vstack((b._lin, b._ang))
+        self._speed_map = np.vstack((np.hstack((self._closing.lin, self._closing.ang)), np.hstack((b._supports, b._radius))))
         self._position = {k: i for i, k in enumerate(active)}
         self._margin = np.zeros(len(active))  # per active pair
         self.distance_queries = 0
         self.pair_distances = 0  # pairs measured, all queries together
         self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
-        self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
+        self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
         self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
         # q's bytes -> the distances at q and which of them are spheres' gaps (None: none)
         self._measured: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
@@ -617,7 +623,7 @@ class ContinuousValidator(SegmentValidator):
                 return k
         return len(waypoints) - 1
 
-    def prepare(self, rigid: frozenset[int]) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]]:
+    def prepare(self, rigid: frozenset[int]) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, int]]]:
         """The positions of the ``rigid`` pairs among the active ones and their groups'
         bounds (:meth:`_cluster_bounds`), computed on the first call for that set."""
         held = self._held.get(rigid)
@@ -628,10 +634,11 @@ class ContinuousValidator(SegmentValidator):
             clusters = self._clusters[rigid] = self._cluster_bounds(rigid)
         return held, clusters
 
-    def _cluster_bounds(self, rigid: frozenset[int]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]:
+    def _cluster_bounds(self, rigid: frozenset[int]) -> list[tuple[np.ndarray, np.ndarray, int]]:
         r"""Per group of bodies that the ``rigid`` pairs bind together (``rigid_clusters``):
-        ``(lin, ang, off, links)``, the rows of a bound on how much each active pair closes,
-        :math:`lin\, v^{lin} + ang\, v^{ang} + off` plus ``links`` times :attr:`rigid_drift`
+        ``(rows, off, links)``, the rows of a bound on how much each active pair closes,
+        :math:`lin\, v^{lin} + ang\, v^{ang} + off` (``rows``: :math:`[lin\; ang]`, against
+        the speeds of ``_speed_rows``) plus ``links`` times :attr:`rigid_drift`
         (the group's joints less one: two of them may be bound through the others): each geometry
         moves relative to the group's joint nearest it in the tree
         (:meth:`MotionBound.about`), and the group's bodies keep their relative pose but for
@@ -652,15 +659,17 @@ class ContinuousValidator(SegmentValidator):
             ang = np.array([(rows[a] or (zero, zero))[1] + (rows[b] or (zero, zero))[1] for a, b in zip(self._a, self._b)])
             off = np.array([0.0 if rows[a] is not None and rows[b] is not None else np.inf for a, b in zip(self._a, self._b)])
             # two of the group's joints may be bound through the others: a drift per link
-            out.append((lin, ang, off, len(cluster) - 1))
+            out.append((np.hstack((lin, ang)), off, len(cluster) - 1))
         return out
 
     def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None,
-                    held: np.ndarray, clusters: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = ()) -> tuple[bool, np.ndarray | None]:
+                    held: np.ndarray, clusters: list[tuple[np.ndarray, np.ndarray, int]] = ()) -> tuple[bool, np.ndarray | None]:
         """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at
         ``q0``; ``clusters``: :meth:`_cluster_bounds`."""
-        lin, ang = self.bound.joint_speeds(pin.difference(self.model, q0, q1))
-        closing, per_geometry = self._closing.of_speeds(lin, ang)
+        v = pin.difference(self.model, q0, q1)
+        speeds = np.sqrt(self._speed_rows @ (v * v))
+        both = self._speed_map @ speeds
+        closing, per_geometry = both[:len(self._pair_ids)], both[len(self._pair_ids):]
         if held.size:
             closing[held] = np.minimum(closing[held], self.rigid_drift)
             if 2.0 * self.rigid_drift <= self.step:
@@ -669,8 +678,8 @@ class ContinuousValidator(SegmentValidator):
                 # within the step a sampled check allows between two samples
                 closing[held[self._margin[held] == 0.0]] = 0.0
         if clusters:
-            for cl_lin, cl_ang, off, links in clusters:
-                closing = np.minimum(closing, cl_lin @ lin + cl_ang @ ang + off + links * self.rigid_drift)
+            for cl_speeds, off, links in clusters:
+                closing = np.minimum(closing, cl_speeds @ speeds + off + links * self.rigid_drift)
         # ufunc reductions: the ndarray methods add ~1 us of Python each, in the inner loop
         total = float(_max(per_geometry, initial=0.0))
         if total <= 0.0:
