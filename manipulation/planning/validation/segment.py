@@ -422,7 +422,9 @@ class ContinuousValidator(SegmentValidator):
     Between two samples every distance is carried as a lower bound,
     :math:`d_k - c_k \Delta s`: at the next sample only the pairs whose bound no longer
     certifies the rest of the piece are measured again (one by one, or all in one batched
-    query where more than half of them are), the others keep their bounds.
+    query where more than half of them are), the others keep their bounds; a pair whose
+    bounding spheres are far enough apart to certify the rest of the piece takes their
+    gap instead (:meth:`_refresh`), which gives the same steps for no narrow-phase query.
     Where that is less than a few discrete steps (close to contact), the rest of the
     piece is checked as :class:`SegmentValidator` does (no body point moving more than
     :attr:`step` between two checks), which costs less there; the pairs whose bounds
@@ -450,15 +452,26 @@ class ContinuousValidator(SegmentValidator):
         self._b = np.array([geom.collisionPairs[k].second for k in active], dtype=int)
         self._results = [self.checker.gdata.distanceResults[k] for k in active]
         self._closing = self.bound.relative(self._a, self._b)
+        # both bounds of a piece from the joints' speeds in two matrix products, not
+        # six (_piece_free's per-call overhead): speeds = sqrt(rows @ v^2), then
+        # [closing per pair; motion per geometry] = map @ speeds
+        b = self.bound
+        self._speed_rows = np.vstack((b._lin, b._ang))
+        self._speed_map = np.vstack((np.hstack((self._closing.lin, self._closing.ang)), np.hstack((b._supports, b._radius))))
         self._position = {k: i for i, k in enumerate(active)}
         self._margin = np.zeros(len(active))  # per active pair
         self.distance_queries = 0
         self.pair_distances = 0  # pairs measured, all queries together
         self._held: dict[frozenset[int], np.ndarray] = {}  # rigid pairs -> their positions
-        self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
+        self._clusters: dict[frozenset[int], list[tuple[np.ndarray, np.ndarray, int]]] = {}  # rigid pairs -> bounds
         self._off = np.zeros(0, dtype=int)  # active pairs a view switched off (positions)
-        self._measured: dict[bytes, np.ndarray] = {}  # q's bytes -> the distances at q
-        self._subset: tuple[CollisionChecker, pin.GeometryData, list] | None = None  # _subset_data
+        # q's bytes -> the distances at q and which of them are spheres' gaps (None: none)
+        self._measured: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
+        # _subset_data, per checker (id): shared with every view, the rigid-drift ones
+        # included (a copy per leaf motion, each of which would build its own otherwise)
+        self._subsets: dict[int, _Subset] = {}
+        self._centres, radii = _bounding_spheres(geom)
+        self._radii = radii[self._a] + radii[self._b]  # per active pair, both spheres
 
     def with_margin(self, margins: np.ndarray) -> SegmentValidator:
         view = super().with_margin(margins)
@@ -472,20 +485,31 @@ class ContinuousValidator(SegmentValidator):
             view._measured = {}  # its own pairs switched off
         return view
 
-    def _distances(self, q: np.ndarray) -> np.ndarray:
+    def _distances(self, q: np.ndarray, need: np.ndarray | None = None) -> np.ndarray:
         """The distances of the active pairs at ``q`` (a new array: callers lower and
-        refresh it in place); those of a configuration measured before are kept
-        (:data:`MEASURED_KEPT`) and not queried again: the same numbers, the same plan."""
+        refresh it in place). ``need`` (per active pair): a distance that certifies what
+        the caller asks of the pair; one whose bounding spheres are more than that apart
+        may get their gap instead (a lower bound, as in :meth:`_refresh`). Those of a
+        configuration measured before are kept (:data:`MEASURED_KEPT`) and not queried
+        again, with which of them are gaps: a gap short of a later ``need`` (or any gap,
+        without one) is measured then, and kept."""
         key = q.tobytes()
-        d = self._measured.get(key)
-        if d is None:
-            d = self._query(q)
+        entry = self._measured.get(key)
+        if entry is None:
+            entry = self._query(q) if need is None else self._sphered_query(q, need)
             if len(self._measured) >= MEASURED_KEPT:
                 self._measured.clear()
-            self._measured[key] = d
+            self._measured[key] = entry
+        d, gaps = entry
+        if gaps is not None:
+            short = np.flatnonzero(gaps if need is None else gaps & ~(d > need))
+            if short.size:  # the cached arrays themselves: the measures are kept
+                d[short] = self._measure(q, short)
+                gaps[short] = False
         return d.copy()
 
-    def _query(self, q: np.ndarray) -> np.ndarray:
+    def _query(self, q: np.ndarray) -> tuple[np.ndarray, None]:
+        """Every active pair measured at ``q`` (no gap)."""
         self.distance_queries += 1
         self.pair_distances += len(self._results)
         c = self.checker
@@ -493,35 +517,72 @@ class ContinuousValidator(SegmentValidator):
         d = np.array([r.min_distance for r in self._results])
         if self._off.size:
             d[self._off] = np.inf
-        return d
+        return d, None
 
-    def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray) -> np.ndarray:
-        """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
-        measured at ``q``, the other entries kept; all of them measured where that is
-        cheaper (more than half of them)."""
-        if 2 * stale.size > d.size:
-            return self._distances(q)
+    def _sphered_query(self, q: np.ndarray, need: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(distances, gaps)`` at ``q``: the gap of the bounding spheres for the pairs
+        where it exceeds ``need`` (``gaps`` marks them), the distance for the others; every
+        pair measured (:meth:`_query`) where more than half of them fall short."""
+        c, sub = self.checker, self._subset_data()
+        pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
+        d = sub.sphere_gaps(self._a, self._b, self._radii)
+        gaps = d > need
+        if self._off.size:  # never measured: infinitely far (a distance, not a gap)
+            gaps[self._off] = True
+            near = np.flatnonzero(~gaps)
+            d[self._off], gaps[self._off] = np.inf, False
+        else:
+            near = np.flatnonzero(~gaps)
+        if 2 * near.size > d.size:
+            return self._query(q)
         self.distance_queries += 1
-        self.pair_distances += stale.size
-        c = self.checker
-        gdata, results = self._subset_data()
-        # one batched query over these pairs only: a third cheaper than one call per pair
-        # from Python, the same distances
-        active = np.zeros((len(c.geom.geometryObjects),) * 2, dtype=bool)
-        active[self._a[stale], self._b[stale]] = active[self._b[stale], self._a[stale]] = True  # either order
-        gdata.setActiveCollisionPairs(c.geom, active, True)
-        pin.computeDistances(c.model, c.data, c.geom, gdata, q)
-        d[stale] = [results[i].min_distance for i in stale.tolist()]
+        if near.size:
+            d[near] = self._measure(q, near, placed=True)
+        return d, gaps
+
+    def _refresh(self, q: np.ndarray, d: np.ndarray, stale: np.ndarray, closing: np.ndarray, rest: float) -> np.ndarray:
+        """``d`` with the distances of the pairs ``stale`` (indices into the active pairs)
+        measured at ``q``, the other entries kept. ``closing`` (per active pair) times
+        ``rest`` (what is left of the piece) plus the margin certifies the rest of the
+        piece; a pair whose bounding spheres are more than that apart gets their gap
+        instead of its distance (a lower bound: the same steps as its distance would
+        give, the rest of the piece) and costs no narrow-phase query. The others are
+        measured, all the active pairs at once where that is cheaper (more than half of
+        them)."""
+        if 2 * stale.size > d.size:
+            return self._distances(q, self._margin + closing * rest)
+        c, sub = self.checker, self._subset_data()
+        pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
+        near = stale
+        if stale.size >= SPHERES_PAY:
+            gap = sub.sphere_gaps(self._a.take(stale), self._b.take(stale), self._radii.take(stale))
+            far = gap > self._margin.take(stale) + closing.take(stale) * rest
+            d[stale[far]] = gap[far]
+            near = stale[~far]
+        self.distance_queries += 1
+        self.pair_distances += near.size
+        if near.size:
+            d[near] = sub.distances(c.geom, near, self._a, self._b)
         return d
 
-    def _subset_data(self) -> tuple[pin.GeometryData, list]:
-        """A second ``GeometryData`` of the checker's geometry for :meth:`_refresh` (its
-        active pairs are the stale ones of the last refresh) and its distance results per
-        active pair, made on first use per checker (a margin view has its own)."""
-        if self._subset is None or self._subset[0] is not self.checker:
-            gdata = pin.GeometryData(self.checker.geom)
-            self._subset = (self.checker, gdata, [gdata.distanceResults[k] for k in self._pair_ids])
-        return self._subset[1], self._subset[2]
+    def _measure(self, q: np.ndarray, pairs: np.ndarray, placed: bool = False) -> list[float]:
+        """The distances of ``pairs`` (positions among the active pairs) at ``q``, on the
+        subset data (``placed``: its placements are at ``q`` already)."""
+        c, sub = self.checker, self._subset_data()
+        if not placed:
+            pin.updateGeometryPlacements(c.model, c.data, c.geom, sub.gdata, q)
+        self.pair_distances += pairs.size
+        return sub.distances(c.geom, pairs, self._a, self._b)
+
+    def _subset_data(self) -> "_Subset":
+        """A second ``GeometryData`` of the checker's geometry for :meth:`_refresh`, made on
+        first use per checker (a margin view has its own) and kept by every view of the
+        validator that shares that checker."""
+        subset = self._subsets.get(id(self.checker))
+        if subset is None:
+            # the checker is kept with it: its id stays its own while the entry lives
+            subset = self._subsets[id(self.checker)] = _Subset(self.checker, self._pair_ids, self._centres)
+        return subset
 
     def is_valid_path(self, waypoints: np.ndarray, check_start: bool = True, rigid: frozenset[int] = frozenset()) -> bool:
         """As :meth:`SegmentValidator.is_valid_path`; the distances left at the end of a
@@ -562,7 +623,7 @@ class ContinuousValidator(SegmentValidator):
                 return k
         return len(waypoints) - 1
 
-    def prepare(self, rigid: frozenset[int]) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]]:
+    def prepare(self, rigid: frozenset[int]) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, int]]]:
         """The positions of the ``rigid`` pairs among the active ones and their groups'
         bounds (:meth:`_cluster_bounds`), computed on the first call for that set."""
         held = self._held.get(rigid)
@@ -573,10 +634,11 @@ class ContinuousValidator(SegmentValidator):
             clusters = self._clusters[rigid] = self._cluster_bounds(rigid)
         return held, clusters
 
-    def _cluster_bounds(self, rigid: frozenset[int]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]:
+    def _cluster_bounds(self, rigid: frozenset[int]) -> list[tuple[np.ndarray, np.ndarray, int]]:
         r"""Per group of bodies that the ``rigid`` pairs bind together (``rigid_clusters``):
-        ``(lin, ang, off, links)``, the rows of a bound on how much each active pair closes,
-        :math:`lin\, v^{lin} + ang\, v^{ang} + off` plus ``links`` times :attr:`rigid_drift`
+        ``(rows, off, links)``, the rows of a bound on how much each active pair closes,
+        :math:`lin\, v^{lin} + ang\, v^{ang} + off` (``rows``: :math:`[lin\; ang]`, against
+        the speeds of ``_speed_rows``) plus ``links`` times :attr:`rigid_drift`
         (the group's joints less one: two of them may be bound through the others): each geometry
         moves relative to the group's joint nearest it in the tree
         (:meth:`MotionBound.about`), and the group's bodies keep their relative pose but for
@@ -597,15 +659,17 @@ class ContinuousValidator(SegmentValidator):
             ang = np.array([(rows[a] or (zero, zero))[1] + (rows[b] or (zero, zero))[1] for a, b in zip(self._a, self._b)])
             off = np.array([0.0 if rows[a] is not None and rows[b] is not None else np.inf for a, b in zip(self._a, self._b)])
             # two of the group's joints may be bound through the others: a drift per link
-            out.append((lin, ang, off, len(cluster) - 1))
+            out.append((np.hstack((lin, ang)), off, len(cluster) - 1))
         return out
 
     def _piece_free(self, q0: np.ndarray, q1: np.ndarray, carried: np.ndarray | None,
-                    held: np.ndarray, clusters: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = ()) -> tuple[bool, np.ndarray | None]:
+                    held: np.ndarray, clusters: list[tuple[np.ndarray, np.ndarray, int]] = ()) -> tuple[bool, np.ndarray | None]:
         """``(free, distances left at q1)``; ``carried``: lower bounds of the distances at
         ``q0``; ``clusters``: :meth:`_cluster_bounds`."""
-        lin, ang = self.bound.joint_speeds(pin.difference(self.model, q0, q1))
-        closing, per_geometry = self._closing.of_speeds(lin, ang)
+        v = pin.difference(self.model, q0, q1)
+        speeds = np.sqrt(self._speed_rows @ (v * v))
+        both = self._speed_map @ speeds
+        closing, per_geometry = both[:len(self._pair_ids)], both[len(self._pair_ids):]
         if held.size:
             closing[held] = np.minimum(closing[held], self.rigid_drift)
             if 2.0 * self.rigid_drift <= self.step:
@@ -614,8 +678,8 @@ class ContinuousValidator(SegmentValidator):
                 # within the step a sampled check allows between two samples
                 closing[held[self._margin[held] == 0.0]] = 0.0
         if clusters:
-            for cl_lin, cl_ang, off, links in clusters:
-                closing = np.minimum(closing, cl_lin @ lin + cl_ang @ ang + off + links * self.rigid_drift)
+            for cl_speeds, off, links in clusters:
+                closing = np.minimum(closing, cl_speeds @ speeds + off + links * self.rigid_drift)
         # ufunc reductions: the ndarray methods add ~1 us of Python each, in the inner loop
         total = float(_max(per_geometry, initial=0.0))
         if total <= 0.0:
@@ -630,7 +694,8 @@ class ContinuousValidator(SegmentValidator):
         s, d, fresh = 0.0, carried, False
         while True:
             if d is None:
-                d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s))
+                # the pairs whose spheres certify the piece need no narrow phase
+                d = self._distances(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), margin + closing * (1.0 - s))
                 fresh = True
                 if _min(d, initial=np.inf) <= 0.0 or _min(d - margin, initial=np.inf) < 0.0:
                     return False, None
@@ -644,9 +709,10 @@ class ContinuousValidator(SegmentValidator):
                 if not fresh:
                     # the bounds of the pairs that limit the step are stale: measure those
                     stale = moving[steps < 1.0 - s]
-                    d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale)
+                    d = self._refresh(q0 if s == 0.0 else pin.interpolate(self.model, q0, q1, s), d, stale, closing, 1.0 - s)
                     fresh = True
-                    if _min(d[stale]) <= 0.0 or _min(d[stale] - margin[stale]) < 0.0:
+                    measured = d.take(stale)
+                    if _min(measured) <= 0.0 or _min(measured - margin.take(stale)) < 0.0:
                         return False, None
                     continue
                 # close to contact: a distance buys little motion, plain checks are cheaper;
@@ -693,6 +759,110 @@ class ContinuousValidator(SegmentValidator):
         c = self.sampler
         pin.updateGeometryPlacements(c.model, c.data, c.geom, c.gdata, q)
         return not any(pin.computeCollision(c.geom, c.gdata, k) for k in pairs)
+
+
+SPHERES_PAY = 20
+"""A refresh tries the bounding spheres first when it has at least this many stale pairs:
+their gaps cost about ten narrow-phase queries on convex hulls, and certify half of the
+stale pairs or more on the bundled problems with many pairs (a third on a single arm)."""
+
+PAIRWISE_REFRESH = 8
+"""A refresh measures its near pairs one call each when they are at most this many, else
+in one batched query over them (``setActiveCollisionPairs`` costs about as much as that
+many calls from Python)."""
+
+
+def _bounding_spheres(geom: pin.GeometryModel) -> tuple[np.ndarray, np.ndarray]:
+    """Per geometry, the centre (in its own frame) and the radius of a sphere that holds
+    it: about its local box's centre, through the farthest vertex of a convex shape or the
+    box's corners, plus the shape's swept-sphere inflation; an unbounded shape (a plane)
+    gets an infinite radius (never certified by it)."""
+    centres, radii = np.zeros((len(geom.geometryObjects), 3)), np.zeros(len(geom.geometryObjects))
+    for g, go in enumerate(geom.geometryObjects):
+        shape = go.geometry
+        shape.computeLocalAABB()
+        centre, radius = np.asarray(shape.aabb_center, dtype=float), float(shape.aabb_radius)
+        if isinstance(shape, coal.ConvexBase) and shape.num_points:
+            points = np.asarray(shape.points(), dtype=float).reshape(-1, 3)
+            radius = min(radius, float(np.max(np.linalg.norm(points - centre, axis=1))))
+        if hasattr(shape, "getSweptSphereRadius"):
+            radius += float(shape.getSweptSphereRadius())
+        if np.isfinite(centre).all() and np.isfinite(radius):
+            centres[g], radii[g] = centre, radius
+        else:
+            radii[g] = np.inf
+    return centres, radii
+
+
+def _placement_views(placements: list) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(rotations, translations)`` (n x 3 x 3, n x 3) of a ``GeometryData``'s placements
+    (``oMg.tolist()``: references into one vector of SE3): two numpy views on that memory,
+    current after each ``updateGeometryPlacements``, so that reading every placement costs
+    no Python call per geometry; ``None`` where pinocchio's arrays are not views evenly
+    spaced in one block (copies: the caller stacks them instead)."""
+    rotations, translations = [m.rotation for m in placements], [m.translation for m in placements]
+    if len(placements) < 2:
+        return None
+    at = np.array([t.__array_interface__["data"][0] for t in translations])
+    rot_at = np.array([r.__array_interface__["data"][0] for r in rotations])
+    stride = int(at[1] - at[0])
+    if not ((np.diff(at) == stride).all() and (rot_at - at == rot_at[0] - at[0]).all()
+            and translations[0].strides == (8,) and rotations[0].strides == (8, 24)):
+        return None
+    n = len(placements)
+    views = (np.lib.stride_tricks.as_strided(rotations[0], (n, 3, 3), (stride, 8, 24), writeable=False),
+             np.lib.stride_tricks.as_strided(translations[0], (n, 3), (stride, 8), writeable=False))
+    if not (np.array_equal(views[0], np.array(rotations)) and np.array_equal(views[1], np.array(translations))):
+        return None
+    return views
+
+
+class _Subset:
+    """The geometry data of :meth:`ContinuousValidator._refresh`: its distance results per
+    active pair, and its geometries' world placements as arrays (:func:`_placement_views`)
+    for the bounding spheres' gaps in a few vectorized operations."""
+
+    def __init__(self, checker: CollisionChecker, pair_ids: list[int], centres: np.ndarray) -> None:
+        self.checker = checker  # kept alive: the validator's cache is keyed by its id
+        self.gdata = pin.GeometryData(checker.geom)
+        self.pair_ids = pair_ids
+        self.results = [self.gdata.distanceResults[k] for k in pair_ids]
+        self._placements = self.gdata.oMg.tolist()  # references into gdata, kept with the views
+        self._views = _placement_views(self._placements)
+        self._centres = centres[:, :, None]
+
+    def sphere_gaps(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """Per pair ``(a[k], b[k])`` of geometries, the distance of their bounding spheres
+        (``radii[k]``: the sum of theirs) at the last placements: a lower bound of their
+        distance (negative where the spheres overlap)."""
+        if self._views is None:
+            rotations = np.array([m.rotation for m in self._placements])
+            translations = np.array([m.translation for m in self._placements])
+        else:
+            rotations, translations = self._views
+        # ``take`` and ufunc reductions: a fraction of the overhead of fancy indexing and
+        # of the ndarray methods on these small arrays
+        world = np.matmul(rotations, self._centres)[:, :, 0]
+        world += translations
+        gap = world.take(a, axis=0)
+        gap -= world.take(b, axis=0)
+        gap *= gap
+        return np.sqrt(np.add.reduce(gap, axis=1)) - radii
+
+    def distances(self, geom: pin.GeometryModel, pairs: np.ndarray, a: np.ndarray, b: np.ndarray) -> list[float]:
+        """The distances of ``pairs`` (positions among the active pairs, ``a[k]`` and
+        ``b[k]`` the geometries of active pair ``k``) at the last placements."""
+        if pairs.size <= PAIRWISE_REFRESH:
+            ids = self.pair_ids
+            return [pin.computeDistance(geom, self.gdata, ids[i]).min_distance for i in pairs.tolist()]
+        # one batched query over these pairs only: a third cheaper than one call per pair
+        # from Python, the same distances
+        active = np.zeros((len(geom.geometryObjects),) * 2, dtype=bool)
+        a, b = a[pairs], b[pairs]
+        active[a, b] = active[b, a] = True  # either order
+        self.gdata.setActiveCollisionPairs(geom, active, True)
+        pin.computeDistances(geom, self.gdata)
+        return [self.results[i].min_distance for i in pairs.tolist()]
 
 
 def _checker_with_margins(checker: CollisionChecker, margins: np.ndarray) -> CollisionChecker:
