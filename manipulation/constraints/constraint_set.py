@@ -172,6 +172,17 @@ def _selection(n: int, columns: np.ndarray) -> np.ndarray:
     return out
 
 
+def _reads_outputs(
+    levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...], explicit: Sequence[Explicit]
+) -> tuple[bool, ...]:
+    """Per level, whether one of its constraints depends on an output of ``explicit``."""
+    outputs = frozenset(e.output_joint for e in explicit)
+    return tuple(
+        any(not outputs.isdisjoint(implicit[i].function.depends_on_joints()) for i in level)
+        for level in levels
+    )
+
+
 def _level_layout(
     levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...]
 ) -> tuple[list[tuple[slice, ...]], list[int], list[np.ndarray]]:
@@ -200,6 +211,7 @@ class _Structure:
     chained_q: tuple[slice, ...]
     chained_v: tuple[slice, ...]  # tangent columns of each chained output
     chain_identity: np.ndarray  # nv x n_free, one on the free columns: T's start
+    level_reads_chained: tuple[bool, ...]  # whether a level reads a chained output
     implicit: tuple[Implicit, ...]  # including the implicit forms of rejected explicits
     converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
@@ -316,6 +328,7 @@ class ConstraintSet:
             chained_q=tuple(_slots(e.out_q) for e in accepted if e.input_joints),
             chained_v=tuple(_slots(e.out_v) for e in accepted if e.input_joints),
             chain_identity=_selection(model.nv, free),
+            level_reads_chained=_reads_outputs(levels, all_implicit, [e for e in accepted if e.input_joints]),
             implicit=all_implicit,
             converted=tuple(converted),
             levels=levels,
@@ -498,27 +511,49 @@ class ConstraintSet:
     def levels(self, q: np.ndarray, jacobian: bool) -> list[tuple[np.ndarray, np.ndarray | None]]:
         """Per priority level, the error and its Jacobian on the free columns at ``q``
         (explicit constraints assumed applied)."""
-        s, kin = self._s, self._kin
-        if not s.levels:
+        if not self._s.levels:
             return []
-        kin.update(q, jacobians=jacobian)
-        T = self._explicit_chain(kin) if jacobian and s.chained else None
+        self._kin.update(q, jacobians=jacobian)
+        return self._evaluate(q, jacobian, None)
+
+    def jacobians(
+        self, q: np.ndarray, levels: list[tuple[np.ndarray, np.ndarray | None]]
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``levels`` (the errors ``levels(q, jacobian=False)`` just gave) with their
+        Jacobians: the joint Jacobians from the forward kinematics already done, the same
+        as ``levels(q, jacobian=True)`` bit for bit."""
+        kin = self._kin
+        if not levels or levels[0][1] is not None:
+            return levels
+        if kin.q is not q:  # another configuration was evaluated since
+            return self.levels(q, jacobian=True)
+        kin.add_jacobians()
+        return self._evaluate(q, True, [e for e, _ in levels])
+
+    def _evaluate(
+        self, q: np.ndarray, jacobian: bool, errors: list[np.ndarray] | None
+    ) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """:meth:`levels` on the updated kinematics; ``errors``: the levels' errors, known
+        already (then only the Jacobians are used)."""
+        s, kin = self._s, self._kin
+        T = None
         rhs = self._implicit_rhs
         out = []
         for k, level in enumerate(s.levels):
             if len(level) == 1:
                 c = s.implicit[level[0]]
                 value, J = c.function.evaluate(kin, jacobian)
-                e = c.error(value, rhs[level[0]])
+                e = c.error(value, rhs[level[0]]) if errors is None else errors[k]
             else:
                 # one buffer per level rather than concatenate/vstack (~5 us of Python each)
                 m = s.level_sizes[k]
-                e = np.empty(m)
+                e = np.empty(m) if errors is None else errors[k]
                 J = np.empty((m, s.model.nv)) if jacobian else None
                 for i, r in zip(level, s.level_rows[k]):
                     c = s.implicit[i]
                     value, Ji = c.function.evaluate(kin, jacobian)
-                    e[r] = c.error(value, rhs[i])
+                    if errors is None:
+                        e[r] = c.error(value, rhs[i])
                     if jacobian:
                         J[r] = Ji
             if not jacobian:
@@ -528,9 +563,13 @@ class ConstraintSet:
                 # a satisfied inequality row (error 0) does not constrain the step
                 J = np.where(((e == 0.0) & s.level_inequality_rows[k])[:, None], 0.0, J)
             J_full = J
-            if T is not None:
+            if s.level_reads_chained[k]:
+                if T is None:
+                    T = self._explicit_chain(kin)
                 J = J @ T
             elif s.free_slice is not None:
+                # no chained output among the level's inputs: its columns of J are zero,
+                # J T is J on the free columns (exactly)
                 J = J[:, s.free_slice]
             elif not s.all_free:
                 J = J[:, s.free]
@@ -602,7 +641,8 @@ class ConstraintSet:
 
     # -- projection ---------------------------------------------------------------------
     def project(
-        self, q: np.ndarray, settings: SolverSettings | None = None, wrap_angles: bool = True
+        self, q: np.ndarray, settings: SolverSettings | None = None, wrap_angles: bool = True,
+        with_levels: bool = False,
     ) -> SolverResult:
         """Newton projection of ``q`` on the set (see :mod:`.solver`). Never raises on an
         infeasible set: ``success`` is false and ``residual`` says by how much.
@@ -611,13 +651,14 @@ class ConstraintSet:
         of its bounds is turned by multiples of 2 pi when that lands inside them (a random
         sample: the same posture), then every bounded coordinate is clamped. A path
         projector passes ``wrap_angles=False``: its guesses are next to the previous
-        sample and must not jump by a turn."""
+        sample and must not jump by a turn, and ``with_levels=True``: it moves on from the
+        result along the tangent space (see ``SolverResult.levels``)."""
         if self._s.rhs_from_input:
             self.set_rhs_from(q, self._s.rhs_from_input)
             self._rhs_source = q  # the seeds' nearest leaves are these rhs
         self._wrap = wrap_angles
         try:
-            return solve(self, q, self._s.n_solver, settings or self._s.settings)
+            return solve(self, q, self._s.n_solver, settings or self._s.settings, with_levels)
         finally:
             self._rhs_source = None
 

@@ -64,10 +64,13 @@ class Kinematics:
 
     ``update(q, jacobians=True)`` runs ``computeJointJacobians`` (which includes the
     forward kinematics) and ``updateFramePlacements``; with ``jacobians=False`` only
-    ``framesForwardKinematics``. Not thread-safe: one ``Kinematics`` per thread.
+    ``framesForwardKinematics``, and ``add_jacobians()`` then completes it (the joint
+    Jacobians from the placements already computed, bitwise the same as the full update:
+    a Newton try that is rejected, or that converges, needs no Jacobian). Not
+    thread-safe: one ``Kinematics`` per thread.
     """
 
-    __slots__ = ("model", "data", "q", "_zero6")
+    __slots__ = ("model", "data", "q", "jacobians", "_zero6")
 
     def __init__(self, model: pin.Model, data: pin.Data | None = None) -> None:
         self.model = model
@@ -76,14 +79,24 @@ class Kinematics:
         self.data = pin.Data(model) if data is None else data
         self._zero6 = np.zeros((6, model.nv))
         self.q = pin.neutral(model)
+        self.jacobians = False
+        """Whether the joint Jacobians of ``q`` are computed."""
 
     def update(self, q: np.ndarray, jacobians: bool = True) -> None:
         self.q = q
+        self.jacobians = jacobians
         if jacobians:
             pin.computeJointJacobians(self.model, self.data, q)
             pin.updateFramePlacements(self.model, self.data)
         else:
             pin.framesForwardKinematics(self.model, self.data, q)
+
+    def add_jacobians(self) -> None:
+        """The joint Jacobians of ``q`` after an ``update(q, jacobians=False)`` (``q`` not
+        modified since)."""
+        if not self.jacobians:
+            pin.computeJointJacobians(self.model, self.data)
+            self.jacobians = True
 
     def placement(self, frame: int | None) -> pin.SE3:
         """World placement oMf of ``frame`` (identity for the world). A live reference."""

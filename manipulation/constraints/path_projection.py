@@ -86,7 +86,8 @@ class ProgressiveProjector:
                 # end_tolerance); the jump bound still decides whether the leaf leads there
                 res = end
             else:
-                res = cs.project(self._toward(samples[-1], target, levels), wrap_angles=False)
+                res = cs.project(self._toward(samples[-1], target, levels), wrap_angles=False,
+                                 with_levels=k < n)
             levels = res.levels
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")

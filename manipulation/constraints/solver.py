@@ -76,9 +76,10 @@ class SolverResult:
     """``"converged"``, ``"max_iterations"``, ``"stalled"`` (no descent at any damping) or
     ``"non_finite"`` (the constraints are not finite at the start)."""
     levels: list | None = field(default=None, repr=False, compare=False)
-    """When converged, the levels (error, Jacobian) at ``q`` as ``NewtonProblem.levels``
-    gave them: a caller moving on from ``q`` along the leaf's tangent space (the path
-    projector) needs no evaluation of its own."""
+    """When converged and asked for (``solve(..., with_levels=True)``), the levels (error,
+    Jacobian) at ``q`` as ``NewtonProblem.levels`` gives them: a caller moving on from
+    ``q`` along the leaf's tangent space (the path projector) needs no evaluation of its
+    own."""
 
 
 class NewtonProblem(Protocol):
@@ -89,6 +90,10 @@ class NewtonProblem(Protocol):
 
     def levels(self, q: np.ndarray, jacobian: bool) -> list[tuple[np.ndarray, np.ndarray | None]]:
         """Per priority level, (error, Jacobian on the free columns)."""
+
+    def jacobians(self, q: np.ndarray, levels: list) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``levels`` with their Jacobians, right after ``levels(q, jacobian=False)``
+        gave them (the same as ``levels(q, jacobian=True)``)."""
 
     def step(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """``q (+) delta`` on the free columns, clamped, explicit constraints applied."""
@@ -225,18 +230,35 @@ def _backtrack(old: list[float], new: list[float], slopes: list[float], alpha: f
     return min(max(a, 0.1 * alpha), 0.5 * alpha)
 
 
-def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverSettings) -> SolverResult:
+CONVERGING = 100.0
+"""A Newton step from an error below this many times the threshold converges at once
+(quadratic convergence: on the bundled problems, 99 % of such steps do; 2 % of those from
+an error ten times larger)."""
+
+
+def solve(
+    problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverSettings,
+    with_levels: bool = False,
+) -> SolverResult:
     """Project ``q0`` with ``problem``'s constraints. Never raises on an infeasible problem:
-    the result reports the residual.
+    the result reports the residual. ``with_levels``: a success returns the levels at
+    ``q`` (see :attr:`SolverResult.levels`).
 
     Success: the Euclidean norm of all levels' errors together is below the threshold.
     The line search and the stall test are lexicographic: a step must decrease the first
     level that is not yet satisfied (by Armijo's rule along its slope) and keep the levels
     above it satisfied.
+
+    Jacobians are evaluated with the errors where they will likely be needed, else
+    completed when they are (``NewtonProblem.jacobians``, from the same forward
+    kinematics): without ``with_levels``, a start on the set needs none, nor a try from
+    an error below :data:`CONVERGING` times the threshold (it converges at once).
     """
     threshold2 = settings.error_threshold**2
+    converging2 = threshold2 * CONVERGING**2
     q = problem.start(q0)
-    levels = problem.levels(q, jacobian=True)
+    levels = problem.levels(q, jacobian=with_levels)
+    with_jacobians = with_levels
     norms = _level_norms2(levels)
     if not np.isfinite(sum(norms)):
         return SolverResult(False, q, float("inf"), 0, "non_finite")
@@ -248,7 +270,8 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
     for it in range(settings.max_iterations):
         norm2 = sum(norms)
         if norm2 <= threshold2:
-            return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged", levels)
+            return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged",
+                                problem.jacobians(q, levels) if with_levels else None)
         if n_free == 0:
             return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
         k = _first_unsatisfied(norms, threshold2)
@@ -258,6 +281,9 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
                 k_old, n_old = history[-1 - window]
                 if k_old == k and norms[k] > ratio2 * n_old:
                     return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
+        if not with_jacobians:
+            levels = problem.jacobians(q, levels)
+            with_jacobians = True
         # each level damped by its own error: a level converges quadratically whatever
         # the (possibly infeasible) levels below it
         lam = [mu * n + 1e-12 for n in norms]
@@ -289,10 +315,11 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
         alpha = 1.0
         accepted = False
         tries = 0
+        jacobian_try = with_levels or norm2 > converging2
         while alpha >= settings.min_step and tries < settings.line_search_tries:
             tries += 1
             q_try = problem.step(q, alpha * delta)
-            levels_try = problem.levels(q_try, jacobian=True)
+            levels_try = problem.levels(q_try, jacobian=jacobian_try)
             norms_try = _level_norms2(levels_try)
             if _lexicographically_better(norms, norms_try, slopes, alpha, settings.armijo, share):
                 accepted = True
@@ -304,6 +331,7 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
             else:
                 slow = 0
             q, levels, norms = q_try, levels_try, norms_try
+            with_jacobians = jacobian_try
             if alpha == 1.0:
                 mu = max(settings.damping, mu / settings.damping_decrease)
             if settings.stall_iterations and slow >= settings.stall_iterations:
@@ -320,4 +348,5 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
     norm2 = sum(norms)
     success = norm2 <= threshold2
     status = "converged" if success else "max_iterations"
-    return SolverResult(success, q, float(np.sqrt(norm2)), settings.max_iterations, status, levels if success else None)
+    levels = problem.jacobians(q, levels) if success and with_levels else None
+    return SolverResult(success, q, float(np.sqrt(norm2)), settings.max_iterations, status, levels)

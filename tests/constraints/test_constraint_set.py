@@ -463,3 +463,45 @@ def test_copies_with_own_workspace_run_in_threads(scene, rng):
     got[0::2], got[1::2] = a, b
     for x, y in zip(got, expected):
         np.testing.assert_array_equal(x, y)
+
+
+def test_jacobians_completed_after_the_errors_are_the_full_evaluation(scene, rng):
+    """``levels(q, False)`` then ``jacobians`` gives ``levels(q, True)`` bit for bit (the
+    solver completes the Jacobians only where a step needs them), also for a level that
+    reads no substituted output (its Jacobian is taken on the free columns, not through
+    the chain rule) next to one that does."""
+    model = scene.model
+    cs = ConstraintSet(
+        model,
+        [Implicit.equal_to_zero(placement(scene), priority=0),
+         Implicit.equal_to_zero(Transformation(model, scene.gripper, mask=(False, False, True) + (False,) * 3),
+                                priority=1)],
+        [explicit_grasp(model, scene.gripper, scene.handle)],
+    )
+    for _ in range(3):
+        q = cs.apply_explicit(scene.random_q(rng))
+        full = cs.levels(q, jacobian=True)
+        lazy = cs.jacobians(q, cs.levels(q, jacobian=False))
+        for (e1, J1), (e2, J2) in zip(full, lazy):
+            assert np.array_equal(e1, e2) and np.array_equal(J1, J2)
+        # the gripper's height reads no box column: the same as the chain rule's J T
+        kin = cs._kin
+        kin.update(q, jacobians=True)
+        J_gripper = cs.implicit[1].function.evaluate(kin, True)[1]
+        np.testing.assert_array_equal(full[1][1], J_gripper @ cs._explicit_chain(kin))
+        # another configuration evaluated in between: a full evaluation, not a stale one
+        cs.levels(cs.apply_explicit(scene.random_q(rng)), jacobian=False)
+        for (e1, J1), (e2, J2) in zip(full, cs.jacobians(q, [(e, None) for e, _ in full])):
+            assert np.array_equal(J1, J2)
+
+
+def test_levels_returned_only_when_asked(scene, rng):
+    model = scene.model
+    cs = ConstraintSet(model, [Implicit.equal_to_zero(grasp_fn(scene))])
+    q = scene.random_q(rng)
+    plain, asked = cs.project(q), cs.project(q, with_levels=True)
+    assert plain.success and asked.success and np.array_equal(plain.q, asked.q)
+    assert plain.levels is None
+    (e, J), = asked.levels
+    (e_ref, J_ref), = cs.levels(asked.q, jacobian=True)
+    assert np.array_equal(e, e_ref) and np.array_equal(J, J_ref)

@@ -30,6 +30,9 @@ class _Quadratic:
             J = np.full_like(J, np.nan)
         return [(e, J)]
 
+    def jacobians(self, q, levels):
+        return self.levels(q, jacobian=True)
+
     def step(self, q, delta):
         return q + delta
 
