@@ -29,7 +29,11 @@ def subtree_com(model: pin.Model, data: pin.Data, q: np.ndarray, root_joint: int
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    x, y, z = v.tolist()  # Python floats: a faster array literal than numpy scalars
+    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
+
+
+_POSITION = pin.KinematicLevel.POSITION
 
 
 class ComInFoot(DifferentiableFunction):
@@ -58,20 +62,25 @@ class ComInFoot(DifferentiableFunction):
         # Jacobians the frame Jacobians read too): the CoM and its Jacobian from those
         # rather than two more passes over the model on a data of its own
         data = kin.data if own else self._data
+        root = self.root_joint
         if own:
-            pin.centerOfMass(self.model, data, pin.KinematicLevel.POSITION, True)
-            c = data.oMi[self.root_joint].act(data.com[self.root_joint])
+            pin.centerOfMass(self.model, data, _POSITION, True)
+            c = data.oMi[root].act(data.com[root])
         else:
-            c = subtree_com(self.model, data, kin.q, self.root_joint)
-        r = R.T @ (c - p)
+            c = subtree_com(self.model, data, kin.q, root)
+        Rt = R.T
+        r = Rt.dot(c - p)  # ndarray.dot: @'s BLAS call without the gufunc's overhead
         if not jacobian:
             return r, None
         if own:
-            Jc = pin.jacobianSubtreeCenterOfMass(self.model, data, self.root_joint)
+            Jc = pin.jacobianSubtreeCenterOfMass(self.model, data, root)
         else:
-            Jc = pin.jacobianSubtreeCenterOfMass(self.model, data, kin.q, self.root_joint)
+            Jc = pin.jacobianSubtreeCenterOfMass(self.model, data, kin.q, root)
         Jf = kin.local_jacobian(self.foot)
-        return r, R.T @ Jc - Jf[:3] + _skew(r) @ Jf[3:]
+        J = Rt.dot(Jc)
+        J -= Jf[:3]
+        J += _skew(r).dot(Jf[3:])
+        return r, J
 
     def evaluate(self, kin: Kinematics, jacobian: bool):
         r, J = self.com_in_foot(kin, jacobian)

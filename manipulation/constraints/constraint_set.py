@@ -15,6 +15,14 @@ from .kinematics import Kinematics
 from .solver import SolverResult, SolverSettings, solve
 
 
+# module-level names for the calls of every Newton iteration (no attribute lookups);
+# logical_or.reduce is ndarray.any without its Python wrapper
+_any = np.logical_or.reduce
+_integrate = pin.integrate
+_normalize = pin.normalize
+_xyzquat_to_se3 = pin.XYZQUATToSE3
+
+
 def _clampable_slots(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
     """(configuration slots with finite bounds that are plain coordinates, and for those
     that are also tangent columns, the pairs (q slot, v column))."""
@@ -566,7 +574,7 @@ class ConstraintSet:
             if s.level_reads_chained[k]:
                 if T is None:
                     T = self._explicit_chain(kin)
-                J = J @ T
+                J = J.dot(T)  # @'s BLAS call without the gufunc's overhead
             elif s.free_slice is not None:
                 # no chained output among the level's inputs: its columns of J are zero,
                 # J T is J on the free columns (exactly)
@@ -586,8 +594,8 @@ class ConstraintSet:
         r"""``J`` (a fresh array) with free-flyer translation columns in the world frame:
         the body velocity is :math:`v = R^T \dot p`, so :math:`J_p = J_v R^T`."""
         for ff in self._s.free_flyers:
-            R = pin.XYZQUATToSE3(q[ff.pose]).rotation
-            J[:, ff.lin] = J[:, ff.lin] @ R.T
+            R = _xyzquat_to_se3(q[ff.pose]).rotation
+            J[:, ff.lin] = J[:, ff.lin].dot(R.T)
         return J
 
     def _explicit_chain(self, kin: Kinematics) -> np.ndarray:
@@ -596,7 +604,7 @@ class ConstraintSet:
         s = self._s
         T = s.chain_identity.copy()
         for e, cols in zip(s.chained, s.chained_v):
-            T[cols] = e.output_jacobian(kin, self._rhs[e.name]) @ T
+            T[cols] = e.output_jacobian(kin, self._rhs[e.name]).dot(T)
         return T
 
     def residual(self, q: np.ndarray) -> float:
@@ -605,14 +613,14 @@ class ConstraintSet:
         substituted version."""
         q = np.asarray(q, dtype=float)
         d = pin.difference(self._s.model, q, self.apply_explicit(q))
-        total = float(d @ d)
+        total = float(d.dot(d))
         if self._s.sliding:
             errors = self.errors(q)
             for c in self._s.implicit[len(self._s.implicit) - self._s.n_sliding_implicit:]:
                 errors.pop(c.name)
-            total += sum(float(e @ e) for e in errors.values())
+            total += sum(float(e.dot(e)) for e in errors.values())
         else:
-            total += sum(float(e @ e) for e, _ in self.levels(q, jacobian=False))
+            total += sum(float(e.dot(e)) for e, _ in self.levels(q, jacobian=False))
         return float(np.sqrt(total))
 
     def _sliding_errors(self, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -667,7 +675,7 @@ class ConstraintSet:
         s = self._s
         x = q[s.clamp_slots]
         # np.clip costs ~7 us on these sizes; most steps stay inside the bounds
-        if ((x < s.clamp_lo) | (x > s.clamp_hi)).any():
+        if _any((x < s.clamp_lo) | (x > s.clamp_hi)):
             q[s.clamp_slots] = np.minimum(np.maximum(x, s.clamp_lo), s.clamp_hi)
             self._clamped = True
         else:
@@ -675,15 +683,17 @@ class ConstraintSet:
 
     def start(self, q: np.ndarray) -> np.ndarray:
         taken = q is self._rhs_source
-        q = np.array(q, dtype=float)
         s = self._s
         if s.has_quaternions:
-            q = pin.normalize(s.model, q)  # a sample's quaternions need not be unit
+            # a sample's quaternions need not be unit (normalize returns a copy)
+            q = _normalize(s.model, np.asarray(q, dtype=float))
+        else:
+            q = np.array(q, dtype=float)
         if self._wrap and len(s.revolute):
             # an angle outside the bounds is brought back by turns of 2 pi when that lands
             # inside them (the same posture) before any clamping
             x, lo, hi = q[s.revolute], s.revolute_lo, s.revolute_hi
-            if (x < lo).any() or (x > hi).any():
+            if _any((x < lo) | (x > hi)):
                 turns = np.ceil((lo - x) / (2 * np.pi))
                 y = x + 2 * np.pi * turns
                 q[s.revolute] = np.where((x < lo) | (x > hi), np.where(y <= hi, y, x), x)
@@ -721,8 +731,8 @@ class ConstraintSet:
         for ff in s.free_flyers:
             # world translation step -> body velocity; pinocchio's exp6 then moves the
             # translation by dp up to second order, which Newton does not mind
-            v[ff.v_lin] = pin.XYZQUATToSE3(q[ff.pose]).rotation.T @ v[ff.v_lin]
-        q = pin.integrate(s.model, q, v)
+            v[ff.v_lin] = _xyzquat_to_se3(q[ff.pose]).rotation.T.dot(v[ff.v_lin])
+        q = _integrate(s.model, q, v)
         self._clamp(q)
         self._substitute(q, constant=False)
         return q
@@ -732,9 +742,12 @@ class ConstraintSet:
         coordinates (world-frame free-flyer translations), the inverse of ``step`` to
         first order."""
         s = self._s
-        d = v[s.free].copy() if not s.all_free else np.array(v, dtype=float)
+        if s.all_free:
+            d = np.array(v, dtype=float)
+        else:
+            d = v[s.free_slice].copy() if s.free_slice is not None else v[s.free]
         for ff in s.free_flyers:
-            d[ff.lin] = pin.XYZQUATToSE3(q[ff.pose]).rotation @ v[ff.v_lin]
+            d[ff.lin] = _xyzquat_to_se3(q[ff.pose]).rotation.dot(v[ff.v_lin])
         if s.sliding:
             d = np.concatenate([d] + [np.linalg.lstsq(S, v[e.out_v], rcond=None)[0]
                                       for e, S in zip(s.sliding, self._basis)])
@@ -747,7 +760,7 @@ class ConstraintSet:
         qi, ci = s.vector_pairs[:, 0], s.vector_pairs[:, 1]
         x, d = q[qi], delta[ci]
         out = ((x <= s.vector_lo) & (d < 0.0)) | ((x >= s.vector_hi) & (d > 0.0))
-        return ci[out] if out.any() else None
+        return ci[out] if _any(out) else None
 
     def __repr__(self) -> str:
         return (

@@ -118,6 +118,9 @@ class Explicit(ABC):
         return f"{type(self).__name__}({self.name!r}, output={self.model.names[self.output_joint]!r})"
 
 
+_se3_to_xyzquat = pin.SE3ToXYZQUAT
+
+
 def _check_root_free_flyer(model: pin.Model, joint: int, name: str) -> None:
     if model.joints[joint].shortname() != "JointModelFreeFlyer" or model.parents[joint] != 0:
         raise ValueError(
@@ -148,9 +151,9 @@ class _FreeFlyerPose(Explicit):
         """:math:`C(\\text{rhs})`: the output joint frame in the parent frame."""
 
     def _relative_cached(self, rhs: np.ndarray) -> tuple:
-        """``(rhs, C, Ad(C^-1) or None, constant output or None)`` for ``rhs`` (the adjoint
-        only for an output that moves with its inputs, the constant for one that does
-        not). A set keeps each rhs
+        """``(rhs, C, Ad(C^-1) or None, constant output or None, parent frame)`` for ``rhs``
+        (the adjoint only for an output that moves with its inputs, the constant for one
+        that does not). A set keeps each rhs
         array unchanged until it replaces it, so the cache is keyed by identity; it is one
         tuple, replaced whole, so that threads sharing the constraint never see a key with
         another key's values."""
@@ -158,32 +161,32 @@ class _FreeFlyerPose(Explicit):
         if cache is None or cache[0] is not rhs:
             C = self.relative(rhs)
             constant = None
+            parent = self.parent_frame(rhs)
             if not self.input_joints:
                 # a frame on no joint is fixed in the world: its model placement is oMf
-                parent = self.parent_frame(rhs)
                 oMp = pin.SE3.Identity() if parent is None else self.model.frames[parent].placement
                 constant = self._configuration(oMp * C)
-            cache = (rhs, C, C.inverse().action if constant is None else None, constant)
+            cache = (rhs, C, C.inverse().action if constant is None else None, constant, parent)
             self._cache = cache
         return cache
 
     def _configuration(self, oMj: pin.SE3) -> np.ndarray:
         if not self._joint_at_origin:
             oMj = self._joint_placement_inv * oMj
-        return pin.SE3ToXYZQUAT(oMj)
+        return _se3_to_xyzquat(oMj)
 
     def output_configuration(self, kin: Kinematics | None, rhs: np.ndarray) -> np.ndarray:
         """``kin`` may be ``None`` when ``input_joints`` is empty (a fixed parent frame)."""
-        _, C, _, constant = self._relative_cached(rhs)
+        _, C, _, constant, parent = self._relative_cached(rhs)
         if constant is not None:
             return constant
-        return self._configuration(kin.placement(self.parent_frame(rhs)) * C)
+        return self._configuration(kin.placement(parent) * C)
 
     def output_jacobian(self, kin: Kinematics, rhs: np.ndarray) -> np.ndarray:
-        _, C, Ad_C_inv, _ = self._relative_cached(rhs)
+        _, C, Ad_C_inv, _, parent = self._relative_cached(rhs)
         if Ad_C_inv is None:
             Ad_C_inv = C.inverse().action
-        return Ad_C_inv @ kin.local_jacobian(self.parent_frame(rhs))
+        return Ad_C_inv.dot(kin.local_jacobian(parent))  # @'s BLAS call, less overhead
 
 
 class ExplicitRelativePose(_FreeFlyerPose):

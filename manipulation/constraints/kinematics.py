@@ -70,13 +70,15 @@ class Kinematics:
     thread-safe: one ``Kinematics`` per thread.
     """
 
-    __slots__ = ("model", "data", "q", "jacobians", "_zero6")
+    __slots__ = ("model", "data", "q", "jacobians", "oMf", "_zero6")
 
     def __init__(self, model: pin.Model, data: pin.Data | None = None) -> None:
         self.model = model
         # pin.Data(model), not model.createData(): the same Data, fifty times faster to make
         # in these bindings (6 ms for a humanoid, and every constraint set makes one)
         self.data = pin.Data(model) if data is None else data
+        self.oMf = self.data.oMf
+        """``data.oMf`` (the attribute costs a binding call at every access)."""
         self._zero6 = np.zeros((6, model.nv))
         self.q = pin.neutral(model)
         self.jacobians = False
@@ -86,26 +88,34 @@ class Kinematics:
         self.q = q
         self.jacobians = jacobians
         if jacobians:
-            pin.computeJointJacobians(self.model, self.data, q)
-            pin.updateFramePlacements(self.model, self.data)
+            _joint_jacobians(self.model, self.data, q)
+            _frame_placements(self.model, self.data)
         else:
-            pin.framesForwardKinematics(self.model, self.data, q)
+            _frames_forward_kinematics(self.model, self.data, q)
 
     def add_jacobians(self) -> None:
         """The joint Jacobians of ``q`` after an ``update(q, jacobians=False)`` (``q`` not
         modified since)."""
         if not self.jacobians:
-            pin.computeJointJacobians(self.model, self.data)
+            _joint_jacobians(self.model, self.data)
             self.jacobians = True
 
     def placement(self, frame: int | None) -> pin.SE3:
         """World placement oMf of ``frame`` (identity for the world). A live reference."""
         if frame is None:
             return pin.SE3.Identity()
-        return self.data.oMf[frame]
+        return self.oMf[frame]
 
     def local_jacobian(self, frame: int | None) -> np.ndarray:
         """6 x nv Jacobian of ``frame`` in its own (LOCAL) frame, rows [v; w]."""
         if frame is None:
             return self._zero6
-        return pin.getFrameJacobian(self.model, self.data, frame, pin.LOCAL)
+        return frame_jacobian(self.model, self.data, frame, LOCAL)
+
+
+# module-level names for the bindings called at every evaluation (no attribute lookups)
+_joint_jacobians = pin.computeJointJacobians
+_frame_placements = pin.updateFramePlacements
+_frames_forward_kinematics = pin.framesForwardKinematics
+frame_jacobian = pin.getFrameJacobian
+LOCAL = pin.LOCAL

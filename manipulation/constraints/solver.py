@@ -18,6 +18,7 @@ that step (its column dropped and the step recomputed).
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 from dataclasses import dataclass, field
@@ -137,7 +138,8 @@ fraction of the normal matrix's mean diagonal (see :func:`_finite_step`)."""
 def _damped(M: np.ndarray, lam: float, floor: float) -> np.ndarray:
     """``M + lam' I`` for a normal matrix ``M``, ``lam' = lam + floor * mean(diag M)``."""
     k = M.shape[0]
-    M.flat[:: k + 1] += lam + floor * (M.diagonal().sum() / k) if floor else lam
+    # the diagonal of the (contiguous) matrix through a strided view of its buffer
+    M.ravel()[:: k + 1] += lam + floor * (M.diagonal().sum() / k) if floor else lam
     return M
 
 
@@ -159,6 +161,8 @@ def hierarchical_step(
         if N is None and k == last:
             # one level: a Cholesky-free normal-equation solve is the cheapest
             # (the damping keeps the matrix positive definite: no singular case)
+            # (@, not ndarray.dot: on a column slice of a Jacobian, not contiguous, the two
+            # round differently)
             m = A.shape[0]
             if m <= n:
                 return A.T @ _solve(_damped(A @ A.T, lam, floor), r)
@@ -185,14 +189,14 @@ def _finite_step(levels: list[tuple[np.ndarray, np.ndarray]], damping: list[floa
             delta = hierarchical_step(levels, damping, n, floor)
         except np.linalg.LinAlgError:  # the SVD of a non-finite matrix
             return None
-        if np.isfinite(delta).all():
+        if math.isfinite(delta.dot(delta)):  # no NaN or infinity (the damping bounds it)
             return delta
     return None
 
 
 def _level_norms2(levels) -> list[float]:
     # a non-finite error compares as "not better" in the line search (NaN < x is False)
-    return [float(e @ e) for e, _ in levels]
+    return [float(e.dot(e)) for e, _ in levels]
 
 
 def _first_unsatisfied(norms2: list[float], threshold2: float) -> int | None:
@@ -260,7 +264,7 @@ def solve(
     levels = problem.levels(q, jacobian=with_levels)
     with_jacobians = with_levels
     norms = _level_norms2(levels)
-    if not np.isfinite(sum(norms)):
+    if not math.isfinite(sum(norms)):
         return SolverResult(False, q, float("inf"), 0, "non_finite")
     share = threshold2 / max(1, len(norms))
     mu = max(settings.damping, settings.initial_damping)
@@ -270,17 +274,17 @@ def solve(
     for it in range(settings.max_iterations):
         norm2 = sum(norms)
         if norm2 <= threshold2:
-            return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged",
+            return SolverResult(True, q, math.sqrt(norm2), it, "converged",
                                 problem.jacobians(q, levels) if with_levels else None)
         if n_free == 0:
-            return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
+            return SolverResult(False, q, math.sqrt(norm2), it, "stalled")
         k = _first_unsatisfied(norms, threshold2)
         if window:
             history.append((k, norms[k]))
             if len(history) > window:
                 k_old, n_old = history[-1 - window]
                 if k_old == k and norms[k] > ratio2 * n_old:
-                    return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
+                    return SolverResult(False, q, math.sqrt(norm2), it, "stalled")
         if not with_jacobians:
             levels = problem.jacobians(q, levels)
             with_jacobians = True
@@ -303,7 +307,7 @@ def solve(
             mu *= 10.0
             slow += 1
             if (settings.stall_iterations and slow >= settings.stall_iterations) or mu > settings.max_damping:
-                return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
+                return SolverResult(False, q, math.sqrt(norm2), it + 1, "stalled")
             continue
         if settings.max_step is not None:
             # a trust region: big Gauss-Newton steps from far away jump into the bounds
@@ -311,7 +315,7 @@ def solve(
             if big > settings.max_step:
                 delta *= settings.max_step / big
         # slope of ||e_k||^2 along delta: 2 e_k . J_k delta
-        slopes = [2.0 * float(e @ (J @ delta)) for e, J in levels]
+        slopes = [2.0 * float(e.dot(J.dot(delta))) for e, J in levels]
         alpha = 1.0
         accepted = False
         tries = 0
@@ -337,16 +341,16 @@ def solve(
             if settings.stall_iterations and slow >= settings.stall_iterations:
                 norm2 = sum(norms)
                 if norm2 > threshold2:
-                    return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
+                    return SolverResult(False, q, math.sqrt(norm2), it + 1, "stalled")
         else:
             mu *= 10.0
             slow += 1  # no progress at all counts as slow progress
             if settings.stall_iterations and slow >= settings.stall_iterations:
-                return SolverResult(False, q, float(np.sqrt(sum(norms))), it + 1, "stalled")
+                return SolverResult(False, q, math.sqrt(sum(norms)), it + 1, "stalled")
             if mu > settings.max_damping:
-                return SolverResult(False, q, float(np.sqrt(sum(norms))), it + 1, "stalled")
+                return SolverResult(False, q, math.sqrt(sum(norms)), it + 1, "stalled")
     norm2 = sum(norms)
     success = norm2 <= threshold2
     status = "converged" if success else "max_iterations"
     levels = problem.jacobians(q, levels) if success and with_levels else None
-    return SolverResult(success, q, float(np.sqrt(norm2)), settings.max_iterations, status, levels)
+    return SolverResult(success, q, math.sqrt(norm2), settings.max_iterations, status, levels)

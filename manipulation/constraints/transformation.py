@@ -8,7 +8,11 @@ import numpy as np
 import pinocchio as pin
 
 from .function import DifferentiableFunction
-from .kinematics import FrameRef, Kinematics, frame_id, frame_supporting_joints
+from .kinematics import LOCAL, FrameRef, Kinematics, frame_id, frame_jacobian, frame_supporting_joints
+
+_log3 = pin.log3
+_Jlog3 = pin.Jlog3
+_concatenate = np.concatenate
 
 Mask6 = Sequence[bool]
 FULL_MASK: tuple[bool, ...] = (True,) * 6
@@ -97,44 +101,45 @@ class RelativeTransformation(DifferentiableFunction):
 
     def relative_pose(self, kin: Kinematics) -> pin.SE3:
         """The unmasked :math:`M(q)`."""
-        if not self._a_moves:
-            oMb = kin.placement(self.frame_b)
-            if not self._b_identity:
-                oMb = oMb * self.M_b
-            return self._fixed_a_inv * oMb
-        oMa = kin.placement(self.frame_a)
-        if not self._a_identity:
-            oMa = oMa * self.M_a
-        oMb = kin.placement(self.frame_b)
+        oMf = kin.oMf
+        # a frame b on the universe is its own placement in oMf too
+        oMb = oMf[self.frame_b] if self.frame_b is not None else pin.SE3.Identity()
         if not self._b_identity:
             oMb = oMb * self.M_b
+        if not self._a_moves:
+            return self._fixed_a_inv * oMb
+        oMa = oMf[self.frame_a]
+        if not self._a_identity:
+            oMa = oMa * self.M_a
         return oMa.actInv(oMb)
 
     def body_velocity_jacobian(self, kin: Kinematics, M: pin.SE3) -> np.ndarray:
         """6 x nv map from the tangent space to the body velocity ``M^-1 dM`` of ``M``."""
+        model, data = kin.model, kin.data
         if self._b_moves:
-            xi = kin.local_jacobian(self.frame_b)
+            xi = frame_jacobian(model, data, self.frame_b, LOCAL)
             if not self._b_identity:
-                xi = self._Ad_Mb_inv @ xi
+                xi = self._Ad_Mb_inv.dot(xi)
         else:
             xi = self._zero
         if self._a_moves:
             # (M_a M)^-1 = M^-1 M_a^-1: maps frame-a velocities into the body frame of M
             Minv = M.inverse()
             Ad = (Minv if self._a_identity else Minv * self._Ma_inv).action
-            xi = xi - Ad @ kin.local_jacobian(self.frame_a)
+            xi = xi - Ad.dot(frame_jacobian(model, data, self.frame_a, LOCAL))
         return xi
 
     def mapped_body_velocity_jacobian(self, kin: Kinematics, M: pin.SE3, W: np.ndarray) -> np.ndarray:
         """``W @ body_velocity_jacobian(kin, M)`` (``W``: k x 6), the 6 x 6 products first:
-        one k x nv product instead of 6 x nv ones."""
+        one k x nv product instead of 6 x nv ones (ndarray.dot: the BLAS call of @ without
+        the gufunc's overhead, the same bits)."""
         if not self._a_moves:
             if not self._b_moves:
                 return np.zeros((W.shape[0], self.model.nv))
             if not self._b_identity:
-                W = W @ self._Ad_Mb_inv
-            return W @ kin.local_jacobian(self.frame_b)
-        return W @ self.body_velocity_jacobian(kin, M)
+                W = W.dot(self._Ad_Mb_inv)
+            return W.dot(frame_jacobian(kin.model, kin.data, self.frame_b, LOCAL))
+        return W.dot(self.body_velocity_jacobian(kin, M))
 
     def full_error(self, kin: Kinematics, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """``([t, log3 R], 6 x nv Jacobian)`` before the mask."""
@@ -145,7 +150,7 @@ class RelativeTransformation(DifferentiableFunction):
     ) -> tuple[np.ndarray, np.ndarray | None]:
         M = self.relative_pose(kin)
         R = M.rotation
-        value = np.concatenate((M.translation, pin.log3(R)))
+        value = _concatenate((M.translation, _log3(R)))
         if rows is not None:
             value = value[rows]
         if not jacobian:
@@ -153,7 +158,7 @@ class RelativeTransformation(DifferentiableFunction):
         # dt = R v, d log3 R = Jlog3(R) w, for the body velocity [v, w] of M
         W = np.zeros((6, 6))
         W[:3, :3] = R
-        W[3:, 3:] = pin.Jlog3(R)
+        W[3:, 3:] = _Jlog3(R)
         if rows is not None:
             W = W[rows]
         return value, self.mapped_body_velocity_jacobian(kin, M, W)
