@@ -15,9 +15,16 @@ from .kinematics import Kinematics
 from .solver import SolverResult, SolverSettings, solve
 
 
-# module-level names for the calls of every Newton iteration (no attribute lookups);
-# logical_or.reduce is ndarray.any without its Python wrapper
-_any = np.logical_or.reduce
+# module-level names for the calls of every Newton iteration (no attribute lookups)
+_less = np.less
+_greater = np.greater
+
+
+def _outside(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether an entry of ``x`` is below ``lo`` or above ``hi`` (the bytes of a boolean
+    array searched for a one: a tenth of the cost of ``.any()``)."""
+    return 1 in _less(x, lo).tobytes() or 1 in _greater(x, hi).tobytes()
+
 _integrate = pin.integrate
 _normalize = pin.normalize
 _xyzquat_to_se3 = pin.XYZQUATToSE3
@@ -220,6 +227,7 @@ class _Structure:
     chained_v: tuple[slice, ...]  # tangent columns of each chained output
     chain_identity: np.ndarray  # nv x n_free, one on the free columns: T's start
     level_reads_chained: tuple[bool, ...]  # whether a level reads a chained output
+    outputs_unread: bool  # no implicit constraint reads an explicit output
     implicit: tuple[Implicit, ...]  # including the implicit forms of rejected explicits
     converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
@@ -337,6 +345,7 @@ class ConstraintSet:
             chained_v=tuple(_slots(e.out_v) for e in accepted if e.input_joints),
             chain_identity=_selection(model.nv, free),
             level_reads_chained=_reads_outputs(levels, all_implicit, [e for e in accepted if e.input_joints]),
+            outputs_unread=not any(_reads_outputs((tuple(range(len(all_implicit))),), all_implicit, accepted)),
             implicit=all_implicit,
             converted=tuple(converted),
             levels=levels,
@@ -372,6 +381,7 @@ class ConstraintSet:
         self.name = name
         self._clamped = False
         self._wrap = True
+        self._kinematics_of: tuple[np.ndarray, bytes] | None = None
         self._kin = Kinematics(model)
         self._basis = [e.sliding_basis(e.default_rhs()) for e in self._s.sliding]
         self._rhs_source: np.ndarray | None = None
@@ -432,6 +442,7 @@ class ConstraintSet:
         other._kin = Kinematics(self._s.model) if own_workspace else self._kin
         other._basis = list(self._basis)
         other._rhs_source = None
+        other._kinematics_of = None
         other._clamped = False
         other._wrap = True
         other._rhs = {k: v.copy() for k, v in self._rhs.items()}
@@ -515,13 +526,23 @@ class ConstraintSet:
                 stale, written = False, set()
             q[slots] = e.output_configuration(kin, self._rhs[e.name])
             written.add(e.output_joint)
+        # the forward kinematics is that of q but for the outputs written since, which no
+        # implicit constraint reads: levels(q) can start from it
+        self._kinematics_of = (q, q.tobytes()) if s.outputs_unread and not stale else None
 
     def levels(self, q: np.ndarray, jacobian: bool) -> list[tuple[np.ndarray, np.ndarray | None]]:
         """Per priority level, the error and its Jacobian on the free columns at ``q``
         (explicit constraints assumed applied)."""
         if not self._s.levels:
             return []
-        self._kin.update(q, jacobians=jacobian)
+        kin, known = self._kin, self._kinematics_of
+        if known is not None and known[0] is q and kin.q is q and known[1] == q.tobytes():
+            # the forward kinematics of the substitution (q unchanged since)
+            if jacobian:
+                kin.add_jacobians()
+        else:
+            kin.update(q, jacobians=jacobian)
+        self._kinematics_of = None
         return self._evaluate(q, jacobian, None)
 
     def jacobians(
@@ -674,12 +695,10 @@ class ConstraintSet:
     def _clamp(self, q: np.ndarray) -> None:
         s = self._s
         x = q[s.clamp_slots]
-        # np.clip costs ~7 us on these sizes; most steps stay inside the bounds
-        if _any((x < s.clamp_lo) | (x > s.clamp_hi)):
+        self._clamped = _outside(x, s.clamp_lo, s.clamp_hi)
+        if self._clamped:
+            # np.clip costs ~7 us on these sizes; most steps stay inside the bounds
             q[s.clamp_slots] = np.minimum(np.maximum(x, s.clamp_lo), s.clamp_hi)
-            self._clamped = True
-        else:
-            self._clamped = False
 
     def start(self, q: np.ndarray) -> np.ndarray:
         taken = q is self._rhs_source
@@ -693,7 +712,7 @@ class ConstraintSet:
             # an angle outside the bounds is brought back by turns of 2 pi when that lands
             # inside them (the same posture) before any clamping
             x, lo, hi = q[s.revolute], s.revolute_lo, s.revolute_hi
-            if _any((x < lo) | (x > hi)):
+            if _outside(x, lo, hi):
                 turns = np.ceil((lo - x) / (2 * np.pi))
                 y = x + 2 * np.pi * turns
                 q[s.revolute] = np.where((x < lo) | (x > hi), np.where(y <= hi, y, x), x)
@@ -760,7 +779,7 @@ class ConstraintSet:
         qi, ci = s.vector_pairs[:, 0], s.vector_pairs[:, 1]
         x, d = q[qi], delta[ci]
         out = ((x <= s.vector_lo) & (d < 0.0)) | ((x >= s.vector_hi) & (d > 0.0))
-        return ci[out] if _any(out) else None
+        return ci[out] if 1 in out.tobytes() else None
 
     def __repr__(self) -> str:
         return (

@@ -119,6 +119,8 @@ class Explicit(ABC):
 
 
 _se3_to_xyzquat = pin.SE3ToXYZQUAT
+_CACHED_RHS = 256
+"""How many right-hand sides an explicit constraint keeps its relative pose for."""
 
 
 def _check_root_free_flyer(model: pin.Model, joint: int, name: str) -> None:
@@ -142,6 +144,7 @@ class _FreeFlyerPose(Explicit):
         self._joint_placement_inv = model.jointPlacements[output_joint].inverse()
         self._joint_at_origin = model.jointPlacements[output_joint].isIdentity(1e-15)
         self._cache: tuple | None = None
+        self._by_value: dict[bytes, tuple] = {}
 
     @abstractmethod
     def parent_frame(self, rhs: np.ndarray) -> int | None: ...
@@ -154,11 +157,18 @@ class _FreeFlyerPose(Explicit):
         """``(rhs, C, Ad(C^-1) or None, constant output or None, parent frame)`` for ``rhs``
         (the adjoint only for an output that moves with its inputs, the constant for one
         that does not). A set keeps each rhs
-        array unchanged until it replaces it, so the cache is keyed by identity; it is one
-        tuple, replaced whole, so that threads sharing the constraint never see a key with
-        another key's values."""
+        array unchanged until it replaces it, so the last one is recognized by identity; it
+        is one tuple, replaced whole, so that threads sharing the constraint never see a
+        key with another key's values. Behind it, the values by rhs bytes: the copies of a
+        set (a leaf per tree node, per path) have rhs of their own, mostly equal."""
         cache = self._cache
-        if cache is None or cache[0] is not rhs:
+        if cache is not None and cache[0] is rhs:
+            return cache
+        key = rhs.tobytes()
+        known = self._by_value.get(key)
+        if known is not None:
+            cache = (rhs,) + known[1:]
+        else:
             C = self.relative(rhs)
             constant = None
             parent = self.parent_frame(rhs)
@@ -167,7 +177,10 @@ class _FreeFlyerPose(Explicit):
                 oMp = pin.SE3.Identity() if parent is None else self.model.frames[parent].placement
                 constant = self._configuration(oMp * C)
             cache = (rhs, C, C.inverse().action if constant is None else None, constant, parent)
-            self._cache = cache
+            if len(self._by_value) >= _CACHED_RHS:
+                self._by_value.clear()
+            self._by_value[key] = cache
+        self._cache = cache
         return cache
 
     def _configuration(self, oMj: pin.SE3) -> np.ndarray:

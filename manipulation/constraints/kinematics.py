@@ -84,6 +84,10 @@ class Kinematics:
         self.jacobians = False
         """Whether the joint Jacobians of ``q`` are computed."""
 
+    def __reduce__(self):
+        # oMf must stay data's own vector (a pickle or deep copy would make it another)
+        return (Kinematics, (self.model, self.data))
+
     def update(self, q: np.ndarray, jacobians: bool = True) -> None:
         self.q = q
         self.jacobians = jacobians
