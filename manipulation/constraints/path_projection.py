@@ -14,19 +14,12 @@ within the jump bound of the sample before.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from .constraint_set import ConstraintSet
-from .solver import _solve
-
-
-def _norm(x: np.ndarray) -> float:
-    """``np.linalg.norm`` of a vector (the same sqrt of its dot product, less overhead)."""
-    return math.sqrt(x.dot(x))
 
 
 @dataclass(frozen=True)
@@ -122,7 +115,8 @@ class ProgressiveProjector:
 
     def _free_distance(self, a: np.ndarray, b: np.ndarray) -> float:
         cs = self.constraints
-        return _norm(cs.free_tangent(a, pin.difference(cs.model, a, b)))
+        d = cs.free_tangent(a, pin.difference(cs.model, a, b))
+        return float(np.sqrt(d.dot(d)))  # np.linalg.norm's value, without its overhead
 
     def _toward(self, q: np.ndarray, target: np.ndarray, levels: list | None = None) -> np.ndarray:
         r"""The Newton guess for the next sample: from the previous sample ``q`` towards
@@ -153,12 +147,14 @@ def _on_kernel(J: np.ndarray, d: np.ndarray) -> np.ndarray:
     :math:`d - J^T (J J^T)^{-1} J d` for a wide ``J`` of full row rank (one small solve,
     a tenth of ``lstsq``'s cost), checked (finite, no longer than ``d``, in the kernel),
     else ``lstsq``'s minimum-norm solution (a singular or tall ``J``)."""
-    Jd = J.dot(d)  # ndarray.dot: @'s BLAS call without the gufunc's overhead
+    Jd = J @ d
     if J.shape[0] < J.shape[1]:
-        # the gufunc of np.linalg.solve: NaN (checked below) rather than an exception
-        out = d - J.T.dot(_solve(J.dot(J.T), Jd))
-        n_out = out.dot(out)
-        if math.isfinite(n_out):
-            if math.sqrt(n_out) <= _norm(d) * (1.0 + 1e-9) + 1e-15 and _norm(J.dot(out)) <= 1e-9 * (1.0 + _norm(Jd)):
+        try:
+            out = d - J.T @ np.linalg.solve(J @ J.T, Jd)
+        except np.linalg.LinAlgError:
+            out = None
+        if out is not None and np.isfinite(out).all():
+            scale = float(np.linalg.norm(d))
+            if np.linalg.norm(out) <= scale * (1.0 + 1e-9) + 1e-15 and np.linalg.norm(J @ out) <= 1e-9 * (1.0 + float(np.linalg.norm(Jd))):
                 return out
     return d - np.linalg.lstsq(J, Jd, rcond=1e-10)[0]

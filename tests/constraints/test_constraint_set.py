@@ -505,3 +505,40 @@ def test_levels_returned_only_when_asked(scene, rng):
     (e, J), = asked.levels
     (e_ref, J_ref), = cs.levels(asked.q, jacobian=True)
     assert np.array_equal(e, e_ref) and np.array_equal(J, J_ref)
+
+
+def test_levels_after_a_substitution_match_a_fresh_evaluation(scene, rng):
+    """A set whose implicit constraints read no substituted output (the gripper's height
+    while it holds the box) evaluates its levels from the forward kinematics of the
+    substitution: the same errors and Jacobians as from a fresh one, also after ``q``
+    was changed in place since."""
+    model = scene.model
+    height = Transformation(model, scene.gripper, mask=(False, False, True) + (False,) * 3)
+    cs = ConstraintSet(model, [Implicit.equal_to_zero(height)], [explicit_grasp(model, scene.gripper, scene.handle)])
+    fresh = ConstraintSet(model, [Implicit.equal_to_zero(height)], [explicit_grasp(model, scene.gripper, scene.handle)])
+    for _ in range(3):
+        q = cs.start(scene.random_q(rng))
+        for jacobian in (False, True):
+            q_step = cs.step(q, rng.normal(size=cs.free_columns.size) * 0.1)
+            assert cs._kinematics_of is not None  # what levels starts from
+            (e, J), = cs.levels(q_step, jacobian)
+            (e_ref, J_ref), = fresh.levels(q_step.copy(), jacobian)
+            assert np.array_equal(e, e_ref) and (J is None or np.array_equal(J, J_ref))
+        q_moved = cs.step(q, np.zeros(cs.free_columns.size))
+        q_moved[0] += 0.3  # in place: the substitution's kinematics no longer hold
+        (e, _), = cs.levels(q_moved, False)
+        assert np.array_equal(e, fresh.levels(q_moved.copy(), False)[0][0])
+
+
+def test_explicit_pose_cache_by_rhs_value(scene, rng):
+    """Two leaves of one explicit constraint (their own rhs arrays, equal or not) give the
+    configurations their rhs say, whatever the order they are used in."""
+    model = scene.model
+    e = ExplicitRelativePose(model, None, scene.handle, comparison=(Comparison.EQUALITY,) * 6, name="box where it is")
+    a, b = scene.random_q(rng), scene.random_q(rng)
+    leaf_a = ConstraintSet(model, [], [e]).with_rhs_from(a)
+    leaf_a2, leaf_b = leaf_a.copy(), ConstraintSet(model, [], [e]).with_rhs_from(b)
+    for cs, q in ((leaf_a, a), (leaf_b, b), (leaf_a2, a), (leaf_b, b), (leaf_a, a)):
+        out = cs.apply_explicit(scene.random_q(rng))
+        np.testing.assert_allclose(out[6:9], q[6:9], atol=1e-12)
+        assert abs(abs(out[9:13] @ q[9:13]) - 1.0) < 1e-12
