@@ -29,8 +29,8 @@ def subtree_com(model: pin.Model, data: pin.Data, q: np.ndarray, root_joint: int
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
-    x, y, z = v.tolist()  # Python floats: a faster array literal than numpy scalars
-    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
+    x, y, z = v.tolist()  # Python floats, one flat list: numpy's fastest array literal
+    return np.array([0.0, -z, y, z, 0.0, -x, -y, x, 0.0]).reshape(3, 3)
 
 
 _POSITION = pin.KinematicLevel.POSITION
@@ -65,7 +65,7 @@ class ComInFoot(DifferentiableFunction):
         root = self.root_joint
         if own:
             pin.centerOfMass(self.model, data, _POSITION, True)
-            c = data.oMi[root].act(data.com[root])
+            c = kin.oMi[root].act(kin.com[root])
         else:
             c = subtree_com(self.model, data, kin.q, root)
         Rt = R.T

@@ -16,6 +16,7 @@ from .solver import SolverResult, SolverSettings, solve
 
 
 # module-level names for the calls of every Newton iteration (no attribute lookups)
+_concatenate = np.concatenate
 _less = np.less
 _greater = np.greater
 
@@ -198,21 +199,10 @@ def _reads_outputs(
     )
 
 
-def _level_layout(
-    levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...]
-) -> tuple[list[tuple[slice, ...]], list[int], list[np.ndarray]]:
-    """Per level: the rows of each constraint, the number of rows, the inequality rows."""
-    rows_of, sizes, inequality = [], [], []
-    for level in levels:
-        rows, k = [], 0
-        for i in level:
-            rows.append(slice(k, k + implicit[i].size))
-            k += implicit[i].size
-        rows_of.append(tuple(rows))
-        sizes.append(k)
-        inequality.append(np.array([cmp in (Comparison.SUPERIOR, Comparison.INFERIOR)
-                                    for i in level for cmp in implicit[i].comparison]))
-    return rows_of, sizes, inequality
+def _inequality_rows(levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...]) -> list[np.ndarray]:
+    """Per level, which of its stacked rows are compared with an inequality."""
+    return [np.array([cmp in (Comparison.SUPERIOR, Comparison.INFERIOR)
+                      for i in level for cmp in implicit[i].comparison]) for level in levels]
 
 
 @dataclass(frozen=True)
@@ -233,8 +223,6 @@ class _Structure:
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
     free: np.ndarray  # tangent columns solved by Newton
     free_slice: slice | None  # the free columns as a slice when contiguous (not all)
-    level_rows: tuple[tuple[slice, ...], ...]  # rows of each constraint in its level
-    level_sizes: tuple[int, ...]
     level_inequality_rows: tuple[np.ndarray, ...]  # rows compared with an inequality
     level_has_inequality: tuple[bool, ...]
     free_flyers: tuple[_FreeFlyer, ...]
@@ -334,7 +322,7 @@ class ConstraintSet:
         unknown = set(rhs_from_input) - {e.name for e in explicit} - {c.name for c in implicit}
         if unknown:
             raise ValueError(f"rhs_from_input names no constraint of the set: {sorted(unknown)}")
-        level_rows, level_sizes, level_ineq = _level_layout(levels, all_implicit)
+        level_ineq = _inequality_rows(levels, all_implicit)
         contiguous = len(free) > 0 and free[-1] - free[0] + 1 == len(free)
         self._s = _Structure(
             model=model,
@@ -352,8 +340,6 @@ class ConstraintSet:
             free=free,
             free_slice=(slice(int(free[0]), int(free[-1]) + 1)
                         if contiguous and len(free) < model.nv else None),
-            level_rows=tuple(level_rows),
-            level_sizes=tuple(level_sizes),
             level_inequality_rows=tuple(level_ineq),
             level_has_inequality=tuple(bool(r.any()) for r in level_ineq),
             free_flyers=_free_flyers(model, free),
@@ -574,17 +560,16 @@ class ConstraintSet:
                 value, J = c.function.evaluate(kin, jacobian)
                 e = c.error(value, rhs[level[0]]) if errors is None else errors[k]
             else:
-                # one buffer per level rather than concatenate/vstack (~5 us of Python each)
-                m = s.level_sizes[k]
-                e = np.empty(m) if errors is None else errors[k]
-                J = np.empty((m, s.model.nv)) if jacobian else None
-                for i, r in zip(level, s.level_rows[k]):
+                # stacked by np.concatenate (np.vstack's Python wrapper costs ~5 us)
+                es, Js = [], []
+                for i in level:
                     c = s.implicit[i]
                     value, Ji = c.function.evaluate(kin, jacobian)
                     if errors is None:
-                        e[r] = c.error(value, rhs[i])
-                    if jacobian:
-                        J[r] = Ji
+                        es.append(c.error(value, rhs[i]))
+                    Js.append(Ji)
+                e = _concatenate(es) if errors is None else errors[k]
+                J = _concatenate(Js) if jacobian else None
             if not jacobian:
                 out.append((e, None))
                 continue
@@ -736,7 +721,10 @@ class ConstraintSet:
         for i, e in enumerate(self._s.sliding):
             self._basis[i] = e.sliding_basis(self._rhs[e.name] if taken else e.rhs_from(kin))
 
-    def step(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    def step(self, q: np.ndarray, delta: np.ndarray, explicit: bool = True) -> np.ndarray:
+        """``q (+) delta`` on the solver's coordinates, clamped to the bounds, and with
+        ``explicit`` the explicit outputs that move with it substituted (a guess that
+        ``project`` starts from next needs not: ``start`` substitutes every output)."""
         s = self._s
         v = np.zeros(s.model.nv)
         if s.sliding:
@@ -753,7 +741,8 @@ class ConstraintSet:
             v[ff.v_lin] = _xyzquat_to_se3(q[ff.pose]).rotation.T.dot(v[ff.v_lin])
         q = _integrate(s.model, q, v)
         self._clamp(q)
-        self._substitute(q, constant=False)
+        if explicit:
+            self._substitute(q, constant=False)
         return q
 
     def free_tangent(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:

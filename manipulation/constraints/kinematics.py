@@ -70,22 +70,24 @@ class Kinematics:
     thread-safe: one ``Kinematics`` per thread.
     """
 
-    __slots__ = ("model", "data", "q", "jacobians", "oMf", "_zero6")
+    __slots__ = ("model", "data", "q", "jacobians", "oMf", "oMi", "com", "_zero6")
 
     def __init__(self, model: pin.Model, data: pin.Data | None = None) -> None:
         self.model = model
         # pin.Data(model), not model.createData(): the same Data, fifty times faster to make
         # in these bindings (6 ms for a humanoid, and every constraint set makes one)
         self.data = pin.Data(model) if data is None else data
+        # data's vectors (each attribute access costs a binding call)
         self.oMf = self.data.oMf
-        """``data.oMf`` (the attribute costs a binding call at every access)."""
+        self.oMi = self.data.oMi
+        self.com = self.data.com
         self._zero6 = np.zeros((6, model.nv))
         self.q = pin.neutral(model)
         self.jacobians = False
         """Whether the joint Jacobians of ``q`` are computed."""
 
     def __reduce__(self):
-        # oMf must stay data's own vector (a pickle or deep copy would make it another)
+        # oMf, oMi, com must stay data's own vectors (a pickle or deep copy would make others)
         return (Kinematics, (self.model, self.data))
 
     def update(self, q: np.ndarray, jacobians: bool = True) -> None:

@@ -135,7 +135,8 @@ class ProgressiveProjector:
             J = np.ascontiguousarray(levels[0][1]) if len(levels) == 1 else np.vstack([J for _, J in levels])
             if J.size:
                 d = _on_kernel(J, d)
-        return cs.step(q, d)
+        # project() substitutes the explicit outputs at its start (from the same inputs)
+        return cs.step(q, d, explicit=False)
 
     @staticmethod
     def _prefix(samples: list[np.ndarray], fraction: float, reason: str) -> ProjectedPath:

@@ -322,7 +322,7 @@ def solve(
         jacobian_try = with_levels or norm2 > converging2
         while alpha >= settings.min_step and tries < settings.line_search_tries:
             tries += 1
-            q_try = problem.step(q, alpha * delta)
+            q_try = problem.step(q, delta if alpha == 1.0 else alpha * delta)  # 1.0 * x is x
             levels_try = problem.levels(q_try, jacobian=jacobian_try)
             norms_try = _level_norms2(levels_try)
             if _lexicographically_better(norms, norms_try, slopes, alpha, settings.armijo, share):

@@ -13,6 +13,7 @@ from .kinematics import LOCAL, FrameRef, Kinematics, frame_id, frame_jacobian, f
 _log3 = pin.log3
 _Jlog3 = pin.Jlog3
 _concatenate = np.concatenate
+_dot = np.dot
 
 Mask6 = Sequence[bool]
 FULL_MASK: tuple[bool, ...] = (True,) * 6
@@ -87,6 +88,8 @@ class RelativeTransformation(DifferentiableFunction):
         # a frame on the universe (world, table, ground) has a zero Jacobian: skip it
         self._a_moves = self.frame_a is not None and model.frames[self.frame_a].parentJoint != 0
         self._b_moves = self.frame_b is not None and model.frames[self.frame_b].parentJoint != 0
+        # where mapped_body_velocity_jacobian applies W last (not folded into Ad(M_b^-1))
+        self._blocks_last = self._a_moves or (self._b_moves and self._b_identity)
         self._zero = np.zeros((6, model.nv))
         # a fixed frame a: (oMa M_a)^-1 once for all (frames on the universe have their
         # model placement as world placement)
@@ -156,6 +159,14 @@ class RelativeTransformation(DifferentiableFunction):
         if not jacobian:
             return value, None
         # dt = R v, d log3 R = Jlog3(R) w, for the body velocity [v, w] of M
+        if rows is None and self._blocks_last:
+            # W = diag(R, Jlog3 R) applied as its two blocks: the same bits as the 6 x 6
+            # product (zeros add nothing), without building W
+            xi = self.body_velocity_jacobian(kin, M)
+            J = np.empty(xi.shape)
+            _dot(R, xi[:3], J[:3])
+            _dot(_Jlog3(R), xi[3:], J[3:])
+            return value, J
         W = np.zeros((6, 6))
         W[:3, :3] = R
         W[3:, 3:] = _Jlog3(R)
