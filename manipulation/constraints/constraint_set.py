@@ -15,6 +15,22 @@ from .kinematics import Kinematics
 from .solver import SolverResult, SolverSettings, solve
 
 
+# module-level names for the calls of every Newton iteration (no attribute lookups)
+_concatenate = np.concatenate
+_less = np.less
+_greater = np.greater
+
+
+def _outside(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether an entry of ``x`` is below ``lo`` or above ``hi`` (the bytes of a boolean
+    array searched for a one: a tenth of the cost of ``.any()``)."""
+    return 1 in _less(x, lo).tobytes() or 1 in _greater(x, hi).tobytes()
+
+_integrate = pin.integrate
+_normalize = pin.normalize
+_xyzquat_to_se3 = pin.XYZQUATToSE3
+
+
 def _clampable_slots(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
     """(configuration slots with finite bounds that are plain coordinates, and for those
     that are also tangent columns, the pairs (q slot, v column))."""
@@ -172,21 +188,21 @@ def _selection(n: int, columns: np.ndarray) -> np.ndarray:
     return out
 
 
-def _level_layout(
-    levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...]
-) -> tuple[list[tuple[slice, ...]], list[int], list[np.ndarray]]:
-    """Per level: the rows of each constraint, the number of rows, the inequality rows."""
-    rows_of, sizes, inequality = [], [], []
-    for level in levels:
-        rows, k = [], 0
-        for i in level:
-            rows.append(slice(k, k + implicit[i].size))
-            k += implicit[i].size
-        rows_of.append(tuple(rows))
-        sizes.append(k)
-        inequality.append(np.array([cmp in (Comparison.SUPERIOR, Comparison.INFERIOR)
-                                    for i in level for cmp in implicit[i].comparison]))
-    return rows_of, sizes, inequality
+def _reads_outputs(
+    levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...], explicit: Sequence[Explicit]
+) -> tuple[bool, ...]:
+    """Per level, whether one of its constraints depends on an output of ``explicit``."""
+    outputs = frozenset(e.output_joint for e in explicit)
+    return tuple(
+        any(not outputs.isdisjoint(implicit[i].function.depends_on_joints()) for i in level)
+        for level in levels
+    )
+
+
+def _inequality_rows(levels: tuple[tuple[int, ...], ...], implicit: tuple[Implicit, ...]) -> list[np.ndarray]:
+    """Per level, which of its stacked rows are compared with an inequality."""
+    return [np.array([cmp in (Comparison.SUPERIOR, Comparison.INFERIOR)
+                      for i in level for cmp in implicit[i].comparison]) for level in levels]
 
 
 @dataclass(frozen=True)
@@ -200,13 +216,13 @@ class _Structure:
     chained_q: tuple[slice, ...]
     chained_v: tuple[slice, ...]  # tangent columns of each chained output
     chain_identity: np.ndarray  # nv x n_free, one on the free columns: T's start
+    level_reads_chained: tuple[bool, ...]  # whether a level reads a chained output
+    outputs_unread: bool  # no implicit constraint reads an explicit output
     implicit: tuple[Implicit, ...]  # including the implicit forms of rejected explicits
     converted: tuple[tuple[Explicit, tuple[Implicit, ...]], ...]
     levels: tuple[tuple[int, ...], ...]  # indices into implicit, by priority
     free: np.ndarray  # tangent columns solved by Newton
     free_slice: slice | None  # the free columns as a slice when contiguous (not all)
-    level_rows: tuple[tuple[slice, ...], ...]  # rows of each constraint in its level
-    level_sizes: tuple[int, ...]
     level_inequality_rows: tuple[np.ndarray, ...]  # rows compared with an inequality
     level_has_inequality: tuple[bool, ...]
     free_flyers: tuple[_FreeFlyer, ...]
@@ -306,7 +322,7 @@ class ConstraintSet:
         unknown = set(rhs_from_input) - {e.name for e in explicit} - {c.name for c in implicit}
         if unknown:
             raise ValueError(f"rhs_from_input names no constraint of the set: {sorted(unknown)}")
-        level_rows, level_sizes, level_ineq = _level_layout(levels, all_implicit)
+        level_ineq = _inequality_rows(levels, all_implicit)
         contiguous = len(free) > 0 and free[-1] - free[0] + 1 == len(free)
         self._s = _Structure(
             model=model,
@@ -316,14 +332,14 @@ class ConstraintSet:
             chained_q=tuple(_slots(e.out_q) for e in accepted if e.input_joints),
             chained_v=tuple(_slots(e.out_v) for e in accepted if e.input_joints),
             chain_identity=_selection(model.nv, free),
+            level_reads_chained=_reads_outputs(levels, all_implicit, [e for e in accepted if e.input_joints]),
+            outputs_unread=not any(_reads_outputs((tuple(range(len(all_implicit))),), all_implicit, accepted)),
             implicit=all_implicit,
             converted=tuple(converted),
             levels=levels,
             free=free,
             free_slice=(slice(int(free[0]), int(free[-1]) + 1)
                         if contiguous and len(free) < model.nv else None),
-            level_rows=tuple(level_rows),
-            level_sizes=tuple(level_sizes),
             level_inequality_rows=tuple(level_ineq),
             level_has_inequality=tuple(bool(r.any()) for r in level_ineq),
             free_flyers=_free_flyers(model, free),
@@ -351,6 +367,7 @@ class ConstraintSet:
         self.name = name
         self._clamped = False
         self._wrap = True
+        self._kinematics_of: tuple[np.ndarray, bytes] | None = None
         self._kin = Kinematics(model)
         self._basis = [e.sliding_basis(e.default_rhs()) for e in self._s.sliding]
         self._rhs_source: np.ndarray | None = None
@@ -411,6 +428,7 @@ class ConstraintSet:
         other._kin = Kinematics(self._s.model) if own_workspace else self._kin
         other._basis = list(self._basis)
         other._rhs_source = None
+        other._kinematics_of = None
         other._clamped = False
         other._wrap = True
         other._rhs = {k: v.copy() for k, v in self._rhs.items()}
@@ -494,33 +512,64 @@ class ConstraintSet:
                 stale, written = False, set()
             q[slots] = e.output_configuration(kin, self._rhs[e.name])
             written.add(e.output_joint)
+        # the forward kinematics is that of q but for the outputs written since, which no
+        # implicit constraint reads: levels(q) can start from it
+        self._kinematics_of = (q, q.tobytes()) if s.outputs_unread and not stale else None
 
     def levels(self, q: np.ndarray, jacobian: bool) -> list[tuple[np.ndarray, np.ndarray | None]]:
         """Per priority level, the error and its Jacobian on the free columns at ``q``
         (explicit constraints assumed applied)."""
-        s, kin = self._s, self._kin
-        if not s.levels:
+        if not self._s.levels:
             return []
-        kin.update(q, jacobians=jacobian)
-        T = self._explicit_chain(kin) if jacobian and s.chained else None
+        kin, known = self._kin, self._kinematics_of
+        if known is not None and known[0] is q and kin.q is q and known[1] == q.tobytes():
+            # the forward kinematics of the substitution (q unchanged since)
+            if jacobian:
+                kin.add_jacobians()
+        else:
+            kin.update(q, jacobians=jacobian)
+        self._kinematics_of = None
+        return self._evaluate(q, jacobian, None)
+
+    def jacobians(
+        self, q: np.ndarray, levels: list[tuple[np.ndarray, np.ndarray | None]]
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``levels`` (the errors ``levels(q, jacobian=False)`` just gave) with their
+        Jacobians: the joint Jacobians from the forward kinematics already done, the same
+        as ``levels(q, jacobian=True)`` bit for bit."""
+        kin = self._kin
+        if not levels or levels[0][1] is not None:
+            return levels
+        if kin.q is not q:  # another configuration was evaluated since
+            return self.levels(q, jacobian=True)
+        kin.add_jacobians()
+        return self._evaluate(q, True, [e for e, _ in levels])
+
+    def _evaluate(
+        self, q: np.ndarray, jacobian: bool, errors: list[np.ndarray] | None
+    ) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """:meth:`levels` on the updated kinematics; ``errors``: the levels' errors, known
+        already (then only the Jacobians are used)."""
+        s, kin = self._s, self._kin
+        T = None
         rhs = self._implicit_rhs
         out = []
         for k, level in enumerate(s.levels):
             if len(level) == 1:
                 c = s.implicit[level[0]]
                 value, J = c.function.evaluate(kin, jacobian)
-                e = c.error(value, rhs[level[0]])
+                e = c.error(value, rhs[level[0]]) if errors is None else errors[k]
             else:
-                # one buffer per level rather than concatenate/vstack (~5 us of Python each)
-                m = s.level_sizes[k]
-                e = np.empty(m)
-                J = np.empty((m, s.model.nv)) if jacobian else None
-                for i, r in zip(level, s.level_rows[k]):
+                # stacked by np.concatenate (np.vstack's Python wrapper costs ~5 us)
+                es, Js = [], []
+                for i in level:
                     c = s.implicit[i]
                     value, Ji = c.function.evaluate(kin, jacobian)
-                    e[r] = c.error(value, rhs[i])
-                    if jacobian:
-                        J[r] = Ji
+                    if errors is None:
+                        es.append(c.error(value, rhs[i]))
+                    Js.append(Ji)
+                e = _concatenate(es) if errors is None else errors[k]
+                J = _concatenate(Js) if jacobian else None
             if not jacobian:
                 out.append((e, None))
                 continue
@@ -528,9 +577,13 @@ class ConstraintSet:
                 # a satisfied inequality row (error 0) does not constrain the step
                 J = np.where(((e == 0.0) & s.level_inequality_rows[k])[:, None], 0.0, J)
             J_full = J
-            if T is not None:
-                J = J @ T
+            if s.level_reads_chained[k]:
+                if T is None:
+                    T = self._explicit_chain(kin)
+                J = J.dot(T)  # @'s BLAS call without the gufunc's overhead
             elif s.free_slice is not None:
+                # no chained output among the level's inputs: its columns of J are zero,
+                # J T is J on the free columns (exactly)
                 J = J[:, s.free_slice]
             elif not s.all_free:
                 J = J[:, s.free]
@@ -547,8 +600,8 @@ class ConstraintSet:
         r"""``J`` (a fresh array) with free-flyer translation columns in the world frame:
         the body velocity is :math:`v = R^T \dot p`, so :math:`J_p = J_v R^T`."""
         for ff in self._s.free_flyers:
-            R = pin.XYZQUATToSE3(q[ff.pose]).rotation
-            J[:, ff.lin] = J[:, ff.lin] @ R.T
+            R = _xyzquat_to_se3(q[ff.pose]).rotation
+            J[:, ff.lin] = J[:, ff.lin].dot(R.T)
         return J
 
     def _explicit_chain(self, kin: Kinematics) -> np.ndarray:
@@ -557,7 +610,7 @@ class ConstraintSet:
         s = self._s
         T = s.chain_identity.copy()
         for e, cols in zip(s.chained, s.chained_v):
-            T[cols] = e.output_jacobian(kin, self._rhs[e.name]) @ T
+            T[cols] = e.output_jacobian(kin, self._rhs[e.name]).dot(T)
         return T
 
     def residual(self, q: np.ndarray) -> float:
@@ -566,14 +619,14 @@ class ConstraintSet:
         substituted version."""
         q = np.asarray(q, dtype=float)
         d = pin.difference(self._s.model, q, self.apply_explicit(q))
-        total = float(d @ d)
+        total = float(d.dot(d))
         if self._s.sliding:
             errors = self.errors(q)
             for c in self._s.implicit[len(self._s.implicit) - self._s.n_sliding_implicit:]:
                 errors.pop(c.name)
-            total += sum(float(e @ e) for e in errors.values())
+            total += sum(float(e.dot(e)) for e in errors.values())
         else:
-            total += sum(float(e @ e) for e, _ in self.levels(q, jacobian=False))
+            total += sum(float(e.dot(e)) for e, _ in self.levels(q, jacobian=False))
         return float(np.sqrt(total))
 
     def _sliding_errors(self, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -602,7 +655,8 @@ class ConstraintSet:
 
     # -- projection ---------------------------------------------------------------------
     def project(
-        self, q: np.ndarray, settings: SolverSettings | None = None, wrap_angles: bool = True
+        self, q: np.ndarray, settings: SolverSettings | None = None, wrap_angles: bool = True,
+        with_levels: bool = False,
     ) -> SolverResult:
         """Newton projection of ``q`` on the set (see :mod:`.solver`). Never raises on an
         infeasible set: ``success`` is false and ``residual`` says by how much.
@@ -611,13 +665,14 @@ class ConstraintSet:
         of its bounds is turned by multiples of 2 pi when that lands inside them (a random
         sample: the same posture), then every bounded coordinate is clamped. A path
         projector passes ``wrap_angles=False``: its guesses are next to the previous
-        sample and must not jump by a turn."""
+        sample and must not jump by a turn, and ``with_levels=True``: it moves on from the
+        result along the tangent space (see ``SolverResult.levels``)."""
         if self._s.rhs_from_input:
             self.set_rhs_from(q, self._s.rhs_from_input)
             self._rhs_source = q  # the seeds' nearest leaves are these rhs
         self._wrap = wrap_angles
         try:
-            return solve(self, q, self._s.n_solver, settings or self._s.settings)
+            return solve(self, q, self._s.n_solver, settings or self._s.settings, with_levels)
         finally:
             self._rhs_source = None
 
@@ -625,24 +680,24 @@ class ConstraintSet:
     def _clamp(self, q: np.ndarray) -> None:
         s = self._s
         x = q[s.clamp_slots]
-        # np.clip costs ~7 us on these sizes; most steps stay inside the bounds
-        if ((x < s.clamp_lo) | (x > s.clamp_hi)).any():
+        self._clamped = _outside(x, s.clamp_lo, s.clamp_hi)
+        if self._clamped:
+            # np.clip costs ~7 us on these sizes; most steps stay inside the bounds
             q[s.clamp_slots] = np.minimum(np.maximum(x, s.clamp_lo), s.clamp_hi)
-            self._clamped = True
-        else:
-            self._clamped = False
 
     def start(self, q: np.ndarray) -> np.ndarray:
         taken = q is self._rhs_source
-        q = np.array(q, dtype=float)
         s = self._s
         if s.has_quaternions:
-            q = pin.normalize(s.model, q)  # a sample's quaternions need not be unit
+            # a sample's quaternions need not be unit (normalize returns a copy)
+            q = _normalize(s.model, np.asarray(q, dtype=float))
+        else:
+            q = np.array(q, dtype=float)
         if self._wrap and len(s.revolute):
             # an angle outside the bounds is brought back by turns of 2 pi when that lands
             # inside them (the same posture) before any clamping
             x, lo, hi = q[s.revolute], s.revolute_lo, s.revolute_hi
-            if (x < lo).any() or (x > hi).any():
+            if _outside(x, lo, hi):
                 turns = np.ceil((lo - x) / (2 * np.pi))
                 y = x + 2 * np.pi * turns
                 q[s.revolute] = np.where((x < lo) | (x > hi), np.where(y <= hi, y, x), x)
@@ -666,7 +721,10 @@ class ConstraintSet:
         for i, e in enumerate(self._s.sliding):
             self._basis[i] = e.sliding_basis(self._rhs[e.name] if taken else e.rhs_from(kin))
 
-    def step(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    def step(self, q: np.ndarray, delta: np.ndarray, explicit: bool = True) -> np.ndarray:
+        """``q (+) delta`` on the solver's coordinates, clamped to the bounds, and with
+        ``explicit`` the explicit outputs that move with it substituted (a guess that
+        ``project`` starts from next needs not: ``start`` substitutes every output)."""
         s = self._s
         v = np.zeros(s.model.nv)
         if s.sliding:
@@ -680,10 +738,11 @@ class ConstraintSet:
         for ff in s.free_flyers:
             # world translation step -> body velocity; pinocchio's exp6 then moves the
             # translation by dp up to second order, which Newton does not mind
-            v[ff.v_lin] = pin.XYZQUATToSE3(q[ff.pose]).rotation.T @ v[ff.v_lin]
-        q = pin.integrate(s.model, q, v)
+            v[ff.v_lin] = _xyzquat_to_se3(q[ff.pose]).rotation.T.dot(v[ff.v_lin])
+        q = _integrate(s.model, q, v)
         self._clamp(q)
-        self._substitute(q, constant=False)
+        if explicit:
+            self._substitute(q, constant=False)
         return q
 
     def free_tangent(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -691,9 +750,12 @@ class ConstraintSet:
         coordinates (world-frame free-flyer translations), the inverse of ``step`` to
         first order."""
         s = self._s
-        d = v[s.free].copy() if not s.all_free else np.array(v, dtype=float)
+        if s.all_free:
+            d = np.array(v, dtype=float)
+        else:
+            d = v[s.free_slice].copy() if s.free_slice is not None else v[s.free]
         for ff in s.free_flyers:
-            d[ff.lin] = pin.XYZQUATToSE3(q[ff.pose]).rotation @ v[ff.v_lin]
+            d[ff.lin] = _xyzquat_to_se3(q[ff.pose]).rotation.dot(v[ff.v_lin])
         if s.sliding:
             d = np.concatenate([d] + [np.linalg.lstsq(S, v[e.out_v], rcond=None)[0]
                                       for e, S in zip(s.sliding, self._basis)])
@@ -706,7 +768,7 @@ class ConstraintSet:
         qi, ci = s.vector_pairs[:, 0], s.vector_pairs[:, 1]
         x, d = q[qi], delta[ci]
         out = ((x <= s.vector_lo) & (d < 0.0)) | ((x >= s.vector_hi) & (d > 0.0))
-        return ci[out] if out.any() else None
+        return ci[out] if 1 in out.tobytes() else None
 
     def __repr__(self) -> str:
         return (

@@ -105,7 +105,8 @@ class ProgressiveProjector:
                 # end_tolerance); the jump bound still decides whether the leaf leads there
                 res = end
             else:
-                res = cs.project(self._toward(samples[-1], target, levels), wrap_angles=False)
+                res = cs.project(self._toward(samples[-1], target, levels), wrap_angles=False,
+                                 with_levels=k < n)
             levels = res.levels
             if not res.success:
                 return self._prefix(samples, (k - 1) / n, "projection failed")
@@ -134,7 +135,8 @@ class ProgressiveProjector:
 
     def _free_distance(self, a: np.ndarray, b: np.ndarray) -> float:
         cs = self.constraints
-        return float(np.linalg.norm(cs.free_tangent(a, pin.difference(cs.model, a, b))))
+        d = cs.free_tangent(a, pin.difference(cs.model, a, b))
+        return float(np.sqrt(d.dot(d)))  # np.linalg.norm's value, without its overhead
 
     def _toward(self, q: np.ndarray, target: np.ndarray, levels: list | None = None) -> np.ndarray:
         r"""The Newton guess for the next sample: from the previous sample ``q`` towards
@@ -149,10 +151,12 @@ class ProgressiveProjector:
         if levels is None:
             levels = cs.levels(q, jacobian=True)
         if levels:
-            J = np.vstack([J for _, J in levels])
+            # contiguous (a column slice's products round differently)
+            J = np.ascontiguousarray(levels[0][1]) if len(levels) == 1 else np.vstack([J for _, J in levels])
             if J.size:
                 d = _on_kernel(J, d)
-        return cs.step(q, d)
+        # project() substitutes the explicit outputs at its start (from the same inputs)
+        return cs.step(q, d, explicit=False)
 
     @staticmethod
     def _prefix(samples: list[np.ndarray], fraction: float, reason: str) -> ProjectedPath:

@@ -18,6 +18,7 @@ that step (its column dropped and the step recomputed).
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 from dataclasses import dataclass, field
@@ -76,9 +77,10 @@ class SolverResult:
     """``"converged"``, ``"max_iterations"``, ``"stalled"`` (no descent at any damping) or
     ``"non_finite"`` (the constraints are not finite at the start)."""
     levels: list | None = field(default=None, repr=False, compare=False)
-    """When converged, the levels (error, Jacobian) at ``q`` as ``NewtonProblem.levels``
-    gave them: a caller moving on from ``q`` along the leaf's tangent space (the path
-    projector) needs no evaluation of its own."""
+    """When converged and asked for (``solve(..., with_levels=True)``), the levels (error,
+    Jacobian) at ``q`` as ``NewtonProblem.levels`` gives them: a caller moving on from
+    ``q`` along the leaf's tangent space (the path projector) needs no evaluation of its
+    own."""
 
 
 class NewtonProblem(Protocol):
@@ -89,6 +91,10 @@ class NewtonProblem(Protocol):
 
     def levels(self, q: np.ndarray, jacobian: bool) -> list[tuple[np.ndarray, np.ndarray | None]]:
         """Per priority level, (error, Jacobian on the free columns)."""
+
+    def jacobians(self, q: np.ndarray, levels: list) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``levels`` with their Jacobians, right after ``levels(q, jacobian=False)``
+        gave them (the same as ``levels(q, jacobian=True)``)."""
 
     def step(self, q: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """``q (+) delta`` on the free columns, clamped, explicit constraints applied."""
@@ -132,7 +138,8 @@ fraction of the normal matrix's mean diagonal (see :func:`_finite_step`)."""
 def _damped(M: np.ndarray, lam: float, floor: float) -> np.ndarray:
     """``M + lam' I`` for a normal matrix ``M``, ``lam' = lam + floor * mean(diag M)``."""
     k = M.shape[0]
-    M.flat[:: k + 1] += lam + floor * (M.diagonal().sum() / k) if floor else lam
+    # the diagonal of the (contiguous) matrix through a strided view of its buffer
+    M.ravel()[:: k + 1] += lam + floor * (M.diagonal().sum() / k) if floor else lam
     return M
 
 
@@ -154,6 +161,8 @@ def hierarchical_step(
         if N is None and k == last:
             # one level: a Cholesky-free normal-equation solve is the cheapest
             # (the damping keeps the matrix positive definite: no singular case)
+            # (@, not ndarray.dot: on a column slice of a Jacobian, not contiguous, the two
+            # round differently)
             m = A.shape[0]
             if m <= n:
                 return A.T @ _solve(_damped(A @ A.T, lam, floor), r)
@@ -180,14 +189,14 @@ def _finite_step(levels: list[tuple[np.ndarray, np.ndarray]], damping: list[floa
             delta = hierarchical_step(levels, damping, n, floor)
         except np.linalg.LinAlgError:  # the SVD of a non-finite matrix
             return None
-        if np.isfinite(delta).all():
+        if math.isfinite(delta.dot(delta)):  # no NaN or infinity (the damping bounds it)
             return delta
     return None
 
 
 def _level_norms2(levels) -> list[float]:
     # a non-finite error compares as "not better" in the line search (NaN < x is False)
-    return [float(e @ e) for e, _ in levels]
+    return [float(e.dot(e)) for e, _ in levels]
 
 
 def _first_unsatisfied(norms2: list[float], threshold2: float) -> int | None:
@@ -225,20 +234,37 @@ def _backtrack(old: list[float], new: list[float], slopes: list[float], alpha: f
     return min(max(a, 0.1 * alpha), 0.5 * alpha)
 
 
-def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverSettings) -> SolverResult:
+CONVERGING = 100.0
+"""A Newton step from an error below this many times the threshold converges at once
+(quadratic convergence: on the bundled problems, 99 % of such steps do; 2 % of those from
+an error ten times larger)."""
+
+
+def solve(
+    problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverSettings,
+    with_levels: bool = False,
+) -> SolverResult:
     """Project ``q0`` with ``problem``'s constraints. Never raises on an infeasible problem:
-    the result reports the residual.
+    the result reports the residual. ``with_levels``: a success returns the levels at
+    ``q`` (see :attr:`SolverResult.levels`).
 
     Success: the Euclidean norm of all levels' errors together is below the threshold.
     The line search and the stall test are lexicographic: a step must decrease the first
     level that is not yet satisfied (by Armijo's rule along its slope) and keep the levels
     above it satisfied.
+
+    Jacobians are evaluated with the errors where they will likely be needed, else
+    completed when they are (``NewtonProblem.jacobians``, from the same forward
+    kinematics): without ``with_levels``, a start on the set needs none, nor a try from
+    an error below :data:`CONVERGING` times the threshold (it converges at once).
     """
     threshold2 = settings.error_threshold**2
+    converging2 = threshold2 * CONVERGING**2
     q = problem.start(q0)
-    levels = problem.levels(q, jacobian=True)
+    levels = problem.levels(q, jacobian=with_levels)
+    with_jacobians = with_levels
     norms = _level_norms2(levels)
-    if not np.isfinite(sum(norms)):
+    if not math.isfinite(sum(norms)):
         return SolverResult(False, q, float("inf"), 0, "non_finite")
     share = threshold2 / max(1, len(norms))
     mu = max(settings.damping, settings.initial_damping)
@@ -248,16 +274,20 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
     for it in range(settings.max_iterations):
         norm2 = sum(norms)
         if norm2 <= threshold2:
-            return SolverResult(True, q, float(np.sqrt(norm2)), it, "converged", levels)
+            return SolverResult(True, q, math.sqrt(norm2), it, "converged",
+                                problem.jacobians(q, levels) if with_levels else None)
         if n_free == 0:
-            return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
+            return SolverResult(False, q, math.sqrt(norm2), it, "stalled")
         k = _first_unsatisfied(norms, threshold2)
         if window:
             history.append((k, norms[k]))
             if len(history) > window:
                 k_old, n_old = history[-1 - window]
                 if k_old == k and norms[k] > ratio2 * n_old:
-                    return SolverResult(False, q, float(np.sqrt(norm2)), it, "stalled")
+                    return SolverResult(False, q, math.sqrt(norm2), it, "stalled")
+        if not with_jacobians:
+            levels = problem.jacobians(q, levels)
+            with_jacobians = True
         # each level damped by its own error: a level converges quadratically whatever
         # the (possibly infeasible) levels below it
         lam = [mu * n + 1e-12 for n in norms]
@@ -277,7 +307,7 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
             mu *= 10.0
             slow += 1
             if (settings.stall_iterations and slow >= settings.stall_iterations) or mu > settings.max_damping:
-                return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
+                return SolverResult(False, q, math.sqrt(norm2), it + 1, "stalled")
             continue
         if settings.max_step is not None:
             # a trust region: big Gauss-Newton steps from far away jump into the bounds
@@ -285,14 +315,15 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
             if big > settings.max_step:
                 delta *= settings.max_step / big
         # slope of ||e_k||^2 along delta: 2 e_k . J_k delta
-        slopes = [2.0 * float(e @ (J @ delta)) for e, J in levels]
+        slopes = [2.0 * float(e.dot(J.dot(delta))) for e, J in levels]
         alpha = 1.0
         accepted = False
         tries = 0
+        jacobian_try = with_levels or norm2 > converging2
         while alpha >= settings.min_step and tries < settings.line_search_tries:
             tries += 1
-            q_try = problem.step(q, alpha * delta)
-            levels_try = problem.levels(q_try, jacobian=True)
+            q_try = problem.step(q, delta if alpha == 1.0 else alpha * delta)  # 1.0 * x is x
+            levels_try = problem.levels(q_try, jacobian=jacobian_try)
             norms_try = _level_norms2(levels_try)
             if _lexicographically_better(norms, norms_try, slopes, alpha, settings.armijo, share):
                 accepted = True
@@ -304,20 +335,22 @@ def solve(problem: NewtonProblem, q0: np.ndarray, n_free: int, settings: SolverS
             else:
                 slow = 0
             q, levels, norms = q_try, levels_try, norms_try
+            with_jacobians = jacobian_try
             if alpha == 1.0:
                 mu = max(settings.damping, mu / settings.damping_decrease)
             if settings.stall_iterations and slow >= settings.stall_iterations:
                 norm2 = sum(norms)
                 if norm2 > threshold2:
-                    return SolverResult(False, q, float(np.sqrt(norm2)), it + 1, "stalled")
+                    return SolverResult(False, q, math.sqrt(norm2), it + 1, "stalled")
         else:
             mu *= 10.0
             slow += 1  # no progress at all counts as slow progress
             if settings.stall_iterations and slow >= settings.stall_iterations:
-                return SolverResult(False, q, float(np.sqrt(sum(norms))), it + 1, "stalled")
+                return SolverResult(False, q, math.sqrt(sum(norms)), it + 1, "stalled")
             if mu > settings.max_damping:
-                return SolverResult(False, q, float(np.sqrt(sum(norms))), it + 1, "stalled")
+                return SolverResult(False, q, math.sqrt(sum(norms)), it + 1, "stalled")
     norm2 = sum(norms)
     success = norm2 <= threshold2
     status = "converged" if success else "max_iterations"
-    return SolverResult(success, q, float(np.sqrt(norm2)), settings.max_iterations, status, levels if success else None)
+    levels = problem.jacobians(q, levels) if success and with_levels else None
+    return SolverResult(success, q, math.sqrt(norm2), settings.max_iterations, status, levels)

@@ -463,3 +463,82 @@ def test_copies_with_own_workspace_run_in_threads(scene, rng):
     got[0::2], got[1::2] = a, b
     for x, y in zip(got, expected):
         np.testing.assert_array_equal(x, y)
+
+
+def test_jacobians_completed_after_the_errors_are_the_full_evaluation(scene, rng):
+    """``levels(q, False)`` then ``jacobians`` gives ``levels(q, True)`` bit for bit (the
+    solver completes the Jacobians only where a step needs them), also for a level that
+    reads no substituted output (its Jacobian is taken on the free columns, not through
+    the chain rule) next to one that does."""
+    model = scene.model
+    cs = ConstraintSet(
+        model,
+        [Implicit.equal_to_zero(placement(scene), priority=0),
+         Implicit.equal_to_zero(Transformation(model, scene.gripper, mask=(False, False, True) + (False,) * 3),
+                                priority=1)],
+        [explicit_grasp(model, scene.gripper, scene.handle)],
+    )
+    for _ in range(3):
+        q = cs.apply_explicit(scene.random_q(rng))
+        full = cs.levels(q, jacobian=True)
+        lazy = cs.jacobians(q, cs.levels(q, jacobian=False))
+        for (e1, J1), (e2, J2) in zip(full, lazy):
+            assert np.array_equal(e1, e2) and np.array_equal(J1, J2)
+        # the gripper's height reads no box column: the same as the chain rule's J T
+        kin = cs._kin
+        kin.update(q, jacobians=True)
+        J_gripper = cs.implicit[1].function.evaluate(kin, True)[1]
+        np.testing.assert_array_equal(full[1][1], J_gripper @ cs._explicit_chain(kin))
+        # another configuration evaluated in between: a full evaluation, not a stale one
+        cs.levels(cs.apply_explicit(scene.random_q(rng)), jacobian=False)
+        for (e1, J1), (e2, J2) in zip(full, cs.jacobians(q, [(e, None) for e, _ in full])):
+            assert np.array_equal(J1, J2)
+
+
+def test_levels_returned_only_when_asked(scene, rng):
+    model = scene.model
+    cs = ConstraintSet(model, [Implicit.equal_to_zero(grasp_fn(scene))])
+    q = scene.random_q(rng)
+    plain, asked = cs.project(q), cs.project(q, with_levels=True)
+    assert plain.success and asked.success and np.array_equal(plain.q, asked.q)
+    assert plain.levels is None
+    (e, J), = asked.levels
+    (e_ref, J_ref), = cs.levels(asked.q, jacobian=True)
+    assert np.array_equal(e, e_ref) and np.array_equal(J, J_ref)
+
+
+def test_levels_after_a_substitution_match_a_fresh_evaluation(scene, rng):
+    """A set whose implicit constraints read no substituted output (the gripper's height
+    while it holds the box) evaluates its levels from the forward kinematics of the
+    substitution: the same errors and Jacobians as from a fresh one, also after ``q``
+    was changed in place since."""
+    model = scene.model
+    height = Transformation(model, scene.gripper, mask=(False, False, True) + (False,) * 3)
+    cs = ConstraintSet(model, [Implicit.equal_to_zero(height)], [explicit_grasp(model, scene.gripper, scene.handle)])
+    fresh = ConstraintSet(model, [Implicit.equal_to_zero(height)], [explicit_grasp(model, scene.gripper, scene.handle)])
+    for _ in range(3):
+        q = cs.start(scene.random_q(rng))
+        for jacobian in (False, True):
+            q_step = cs.step(q, rng.normal(size=cs.free_columns.size) * 0.1)
+            assert cs._kinematics_of is not None  # what levels starts from
+            (e, J), = cs.levels(q_step, jacobian)
+            (e_ref, J_ref), = fresh.levels(q_step.copy(), jacobian)
+            assert np.array_equal(e, e_ref) and (J is None or np.array_equal(J, J_ref))
+        q_moved = cs.step(q, np.zeros(cs.free_columns.size))
+        q_moved[0] += 0.3  # in place: the substitution's kinematics no longer hold
+        (e, _), = cs.levels(q_moved, False)
+        assert np.array_equal(e, fresh.levels(q_moved.copy(), False)[0][0])
+
+
+def test_explicit_pose_cache_by_rhs_value(scene, rng):
+    """Two leaves of one explicit constraint (their own rhs arrays, equal or not) give the
+    configurations their rhs say, whatever the order they are used in."""
+    model = scene.model
+    e = ExplicitRelativePose(model, None, scene.handle, comparison=(Comparison.EQUALITY,) * 6, name="box where it is")
+    a, b = scene.random_q(rng), scene.random_q(rng)
+    leaf_a = ConstraintSet(model, [], [e]).with_rhs_from(a)
+    leaf_a2, leaf_b = leaf_a.copy(), ConstraintSet(model, [], [e]).with_rhs_from(b)
+    for cs, q in ((leaf_a, a), (leaf_b, b), (leaf_a2, a), (leaf_b, b), (leaf_a, a)):
+        out = cs.apply_explicit(scene.random_q(rng))
+        np.testing.assert_allclose(out[6:9], q[6:9], atol=1e-12)
+        assert abs(abs(out[9:13] @ q[9:13]) - 1.0) < 1e-12
