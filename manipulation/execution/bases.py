@@ -100,14 +100,17 @@ class BaseMonitor:
     def collision(self, data: mujoco.MjData) -> BaseCollision | None:
         """The deepest contact of a base with what is not its robot, if deeper than :data:`BASE_CONTACT_DEPTH`."""
         worst = None
-        for c in data.contact[:data.ncon]:
-            if -c.dist <= BASE_CONTACT_DEPTH:
-                continue
-            b1, b2 = int(self.model.geom_bodyid[c.geom1]), int(self.model.geom_bodyid[c.geom2])
+        # called every control step: the contacts are filtered as arrays (a Python object
+        # per contact took most of a mobile base's monitoring time), in their order
+        contacts = data.contact
+        depth = -contacts.dist[:data.ncon]
+        for k in np.flatnonzero(depth > BASE_CONTACT_DEPTH):
+            d = float(depth[k])
+            b1, b2 = int(self.model.geom_bodyid[contacts.geom1[k]]), int(self.model.geom_bodyid[contacts.geom2[k]])
             for tr in self.tracks:
                 for mine, other in ((b1, b2), (b2, b1)):
-                    if mine in tr.bodies and other not in tr.own_bodies and (worst is None or -c.dist > worst.depth):
-                        worst = BaseCollision(tr.robot, self._name(mine), self._name(other), float(-c.dist))
+                    if mine in tr.bodies and other not in tr.own_bodies and (worst is None or d > worst.depth):
+                        worst = BaseCollision(tr.robot, self._name(mine), self._name(other), d)
         return worst
 
     def _name(self, body: int) -> str:
