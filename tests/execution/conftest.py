@@ -3,30 +3,17 @@
 from __future__ import annotations
 
 from functools import cache
-from pathlib import Path
 
 from manipulation.graph import compile_graph
-from manipulation.planning.planner import plan as run_planner
-from manipulation.scene import build_scene
-from manipulation.spec import load_problem
-
-PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
-
-
-@cache
-def scene_of(name: str):
-    return build_scene(load_problem(PROBLEMS / f"{name}.yaml"))
+from tests.bundled import PROBLEMS, planned, scene_of  # noqa: F401  (the execution tests import them from here)
 
 
 # seeds whose plans the bundled problems' tests use
 SEEDS = {"ur3_box_table": 1, "panda_box": 1, "dual_arm_handover": 1}
 
 
-@cache
 def plan_of(name: str, seed: int | None = None):
-    scene = scene_of(name)
-    seed = SEEDS[name] if seed is None else seed
-    return run_planner(scene, "sequence", seed, scene.problem.planner.timeout)
+    return planned(name, "sequence", SEEDS[name] if seed is None else seed, scene_of(name).problem.planner.timeout)
 
 
 @cache
@@ -41,7 +28,7 @@ def drilled_with_and_without_vision(name: str, moved, holes: int):
     from manipulation.execution import ExecutionOptions, classify, execute
 
     scene = scene_of(name)
-    plan = run_planner(scene, "sequence", 0, 60)
+    plan = planned(name, "sequence", 0, 60)
     roles = classify(graph_of(name), scene, plan)
     seen, _ = execute(scene, plan, roles, ExecutionOptions(vision=True, perturbations=(moved,)))
     assert seen.success, seen.failure

@@ -12,7 +12,7 @@ from manipulation.execution.report import ANGLE_TOLERANCE, POSITION_TOLERANCE
 from manipulation.execution.standing import StanceMonitor
 from manipulation.simulation import Simulator, build_mujoco_model
 from manipulation.errors import PlanningFailed
-from manipulation.planning.planner import plan as run_planner
+from tests.bundled import planned
 from tests.execution.conftest import graph_of, scene_of
 
 
@@ -85,13 +85,13 @@ def _com_in_foot(scene, q):
     return data.oMf[b.foot_frames[0]].actInv(subtree_com(scene.model, scene.model.createData(), q, b.root_joint))[:2]
 
 
-def _a_talos_plan(scene):
+def _a_talos_plan():
     """A plan of talos_box: the sequence planner solves it 3 times in 5 (docs/robots.md),
     and its time budgets make a seed's outcome depend on the machine's load, so the first
     of a few seeds that plans (execution, not planning, is what is tested here)."""
     for seed in (0, 1, 2, 3):
         try:
-            return run_planner(scene, "sequence", seed, 150.0)
+            return planned("talos_box", "sequence", seed, 150.0)
         except PlanningFailed:
             continue
     pytest.fail("talos_box did not plan with seeds 0 to 3")
@@ -104,7 +104,7 @@ def test_talos_box_moves_the_box_keeping_its_balance(talos):
     polygon, the soles within 1 mm of where they stood; open loop, the grasp misses."""
     from manipulation.execution.perturbation import Perturbation
 
-    plan = _a_talos_plan(talos)
+    plan = _a_talos_plan()
     roles = classify(graph_of("talos_box"), talos, plan)
     moved = (Perturbation("box", 0.025, -0.02, 0.2),)
     report, _ = execute(talos, plan, roles, ExecutionOptions(vision=True, perturbations=moved))
@@ -163,7 +163,7 @@ def test_romeo_turns_the_placard_over_with_both_hands_on_its_own_feet():
     them), and the last transfer servos the placard's pose in the world, which the left
     hand carries to where the plan leaves it held (docs/execution.md)."""
     romeo = scene_of("romeo_placard")
-    plan = run_planner(romeo, "sequence", 0, 120.0)
+    plan = planned("romeo_placard", "sequence", 0, 120.0)
     roles = classify(graph_of("romeo_placard"), romeo, plan)
     assert [r.kind for r in roles].count("handover") == 2
     assert roles[-1].kind == "transfer" and roles[-1].to_goal and roles[-1].gripper == "romeo/l_hand"

@@ -3,23 +3,13 @@
 
 from __future__ import annotations
 
-from functools import cache
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from manipulation.graph import compile_graph
-from manipulation.scene import CollisionChecker, build_scene
-from manipulation.spec import load_problem
-
-PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
-
-
-@cache
-def scene_of(name: str):
-    return build_scene(load_problem(PROBLEMS / f"{name}.yaml"))
+from manipulation.scene import CollisionChecker
+from tests.bundled import PROBLEMS, scene_of  # noqa: F401  (the planning tests import them from here)
 
 
 @pytest.fixture

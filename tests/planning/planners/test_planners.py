@@ -8,6 +8,8 @@ from manipulation.planning.validation.check import PlanChecker
 from manipulation.errors import PlanningFailed
 from manipulation.planning.planner import plan
 
+from tests.bundled import planned
+
 from ..conftest import dense_problems, scene_of
 
 FAST = [("ur3_box_table", "sequence"), ("ur3_box_table", "rrt"), ("panda_box", "sequence"), ("ur3_spheres", "sequence"),
@@ -19,7 +21,7 @@ SLOW = [("panda_box", "rrt"), ("dual_arm_handover", "sequence"), ("ur3_spheres",
 
 def _check(problem: str, planner: str, timeout: float):
     scene = scene_of(problem)
-    result = plan(scene, planner, seed=0, timeout=timeout)
+    result = planned(problem, planner, 0, timeout)
     assert dense_problems(scene, result) == []
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
     for s in result.segments:
@@ -46,7 +48,7 @@ def test_plan_without_shortcuts_is_valid(planner: str) -> None:
     result = plan(scene.with_planner_settings(shortcuts=False), planner, seed=0, timeout=60)
     assert dense_problems(scene, result) == []
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
-    shortened = plan(scene, planner, seed=0, timeout=60)
+    shortened = planned("dual_arm_carry", planner, 0, 60)  # test_plan_is_valid's
     assert _length(scene, result) > _length(scene, shortened)
 
 
@@ -56,7 +58,7 @@ def _length(scene, result) -> float:
 
 def test_tower_is_unstacked_from_the_top() -> None:
     # the gripper approaches a cube from above, where the cube on it sits: only the top one can be taken
-    result = plan(scene_of("ur3_tower_unstack"), "sequence", seed=0, timeout=60)
+    result = planned("ur3_tower_unstack", "sequence", 0, 60)
     picked = [s.transition.split(" > ")[1].split("/")[0] for s in result.segments if s.transition.endswith("| f_01")]
     assert picked == ["cube_c", "cube_b", "cube_a"]
 
@@ -72,7 +74,7 @@ def test_construction_set_is_assembled(planner: str) -> None:
     # transits are planned for a time): the first of seeds 0-2 that plans
     for seed in (0, 1, 2) if planner == "rrt" else (0,):
         try:
-            result = plan(scene, planner, seed=seed, timeout=150)
+            result = planned("construction_set", planner, seed, 150)
             break
         except PlanningFailed:
             if seed == 2 or planner != "rrt":

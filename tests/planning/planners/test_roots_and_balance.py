@@ -10,10 +10,11 @@ import pinocchio as pin
 import pytest
 
 from manipulation.graph import compile_graph
-from manipulation.planning.planner import plan
 from manipulation.planning.planners.sequence import state_sequences
 from manipulation.planning.problem import PlanningProblem
 from manipulation.planning.validation.check import PlanChecker
+
+from tests.bundled import planned
 
 from ..conftest import dense_problems, scene_of
 
@@ -22,7 +23,7 @@ BALANCE_TOLERANCE = 1e-3  # m, rad: the projector's threshold is 1e-4 on each le
 
 def _valid_plan(problem: str, planner: str, timeout: float):
     scene = scene_of(problem)
-    result = plan(scene, planner, seed=0, timeout=timeout)
+    result = planned(problem, planner, 0, timeout)
     assert dense_problems(scene, result) == []
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
     return scene, result

@@ -11,10 +11,11 @@ import numpy as np
 import pinocchio as pin
 
 from manipulation.graph import compile_graph
-from manipulation.planning.planner import plan
 from manipulation.planning.planners.visits import is_dwell, transit_costs
 from manipulation.planning.problem import PlanningProblem
 from manipulation.planning.validation.check import PlanChecker
+
+from tests.bundled import planned
 
 from ..conftest import moves_of, scene_of
 
@@ -24,7 +25,7 @@ HOLES = sorted(f"panel/{side}_{i}" for side in ("left", "right") for i in (1, 2,
 @cache
 def panel_plan():
     scene = scene_of("tiago_panel")
-    return scene, plan(scene, "sequence", seed=0, timeout=60)
+    return scene, planned("tiago_panel", "sequence", 0, 60)
 
 
 def _dwells(scene, result):

@@ -19,6 +19,8 @@ from manipulation.planning.validation.check import PlanChecker
 from manipulation.scene import build_scene
 from manipulation.spec import load_problem
 
+from tests.bundled import planned
+
 from ..conftest import moves_of, scene_of
 
 HOLES = [f"plate/hole_{i}" for i in range(1, 9)]
@@ -28,7 +30,7 @@ GIVEN = ("order: shortest", "order: given")
 @cache
 def plate_plan():
     scene = scene_of("ur10_plate")
-    return scene, plan(scene, "sequence", seed=0, timeout=60)
+    return scene, planned("ur10_plate", "sequence", 0, 60)
 
 
 def _tool_and_hole(scene, q: np.ndarray, hole: str) -> tuple[pin.SE3, pin.SE3]:
