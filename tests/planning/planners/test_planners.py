@@ -71,13 +71,15 @@ def test_construction_set_is_assembled(planner: str) -> None:
     # magnet's grasp (the leaves of the states past it differ by that rotation)
     scene = scene_of("construction_set")
     # the rrt's outcome within a budget depends on the machine's load (its matching
-    # transits are planned for a time): the first of seeds 0-2 that plans
-    for seed in (0, 1, 2) if planner == "rrt" else (0,):
+    # transits are planned for a time): the first of seeds 0-2 that plans, in the order of
+    # their cost (seed 1 plans in 3 s of CPU, 2 in 33 s, 0 in 100 s)
+    seeds = (1, 2, 0) if planner == "rrt" else (0,)
+    for seed in seeds:
         try:
             result = planned("construction_set", planner, seed, 150)
             break
         except PlanningFailed:
-            if seed == 2 or planner != "rrt":
+            if seed == seeds[-1]:
                 raise
     assert dense_problems(scene, result) == []
     assert [str(f) for f in PlanChecker(scene).failures(result)] == []
