@@ -6,6 +6,7 @@ between waypoints."""
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import numpy as np
@@ -160,7 +161,7 @@ def test_same_seed_same_path(monkeypatch) -> None:
         paths.append(pp.connect(_loop(pp), pp.q_start, pp.q_goal, plan_budget=20.0))
     assert paths[0] is not None and np.array_equal(paths[0], paths[1])
     # a machine 1000 times slower plans the same path: the budget counts iterations
-    clock = iter(np.arange(0.0, 1e9, 1.0))
+    clock = itertools.count(0.0, 1.0)  # a second per reading (lazily: an array of them took 8 GB)
     monkeypatch.setattr(closed_chain.time, "monotonic", lambda: float(next(clock)))
     pp = _problem(seed=3)
     pp.deadline = np.inf
