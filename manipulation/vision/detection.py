@@ -120,6 +120,10 @@ def _intersection(l1: tuple[np.ndarray, np.ndarray], l2: tuple[np.ndarray, np.nd
     return p1 + u[0] * d1
 
 
+def _pose_bytes(pose: pin.SE3 | None) -> bytes | None:
+    return None if pose is None else pose.homogeneous.tobytes()
+
+
 def _se3(rvec: np.ndarray, tvec: np.ndarray) -> pin.SE3:
     R, _ = cv2.Rodrigues(rvec)
     return pin.SE3(R, np.asarray(tvec, dtype=float).reshape(3))
@@ -139,6 +143,7 @@ class MarkerDetector:
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = _REFINEMENT[refinement]
         self._detectors = {name: cv2.aruco.ArucoDetector(dictionary(name), params) for name in {d for d, _ in self._by_code}}
+        self._last: tuple[np.ndarray, tuple, dict[str, MarkerObservation]] | None = None  # image, poses, detections
 
     def detect(self, image: np.ndarray, camera_pose: pin.SE3 | None = None,
                expected: Mapping[str, pin.SE3] | None = None, thorough: bool = False) -> dict[str, MarkerObservation]:
@@ -154,6 +159,18 @@ class MarkerDetector:
         per cell wide that is not where it was expected (15 to 75 ms a 640 x 480 image:
         for a robot standing still to look, not for every frame)."""
         gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+        # a robot standing still renders the same image frame after frame: its detections
+        # are the last ones (the thorough search of an image without the marker is the
+        # cost of a look, frame after frame)
+        key = (_pose_bytes(camera_pose), tuple((n, _pose_bytes(M)) for n, M in (expected or {}).items()), thorough)
+        if self._last is not None and self._last[1] == key and np.array_equal(self._last[0], gray):
+            return dict(self._last[2])
+        out = self._detect(gray, camera_pose, expected, thorough)
+        self._last = (gray.copy(), key, dict(out))
+        return out
+
+    def _detect(self, gray: np.ndarray, camera_pose: pin.SE3 | None, expected: Mapping[str, pin.SE3] | None,
+                thorough: bool) -> dict[str, MarkerObservation]:
         found: dict[str, np.ndarray] = {}
         T_wc = camera_pose if camera_pose is not None else pin.SE3.Identity()
         for name, T_wm in (expected or {}).items():

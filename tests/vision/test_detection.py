@@ -112,6 +112,25 @@ def test_expected_poses_give_the_same_result_from_a_window():
         assert np.allclose(detector.detect(image, T_wc, expected={"box/top": wrong})["box/top"].corners, full.corners)
 
 
+def test_the_same_image_seen_again_gives_the_last_detections_without_searching_it(monkeypatch):
+    scene, mj = compiled("panda_box")
+    detector = MarkerDetector(scene.markers.values(), Intrinsics.from_mujoco(mj.model, mj.camera_ids["scene"]))
+    with Simulator(mj) as sim:
+        image, T_wc = sim.render("scene"), sim.camera_pose("scene")
+    first = detector.detect(image, T_wc, thorough=True)
+    searched = []
+    corners = MarkerDetector.corners
+    monkeypatch.setattr(MarkerDetector, "corners", lambda self, im: searched.append(1) or corners(self, im))
+    again = detector.detect(image.copy(), T_wc, thorough=True)
+    assert set(again) == {"box/top"} and again["box/top"] is first["box/top"] and searched == []
+    # another image, camera pose or belief is searched
+    moved = T_wc * pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.01]))
+    for args in ((image[::-1].copy(), T_wc), (image, moved), (image, T_wc, {"box/top": first["box/top"].world_marker})):
+        searched.clear()
+        detector.detect(*args, thorough=True)
+        assert searched
+
+
 def _small_marker_shots(distance: float, tilt: float):
     """A 32 mm marker ``distance`` away and ``tilt`` rad off its normal, at 12 placements:
     the detector and (image, camera pose, true marker pose) of each."""
