@@ -32,6 +32,7 @@ URL_LINE = re.compile(r"at (http://\S+)")
 START_TIMEOUT_S = 60
 SCENE_CLIP = {"x": 0, "y": 160, "width": 680, "height": 540}  # left of the control panel, below the notices
 CHANGED_PIXEL = 30  # summed RGB difference that counts as a changed pixel
+WHOLE_S = 3.0  # s a first shot of the scene stays unchanged: it was drawn whole already
 
 
 def _free_port() -> int:
@@ -121,12 +122,14 @@ def test_the_robot_is_drawn_and_the_timeline_moves_the_state(browser, ur3_plan: 
     with served(ur3_plan) as (proc, url):
         # the meshes stream in after the page is up: on a loaded machine two equal shots
         # of a half-drawn (or empty) scene came before the robot. Wait for the scene to
-        # differ from its first shot (at most the timeout, if it was whole already), and
-        # on a machine loaded enough that the robot was still not drawn, load the page again.
+        # differ from its first shot, or to stay as it was for WHOLE_S (it was whole
+        # already: the whole timeout was spent waiting for nothing), and on a machine loaded
+        # enough that the robot was still not drawn, load the page again.
         for attempt in range(2):
             page = _open(browser, url)
-            first = _scene_shot(page)
-            drawn = _scene_when(page, lambda shot: changed_fraction(shot, first) > 0.02, timeout_s=20.0 + 20.0 * attempt)
+            first, opened = _scene_shot(page), time.monotonic()
+            drawn = _scene_when(page, lambda shot: changed_fraction(shot, first) > 0.02 or time.monotonic() - opened > WHOLE_S,
+                                timeout_s=20.0 + 20.0 * attempt)
             page.get_by_text("show", exact=True).click()
             robots = page.locator("label", has_text="robots").first
             robots.click()  # hide the robot: the empty table is left
