@@ -16,7 +16,7 @@ from manipulation.errors import ManipError, PlanningFailed
 from manipulation.graph import ConstraintGraph, Fixed, Grasp, Placement, PlacementComplement, PreGrasp, compile_graph
 from manipulation.graph.checks import grasps_at
 from manipulation.planning.validation.clearance import MarginViews, is_grasp_contact
-from manipulation.planning.leaves.closed_chain import closed_chain_iterations, lazy_straight, plan_in_closed_chain_leaf, rigid_drift
+from manipulation.planning.leaves.closed_chain import closed_chain_iterations, lazy_straight, lazy_validator, plan_in_closed_chain_leaf, rigid_drift
 from manipulation.planning.diagnostics import Diagnostics
 from manipulation.planning.leaves.base import LeafMotion
 from manipulation.planning.numerical import GraphConstraints
@@ -199,12 +199,17 @@ class PlanningProblem:
         the first plan's search (as HPP builds its path validations with the graph, before
         ``solve()``): the transition's view keeping the security margin (its own collision
         data), its rigid pairs, and the view's bounds for them. A plan's search then finds
-        them built: on ur3_box_table their first building was a third of a plan's search."""
+        them built: on ur3_box_table their first building was a third of a plan's search.
+        A closed chain's transition (two grippers on one object) also gets the view its lazy
+        search checks with (``closed_chain.lazy_validator``): 8 ms of dual_arm_carry's first
+        plan otherwise."""
         for t in self.graph.transitions:
             view = self.validator_for(t.name)
             rigid = self.rigid_pairs(t.name)
             if isinstance(view, ContinuousValidator):
                 view.prepare(rigid)
+                if self.rigid_span(t.name) > 0.0:
+                    lazy_validator(view, rigid).prepare(rigid)
 
     def _refuse_start_within_margin(self) -> None:
         """The first motion from the init is a transit or transfer: it must start

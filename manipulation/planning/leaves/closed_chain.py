@@ -415,9 +415,15 @@ def _lazy(motion: LeafMotion, validator: SegmentValidator, rigid: frozenset[int]
     """The lazy search's motion (:data:`LAZY_STEPS` times the step, chords not refined) and
     validator (the ``rigid`` pairs off, their group's bound with :data:`LAZY_DRIFT`)."""
     coarse = dataclasses.replace(motion, projection_step=LAZY_STEPS * motion.projection_step, refine_chords=False)
+    return coarse, lazy_validator(validator, rigid)
+
+
+def lazy_validator(validator: SegmentValidator, rigid: frozenset[int]) -> SegmentValidator:
+    """The lazy search's view of ``validator``: the ``rigid`` pairs off, their group's bound
+    with :data:`LAZY_DRIFT` (a view kept by ``validator``: built once per scene)."""
     margins = validator.margins.copy()
     margins[list(rigid)] = -np.inf
-    return coarse, validator.with_margin(margins).with_rigid_drift(LAZY_DRIFT)
+    return validator.with_margin(margins).with_rigid_drift(LAZY_DRIFT)
 
 
 def densified(path: np.ndarray, motion: LeafMotion, validator: SegmentValidator,

@@ -625,7 +625,9 @@ class ContinuousValidator(SegmentValidator):
 
     def prepare(self, rigid: frozenset[int]) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, int]]]:
         """The positions of the ``rigid`` pairs among the active ones and their groups'
-        bounds (:meth:`_cluster_bounds`), computed on the first call for that set."""
+        bounds (:meth:`_cluster_bounds`), computed on the first call for that set (with
+        the second collision data its refreshes measure on, :meth:`_subset_data`)."""
+        self._subset_data()
         held = self._held.get(rigid)
         if held is None:
             held = self._held[rigid] = np.array([self._position[k] for k in rigid if k in self._position], dtype=int)
