@@ -1,9 +1,9 @@
 """Independent tasks run side by side: each in a fresh local process, or on a Ray cluster.
 
 Every task gets a process of its own (a new local process, or a Ray worker that exits
-after one call), so per-process state such as OMPL's random seed, which can be set once
-per process, is the same for every task whatever the number of workers: a batch gives
-the same results with 1 job, 8 jobs or a cluster. Results come back in the order of the
+after one call), so no per-process state (caches, a library's global generator, memory a
+task leaves behind) passes from one task to the next whatever the number of workers: a
+batch gives the same results with 1 job, 8 jobs or a cluster. Results come back in the order of the
 tasks, as soon as a task and those before it are done.
 
 Ctrl-C (``KeyboardInterrupt`` in the caller) stops every worker before it propagates:
