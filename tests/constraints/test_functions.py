@@ -30,9 +30,17 @@ def check_jacobian(scene, f, q, tol=2e-5):
     np.testing.assert_allclose(J, Jfd, atol=tol * max(1.0, np.abs(Jfd).max()))
 
 
+def random_se3(rng: np.random.Generator) -> pin.SE3:
+    """A uniform rotation and a translation in [-1, 1]^3 (as ``pin.SE3.Random``), drawn
+    from the test's seeded generator rather than pinocchio's global one, whose state
+    depends on which tests ran before."""
+    x, y, z, w = rng.normal(size=4)
+    return pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), rng.uniform(-1.0, 1.0, 3))
+
+
 def test_relative_transformation_jacobian(scene, rng):
-    M_a = pin.SE3.Random()
-    M_b = pin.SE3.Random()
+    M_a = random_se3(rng)
+    M_b = random_se3(rng)
     for mask in [(True,) * 6, (True, True, True, False, True, True), (False, True, False, True, False, True)]:
         f = RelativeTransformation(scene.model, scene.gripper, scene.handle, M_a, M_b, mask)
         for _ in range(5):
@@ -49,8 +57,8 @@ def test_relative_transformation_value_is_pose_of_b_in_a(scene, rng):
 
 
 def test_transformation_jacobian(scene, rng):
-    ref = pin.SE3.Random()
-    f = Transformation(scene.model, scene.gripper, pin.SE3.Random(), ref)
+    ref = random_se3(rng)
+    f = Transformation(scene.model, scene.gripper, random_se3(rng), ref)
     g = Transformation(scene.model, "box/base_link", None, ref, (True, True, False, False, False, True))
     for _ in range(5):
         q = scene.random_q(rng)
