@@ -439,7 +439,7 @@ class ManipulationRRT:
     def _connect_on_leaf(self, tree: Tree, i: int, other: Tree, only: list[int] | None):
         pp = self.pp
         node = tree.nodes[i]
-        loop = next((t for t in self.graph.out_transitions(node.state) if t.is_loop), None)
+        loop = self._loop_of(node.state)
         if loop is None:
             return None
         cs = node.leaf_set if node.leaf_set is not None else pp.leaf_set(loop.name, node.q)
